@@ -1,0 +1,187 @@
+"""The 22 canonical human joints: names, order, units and default ranges of motion.
+
+Spec section 1. Angles are radians on every ROS interface and degrees inside the scoring
+rules. Flexion is positive, extension negative, and 0 is the anatomical neutral posture
+(standing, arms hanging, palms facing the thighs). A posture is an array of shape ``(..., 22)``
+in the order of :data:`CANONICAL_JOINTS`.
+"""
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from dula_deba_ros.exceptions import JointError
+
+SIDES = ('right', 'left')
+
+AXIAL_JOINTS = (
+    'trunk_flexion',
+    'trunk_lateral_bend',
+    'trunk_rotation',
+    'neck_flexion',
+    'neck_lateral_bend',
+    'neck_rotation',
+)
+
+SIDE_JOINTS = (
+    'shoulder_flexion',
+    'shoulder_abduction',
+    'shoulder_rotation',
+    'elbow_flexion',
+    'forearm_pronation',
+    'wrist_flexion',
+    'wrist_deviation',
+    'knee_flexion',
+)
+
+CANONICAL_JOINTS = AXIAL_JOINTS + tuple(
+    f'{side}_{joint}' for side in SIDES for joint in SIDE_JOINTS)
+
+NUM_JOINTS = len(CANONICAL_JOINTS)
+
+JOINT_INDEX = {name: index for index, name in enumerate(CANONICAL_JOINTS)}
+
+# Spec section 1, default range of motion (deg) of each joint.
+_AXIAL_ROM_DEG = {
+    'trunk_flexion': (-30.0, 90.0),
+    'trunk_lateral_bend': (-35.0, 35.0),
+    'trunk_rotation': (-45.0, 45.0),
+    'neck_flexion': (-60.0, 50.0),
+    'neck_lateral_bend': (-45.0, 45.0),
+    'neck_rotation': (-80.0, 80.0),
+}
+_SIDE_ROM_DEG = {
+    'shoulder_flexion': (-60.0, 180.0),
+    'shoulder_abduction': (-30.0, 180.0),
+    'shoulder_rotation': (-90.0, 70.0),
+    'elbow_flexion': (0.0, 150.0),
+    'forearm_pronation': (-85.0, 80.0),
+    'wrist_flexion': (-70.0, 80.0),
+    'wrist_deviation': (-20.0, 30.0),
+    'knee_flexion': (0.0, 140.0),
+}
+DEFAULT_RANGE_OF_MOTION_DEG = {
+    **_AXIAL_ROM_DEG,
+    **{f'{side}_{joint}': rom for side in SIDES for joint, rom in _SIDE_ROM_DEG.items()},
+}
+
+# Joints whose sign flips when a posture is mirrored left to right: side bends and axial
+# twists of the trunk and neck. Scores use their magnitude, so mirroring keeps every score.
+MIRROR_SIGN = np.array(
+    [-1.0 if name in ('trunk_lateral_bend', 'trunk_rotation', 'neck_lateral_bend',
+                      'neck_rotation') else 1.0 for name in CANONICAL_JOINTS])
+
+
+def side_joint(side: str, joint: str) -> str:
+    """Return the canonical name of a sided joint, e.g. ``side_joint('left', 'elbow_flexion')``."""
+    if side not in SIDES:
+        raise JointError(f'unknown side {side!r}; expected one of {SIDES}')
+    return f'{side}_{joint}'
+
+
+def other_side(side: str) -> str:
+    """Return ``'left'`` for ``'right'`` and vice versa."""
+    return SIDES[1 - SIDES.index(side)]
+
+
+@dataclass(frozen=True)
+class RangeOfMotion:
+    """Ranges of motion of the canonical joints, in degrees.
+
+    Attributes:
+        limits_deg: Joint name to ``(lower, upper)`` in degrees; every canonical joint.
+    """
+
+    limits_deg: Mapping[str, tuple[float, float]]
+
+    def __post_init__(self):
+        """Validate that every canonical joint has a finite, ordered range."""
+        unknown = sorted(set(self.limits_deg) - set(CANONICAL_JOINTS))
+        if unknown:
+            raise JointError(f'range of motion names unknown joints: {unknown}')
+        missing = [name for name in CANONICAL_JOINTS if name not in self.limits_deg]
+        if missing:
+            raise JointError(f'range of motion is missing joints: {missing}')
+        for name, (lower, upper) in self.limits_deg.items():
+            if not (np.isfinite(lower) and np.isfinite(upper) and lower < upper):
+                raise JointError(f'range of motion of {name} is not a finite interval: '
+                                 f'({lower}, {upper})')
+
+    @classmethod
+    def default(cls, **overrides: tuple[float, float]) -> 'RangeOfMotion':
+        """Return the spec's default ranges, with ``overrides`` (joint name to limits_deg)."""
+        return cls({**DEFAULT_RANGE_OF_MOTION_DEG, **overrides})
+
+    @property
+    def lower_deg(self) -> np.ndarray:
+        """Lower limits, shape (22,), degrees."""
+        return np.array([self.limits_deg[name][0] for name in CANONICAL_JOINTS])
+
+    @property
+    def upper_deg(self) -> np.ndarray:
+        """Upper limits, shape (22,), degrees."""
+        return np.array([self.limits_deg[name][1] for name in CANONICAL_JOINTS])
+
+    def violations(self, angles_deg: np.ndarray, atol_deg: float = 1e-9) -> np.ndarray:
+        """Return a boolean mask of joints outside their range.
+
+        Args:
+            angles_deg: Postures, shape (..., 22), degrees.
+            atol_deg: Tolerance in degrees, for values converted from radians.
+
+        Returns:
+            Boolean array, shape (..., 22): True where a joint is outside its range.
+        """
+        angles_deg = np.asarray(angles_deg, dtype=float)
+        return ((angles_deg < self.lower_deg - atol_deg)
+                | (angles_deg > self.upper_deg + atol_deg))
+
+
+def posture_from_mapping(values: Mapping[str, object], *, neutral: tuple[str, ...] = (),
+                         radians: bool = False) -> np.ndarray:
+    """Build posture arrays from joint name to value(s).
+
+    Args:
+        values: Canonical joint name to a scalar or array (all of one shape).
+        neutral: Joints to assume 0 when ``values`` lacks them; any other missing joint is an
+            error, never filled in silently (spec section 1).
+        radians: Whether ``values`` are in radians; the result is always degrees.
+
+    Returns:
+        Postures, shape (..., 22), degrees.
+
+    Raises:
+        JointError: A joint is unknown, or missing and not named in ``neutral``.
+    """
+    unknown = sorted(set(values) - set(CANONICAL_JOINTS))
+    if unknown:
+        raise JointError(f'unknown joints: {unknown}')
+    bad_neutral = sorted(set(neutral) - set(CANONICAL_JOINTS))
+    if bad_neutral:
+        raise JointError(f'unknown joints named neutral: {bad_neutral}')
+    missing = [n for n in CANONICAL_JOINTS if n not in values and n not in neutral]
+    if missing:
+        raise JointError(f'missing joints (name them neutral to assume 0): {missing}')
+    arrays = {name: np.asarray(value, dtype=float) for name, value in values.items()}
+    shape = np.broadcast_shapes(*(a.shape for a in arrays.values())) if arrays else ()
+    posture = np.zeros(shape + (NUM_JOINTS,))
+    for name, array in arrays.items():
+        posture[..., JOINT_INDEX[name]] = np.rad2deg(array) if radians else array
+    return posture
+
+
+def mirror(angles: np.ndarray) -> np.ndarray:
+    """Mirror postures left to right: swap sides and negate side bends and twists.
+
+    Args:
+        angles: Postures, shape (..., 22), any angle unit.
+
+    Returns:
+        Mirrored postures, shape (..., 22), same unit.
+    """
+    angles = np.asarray(angles)
+    n_axial = len(AXIAL_JOINTS)
+    n_side = len(SIDE_JOINTS)
+    order = (list(range(n_axial)) + list(range(n_axial + n_side, NUM_JOINTS))
+             + list(range(n_axial, n_axial + n_side)))
+    return angles[..., order] * MIRROR_SIGN

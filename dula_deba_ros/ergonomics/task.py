@@ -1,0 +1,190 @@
+"""Task parameters (spec section 5): what joint angles cannot show, scalars or per posture."""
+from dataclasses import dataclass, fields
+from typing import Mapping, Optional
+
+import numpy as np
+
+from dula_deba_ros.exceptions import TaskParameterError
+
+LOAD_MODES = ('intermittent', 'static', 'repeated')
+FORCE_RULES = ('worksheet', 'paper')
+REBA_LEGS = ('bilateral', 'walking', 'sitting', 'unilateral')
+COUPLINGS = (0, 1, 2, 3)
+
+_BOOL_FIELDS = ('shoulder_raised', 'arm_supported', 'shock', 'legs_supported',
+                'trunk_supported', 'muscle_use', 'activity_static', 'activity_repeated',
+                'activity_rapid')
+_CHOICES = {'load_mode': LOAD_MODES, 'force_rule': FORCE_RULES, 'legs': REBA_LEGS}
+# Optional group-B (neck, trunk, legs) values of RULA; None means "same as group A".
+_GROUP_B = {'muscle_use_b': 'muscle_use', 'load_kg_b': 'load_kg', 'load_mode_b': 'load_mode',
+            'shock_b': 'shock'}
+
+
+def _as_bool(name, value):
+    array = np.asarray(value)
+    if array.dtype == bool:
+        return array
+    if array.dtype.kind in 'iu' and np.isin(array, (0, 1)).all():
+        return array.astype(bool)
+    raise TaskParameterError(f'task parameter {name} must be true/false, got {value!r}')
+
+
+def _as_load(name, value):
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TaskParameterError(f'task parameter {name} must be a number of kg, '
+                                 f'got {value!r}') from None
+    if np.asarray(value).dtype == bool:
+        raise TaskParameterError(f'task parameter {name} must be a number of kg, got {value!r}')
+    if not np.isfinite(array).all() or (array < 0).any():
+        raise TaskParameterError(f'task parameter {name} must be finite and >= 0 kg, '
+                                 f'got {value!r}')
+    return array
+
+
+def _as_choice(name, value, choices):
+    array = np.asarray(value)
+    if array.dtype.kind not in 'UO':
+        raise TaskParameterError(f'task parameter {name} must be one of {choices}, '
+                                 f'got {value!r}')
+    array = array.astype(str)
+    bad = sorted(set(np.unique(array)) - set(choices))
+    if bad:
+        raise TaskParameterError(f'task parameter {name} must be one of {choices}, got {bad}')
+    return array
+
+
+def _codes(array, choices):
+    """Return the index of each value of ``array`` in ``choices``, as int8."""
+    codes = np.zeros(array.shape, dtype=np.int8)
+    for code, choice in enumerate(choices):
+        codes[array == choice] = code
+    return codes
+
+
+@dataclass(frozen=True)
+class TaskParameters:
+    """Task parameters of RULA and REBA with the defaults of spec section 5.
+
+    Every field is a scalar or an array that broadcasts against the batch shape of the
+    postures it is scored with. Values are validated and stored as numpy arrays.
+
+    Attributes:
+        shoulder_raised: Shoulder raised (RULA and REBA upper arm +1).
+        arm_supported: Arm supported or person leaning (REBA: or gravity assisted); -1.
+        load_kg: Load or force, kg.
+        shock: Shock or rapid build-up of force.
+        legs_supported: RULA: legs and feet supported and weight even.
+        trunk_supported: RULA: seated with the trunk well supported (trunk base score 1).
+        muscle_use: RULA: mainly static (held > 1 min) or repeated >= 4 times/min.
+        load_mode: RULA: ``'intermittent'``, ``'static'`` or ``'repeated'`` load.
+        force_rule: RULA force/load rule, ``'worksheet'`` (default) or ``'paper'`` (1993).
+        legs: REBA: ``'bilateral'``, ``'walking'``, ``'sitting'`` or ``'unilateral'``.
+        coupling: REBA: 0 good, 1 fair, 2 poor, 3 unacceptable.
+        activity_static: REBA: one or more body parts static > 1 min.
+        activity_repeated: REBA: repeated small-range actions > 4/min.
+        activity_rapid: REBA: rapid large changes in posture or unstable base.
+        muscle_use_b: RULA group B (neck, trunk, legs) muscle use; None: as ``muscle_use``.
+        load_kg_b: RULA group B load, kg; None: as ``load_kg``.
+        load_mode_b: RULA group B load mode; None: as ``load_mode``.
+        shock_b: RULA group B shock; None: as ``shock``.
+    """
+
+    shoulder_raised: object = False
+    arm_supported: object = False
+    load_kg: object = 0.0
+    shock: object = False
+    legs_supported: object = True
+    trunk_supported: object = False
+    muscle_use: object = False
+    load_mode: object = 'intermittent'
+    force_rule: object = 'worksheet'
+    legs: object = 'bilateral'
+    coupling: object = 0
+    activity_static: object = False
+    activity_repeated: object = False
+    activity_rapid: object = False
+    muscle_use_b: Optional[object] = None
+    load_kg_b: Optional[object] = None
+    load_mode_b: Optional[object] = None
+    shock_b: Optional[object] = None
+
+    def __post_init__(self):
+        """Validate every field and store it as a numpy array."""
+        for name in _BOOL_FIELDS:
+            self._set(name, _as_bool(name, getattr(self, name)))
+        self._set('load_kg', _as_load('load_kg', self.load_kg))
+        for name, choices in _CHOICES.items():
+            self._set(name, _as_choice(name, getattr(self, name), choices))
+        coupling = np.asarray(self.coupling)
+        if coupling.dtype.kind not in 'iu' or not np.isin(coupling, COUPLINGS).all():
+            raise TaskParameterError(
+                f'task parameter coupling must be an integer 0..3, got {self.coupling!r}')
+        self._set('coupling', coupling.astype(np.int8))
+        for name, group_a in _GROUP_B.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if name == 'load_kg_b':
+                self._set(name, _as_load(name, value))
+            elif name == 'load_mode_b':
+                self._set(name, _as_choice(name, value, LOAD_MODES))
+            else:
+                self._set(name, _as_bool(name, value))
+        try:
+            np.broadcast_shapes(*(np.shape(getattr(self, f.name)) for f in fields(self)
+                                  if getattr(self, f.name) is not None))
+        except ValueError:
+            shapes = {f.name: np.shape(getattr(self, f.name)) for f in fields(self)
+                      if getattr(self, f.name) is not None and np.ndim(getattr(self, f.name))}
+            raise TaskParameterError(
+                f'task parameter arrays do not broadcast together: {shapes}') from None
+
+    def _set(self, name, value):
+        object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> 'TaskParameters':
+        """Build task parameters from a mapping (e.g. JSON), rejecting unknown names."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise TaskParameterError(f'unknown task parameters {unknown}; known: {sorted(known)}')
+        return cls(**values)
+
+    def group_b(self, name: str):
+        """Return the RULA group-B value of ``name`` (muscle_use, load_kg, load_mode, shock)."""
+        value = getattr(self, f'{name}_b')
+        return getattr(self, name) if value is None else value
+
+    @property
+    def load_mode_code(self) -> np.ndarray:
+        """Index of ``load_mode`` in :data:`LOAD_MODES`, int8."""
+        return _codes(self.load_mode, LOAD_MODES)
+
+    @property
+    def load_mode_code_b(self) -> np.ndarray:
+        """Index of the RULA group-B load mode in :data:`LOAD_MODES`, int8."""
+        return _codes(self.group_b('load_mode'), LOAD_MODES)
+
+    @property
+    def legs_code(self) -> np.ndarray:
+        """Index of ``legs`` in :data:`REBA_LEGS`, int8."""
+        return _codes(self.legs, REBA_LEGS)
+
+    @property
+    def paper_force_rule(self) -> np.ndarray:
+        """True where ``force_rule`` is ``'paper'``."""
+        return self.force_rule == 'paper'
+
+    def as_dict(self) -> dict:
+        """Return the parameters as plain Python values (lists for arrays), for reports."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+        return out
+
+
+FIELD_NAMES = tuple(f.name for f in fields(TaskParameters))

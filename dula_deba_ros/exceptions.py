@@ -1,0 +1,47 @@
+"""The package's exceptions: one module, each error carrying the context that locates it."""
+from typing import Optional
+
+
+class DulaDebaError(Exception):
+    """Base class of every error raised by dula_deba_ros."""
+
+
+class JointError(DulaDebaError, ValueError):
+    """A joint is unknown, missing, or has a value outside its range of motion."""
+
+
+class ConfigError(DulaDebaError, ValueError):
+    """A threshold, task parameter or other configuration value is invalid."""
+
+
+class TaskParameterError(ConfigError):
+    """A task parameter (spec section 5) has a bad name, type or value."""
+
+
+class InputFileError(DulaDebaError):
+    """A row or cell of an input file is bad.
+
+    Attributes:
+        path: The file.
+        row: 1-based data row (the header is row 0), or None for the whole file.
+        column: The column name, or None.
+        reason: What was wrong.
+    """
+
+    def __init__(self, path: str, reason: str, *, row: Optional[int] = None,
+                 column: Optional[str] = None):
+        """Build the error; the message names file, row and column."""
+        self.path = path
+        self.row = row
+        self.column = column
+        self.reason = reason
+        where = str(path)
+        if row is not None:
+            where += f', row {row}'
+        if column is not None:
+            where += f', column {column!r}'
+        super().__init__(f'{where}: {reason}')
+
+
+class CheckpointError(DulaDebaError):
+    """A model checkpoint is missing, corrupt, or of another format version or joint set."""
