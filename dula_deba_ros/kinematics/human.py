@@ -4,9 +4,9 @@ World frame: x forward, y left, z up (the ROS convention, REP 103), origin on th
 the pelvis: the free-flyer root sits at the pelvis height, so the soles are at z = 0. The
 model loader already turns the pelvis frame (x forward, y up, z right) into this world frame.
 Body frames keep the pelvis convention: at the canonical neutral every body frame is x
-forward, y up, z right, except the hands, whose frames carry the neutral forearm rotation
-(:mod:`dula_deba_ros.kinematics.joint_names`): a hand frame's x axis is its palm normal and
-its -y axis points to the fingertips.
+forward, y up, z right, except the forearm and hand frames, which carry the neutral forearm
+rotation (:mod:`dula_deba_ros.kinematics.joint_names`): a hand frame's x axis is its palm
+normal and its -y axis points to the fingertips.
 
 Scaling: :meth:`HumanModel.from_height` multiplies every joint and frame translation (and the
 centres of mass) by ``height_m / NOMINAL_HEIGHT_M``; masses are kept. ``NOMINAL_HEIGHT_M`` is
