@@ -1,0 +1,308 @@
+"""MVNX reader: the real kicking recording, a synthetic version 4 file, and bad files."""
+import pathlib
+import re
+import tracemalloc
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dula_deba_ros.ergonomics.joints import DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX
+from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.io.mvnx import iter_mvnx_frames, outside_range_of_motion, read_mvnx
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
+KICKING = REPO_ROOT / '..' / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'
+NS = '{http://www.xsens.com/mvn/mvnx}'
+
+SEGMENTS = (
+    'Pelvis', 'L5', 'L3', 'T12', 'T8', 'Neck', 'Head', 'RightShoulder', 'RightUpperArm',
+    'RightForeArm', 'RightHand', 'LeftShoulder', 'LeftUpperArm', 'LeftForeArm', 'LeftHand',
+    'RightUpperLeg', 'RightLowerLeg', 'RightFoot', 'RightToe', 'LeftUpperLeg', 'LeftLowerLeg',
+    'LeftFoot', 'LeftToe')
+JOINTS_V4 = (
+    'jL5S1', 'jL4L3', 'jL1T12', 'jT9T8', 'jT1C7', 'jC1Head', 'jRightT4Shoulder',
+    'jRightShoulder', 'jRightElbow', 'jRightWrist', 'jLeftT4Shoulder', 'jLeftShoulder',
+    'jLeftElbow', 'jLeftWrist', 'jRightHip', 'jRightKnee', 'jRightAnkle', 'jRightBallFoot',
+    'jLeftHip', 'jLeftKnee', 'jLeftAnkle', 'jLeftBallFoot')
+# Elbows at 90 degrees of Xsens pronation: palms facing the thighs, the spec's neutral forearm.
+NEUTRAL = {'jRightElbow': (0.0, 90.0, 0.0), 'jLeftElbow': (0.0, 90.0, 0.0)}
+
+
+@pytest.fixture(scope='module')
+def kicking():
+    """The real recording, read once with the default references."""
+    return read_mvnx(KICKING)
+
+
+def quat_mul(a, b):
+    """Hamilton product of quaternions (w, x, y, z)."""
+    w1, v1, w2, v2 = a[0], np.asarray(a[1:]), b[0], np.asarray(b[1:])
+    return np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+
+
+def axis_quat(axis, angle_deg):
+    """Quaternion (w, x, y, z) of a rotation about a unit axis."""
+    half = np.deg2rad(angle_deg) / 2
+    return np.concatenate([[np.cos(half)], np.sin(half) * np.asarray(axis, float)])
+
+
+def frame_xml(angles=None, *, t8_quat=(1.0, 0.0, 0.0, 0.0), time='0', joint_text=None,
+              orientation=True, joints=JOINTS_V4):
+    """One version-4 data frame; ``angles`` maps Xsens joint to (x, y, z) degrees."""
+    values = {**NEUTRAL, **(angles or {})}
+    if joint_text is None:
+        joint_text = ' '.join(f'{v:.9f}' for j in joints for v in values.get(j, (0, 0, 0)))
+    quats = [t8_quat if s == 'T8' else (1, 0, 0, 0) for s in SEGMENTS]
+    parts = [f'<frame time="{time}" index="0" tc="" ms="1000" type="normal">']
+    if orientation:
+        parts.append('<orientation>' + ' '.join(f'{v:.12f}' for q in quats for v in q)
+                     + '</orientation>')
+    parts += [f'<jointAngle>{joint_text}</jointAngle>', '<jointAngleErgo>0 0 0</jointAngleErgo>',
+              '<footContacts>1 1 1 1</footContacts></frame>']
+    return ''.join(parts)
+
+
+def write_mvnx(path, frames, *, joints=JOINTS_V4, namespace=True, with_joints=True):
+    """Write a version-4 MVNX file: three calibration frames, then ``frames`` (XML strings)."""
+    xmlns = ' xmlns="http://www.xsens.com/mvn/mvnx"' if namespace else ''
+    segments = ''.join(f'<segment label="{s}" id="{i + 1}"/>' for i, s in enumerate(SEGMENTS))
+    joint_list = ''.join(f'<joint label="{j}"><connector1/></joint>' for j in joints)
+    calibration = ''.join(f'<frame time="0" index="" tc="" ms="" type="{kind}">'
+                          f'<orientation>1 0 0 0</orientation></frame>'
+                          for kind in ('identity', 'tpose', 'tpose-isb'))
+    path.write_text(
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<mvnx version="4"{xmlns}>\n'
+        '<mvn version="2022.0.0" build="1"/><comment/>\n'
+        '<subject label="synthetic" frameRate="60" segmentCount="23" configuration="FullBody">\n'
+        f'<segments>{segments}</segments>\n'
+        + (f'<joints>{joint_list}</joints>\n' if with_joints else '')
+        + '<ergonomicJointAngles><ergonomicJointAngle label="T8_Head"/></ergonomicJointAngles>\n'
+        f'<frames segmentCount="23" jointCount="{len(joints)}">{calibration}\n'
+        + '\n'.join(frames) + '\n</frames></subject><securityCode code="0"/></mvnx>\n',
+        encoding='utf-8')
+    return path
+
+
+def test_reads_the_real_recording(kicking):
+    """540 data frames at 240 Hz; the 2 calibration frames of the 542 are skipped."""
+    data = KICKING.read_bytes()
+    assert len(re.findall(rb'<frame ', data)) == 542
+    n_normal = len(re.findall(rb'<frame [^>]*type="normal"', data))
+    assert n_normal == 540
+    assert kicking.angles_deg.shape == (n_normal, 22)
+    assert kicking.raw_joint_angles_deg.shape == (n_normal, 22, 3)
+    assert kicking.frame_rate_hz == 240.0 and kicking.version == '3'
+    assert kicking.subject == 'My MVN System'
+    assert kicking.joint_names[0] == 'jL5S1' and kicking.joint_names[6] == 'jRightC7Shoulder'
+    np.testing.assert_array_equal(kicking.frame_index, np.arange(n_normal))
+    assert kicking.time_s[0] == 0.0 and np.all(np.diff(kicking.time_s) > 0)
+    # ``time`` is whole milliseconds of a 240 Hz clock.
+    np.testing.assert_allclose(kicking.time_s, np.arange(n_normal) / 240.0, atol=1e-3)
+    assert kicking.source.endswith('kicking-003.mvnx')
+
+
+def test_kicking_knee_flexes_and_standing_is_neutral(kicking):
+    """The right (kicking) knee flexes past 60 degrees; the first 0.1 s, standing, is neutral."""
+    a = kicking.angles_deg
+    assert a[:, JOINT_INDEX['right_knee_flexion']].max() > 60
+    assert a[:, JOINT_INDEX['left_knee_flexion']].max() < 60
+    standing = a[:24]
+    limits = {'trunk_flexion': 10, 'trunk_lateral_bend': 10, 'neck_flexion': 15}
+    for side in ('right', 'left'):
+        limits.update({f'{side}_{j}': 15 for j in (
+            'shoulder_flexion', 'shoulder_abduction', 'elbow_flexion', 'forearm_pronation',
+            'wrist_flexion', 'wrist_deviation', 'knee_flexion')})
+    for joint, limit in limits.items():
+        assert np.abs(standing[:, JOINT_INDEX[joint]]).max() < limit, joint
+
+
+def test_pelvis_reference_misses_the_pelvis_tilt(kicking):
+    """Trunk vs pelvis reads ~12 degrees when standing, vs ~2 vertical; the twist is shared."""
+    pelvis = read_mvnx(KICKING, trunk_reference='pelvis')
+    flexion = JOINT_INDEX['trunk_flexion']
+    assert pelvis.angles_deg[:24, flexion].mean() > kicking.angles_deg[:24, flexion].mean() + 5
+    raw = kicking.raw_joint_angles_deg
+    # Small angles: the composed spine flexion is near the plain sum of the four joints.
+    np.testing.assert_allclose(pelvis.angles_deg[:, flexion], raw[:, :4, 2].sum(axis=1), atol=1)
+    rotation = JOINT_INDEX['trunk_rotation']
+    np.testing.assert_array_equal(pelvis.angles_deg[:, rotation], kicking.angles_deg[:, rotation])
+
+
+def test_columns_follow_the_documented_mapping(kicking):
+    """Elbow, forearm, wrist and knee come straight from one joint's documented axis and sign."""
+    raw, a, names = kicking.raw_joint_angles_deg, kicking.angles_deg, kicking.joint_names
+    for side, xs in (('right', 'Right'), ('left', 'Left')):
+        elbow, wrist = raw[:, names.index(f'j{xs}Elbow')], raw[:, names.index(f'j{xs}Wrist')]
+        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_elbow_flexion']], elbow[:, 2])
+        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_forearm_pronation']],
+                                      elbow[:, 1] - 90)
+        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_wrist_flexion']], wrist[:, 2])
+        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_wrist_deviation']], -wrist[:, 0])
+        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_knee_flexion']],
+                                      raw[:, names.index(f'j{xs}Knee'), 2])
+    segment = read_mvnx(KICKING, shoulder_reference='shoulder_segment')
+    shoulder = raw[:, names.index('jRightShoulder')]
+    for axis, name in ((2, 'flexion'), (0, 'abduction'), (1, 'rotation')):
+        np.testing.assert_array_equal(
+            segment.angles_deg[:, JOINT_INDEX[f'right_shoulder_{name}']], shoulder[:, axis])
+
+
+def segment_orientations(path, names):
+    """Global orientations of segments, one scipy Rotation (n_frames,) per name."""
+    root = ElementTree.parse(path).getroot()
+    labels = [s.get('label') for s in root.iter(NS + 'segment')]
+    quats = np.array([f.find(NS + 'orientation').text.split() for f in root.iter(NS + 'frame')
+                      if f.get('type') == 'normal'], dtype=float).reshape(-1, len(labels), 4)
+    return {n: Rotation.from_quat(quats[:, labels.index(n)], scalar_first=True) for n in names}
+
+
+def test_angles_agree_with_the_segment_orientations(kicking):
+    """Humerus vs T8 (from joint angles) and T8 vs gravity match the recorded orientations."""
+    rot = segment_orientations(KICKING, ('T8', 'RightUpperArm', 'LeftUpperArm'))
+    # Segment axes (x forward, y left, z up) to ISB axes (x forward, y up, z right).
+    to_isb = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
+    for side, mirror in (('right', np.eye(3)), ('left', np.diag([1.0, 1, -1]))):
+        relative = (rot['T8'].inv() * rot[f'{side.capitalize()}UpperArm']).as_matrix()
+        isb = mirror @ to_isb @ relative @ to_isb.T @ mirror
+        z, x, y = Rotation.from_matrix(isb).as_euler('ZXY', degrees=True).T
+        expected = {'flexion': z, 'abduction': -x, 'rotation': y}
+        for name, value in expected.items():
+            np.testing.assert_allclose(
+                kicking.angles_deg[:, JOINT_INDEX[f'{side}_shoulder_{name}']], value, atol=0.01)
+    up_in_t8 = rot['T8'].inv().apply([0.0, 0.0, 1.0])
+    up_x, up_y, up_z = up_in_t8.T
+    forward_tilt = np.degrees(np.arctan2(-up_x, np.hypot(up_y, up_z)))
+    np.testing.assert_allclose(kicking.angles_deg[:, JOINT_INDEX['trunk_flexion']], forward_tilt,
+                               atol=1e-6)
+
+
+def test_synthetic_version_4_maps_known_angles(tmp_path):
+    """Known Xsens angles land on the canonical joints with the documented signs."""
+    heading = axis_quat([0, 0, 1], 70)
+    pitched = quat_mul(heading, axis_quat([0, 1, 0], 30))
+    rolled = quat_mul(heading, axis_quat([1, 0, 0], 20))
+    angles = {
+        'jL5S1': (0, 0, 5), 'jL4L3': (0, 0, 5), 'jL1T12': (0, 0, 5), 'jT9T8': (0, 8, 5),
+        'jT1C7': (0, 0, 10), 'jC1Head': (0, 20, 15),
+        'jRightShoulder': (20, -5, 40), 'jRightElbow': (0, 120, 80), 'jRightWrist': (12, 0, -20),
+        'jLeftT4Shoulder': (0, 0, 10), 'jLeftShoulder': (0, 0, 30), 'jLeftElbow': (0, 60, 5),
+        'jRightKnee': (0, 0, 45), 'jLeftKnee': (0, 0, 10),
+    }
+    path = write_mvnx(tmp_path / 'v4.mvnx', [
+        frame_xml(time='0'), frame_xml(angles, t8_quat=pitched, time='17'),
+        frame_xml(t8_quat=rolled, time='33')])
+    rec = read_mvnx(path)
+    assert rec.version == '4' and rec.frame_rate_hz == 60.0 and rec.subject == 'synthetic'
+    assert rec.joint_names == JOINTS_V4
+    np.testing.assert_allclose(rec.time_s, [0.0, 0.017, 0.033])
+    np.testing.assert_allclose(rec.angles_deg[0], 0.0, atol=1e-9)
+    expected = {
+        'trunk_flexion': 30, 'trunk_lateral_bend': 0, 'trunk_rotation': 8,
+        'neck_flexion': 25, 'neck_rotation': 20, 'neck_lateral_bend': 0,
+        'right_shoulder_flexion': 40, 'right_shoulder_abduction': 20,
+        'right_shoulder_rotation': -5, 'right_elbow_flexion': 80, 'right_forearm_pronation': 30,
+        'right_wrist_flexion': -20, 'right_wrist_deviation': -12, 'right_knee_flexion': 45,
+        'left_shoulder_flexion': 40, 'left_shoulder_abduction': 0, 'left_elbow_flexion': 5,
+        'left_forearm_pronation': -30, 'left_knee_flexion': 10,
+    }
+    for joint, value in expected.items():
+        assert rec.angles_deg[1, JOINT_INDEX[joint]] == pytest.approx(value, abs=1e-6), joint
+    assert rec.angles_deg[2, JOINT_INDEX['trunk_lateral_bend']] == pytest.approx(20, abs=1e-6)
+    assert rec.angles_deg[2, JOINT_INDEX['trunk_flexion']] == pytest.approx(0, abs=1e-6)
+    pelvis = read_mvnx(path, trunk_reference='pelvis')
+    assert pelvis.angles_deg[1, JOINT_INDEX['trunk_flexion']] == pytest.approx(20, abs=1e-6)
+
+
+def test_without_namespace_and_with_ms_times(tmp_path):
+    """A namespace-less file reads alike; without ``time``, ``ms`` gives the clock."""
+    frames = [frame_xml(time='0'), frame_xml({'jRightKnee': (0, 0, 30)}, time='0')]
+    frames = [f.replace('time="0" ', '').replace('ms="1000"', f'ms="{1000 + 16 * i}"')
+              for i, f in enumerate(frames)]
+    rec = read_mvnx(write_mvnx(tmp_path / 'plain.mvnx', frames, namespace=False))
+    np.testing.assert_allclose(rec.time_s, [0.0, 0.016])
+    assert rec.angles_deg[1, JOINT_INDEX['right_knee_flexion']] == pytest.approx(30)
+
+
+def test_streaming_chunks_equal_the_whole_read(kicking):
+    """Chunks of 100 frames, in order, concatenate to what read_mvnx returns."""
+    chunks = list(iter_mvnx_frames(KICKING, chunk_size=100))
+    assert [len(c.time_s) for c in chunks] == [100] * 5 + [40]
+    assert [c.start for c in chunks] == [0, 100, 200, 300, 400, 500]
+    np.testing.assert_array_equal(np.concatenate([c.angles_deg for c in chunks]),
+                                  kicking.angles_deg)
+
+
+def test_streaming_memory_does_not_grow_with_length(tmp_path):
+    """Peak memory while streaming a file stays far below the file's size."""
+    path = write_mvnx(tmp_path / 'long.mvnx', [frame_xml(time=str(i)) for i in range(800)])
+    tracemalloc.start()
+    try:
+        n_frames = sum(len(c.time_s) for c in iter_mvnx_frames(path, chunk_size=50))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert n_frames == 800
+    assert peak < path.stat().st_size / 3  # ~0.15 streaming, ~1.4 if frames were kept
+
+
+def test_outside_range_of_motion_is_reported_not_clipped(kicking):
+    """Real data exceeds the default ranges: the reader keeps it, the helper says where."""
+    report = outside_range_of_motion(kicking)
+    elbow = kicking.angles_deg[:, JOINT_INDEX['right_elbow_flexion']]
+    lower, upper = DEFAULT_RANGE_OF_MOTION_DEG['right_elbow_flexion']
+    assert elbow.max() > upper and elbow.min() < lower
+    assert report.counts['right_elbow_flexion'] == np.count_nonzero((elbow > upper)
+                                                                    | (elbow < lower))
+    np.testing.assert_array_equal(report.frames, np.flatnonzero(report.mask.any(axis=1)))
+    assert report.mask.shape == kicking.angles_deg.shape
+
+
+def test_truncated_file_names_the_line_and_keeps_earlier_frames(tmp_path):
+    """Half of the real file: the frames before the cut are yielded, then the error."""
+    data = KICKING.read_bytes()
+    path = tmp_path / 'half.mvnx'
+    path.write_bytes(data[:len(data) // 2])
+    with pytest.raises(InputFileError, match=r'half\.mvnx: truncated XML at line \d+'):
+        read_mvnx(path)
+    seen = []
+    with pytest.raises(InputFileError, match='truncated'):
+        for chunk in iter_mvnx_frames(path, chunk_size=100):
+            seen.append(chunk)
+    assert sum(len(c.time_s) for c in seen) > 200
+
+
+@pytest.mark.parametrize('frames, kwargs, message', [
+    ([frame_xml(), frame_xml(joint_text=' '.join(['0'] * 63))], {},
+     r'frame 1: <jointAngle> has 63 values, expected 66'),
+    ([frame_xml(joint_text='abc' + ' 0' * 65)], {}, r"frame 0: <jointAngle> value 'abc' is not"),
+    ([frame_xml(), frame_xml().replace('<jointAngle>', '<jointAngleX>').replace(
+        '</jointAngle>', '</jointAngleX>')], {}, r'frame 1: missing <jointAngle>'),
+    ([frame_xml(orientation=False)], {}, r'frame 0: missing <orientation>'),
+    ([frame_xml()], {'with_joints': False}, r'missing <joints> element'),
+    ([frame_xml(joints=JOINTS_V4[:15] + JOINTS_V4[16:])], {'joints': JOINTS_V4[:15]
+                                                           + JOINTS_V4[16:]},
+     r"<joints> lacks \['jRightKnee'\]"),
+    ([frame_xml().replace('</frame>', '</framez>')], {}, r'malformed XML at line \d+'),
+])
+def test_malformed_files_name_the_frame_or_element(tmp_path, frames, kwargs, message):
+    """Each bad file gets an InputFileError naming the file and the frame or element."""
+    path = write_mvnx(tmp_path / 'bad.mvnx', frames, **kwargs)
+    with pytest.raises(InputFileError, match=r'bad\.mvnx: ' + message):
+        read_mvnx(path)
+
+
+def test_other_bad_inputs(tmp_path):
+    """Missing file, wrong root, no data frames, bad options; orientation optional for pelvis."""
+    with pytest.raises(InputFileError, match='cannot open'):
+        read_mvnx(tmp_path / 'nope.mvnx')
+    (tmp_path / 'x.mvnx').write_text('<bvh><frames/></bvh>')
+    with pytest.raises(InputFileError, match='root element is <bvh>, expected <mvnx>'):
+        read_mvnx(tmp_path / 'x.mvnx')
+    with pytest.raises(InputFileError, match='no data frames'):
+        read_mvnx(write_mvnx(tmp_path / 'empty.mvnx', []))
+    with pytest.raises(ConfigError, match='trunk_reference'):
+        read_mvnx(KICKING, trunk_reference='sternum')
+    path = write_mvnx(tmp_path / 'no_orientation.mvnx', [frame_xml(orientation=False)])
+    assert read_mvnx(path, trunk_reference='pelvis').angles_deg.shape == (1, 22)
