@@ -4,13 +4,13 @@ import pathlib
 
 import numpy as np
 import pytest
+import scalar_reference
 
 from dula_deba_ros.ergonomics import (
     CANONICAL_JOINTS, DEFAULT_RANGE_OF_MOTION_DEG, ErgonomicInputs, JOINT_INDEX, mirror,
     reba, reba_side, rula, rula_side, TaskParameters, Thresholds)
 from dula_deba_ros.ergonomics import tables
 from dula_deba_ros.exceptions import ConfigError, TaskParameterError
-import scalar_reference
 
 SPEC = pathlib.Path(__file__).resolve().parents[1].parent / 'shared' / 'spec'
 EXAMPLES = json.loads((SPEC / 'worked_examples.json').read_text())
@@ -116,7 +116,7 @@ def test_mirroring_swaps_sides():
 
 
 def posture(**degrees):
-    """A neutral posture (elbows at 80 deg) with some joints set, degrees."""
+    """Return a neutral posture, elbows at 80 deg, with the given joints set (degrees)."""
     angles = np.zeros(22)
     angles[JOINT_INDEX['right_elbow_flexion']] = 80
     angles[JOINT_INDEX['left_elbow_flexion']] = 80
@@ -216,7 +216,8 @@ def test_thresholds_are_configurable_and_recorded():
     result = rula(angles, thresholds=strict)
     assert result.right.upper_arm == 2
     assert result.thresholds.as_dict()['abduction_deg'] == 20
-    assert rula(posture(trunk_flexion=3), thresholds=Thresholds(trunk_upright_deg=0)).right.trunk == 2
+    upright_0 = Thresholds(trunk_upright_deg=0)
+    assert rula(posture(trunk_flexion=3), thresholds=upright_0).right.trunk == 2
 
 
 def test_group_b_muscle_and_force_values():
@@ -238,8 +239,8 @@ def test_per_posture_task_arrays_broadcast():
 @pytest.mark.parametrize('bad', [
     dict(load_kg=-1.0), dict(load_kg=float('nan')), dict(load_mode='sometimes'),
     dict(force_rule='strict'), dict(legs='kneeling'), dict(coupling=4), dict(coupling=1.5),
-    dict(shock='yes'), dict(load_kg=True), dict(coupling=np.array([0, 1]),
-                                                  load_kg=np.array([1.0, 2.0, 3.0])),
+    dict(shock='yes'), dict(load_kg=True),
+    dict(coupling=np.array([0, 1]), load_kg=np.array([1.0, 2.0, 3.0])),
 ])
 def test_bad_task_parameters_are_rejected_by_name(bad):
     with pytest.raises(TaskParameterError) as error:

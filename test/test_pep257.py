@@ -18,9 +18,11 @@ def test_pep257(monkeypatch):
 
     The ament default convention wants the summary on the second line and numpy-style section
     underlines; the house style is Google docstrings, which pydocstyle's ``google`` convention
-    checks, including that every public module, class, function and method has one. ``.``
-    already covers ``test/``; listing it again would report its errors twice.
+    checks, including that every public module, class, function and method has one. Test
+    functions are named for what they check and need no docstring (D103 off in ``test/``).
     """
     monkeypatch.chdir(REPO_ROOT)
-    rc = main(argv=['.', '--convention', 'google', '--exclude', *EXCLUDED])
+    rc = main(argv=['.', '--convention', 'google', '--exclude', 'test', *EXCLUDED])
     assert rc == 0, 'Found code style errors / warnings'
+    rc = main(argv=['test', '--convention', 'google', '--add-ignore', 'D103'])
+    assert rc == 0, 'Found code style errors / warnings in test/'

@@ -5,13 +5,13 @@ Public API at two levels: joint angles (:func:`rula`, :func:`reba` on postures o
 :class:`ErgonomicInputs`, as in the worksheets).
 """
 from dula_deba_ros.ergonomics.bands import (
-    REBA_RISK_LEVELS, RULA_ACTION_LEVELS, reba_risk_level, rula_action_level)
+    reba_risk_level, REBA_RISK_LEVELS, rula_action_level, RULA_ACTION_LEVELS)
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
 from dula_deba_ros.ergonomics.joints import (
-    CANONICAL_JOINTS, DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX, NUM_JOINTS, RangeOfMotion,
-    SIDES, mirror, posture_from_mapping)
-from dula_deba_ros.ergonomics.reba import REBA_PARTS, RebaResult, RebaSideScores, reba, reba_side
-from dula_deba_ros.ergonomics.rula import RULA_PARTS, RulaResult, RulaSideScores, rula, rula_side
+    CANONICAL_JOINTS, DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX, mirror, NUM_JOINTS,
+    posture_from_mapping, RangeOfMotion, SIDES)
+from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS, reba_side, RebaResult, RebaSideScores
+from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS, rula_side, RulaResult, RulaSideScores
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 

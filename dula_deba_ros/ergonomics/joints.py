@@ -73,7 +73,7 @@ MIRROR_SIGN = np.array(
 
 
 def side_joint(side: str, joint: str) -> str:
-    """Return the canonical name of a sided joint, e.g. ``side_joint('left', 'elbow_flexion')``."""
+    """Return the canonical name of ``joint`` on ``side``, e.g. ``left_elbow_flexion``."""
     if side not in SIDES:
         raise JointError(f'unknown side {side!r}; expected one of {SIDES}')
     return f'{side}_{joint}'
