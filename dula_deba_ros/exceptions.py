@@ -45,3 +45,23 @@ class InputFileError(DulaDebaError):
 
 class CheckpointError(DulaDebaError):
     """A model checkpoint is missing, corrupt, or of another format version or joint set."""
+
+
+class InputFileErrorGroup(InputFileError):
+    """Several bad rows or cells of one input file, reported together.
+
+    The message is the first error's, plus how many more there are.
+
+    Attributes:
+        errors: The errors found, each an :class:`InputFileError` (at most a reader's limit).
+        total: How many errors were found in all (may exceed ``len(errors)``).
+    """
+
+    def __init__(self, errors, *, total: Optional[int] = None):
+        """Group ``errors`` (a non-empty sequence of InputFileError) of one file."""
+        self.errors = tuple(errors)
+        self.total = len(self.errors) if total is None else total
+        first = self.errors[0]
+        super().__init__(first.path, first.reason, row=first.row, column=first.column)
+        if self.total > 1:
+            self.args = (f'{self.args[0]} (and {self.total - 1} more)',)

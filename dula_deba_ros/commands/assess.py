@@ -1,0 +1,191 @@
+"""``dula-deba assess``: score a CSV file of postures with RULA and REBA."""
+import argparse
+import json
+import sys
+from typing import Mapping, Optional
+
+from dula_deba_ros.commands.summary import summary_lines
+from dula_deba_ros.ergonomics.reba import reba, RebaResult
+from dula_deba_ros.ergonomics.rula import rula, RulaResult
+from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.io.posture_csv import PostureTable, read_posture_csv
+from dula_deba_ros.io.score_table import (
+    format_csv, format_json, format_text, output_table, score_columns, write_text_atomic)
+
+PROG = 'dula-deba'
+MAX_LISTED_ROWS = 50
+FORMATS = {'csv': format_csv, 'json': format_json, 'text': format_text}
+
+DESCRIPTION = """\
+Score postures with RULA and REBA: both sides, the worse side, the RULA action level, the
+REBA risk level and every part score per side, all rows in one vectorized call.
+
+Input: a CSV file, one posture per row. Joint columns are the 22 canonical joints
+(trunk_flexion, ..., left_knee_flexion) in degrees (--radians for radians), or the joints of
+the human model (middle_lumbar_Z, ..., right_knee_Z) in radians. Task parameter columns
+(shoulder_raised, load_kg, legs, coupling, ...) give per-row values and override --task;
+booleans are true/false, 1/0 or yes/no. A column named id is copied to the output; any other
+column is an error.
+
+Output: one row per posture (id, row, rula, rula_right, rula_left, rula_action_level,
+rula_action, reba, ..., reba_risk, rula_right_upper_arm, ...), and a summary on stderr."""
+
+EPILOG = f"""\
+task parameters (spec section 5): {', '.join(FIELD_NAMES)}
+
+exit status: 0 scored; 2 bad input (every bad cell is listed with file, row and column, and
+no output file is written); 1 output not written; 130 interrupted.
+
+example:
+  {PROG} assess postures.csv --task task.json --neutral neck_rotation -o scores.csv"""
+
+
+def joint_list(text: str) -> tuple:
+    """Parse ``--neutral``: comma-separated joint names."""
+    return tuple(name.strip() for name in text.split(',') if name.strip())
+
+
+def add_output_options(parser: argparse.ArgumentParser, *, default_format: str):
+    """Add the options ``assess`` and ``demo`` share: output, format and thresholds."""
+    parser.add_argument('-o', '--output', metavar='FILE',
+                        help='write the scores to FILE (default: stdout); written whole or '
+                             'not at all')
+    parser.add_argument('--format', choices=sorted(FORMATS), default=default_format,
+                        help=f'output format (default: {default_format}); text is an aligned '
+                             'table of the main scores')
+    parser.add_argument('--thresholds', metavar='FILE.json',
+                        help='thresholds of spec section 2 to change, as a JSON object '
+                             '(e.g. {"abduction_deg": 45})')
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``assess`` subcommand to ``subparsers``."""
+    parser = subparsers.add_parser(
+        'assess', help='score a CSV file of postures with RULA and REBA',
+        description=DESCRIPTION, epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('input', metavar='FILE.csv', help='the postures, one per row')
+    parser.add_argument('--radians', action='store_true',
+                        help='canonical joint columns are radians (default: degrees)')
+    parser.add_argument('--neutral', metavar='JOINT,...', type=joint_list, default=(),
+                        help='joints to assume 0 (neutral) when the file has no column for '
+                             'them; any other missing joint is an error')
+    parser.add_argument('--task', metavar='FILE.json',
+                        help='task parameters for every row, as a JSON object (e.g. '
+                             '{"load_kg": 4, "legs": "sitting"}); task columns override it')
+    parser.add_argument('--lenient', action='store_true',
+                        help='score the good rows and list the skipped rows on stderr '
+                             'instead of failing')
+    add_output_options(parser, default_format='csv')
+    parser.set_defaults(run=run)
+    return parser
+
+
+def load_json_object(path: str) -> dict:
+    """Read a JSON object from ``path``.
+
+    Raises:
+        InputFileError: The file cannot be read, is not JSON, or is not an object.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            value = json.load(stream)
+    except OSError as error:
+        raise InputFileError(path, f'cannot read the file: {error.strerror}') from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputFileError(path, f'not valid JSON: {error}') from None
+    if not isinstance(value, dict):
+        raise InputFileError(path, f'must hold a JSON object, not {type(value).__name__}')
+    return value
+
+
+def load_thresholds(path: Optional[str]) -> Thresholds:
+    """Return the thresholds of a JSON file, or the defaults when ``path`` is None."""
+    if path is None:
+        return Thresholds()
+    try:
+        return Thresholds.from_mapping(load_json_object(path))
+    except ConfigError as error:
+        raise InputFileError(path, str(error)) from None
+
+
+def load_task(path: Optional[str]) -> dict:
+    """Return the validated task parameters of a JSON file, ``{}`` when ``path`` is None."""
+    if path is None:
+        return {}
+    values = load_json_object(path)
+    try:
+        TaskParameters.from_mapping(values)
+    except ConfigError as error:
+        raise InputFileError(path, str(error)) from None
+    return values
+
+
+def score_postures(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds,
+                   *, task_source: str = 'task parameters') -> tuple[RulaResult, RebaResult]:
+    """Score every posture of ``table`` in one call each of :func:`rula` and :func:`reba`.
+
+    Args:
+        table: The postures, with their per-row task columns.
+        task: Task parameters for every row; the table's task columns override them.
+        thresholds: The thresholds.
+        task_source: Where ``task`` came from, for errors.
+
+    Returns:
+        RULA and REBA, arrays of shape (N,).
+    """
+    try:
+        parameters = TaskParameters.from_mapping({**task, **table.task_columns})
+    except ConfigError as error:
+        raise InputFileError(task_source, str(error)) from None
+    return (rula(table.angles_deg, parameters, thresholds),
+            reba(table.angles_deg, parameters, thresholds))
+
+
+def report(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds, *,
+           output: Optional[str], output_format: str, task_source: str = 'task parameters'
+           ) -> int:
+    """Score ``table``, write the scores (stdout or ``output``) and the summary (stderr).
+
+    Returns:
+        The exit status, 0.
+    """
+    rula_result, reba_result = score_postures(table, task, thresholds,
+                                              task_source=task_source)
+    scores = output_table(score_columns(rula_result, reba_result), rows=table.rows,
+                          ids=table.ids)
+    if output_format == 'json':
+        text = format_json(scores, source=table.source, thresholds=thresholds.as_dict(),
+                           skipped_rows=list(table.skipped_rows))
+    else:
+        text = FORMATS[output_format](scores)
+    if output is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        write_text_atomic(output, text)
+    for error in table.skipped:
+        print(f'{PROG}: skipped: {error}', file=sys.stderr)
+    if table.skipped_total > len(table.skipped):
+        print(f'{PROG}: skipped: ... and {table.skipped_total - len(table.skipped)} more '
+              'errors', file=sys.stderr)
+    if table.skipped_rows:
+        shown = ', '.join(map(str, table.skipped_rows[:MAX_LISTED_ROWS]))
+        more = len(table.skipped_rows) - MAX_LISTED_ROWS
+        print(f'{PROG}: skipped {len(table.skipped_rows)} rows: {shown}'
+              + (f', ... ({more} more)' if more > 0 else ''), file=sys.stderr)
+    for line in summary_lines(scores, source=table.source):
+        print(line, file=sys.stderr)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dula-deba assess``; return the exit status."""
+    thresholds = load_thresholds(args.thresholds)
+    task = load_task(args.task)
+    table = read_posture_csv(args.input, radians=args.radians, neutral=args.neutral,
+                             lenient=args.lenient)
+    return report(table, task, thresholds, output=args.output, output_format=args.format,
+                  task_source=args.task or 'task parameters')

@@ -1,0 +1,47 @@
+"""``dula-deba demo``: score the built-in sample postures through the ``assess`` code path."""
+import argparse
+import csv
+import io
+
+from dula_deba_ros.commands.assess import add_output_options, load_thresholds, report
+from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
+from dula_deba_ros.io.posture_csv import parse_posture_csv
+from dula_deba_ros.io.score_table import write_text_atomic
+
+SOURCE = 'the built-in sample'
+
+
+def sample_csv_text() -> str:
+    """Return the sample postures as a posture CSV file (degrees), as ``assess`` reads it."""
+    records = sample_records()
+    stream = io.StringIO()
+    writer = csv.DictWriter(stream, fieldnames=list(records[0]), lineterminator='\n')
+    writer.writeheader()
+    writer.writerows(records)
+    return stream.getvalue()
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``demo`` subcommand to ``subparsers``."""
+    names = ', '.join(posture.name for posture in SAMPLE_POSTURES)
+    parser = subparsers.add_parser(
+        'demo', help='score a built-in sample of work postures',
+        description=f'Score {len(SAMPLE_POSTURES)} built-in work postures ({names}) with '
+                    'RULA and REBA, exactly as "assess" scores a CSV file, and print the '
+                    'scores and the summary.')
+    parser.add_argument('--write-sample', metavar='FILE.csv',
+                        help='write the sample as an input file for "assess" and exit')
+    add_output_options(parser, default_format='text')
+    parser.set_defaults(run=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dula-deba demo``; return the exit status."""
+    text = sample_csv_text()
+    if args.write_sample:
+        write_text_atomic(args.write_sample, text)
+        return 0
+    table = parse_posture_csv(io.StringIO(text), SOURCE)
+    return report(table, {}, load_thresholds(args.thresholds), output=args.output,
+                  output_format=args.format)
