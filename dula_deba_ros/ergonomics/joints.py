@@ -72,6 +72,13 @@ MIRROR_SIGN = np.array(
                       'neck_rotation') else 1.0 for name in CANONICAL_JOINTS])
 
 
+# Canonical index that each joint takes its value from when a posture is mirrored.
+MIRROR_ORDER = np.array(
+    list(range(len(AXIAL_JOINTS)))
+    + list(range(len(AXIAL_JOINTS) + len(SIDE_JOINTS), NUM_JOINTS))
+    + list(range(len(AXIAL_JOINTS), len(AXIAL_JOINTS) + len(SIDE_JOINTS))))
+
+
 def side_joint(side: str, joint: str) -> str:
     """Return the canonical name of ``joint`` on ``side``, e.g. ``left_elbow_flexion``."""
     if side not in SIDES:
@@ -179,9 +186,4 @@ def mirror(angles: np.ndarray) -> np.ndarray:
     Returns:
         Mirrored postures, shape (..., 22), same unit.
     """
-    angles = np.asarray(angles)
-    n_axial = len(AXIAL_JOINTS)
-    n_side = len(SIDE_JOINTS)
-    order = (list(range(n_axial)) + list(range(n_axial + n_side, NUM_JOINTS))
-             + list(range(n_axial, n_axial + n_side)))
-    return angles[..., order] * MIRROR_SIGN
+    return np.asarray(angles)[..., MIRROR_ORDER] * MIRROR_SIGN

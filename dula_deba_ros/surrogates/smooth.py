@@ -5,7 +5,7 @@ Every band rule ``x > e`` becomes a soft step ``sigmoid((x - e - d) / T)`` with 
 the (continuous) part scores. Away from band edges every step is 0 or 1 to within
 ``sigmoid(-distance / T)``, the part scores are integers and the interpolation returns the
 table's cell, so the rounded value equals the exact score by construction. The shift ``d`` of
-one temperature (at most half a degree or 0.05 kg) puts inputs lying exactly on an edge on
+three temperatures (at most a quarter degree or 0.025 kg) puts inputs exactly on an edge on
 the side the spec gives them (edges belong to the lower band, except ``30 <= knee`` and the
 ``2 <=``, ``5 <=`` kg loads).
 
@@ -20,10 +20,10 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import check_kind, FEATURES
 
-# Shift of each soft step into the band its edge does not hold: one temperature (so an
-# input exactly on the edge gets a step of sigmoid(-1) = 0.27), at most half a unit.
-SHIFT_TEMPERATURES = 1.0
-MAX_SHIFT_UNITS = 0.5
+# Shift of each soft step into the band its edge does not hold: three temperatures (so an
+# input exactly on the edge gets a step of sigmoid(-3) = 0.05), at most a quarter unit.
+SHIFT_TEMPERATURES = 3.0
+MAX_SHIFT_UNITS = 0.25
 
 
 def interpolate(table: torch.Tensor, scores: list) -> torch.Tensor:
