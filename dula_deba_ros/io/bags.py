@@ -1,0 +1,324 @@
+"""ROS 2 bags (rosbags, no rclpy): write and read JointState recordings and any common message.
+
+Bags are rosbag2 directories (``metadata.yaml`` plus one ``.mcap`` or ``.db3`` file), written in
+format version 9 with the ROS 2 Jazzy typestore, so ``ros2 bag`` reads them. Messages are
+rosbags dataclasses (``TYPESTORE.types['sensor_msgs/msg/JointState']`` and so on), never rclpy
+messages. Topics are stored fully qualified: ``'human/joint_states'`` is ``/human/joint_states``.
+Joint positions are radians, as on every ROS interface; times are seconds in the API and
+nanoseconds in the bag (the header stamp and the bag timestamp are the same instant).
+
+A bag whose recorder died has no MCAP footer (and often no ``metadata.yaml``); rosbags will not
+open it. :func:`read_messages` then scans the ``.mcap`` file record by record, yields every
+message of the complete chunks, and raises :class:`InputFileError` saying how many it read.
+"""
+import logging
+import pathlib
+import struct
+from typing import Iterable, Iterator, Optional
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import decompress
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
+from dula_deba_ros.exceptions import ConfigError, InputFileError
+
+_LOG = logging.getLogger(__name__)
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+def qualified_topic(topic: str) -> str:
+    """Return ``topic`` with a leading ``/``, as ROS 2 records it."""
+    return topic if topic.startswith('/') else '/' + topic
+
+
+def _storage(path: pathlib.Path, storage: Optional[str]) -> StoragePlugin:
+    """The storage plugin named, or else the one the path's suffix implies (mcap by default)."""
+    if storage is None:
+        storage = 'sqlite3' if path.suffix in ('.db3', '.sqlite3') else 'mcap'
+    if storage not in STORAGES:
+        raise ConfigError(f'storage {storage!r} is not one of {sorted(STORAGES)}')
+    return STORAGES[storage]
+
+
+def write_messages(path, messages: Iterable[tuple], *,
+                   storage: Optional[str] = None) -> pathlib.Path:
+    """Write messages of any ROS 2 Jazzy type to a new bag.
+
+    Args:
+        path: The bag directory to create; it must not exist.
+        messages: ``(topic, timestamp_ns, msgtype, msg)`` tuples, ``msg`` a rosbags message of
+            ``msgtype`` (e.g. ``'geometry_msgs/msg/PoseStamped'``).
+        storage: ``'mcap'`` or ``'sqlite3'``; by default from the suffix (``.db3``: sqlite3).
+
+    Returns:
+        The bag directory.
+
+    Raises:
+        FileExistsError: ``path`` exists.
+        ConfigError: A message type is unknown, a timestamp negative, or a message does not
+            match its type; the message names the message's index and topic.
+    """
+    path = pathlib.Path(path)
+    plugin = _storage(path, storage)
+    if path.exists():
+        raise FileExistsError(f'{path}: exists already; not overwriting a bag')
+    connections = {}
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        for index, (topic, timestamp_ns, msgtype, msg) in enumerate(messages):
+            topic = qualified_topic(topic)
+            where = f'message {index} on {topic}'
+            if msgtype not in TYPESTORE.types:
+                raise ConfigError(f'{where}: unknown message type {msgtype!r}')
+            if int(timestamp_ns) < 0:
+                raise ConfigError(f'{where}: negative timestamp {timestamp_ns} ns')
+            if (topic, msgtype) not in connections:
+                connections[topic, msgtype] = writer.add_connection(topic, msgtype,
+                                                                    typestore=TYPESTORE)
+            try:
+                data = TYPESTORE.serialize_cdr(msg, msgtype)
+            except Exception as err:  # rosbags raises several types for a bad field
+                raise ConfigError(f'{where}: cannot serialize as {msgtype}: {err}') from err
+            writer.write(connections[topic, msgtype], int(timestamp_ns), data)
+    return path
+
+
+def write_joint_states(path, time_s, names, positions_rad, *, topic: str = 'human/joint_states',
+                       frame_id: str = '', storage: Optional[str] = None) -> pathlib.Path:
+    """Write a trajectory of joint positions as ``sensor_msgs/msg/JointState`` messages.
+
+    Args:
+        path: The bag directory to create.
+        time_s: Times, shape (n,), seconds (>= 0), used for the header stamp and bag time.
+        names: Joint names, length k, unique.
+        positions_rad: Positions, shape (n, k), radians.
+        topic: The topic.
+        frame_id: The header's frame_id.
+        storage: ``'mcap'`` or ``'sqlite3'``; by default from the suffix.
+
+    Returns:
+        The bag directory.
+
+    Raises:
+        ConfigError: Shapes disagree, names repeat, or a value is not finite or negative time.
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    positions_rad = np.asarray(positions_rad, dtype=float)
+    names = [str(name) for name in names]
+    if time_s.ndim != 1:
+        raise ConfigError(f'time_s must have shape (n,), got {time_s.shape}')
+    if positions_rad.shape != (len(time_s), len(names)):
+        raise ConfigError(f'positions_rad has shape {positions_rad.shape}, expected '
+                          f'({len(time_s)}, {len(names)}) from time_s and names')
+    if len(set(names)) != len(names):
+        raise ConfigError(f'joint names repeat: {names}')
+    if not (np.all(np.isfinite(time_s)) and np.all(time_s >= 0)):
+        raise ConfigError('time_s must be finite and >= 0')
+    if not np.all(np.isfinite(positions_rad)):
+        row = int(np.flatnonzero(~np.isfinite(positions_rad).all(axis=1))[0])
+        raise ConfigError(f'positions_rad row {row} is not finite')
+    types = TYPESTORE.types
+    stamps_ns = np.round(time_s * 1e9).astype(np.int64)
+
+    def messages():
+        for stamp_ns, row in zip(stamps_ns, positions_rad):
+            stamp = types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 10**9),
+                                                         nanosec=int(stamp_ns % 10**9))
+            yield topic, int(stamp_ns), JOINT_STATE, types[JOINT_STATE](
+                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
+                name=names, position=row.copy(), velocity=np.zeros(0), effort=np.zeros(0))
+
+    return write_messages(path, messages(), storage=storage)
+
+
+def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
+    """Iterate over a bag's messages in time order.
+
+    Args:
+        path: A bag directory, or a single ``.mcap`` or ``.db3`` file.
+        topics: Topics to read (all when None); each must be in the bag.
+
+    Yields:
+        ``(topic, timestamp_ns, msgtype, msg)``, ``msg`` a deserialized rosbags message.
+
+    Raises:
+        InputFileError: The bag is missing, lacks a topic asked for, or is truncated or
+            unreadable; the messages read before the failure are yielded first, and the
+            message says how many there were.
+    """
+    path = pathlib.Path(path)
+    wanted = None if topics is None else {qualified_topic(t) for t in topics}
+    if not path.exists():
+        raise InputFileError(str(path), 'no such bag')
+    try:
+        reader = AnyReader([path], default_typestore=TYPESTORE)
+        reader.open()
+    except Exception as err:  # rosbags raises several types for a damaged bag
+        mcaps = [path] if path.suffix == '.mcap' else sorted(path.glob('*.mcap'))
+        if not mcaps:
+            raise InputFileError(str(path), f'unreadable bag (0 messages read): {err}') from err
+        _LOG.warning('%s: rosbags cannot open it (%s); scanning %s', path, err, mcaps)
+        yield from _scan_mcaps(path, mcaps, wanted, err)
+        return
+    try:
+        yield from _read_open(path, reader, wanted)
+    finally:
+        reader.close()
+
+
+def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]:
+    """Yield the messages of an open reader; wrap a failure in InputFileError with the count."""
+    present = {c.topic for c in reader.connections}
+    if wanted is not None and not wanted <= present:
+        raise InputFileError(str(path), f'no topic {sorted(wanted - present)}; the bag has '
+                             f'{sorted(present)}')
+    connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+    count = 0
+    stream = reader.messages(connections=connections)
+    while True:
+        try:
+            connection, timestamp_ns, raw = next(stream)
+            msg = reader.deserialize(raw, connection.msgtype)
+        except StopIteration:
+            return
+        except Exception as err:  # any failure of the storage or decoder
+            raise InputFileError(str(path), f'unreadable after {count} messages: '
+                                 f'{err}') from err
+        yield connection.topic, timestamp_ns, connection.msgtype, msg
+        count += 1
+
+
+def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
+    """Read a topic of ``sensor_msgs/msg/JointState`` into arrays.
+
+    Args:
+        path: A bag directory or storage file.
+        topic: The topic.
+
+    Returns:
+        ``(time_s, names, positions)``: header stamps, shape (n,), seconds; the joint names of
+        the first message (a tuple, length k); positions, shape (n, k), radians, each message
+        reordered to those names.
+
+    Raises:
+        InputFileError: The topic is missing, empty or not JointState, a message's names or
+            position count disagree with the first message, or the bag is unreadable.
+    """
+    times, rows, names = [], [], None
+    for index, (name, _, msgtype, msg) in enumerate(read_messages(path, [topic])):
+        where = f'message {index} on {name}'
+        if msgtype != JOINT_STATE:
+            raise InputFileError(str(path), f'{where} is {msgtype}, not {JOINT_STATE}')
+        position = np.asarray(msg.position, dtype=float)
+        if len(position) != len(msg.name):
+            raise InputFileError(str(path), f'{where}: {len(msg.name)} names but '
+                                 f'{len(position)} positions')
+        if names is None:
+            names = tuple(msg.name)
+        elif tuple(msg.name) != names:
+            if sorted(msg.name) != sorted(names):
+                raise InputFileError(str(path), f'{where}: joint names {list(msg.name)} differ '
+                                     f'from the first message\'s {list(names)}')
+            position = position[[list(msg.name).index(n) for n in names]]
+        times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        rows.append(position)
+    if names is None:
+        raise InputFileError(str(path), f'topic {qualified_topic(topic)} has no messages')
+    return np.array(times), names, np.stack(rows)
+
+
+class _Cursor:
+    """Little-endian reader over one MCAP record's bytes."""
+
+    def __init__(self, data: bytes):
+        self.data, self.pos = data, 0
+
+    def take(self, size: int) -> bytes:
+        if self.pos + size > len(self.data):
+            raise struct.error('record ends early')
+        self.pos += size
+        return self.data[self.pos - size:self.pos]
+
+    def int(self, size: int) -> int:
+        return int.from_bytes(self.take(size), 'little')
+
+    def string(self) -> str:
+        return self.take(self.int(4)).decode()
+
+
+def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
+    """Split bytes into MCAP records (opcode, content); stop at an incomplete one."""
+    pos = 0
+    while pos + 9 <= len(data):
+        length = int.from_bytes(data[pos + 1:pos + 9], 'little')
+        if pos + 9 + length > len(data):
+            return
+        yield data[pos], data[pos + 9:pos + 9 + length]
+        pos += 9 + length
+
+
+class _Scan:
+    """State of a record-by-record MCAP scan: schemas, channels, messages yielded."""
+
+    def __init__(self, wanted):
+        self.wanted, self.typestore = wanted, get_typestore(Stores.ROS2_JAZZY)
+        self.schemas, self.channels, self.count, self.complete = {}, {}, 0, False
+
+    def messages(self, data: bytes) -> Iterator[tuple]:
+        pending = list(_records(data))
+        while pending:
+            opcode, content = pending.pop(0)
+            cursor = _Cursor(content)
+            if opcode == 0x03:  # schema: id, name, encoding, definition
+                sid, name, encoding = cursor.int(2), cursor.string(), cursor.string()
+                self.schemas[sid] = name
+                if name not in self.typestore.types and encoding == 'ros2msg':
+                    self.typestore.register(get_types_from_msg(cursor.string(), name))
+            elif opcode == 0x04:  # channel: id, schema id, topic
+                cid, sid = cursor.int(2), cursor.int(2)
+                self.channels[cid] = (cursor.string(), self.schemas.get(sid, ''))
+            elif opcode == 0x06:  # chunk: times, size, crc, compression, records
+                _, _, size, crc = cursor.int(8), cursor.int(8), cursor.int(8), cursor.int(4)
+                compression = cursor.string()
+                records = decompress(cursor.take(cursor.int(8)), compression, size, crc)
+                pending[:0] = list(_records(records))
+            elif opcode == 0x05:  # message: channel, sequence, log time, publish time, data
+                cid, _, timestamp_ns = cursor.int(2), cursor.int(4), cursor.int(8)
+                topic, msgtype = self.channels[cid]
+                if self.wanted is None or topic in self.wanted:
+                    raw = content[cursor.pos + 8:]
+                    yield topic, timestamp_ns, msgtype, self.typestore.deserialize_cdr(
+                        raw, msgtype)
+            elif opcode == 0x02:  # footer: the file is whole
+                self.complete = True
+
+
+def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
+    """Yield the messages of footer-less or damaged MCAP files; raise unless they are whole."""
+    scan = _Scan(wanted)
+    for mcap in mcaps:
+        data = mcap.read_bytes()
+        if not data.startswith(_MCAP_MAGIC):
+            raise InputFileError(str(path), f'{mcap.name} is not an MCAP file '
+                                 f'({scan.count} messages read): {cause}') from cause
+        scan.complete = False
+        messages = scan.messages(data[len(_MCAP_MAGIC):])
+        while True:
+            try:
+                message = next(messages)
+            except StopIteration:
+                break
+            except Exception as err:  # a damaged record: stop at the last good message
+                raise InputFileError(str(path), f'damaged bag: {scan.count} messages read '
+                                     f'before a bad record in {mcap.name}: {err}') from err
+            yield message
+            scan.count += 1
+        if not scan.complete:
+            raise InputFileError(str(path), f'truncated bag: {scan.count} messages read from '
+                                 f'the complete MCAP chunks of {mcap.name}') from cause
+    _LOG.warning('%s: read %d messages by scanning; the MCAP data is whole', path, scan.count)
