@@ -3,7 +3,14 @@
 The left side is scored by mirroring the posture onto the right (one network serves both). The
 gradient is d(score)/d(joint angle) in score per radian over all 22 canonical joints. DEBA's
 value is the network's REBA Score C plus the activity score, comparable with REBA.
+
+Steering gradient: the exact scores are flat inside each band, and so is any surrogate that
+matches them to 99.9 %; its gradient is zero almost everywhere and spikes at band edges. A
+:class:`Surrogate` therefore reports, by default, the gradient of the same model with its smooth
+worksheet layer softened to ``gradient_temperature_deg`` (2 deg), which points toward lower
+bands from inside a band. ``gradient_temperature_deg=None`` gives the model's own gradient.
 """
+import contextlib
 from dataclasses import dataclass
 from typing import Optional
 
@@ -59,9 +66,14 @@ class Surrogate:
     """
 
     def __init__(self, kind: str, module: torch.nn.Module, name: str = '',
-                 thresholds: Thresholds = Thresholds()):
+                 thresholds: Thresholds = Thresholds(),
+                 gradient_temperature_deg: Optional[float] = 2.0):
         """Wrap ``module``; it is put in eval mode."""
         self.kind = check_kind(kind)
+        if gradient_temperature_deg is not None and not gradient_temperature_deg > 0:
+            raise ConfigError('gradient_temperature_deg must be > 0 or None, '
+                              f'got {gradient_temperature_deg}')
+        self.gradient_temperature_deg = gradient_temperature_deg
         self.module = module.eval()
         self.name = name or kind
         self.thresholds = thresholds
@@ -71,22 +83,46 @@ class Surrogate:
         self._knee = (JOINT_FEATURES['deba'].index('knee_flexion') if kind == 'deba' else None)
 
     @classmethod
-    def load(cls, path) -> 'Surrogate':
+    def load(cls, path, gradient_temperature_deg: Optional[float] = 2.0) -> 'Surrogate':
         """Load a trained DULA/DEBA checkpoint (see ``checkpoint.load_checkpoint``)."""
         model, thresholds, payload = load_checkpoint(path)
-        return cls(model.config.kind, model, payload['config']['kind'], thresholds)
+        return cls(model.config.kind, model, payload['config']['kind'], thresholds,
+                   gradient_temperature_deg)
 
     @classmethod
-    def shipped(cls, kind: str) -> 'Surrogate':
+    def shipped(cls, kind: str, gradient_temperature_deg: Optional[float] = 2.0
+                ) -> 'Surrogate':
         """Load the shipped ``models/dula.pt`` or ``models/deba.pt``."""
-        return cls.load(share_file('models', f'{check_kind(kind)}.pt'))
+        return cls.load(share_file('models', f'{check_kind(kind)}.pt'),
+                        gradient_temperature_deg)
 
     @classmethod
     def smooth(cls, kind: str, temperature_deg: float = 2.0,
-               thresholds: Thresholds = Thresholds()) -> 'Surrogate':
-        """The analytic smooth relaxation at ``temperature_deg``."""
+               thresholds: Thresholds = Thresholds(),
+               gradient_temperature_deg: Optional[float] = None) -> 'Surrogate':
+        """The analytic smooth relaxation at ``temperature_deg`` (its own gradient by default)."""
         return cls(kind, SmoothErgonomics(kind, temperature_deg, thresholds),
-                   f'soft-{kind}', thresholds)
+                   f'soft-{kind}', thresholds, gradient_temperature_deg)
+
+    def _smooth_layer(self):
+        """The module's smooth worksheet layer, or None."""
+        if isinstance(self.module, SmoothErgonomics):
+            return self.module
+        return getattr(self.module, 'prior', None)
+
+    @contextlib.contextmanager
+    def _steering(self):
+        """Soften the smooth layer to the gradient temperature while computing gradients."""
+        layer = self._smooth_layer()
+        if layer is None or self.gradient_temperature_deg is None:
+            yield
+            return
+        sharp = layer.temperature_deg
+        layer.temperature_deg = self.gradient_temperature_deg
+        try:
+            yield
+        finally:
+            layer.temperature_deg = sharp
 
     def _side_inputs(self, angles_deg: torch.Tensor, side: str, tasks: torch.Tensor):
         if side == 'left':
@@ -106,7 +142,7 @@ class Surrogate:
         Args:
             angles_rad: Postures, shape (..., 22), radians, canonical order.
             task: Task parameters, broadcasting against shape (...).
-            gradient: Also compute gradients (one backward pass per side).
+            gradient: Also compute gradients (one backward pass for both sides).
 
         Returns:
             The scores and gradients; DEBA's include the activity score.
@@ -124,22 +160,29 @@ class Surrogate:
         if self.kind == 'deba':
             activity = (np.asarray(task.activity_static, dtype=np.float32)
                         + np.asarray(task.activity_repeated) + np.asarray(task.activity_rapid))
-        values, grads = {}, {}
-        for side in SIDES:
-            x = angles.clone().requires_grad_(gradient)
-            with torch.set_grad_enabled(gradient):
-                out = self.module(self._side_inputs(x, side, tasks))
-                if gradient:
-                    (g,) = torch.autograd.grad(out.sum(), x)
-                    # d/d(rad) = d/d(deg) * (180 / pi).
-                    grads[side] = g.numpy() * np.float32(180.0 / np.pi)
-            values[side] = np.broadcast_to(out.detach().numpy() + activity, shape)
+        # Both sides in one batch: (2, ...) -> one forward (and one backward) pass.
+        x = angles.expand((2,) + angles.shape).clone().requires_grad_(gradient)
+        inputs = torch.stack([self._side_inputs(x[0], 'right', tasks),
+                              self._side_inputs(x[1], 'left', tasks)])
+        steer = gradient and self.gradient_temperature_deg is not None \
+            and self._smooth_layer() is not None
+        with torch.set_grad_enabled(gradient and not steer):
+            out = self.module(inputs)
+        grad = None
+        if gradient:
+            with torch.enable_grad(), self._steering():
+                soft = self.module(inputs) if steer else out
+                (grad,) = torch.autograd.grad(soft.sum(), x)
+            # d/d(rad) = d/d(deg) * (180 / pi).
+            grad = grad.numpy() * np.float32(180.0 / np.pi)
+        out = out.detach().numpy() + activity
+        values = {'right': out[0], 'left': out[1]}
+        grads = {} if grad is None else {'right': grad[0], 'left': grad[1]}
         worse_left = values['left'] > values['right']
         value = np.where(worse_left, values['left'], values['right'])
         low, high = SCORE_RANGE[self.kind]
         if self.kind == 'deba':
             high = 15
-        grad = None
         if gradient:
             grad = np.where(worse_left[..., None], grads['left'], grads['right'])
         return SurrogateResult(

@@ -12,6 +12,9 @@ the side the spec gives them (edges belong to the lower band, except ``30 <= kne
 It takes the same encoded inputs as DULA/DEBA (``encoding.encode``), so it is a drop-in
 surrogate with a per-joint gradient everywhere.
 """
+import functools
+
+import numpy as np
 import torch
 from torch import nn
 
@@ -26,32 +29,44 @@ SHIFT_TEMPERATURES = 3.0
 MAX_SHIFT_UNITS = 0.25
 
 
+@functools.lru_cache(maxsize=None)
+def _corner_layout(sizes: tuple) -> tuple:
+    """Strides of a C-ordered table and the flat offsets of its 2**k cell corners.
+
+    Corner ``c`` has bit ``k - 1 - d`` of ``c`` for dimension ``d``, the order in which
+    :func:`interpolate` builds its weights by outer products.
+    """
+    k = len(sizes)
+    strides = [int(np.prod(sizes[d + 1:])) for d in range(k)]
+    offsets = [sum(((c >> (k - 1 - d)) & 1) * strides[d] for d in range(k))
+               for c in range(2 ** k)]
+    return strides, torch.tensor(offsets)
+
+
 def interpolate(table: torch.Tensor, scores: list) -> torch.Tensor:
     """Multilinear interpolation of a table at continuous 1-based scores.
 
+    All ``2**k`` corners are gathered in one indexing of the flat table, with weights built
+    as outer products of the per-dimension ``(1 - frac, frac)`` pairs.
+
     Args:
-        table: (n_1, ..., n_k) values.
+        table: (n_1, ..., n_k) values, every n_i >= 2.
         scores: k tensors of one batch shape (...), each clamped to 1..n_i.
 
     Returns:
         Interpolated values, shape (...).
     """
-    lows, fracs = [], []
-    for dim, score in enumerate(scores):
-        index = (score - 1).clamp(0, table.shape[dim] - 1)
-        low = index.detach().floor().clamp(max=max(table.shape[dim] - 2, 0))
-        lows.append(low.long())
-        fracs.append(index - low)
-    out = torch.zeros_like(scores[0])
-    for corner in range(2 ** len(scores)):
-        weight = torch.ones_like(scores[0])
-        index = []
-        for dim in range(len(scores)):
-            upper = (corner >> dim) & 1
-            weight = weight * (fracs[dim] if upper else 1 - fracs[dim])
-            index.append((lows[dim] + upper).clamp(max=table.shape[dim] - 1))
-        out = out + weight * table[tuple(index)]
-    return out
+    strides, offsets = _corner_layout(tuple(table.shape))
+    base, weights = 0, None
+    for d, score in enumerate(scores):
+        index = (score - 1).clamp(0, table.shape[d] - 1)
+        low = index.detach().floor().clamp(max=table.shape[d] - 2)
+        frac = index - low
+        base = base + low.long() * strides[d]
+        pair = torch.stack([1 - frac, frac], dim=-1)                     # (..., 2)
+        weights = pair if weights is None else (
+            weights[..., :, None] * pair[..., None, :]).flatten(-2)      # (..., 2**(d+1))
+    return (weights * table.reshape(-1)[base[..., None] + offsets]).sum(-1)
 
 
 class SmoothErgonomics(nn.Module):
@@ -65,7 +80,7 @@ class SmoothErgonomics(nn.Module):
 
     def __init__(self, kind: str = 'dula', temperature_deg: float = 1.0,
                  thresholds: Thresholds = Thresholds()):
-        """Store the tables as buffers and the thresholds."""
+        """Store the tables as buffers, and every soft step as one row of a step table."""
         super().__init__()
         if not temperature_deg > 0:
             raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
@@ -75,109 +90,127 @@ class SmoothErgonomics(nn.Module):
         self.index = {name: i for i, name in enumerate(FEATURES[kind])}
         for name in ('RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A',
                      'REBA_TABLE_B', 'REBA_TABLE_C'):
-            self.register_buffer(name.lower(), torch.tensor(getattr(tables, name).astype(float),
-                                                            dtype=torch.float32))
+            table = torch.tensor(getattr(tables, name).astype(float), dtype=torch.float32)
+            self.register_buffer(name.lower(), table, persistent=False)
+        t = thresholds
+        # (step name, feature, sign, edge, unit, edge held by the upper band): the step is
+        # soft ``sign * x > edge`` (``>=`` when held), spec sections 2-4.
+        steps = [
+            ('ua>20', 'right_shoulder_flexion', 1, 20.0, 1.0, False),
+            ('ua>45', 'right_shoulder_flexion', 1, 45.0, 1.0, False),
+            ('ua>90', 'right_shoulder_flexion', 1, 90.0, 1.0, False),
+            ('ua<-20', 'right_shoulder_flexion', -1, 20.0, 1.0, False),
+            ('la<60', 'right_elbow_flexion', -1, -60.0, 1.0, False),
+            ('la>100', 'right_elbow_flexion', 1, 100.0, 1.0, False),
+            ('abducted', 'right_shoulder_abduction', 1, t.abduction_deg, 1.0, False),
+            ('w>15', 'right_wrist_flexion', 1, 15.0, 1.0, False),
+            ('w<-15', 'right_wrist_flexion', -1, 15.0, 1.0, False),
+            ('w>n', 'right_wrist_flexion', 1, t.wrist_neutral_deg, 1.0, False),
+            ('w<-n', 'right_wrist_flexion', -1, t.wrist_neutral_deg, 1.0, False),
+            ('n>10', 'neck_flexion', 1, 10.0, 1.0, False),
+            ('n>20', 'neck_flexion', 1, 20.0, 1.0, False),
+            ('n<-e', 'neck_flexion', -1, t.neck_extension_deg, 1.0, False),
+            ('t>u', 'trunk_flexion', 1, t.trunk_upright_deg, 1.0, False),
+            ('t<-u', 'trunk_flexion', -1, t.trunk_upright_deg, 1.0, False),
+            ('t>20', 'trunk_flexion', 1, 20.0, 1.0, False),
+            ('t<-20', 'trunk_flexion', -1, 20.0, 1.0, False),
+            ('t>60', 'trunk_flexion', 1, 60.0, 1.0, False),
+            ('load>=2', 'load_kg', 1, 2.0, 0.1, True),
+            ('load>=5', 'load_kg', 1, 5.0, 0.1, True),
+            ('load>10', 'load_kg', 1, 10.0, 0.1, False),
+        ]
+        for name, feature, threshold in (
+                ('rot', 'right_shoulder_rotation', t.arm_rotation_deg),
+                ('dev', 'right_wrist_deviation', t.wrist_deviation_deg),
+                ('twist', 'right_forearm_pronation', t.wrist_twist_deg),
+                ('neck_twist', 'neck_rotation', t.neck_twist_deg),
+                ('neck_side', 'neck_lateral_bend', t.neck_side_bend_deg),
+                ('trunk_twist', 'trunk_rotation', t.trunk_twist_deg),
+                ('trunk_side', 'trunk_lateral_bend', t.trunk_side_bend_deg)):
+            steps += [(f'{name}+', feature, 1, threshold, 1.0, False),
+                      (f'{name}-', feature, -1, threshold, 1.0, False)]
+        if kind == 'deba':
+            steps += [('k>=30', 'knee_flexion', 1, 30.0, 1.0, True),
+                      ('k>60', 'knee_flexion', 1, 60.0, 1.0, False)]
+        steps = [row for row in steps if row[1] in self.index]
+        self.steps = {row[0]: i for i, row in enumerate(steps)}
+        self._constant('step_feature', torch.tensor([self.index[r[1]] for r in steps]))
+        self._constant('step_sign', torch.tensor([float(r[2]) for r in steps]))
+        self._constant('step_edge', torch.tensor([r[3] for r in steps]))
+        self._constant('step_unit', torch.tensor([r[4] for r in steps]))
+        self._constant('step_held', torch.tensor([-1.0 if r[5] else 1.0 for r in steps]))
 
-    def _above(self, x, edge, unit=1.0, holds_edge=False):
-        """Soft ``x > edge`` (or ``x >= edge`` when ``holds_edge``)."""
-        temperature = self.temperature_deg * unit
-        shift = min(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * unit)
-        shift = -shift if holds_edge else shift
-        return torch.sigmoid((x - edge - shift) / temperature)
+    def _constant(self, name, value):
+        """Register a buffer that is rebuilt from the spec, not saved in checkpoints."""
+        self.register_buffer(name, value, persistent=False)
 
-    def _beyond(self, x, threshold):
-        """Soft ``abs(x) > threshold``."""
-        return self._above(x, threshold) + self._above(-x, threshold)
+    def _steps(self, x):
+        """All soft steps at once, (..., n_features) -> (..., n_steps)."""
+        temperature = self.temperature_deg * self.step_unit
+        shift = torch.minimum(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * self.step_unit)
+        z = x[..., self.step_feature] * self.step_sign
+        return torch.sigmoid((z - self.step_edge - shift * self.step_held) / temperature)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Return the smooth score, (..., n_features) -> (...)."""
-        f = {name: x[..., i] for name, i in self.index.items()}
-        t = self.thresholds
-        a = f['right_shoulder_flexion']
-        upper_arm_band = (1 + self._above(a, 20) + self._above(a, 45) + self._above(a, 90)
-                          + self._above(-a, 20))
-        e = f['right_elbow_flexion']
-        lower_arm_band = 1 + self._above(60 - e, 0) + self._above(e, 100)
-        rotated = self._beyond(f['right_shoulder_rotation'], t.arm_rotation_deg)
-        abducted = self._above(f['right_shoulder_abduction'], t.abduction_deg)
-        deviated = self._beyond(f['right_wrist_deviation'], t.wrist_deviation_deg)
-        twisted_wrist = self._beyond(f['right_forearm_pronation'], t.wrist_twist_deg)
-        w = f['right_wrist_flexion']
-        n = f['neck_flexion']
-        tr = f['trunk_flexion']
-        neck_twist = self._beyond(f['neck_rotation'], t.neck_twist_deg)
-        neck_side = self._beyond(f['neck_lateral_bend'], t.neck_side_bend_deg)
-        trunk_twist = self._beyond(f['trunk_rotation'], t.trunk_twist_deg)
-        trunk_side = self._beyond(f['trunk_lateral_bend'], t.trunk_side_bend_deg)
-        extended = self._above(-n, t.neck_extension_deg)
-        if self.kind == 'dula':
-            return self._rula(f, upper_arm_band, lower_arm_band, rotated, abducted, deviated,
-                              twisted_wrist, w, n, tr, neck_twist, neck_side, trunk_twist,
-                              trunk_side, extended)
-        return self._reba(f, upper_arm_band, lower_arm_band, rotated, abducted, deviated,
-                          twisted_wrist, w, n, tr, neck_twist, neck_side, trunk_twist,
-                          trunk_side, extended)
+        # unbind: one backward node for all columns (per-column indexing would fill a full-size
+        # zero gradient for each of them).
+        f = dict(zip(self.index, x.unbind(-1)))
+        s = dict(zip(self.steps, self._steps(x).unbind(-1)))
+        for name in ('rot', 'dev', 'twist', 'neck_twist', 'neck_side', 'trunk_twist',
+                     'trunk_side'):
+            s[name] = s[f'{name}+'] + s[f'{name}-']
+        return self._rula(f, s) if self.kind == 'dula' else self._reba(f, s)
 
-    def _force(self, f):
+    def _force(self, f, s):
         """Soft RULA force/load score (spec section 3, both rules)."""
-        load = f['load_kg']
-        over_2 = self._above(load, 2.0, 0.1, holds_edge=True)
-        over_10 = self._above(load, 10.0, 0.1)
+        over_2, over_10 = s['load>=2'], s['load>10']
         sustained = f['load_static'] + f['load_repeated']
         heavy = 3 - f['paper_rule'] * (1 - sustained)
         force = over_2 * (1 - over_10) * (1 + sustained) + over_10 * heavy
         return f['shock'] * 3 + (1 - f['shock']) * force
 
-    def _rula(self, f, upper_arm_band, lower_arm_band, rotated, abducted, deviated,
-              twisted_wrist, w, n, tr, neck_twist, neck_side, trunk_twist, trunk_side,
-              extended):
-        t = self.thresholds
-        upper_arm = (upper_arm_band + f['shoulder_raised'] + abducted
+    @staticmethod
+    def _upper_arm_band(s):
+        return 1 + s['ua>20'] + s['ua>45'] + s['ua>90'] + s['ua<-20']
+
+    def _rula(self, f, s):
+        upper_arm = (self._upper_arm_band(s) + f['shoulder_raised'] + s['abducted']
                      - f['arm_supported']).clamp(1, 6)
-        lower_arm = (lower_arm_band + rotated).clamp(1, 3)
-        wrist = (1 + self._beyond(w, t.wrist_neutral_deg) + self._beyond(w, 15.0)
-                 + deviated).clamp(1, 4)
-        wrist_twist = 1 + twisted_wrist
+        lower_arm = (1 + s['la<60'] + s['la>100'] + s['rot']).clamp(1, 3)
+        wrist = (1 + s['w>n'] + s['w<-n'] + s['w>15'] + s['w<-15'] + s['dev']).clamp(1, 4)
+        wrist_twist = 1 + s['twist']
         table_a = interpolate(self.rula_table_a, [upper_arm, lower_arm, wrist, wrist_twist])
-        extra = f['muscle_use'] + self._force(f)
-        neck = (extended * 4 + (1 - extended) * (1 + self._above(n, 10) + self._above(n, 20))
-                + neck_twist + neck_side).clamp(1, 6)
-        trunk_band = (1 + self._beyond(tr, t.trunk_upright_deg) + self._above(tr, 20)
-                      + self._above(tr, 60))
+        extra = f['muscle_use'] + self._force(f, s)
+        extended = s['n<-e']
+        neck = (extended * 4 + (1 - extended) * (1 + s['n>10'] + s['n>20'])
+                + s['neck_twist'] + s['neck_side']).clamp(1, 6)
+        trunk_band = 1 + s['t>u'] + s['t<-u'] + s['t>20'] + s['t>60']
         supported = f['trunk_supported']
-        trunk = (supported + (1 - supported) * trunk_band + trunk_twist
-                 + trunk_side).clamp(1, 6)
+        trunk = (supported + (1 - supported) * trunk_band + s['trunk_twist']
+                 + s['trunk_side']).clamp(1, 6)
         legs = 2 - f['legs_supported']
         table_b = interpolate(self.rula_table_b, [neck, trunk, legs])
         score_c = (table_a + extra).clamp(1, 8)
         score_d = (table_b + extra).clamp(1, 7)
         return interpolate(self.rula_table_c, [score_c, score_d])
 
-    def _reba(self, f, upper_arm_band, lower_arm_band, rotated, abducted, deviated,
-              twisted_wrist, w, n, tr, neck_twist, neck_side, trunk_twist, trunk_side,
-              extended):
-        t = self.thresholds
-
+    def _reba(self, f, s):
         def either(p, q):
             return 1 - (1 - p) * (1 - q)
 
-        neck = (1 + either(self._above(n, 20), extended)
-                + either(neck_twist, neck_side)).clamp(1, 3)
-        trunk = (1 + self._beyond(tr, t.trunk_upright_deg)
-                 + either(self._above(tr, 20), self._above(-tr, 20)) + self._above(tr, 60)
-                 + either(trunk_twist, trunk_side)).clamp(1, 5)
-        k = f['knee_flexion']
-        knee_add = (self._above(k, 30, holds_edge=True) * (1 - self._above(k, 60))
-                    + 2 * self._above(k, 60))
+        neck = (1 + either(s['n>20'], s['n<-e'])
+                + either(s['neck_twist'], s['neck_side'])).clamp(1, 3)
+        trunk = (1 + s['t>u'] + s['t<-u'] + either(s['t>20'], s['t<-20']) + s['t>60']
+                 + either(s['trunk_twist'], s['trunk_side'])).clamp(1, 5)
+        knee_add = s['k>=30'] * (1 - s['k>60']) + 2 * s['k>60']
         legs = (1 + f['legs_unilateral'] + (1 - f['legs_sitting']) * knee_add).clamp(1, 4)
-        load = f['load_kg']
-        load_score = (self._above(load, 5.0, 0.1, holds_edge=True) + self._above(load, 10.0, 0.1)
-                      + f['shock'])
+        load_score = s['load>=5'] + s['load>10'] + f['shock']
         score_a = (interpolate(self.reba_table_a, [trunk, neck, legs]) + load_score).clamp(1, 12)
-        upper_arm = (upper_arm_band + either(abducted, rotated) + f['shoulder_raised']
-                     - f['arm_supported']).clamp(1, 6)
-        lower_arm = lower_arm_band.clamp(1, 2)
-        wrist = (1 + self._beyond(w, 15.0) + either(deviated, twisted_wrist)).clamp(1, 3)
+        upper_arm = (self._upper_arm_band(s) + either(s['abducted'], s['rot'])
+                     + f['shoulder_raised'] - f['arm_supported']).clamp(1, 6)
+        lower_arm = (1 + s['la<60'] + s['la>100']).clamp(1, 2)
+        wrist = (1 + s['w>15'] + s['w<-15'] + either(s['dev'], s['twist'])).clamp(1, 3)
         score_b = (interpolate(self.reba_table_b, [upper_arm, lower_arm, wrist])
                    + f['coupling']).clamp(1, 12)
         return interpolate(self.reba_table_c, [score_a, score_b])
