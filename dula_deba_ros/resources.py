@@ -8,7 +8,7 @@ SOURCE_ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def share_file(*parts: str) -> pathlib.Path:
-    """Return a shipped file, e.g. ``share_file('models', 'dula.pt')``.
+    """Return the path of a shipped file given by its parts, such as ``models``, ``dula.pt``.
 
     The source checkout (an editable install or a test run) wins over the installed
     ``share/dula_deba_ros`` of an ament prefix (``colcon build``, a non-editable install).

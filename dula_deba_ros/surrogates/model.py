@@ -5,10 +5,11 @@ gradient is d(score)/d(joint angle) in score per radian over all 22 canonical jo
 value is the network's REBA Score C plus the activity score, comparable with REBA.
 
 Steering gradient: the exact scores are flat inside each band, and so is any surrogate that
-matches them to 99.9 %; its gradient is zero almost everywhere and spikes at band edges. A
-:class:`Surrogate` therefore reports, by default, the gradient of the same model with its smooth
-worksheet layer softened to ``gradient_temperature_deg`` (2 deg), which points toward lower
-bands from inside a band. ``gradient_temperature_deg=None`` gives the model's own gradient.
+matches them to 99.9 %; its gradient is nearly zero inside bands and spikes at band edges. A
+:class:`Surrogate` therefore reports, by default, the gradient of the same model with its band
+steps softened to at least ``gradient_temperature_deg`` (2 deg; the module's ``steering``
+context), which points toward lower bands from inside a band. ``gradient_temperature_deg=None``
+gives the model's own gradient, the derivative of the reported value.
 """
 import contextlib
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ import numpy as np
 import torch
 
 from dula_deba_ros.ergonomics.joints import (
-    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS, SIDES)
+    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS)
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
@@ -104,26 +105,6 @@ class Surrogate:
         return cls(kind, SmoothErgonomics(kind, temperature_deg, thresholds),
                    f'soft-{kind}', thresholds, gradient_temperature_deg)
 
-    def _smooth_layer(self):
-        """The module's smooth worksheet layer, or None."""
-        if isinstance(self.module, SmoothErgonomics):
-            return self.module
-        return getattr(self.module, 'prior', None)
-
-    @contextlib.contextmanager
-    def _steering(self):
-        """Soften the smooth layer to the gradient temperature while computing gradients."""
-        layer = self._smooth_layer()
-        if layer is None or self.gradient_temperature_deg is None:
-            yield
-            return
-        sharp = layer.temperature_deg
-        layer.temperature_deg = self.gradient_temperature_deg
-        try:
-            yield
-        finally:
-            layer.temperature_deg = sharp
-
     def _side_inputs(self, angles_deg: torch.Tensor, side: str, tasks: torch.Tensor):
         if side == 'left':
             angles_deg = (angles_deg[..., MIRROR_ORDER]
@@ -164,13 +145,14 @@ class Surrogate:
         x = angles.expand((2,) + angles.shape).clone().requires_grad_(gradient)
         inputs = torch.stack([self._side_inputs(x[0], 'right', tasks),
                               self._side_inputs(x[1], 'left', tasks)])
-        steer = gradient and self.gradient_temperature_deg is not None \
-            and self._smooth_layer() is not None
+        steer = (gradient and self.gradient_temperature_deg is not None
+                 and hasattr(self.module, 'steering'))
         with torch.set_grad_enabled(gradient and not steer):
             out = self.module(inputs)
         grad = None
         if gradient:
-            with torch.enable_grad(), self._steering():
+            with torch.enable_grad(), (self.module.steering(self.gradient_temperature_deg)
+                                       if steer else contextlib.nullcontext()):
                 soft = self.module(inputs) if steer else out
                 (grad,) = torch.autograd.grad(soft.sum(), x)
             # d/d(rad) = d/d(deg) * (180 / pi).

@@ -14,6 +14,7 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.checkpoint import load_checkpoint, save_checkpoint
 from dula_deba_ros.surrogates.encoding import band_edges, FEATURES, SCORE_RANGE
+from dula_deba_ros.surrogates.evaluation import predict
 from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
 from dula_deba_ros.surrogates.sampling import balanced_sample, MAX_LOAD_KG
@@ -97,17 +98,6 @@ def _device(name: str) -> torch.device:
     if name == 'auto':
         name = 'cuda' if torch.cuda.is_available() else 'cpu'
     return torch.device(name)
-
-
-def predict(model: SurrogateNet, inputs: np.ndarray, batch: int = 65536) -> np.ndarray:
-    """Continuous outputs of ``model`` on encoded inputs (n, n_in), float32 (n,)."""
-    device = next(model.parameters()).device
-    out = []
-    with torch.no_grad():
-        for start in range(0, len(inputs), batch):
-            x = torch.from_numpy(np.ascontiguousarray(inputs[start:start + batch])).to(device)
-            out.append(model(x).cpu().numpy())
-    return np.concatenate(out) if out else np.zeros(0, dtype=np.float32)
 
 
 def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig(), *,
