@@ -1,7 +1,8 @@
-"""Vectorized band rules shared by RULA and REBA, and the action and risk levels.
+"""Vectorized band rules, table lookups and levels shared by RULA and REBA.
 
 A stated band edge belongs to the lower band ("20-45" holds 45; "> 90" starts above 90),
-spec section 3. Every function takes arrays of any shape and returns int8 arrays.
+spec section 3. Every function takes arrays of any shape (broadcasting together) and returns
+int8 arrays.
 """
 import numpy as np
 
@@ -24,8 +25,10 @@ REBA_RISK_LEVELS = {
 _REBA_RISK_BY_SCORE = _frozen((0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 3, 4, 4, 4, 4, 4))
 
 
-def _i8(mask):
-    return np.asarray(mask, dtype=np.int8)
+def as_int8(mask):
+    """Return ``mask`` as int8 (True -> 1); a boolean array is viewed, not copied."""
+    array = np.asarray(mask)
+    return array.view(np.int8) if array.dtype == bool else array.astype(np.int8, copy=False)
 
 
 def upper_arm_band(angle_deg):
@@ -35,17 +38,44 @@ def upper_arm_band(angle_deg):
     ``a > 90`` -> 4.
     """
     a = angle_deg
-    return 1 + _i8(a > 20) + _i8(a > 45) + _i8(a > 90) + _i8(a < -20)
+    return 1 + as_int8(a > 20) + as_int8(a > 45) + as_int8(a > 90) + as_int8(a < -20)
 
 
 def lower_arm_band(angle_deg):
     """Lower arm base score, RULA step 2 and REBA step 8: ``60 <= e <= 100`` -> 1, else 2."""
-    return 1 + _i8((angle_deg < 60) | (angle_deg > 100))
+    return 1 + as_int8((angle_deg < 60) | (angle_deg > 100))
+
+
+def table_lookup(table, *scores):
+    """Look scores up in a worksheet table: ``table[s1 - 1, s2 - 1, ...]``.
+
+    One ``take`` on the flattened table with an int16 flat index is several times faster
+    than indexing with one int8 array per axis.
+
+    Args:
+        table: A read-only int8 table, one axis per score.
+        *scores: One 1-based integer score array per axis, broadcasting together.
+
+    Returns:
+        The table values, int8, of the broadcast shape of ``scores``.
+    """
+    index = np.asarray(scores[0], dtype=np.int16)
+    offset = 1  # The same Horner sum of the scores (1, 1, ...), which must land on 0.
+    for size, score in zip(table.shape[1:], scores[1:]):
+        index = index * size + score
+        offset = offset * size + 1
+    return table.reshape(-1).take(index - offset)
+
+
+def side_scores(cls, parts, shape):
+    """Build ``cls`` (a side's frozen scores) from ``parts``, int8, broadcast to ``shape``."""
+    return cls(**{name: np.broadcast_to(np.asarray(value, dtype=np.int8), shape)
+                  for name, value in parts.items()})
 
 
 def rula_action_level(score):
     """RULA action level 1..4 of grand scores 1..7 (1-2, 3-4, 5-6, 7)."""
-    return _i8((np.asarray(score) + 1) // 2)
+    return np.asarray((np.asarray(score) + 1) // 2, dtype=np.int8)
 
 
 def reba_risk_level(score):

@@ -1,5 +1,11 @@
-"""Ergonomic inputs of one side: the worksheet's angles and flags (spec section 2)."""
+"""Ergonomic inputs: the worksheet's angles and flags (spec section 2), one side or a batch.
+
+:class:`ErgonomicInputs` holds one side's inputs. :class:`PostureBatch` derives both sides'
+inputs of a batch of postures chunk by chunk, for the batch scorers :func:`rula` and
+:func:`reba`.
+"""
 from dataclasses import dataclass, fields
+import math
 
 import numpy as np
 
@@ -11,6 +17,52 @@ _ANGLE_FIELDS = ('upper_arm', 'lower_arm', 'wrist', 'neck', 'trunk', 'knee')
 _FLAG_FIELDS = ('abducted', 'upper_arm_rotated', 'midline_or_side', 'wrist_deviated',
                 'wrist_twist_end', 'neck_twisted', 'neck_side_bent', 'trunk_twisted',
                 'trunk_side_bent')
+# Postures per chunk: a transposed chunk (22 x 8192 float64, 1.4 MiB) and the temporaries
+# of its scores stay in the L2 cache.
+CHUNK_POSTURES = 8192
+
+
+def _postures(angles_deg):
+    """Return postures as a float array, checking their shape (..., 22)."""
+    angles_deg = np.asarray(angles_deg, dtype=float)
+    if angles_deg.shape[-1:] != (NUM_JOINTS,):
+        raise JointError(f'postures must have shape (..., {NUM_JOINTS}), '
+                         f'got {angles_deg.shape}')
+    return angles_deg
+
+
+def _axial_fields(columns, t: Thresholds) -> dict:
+    """Return the side-independent inputs; ``columns[j]`` is joint ``j``, degrees."""
+    def joint(name):
+        return columns[JOINT_INDEX[name]]
+
+    return dict(
+        neck=joint('neck_flexion'),
+        trunk=joint('trunk_flexion'),
+        knee=np.maximum(joint('right_knee_flexion'), joint('left_knee_flexion')),
+        neck_twisted=np.abs(joint('neck_rotation')) > t.neck_twist_deg,
+        neck_side_bent=np.abs(joint('neck_lateral_bend')) > t.neck_side_bend_deg,
+        trunk_twisted=np.abs(joint('trunk_rotation')) > t.trunk_twist_deg,
+        trunk_side_bent=np.abs(joint('trunk_lateral_bend')) > t.trunk_side_bend_deg,
+    )
+
+
+def _arm_fields(columns, side: str, t: Thresholds) -> dict:
+    """Return the inputs of ``side``'s arm; ``columns[j]`` is joint ``j``, degrees."""
+    def joint(name):
+        return columns[JOINT_INDEX[f'{side}_{name}']]
+
+    rotation = np.abs(joint('shoulder_rotation')) > t.arm_rotation_deg
+    return dict(
+        upper_arm=joint('shoulder_flexion'),
+        lower_arm=joint('elbow_flexion'),
+        wrist=joint('wrist_flexion'),
+        abducted=joint('shoulder_abduction') > t.abduction_deg,
+        upper_arm_rotated=rotation,
+        midline_or_side=rotation,
+        wrist_deviated=np.abs(joint('wrist_deviation')) > t.wrist_deviation_deg,
+        wrist_twist_end=np.abs(joint('forearm_pronation')) > t.wrist_twist_deg,
+    )
 
 
 @dataclass(frozen=True)
@@ -63,6 +115,14 @@ class ErgonomicInputs:
         for name in _FLAG_FIELDS:
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=bool))
 
+    @classmethod
+    def _unchecked(cls, values: dict) -> 'ErgonomicInputs':
+        """Wrap fields that already are finite float and boolean arrays: no copy, no check."""
+        inputs = object.__new__(cls)
+        for name, value in values.items():
+            object.__setattr__(inputs, name, value)
+        return inputs
+
     @property
     def shape(self) -> tuple:
         """The batch shape all fields broadcast to."""
@@ -83,33 +143,110 @@ class ErgonomicInputs:
         """
         if side not in SIDES:
             raise JointError(f'unknown side {side!r}; expected one of {SIDES}')
-        angles_deg = np.asarray(angles_deg, dtype=float)
-        if angles_deg.shape[-1:] != (NUM_JOINTS,):
-            raise JointError(f'postures must have shape (..., {NUM_JOINTS}), '
-                             f'got {angles_deg.shape}')
+        columns = np.moveaxis(_postures(angles_deg), -1, 0)
+        return cls(**_axial_fields(columns, thresholds), **_arm_fields(columns, side, thresholds))
 
-        def joint(name):
-            return angles_deg[..., JOINT_INDEX[name]]
 
-        def sided(name):
-            return joint(f'{side}_{name}')
+class PostureBatch:
+    """Postures (..., 22) read chunk by chunk, with values that vary per posture.
 
-        t = thresholds
-        rotation = np.abs(sided('shoulder_rotation')) > t.arm_rotation_deg
-        return cls(
-            upper_arm=sided('shoulder_flexion'),
-            lower_arm=sided('elbow_flexion'),
-            wrist=sided('wrist_flexion'),
-            neck=joint('neck_flexion'),
-            trunk=joint('trunk_flexion'),
-            knee=np.maximum(joint('right_knee_flexion'), joint('left_knee_flexion')),
-            abducted=sided('shoulder_abduction') > t.abduction_deg,
-            upper_arm_rotated=rotation,
-            midline_or_side=rotation,
-            wrist_deviated=np.abs(sided('wrist_deviation')) > t.wrist_deviation_deg,
-            wrist_twist_end=np.abs(sided('forearm_pronation')) > t.wrist_twist_deg,
-            neck_twisted=np.abs(joint('neck_rotation')) > t.neck_twist_deg,
-            neck_side_bent=np.abs(joint('neck_lateral_bend')) > t.neck_side_bend_deg,
-            trunk_twisted=np.abs(joint('trunk_rotation')) > t.trunk_twist_deg,
-            trunk_side_bent=np.abs(joint('trunk_lateral_bend')) > t.trunk_side_bend_deg,
-        )
+    The postures are flattened to (n, 22). Each chunk is copied once, transposed, so that
+    every joint is a contiguous row (a column of the (n, 22) array strides through memory),
+    and checked finite once. The side-independent inputs are derived once for both sides.
+    Values that broadcast against the postures (task parameters, task-only scores) are
+    flattened and sliced along; scalars stay scalars.
+
+    Attributes:
+        shape: The batch shape: the postures' (...) broadcast with the values' shapes.
+        size: The number of postures, ``prod(shape)``.
+        thresholds: The thresholds the inputs are derived with.
+    """
+
+    def __init__(self, angles_deg: np.ndarray, values: dict,
+                 thresholds: Thresholds = Thresholds()):
+        """Flatten ``angles_deg`` (..., 22), degrees, and ``values`` to the batch shape."""
+        self._angles = _postures(angles_deg)
+        self.thresholds = thresholds
+        self.shape = np.broadcast_shapes(self._angles.shape[:-1],
+                                         *(np.shape(value) for value in values.values()))
+        self.size = math.prod(self.shape)
+        self._flat = np.broadcast_to(self._angles, self.shape + (NUM_JOINTS,)).reshape(
+            self.size, NUM_JOINTS)
+        self._values = {name: np.asarray(value) if np.ndim(value) == 0
+                        else np.broadcast_to(value, self.shape).reshape(self.size)
+                        for name, value in values.items()}
+
+    def chunks(self):
+        """Yield ``(index, inputs, values)`` for each chunk of at most ``CHUNK_POSTURES``.
+
+        ``index`` is the chunk's slice of the flattened batch, ``inputs`` maps each side to
+        its :class:`ErgonomicInputs` over the chunk (1-D; the side-independent fields are
+        the same arrays), and ``values`` maps each value's name to its chunk (or scalar).
+        An empty batch has one empty chunk.
+        """
+        t = self.thresholds
+        for start in range(0, max(self.size, 1), CHUNK_POSTURES):
+            index = slice(start, min(start + CHUNK_POSTURES, self.size))
+            columns = np.ascontiguousarray(self._flat[index].T)
+            # One sum checks the whole chunk (inf - inf, or an overflow, are not finite
+            # either); the exact check only runs where it fails.
+            with np.errstate(over='ignore', invalid='ignore'):
+                total = columns.sum()
+            if not math.isfinite(total):
+                self._check_finite(columns)
+            axial = _axial_fields(columns, t)
+            inputs = {side: ErgonomicInputs._unchecked({**axial, **_arm_fields(columns, side, t)})
+                      for side in SIDES}
+            yield index, inputs, {name: value if value.ndim == 0 else value[index]
+                                  for name, value in self._values.items()}
+
+    def _check_finite(self, columns):
+        """Raise the error of :class:`ErgonomicInputs` if an angle input is not finite.
+
+        Non-finite flag joints pass (a NaN flag is False), and so does one infinite knee
+        below the other. The error is that of the whole batch, as if it was not chunked.
+        """
+        try:
+            for side in SIDES:
+                ErgonomicInputs.from_angles(columns.T, side, self.thresholds)
+        except JointError:
+            for side in SIDES:
+                ErgonomicInputs.from_angles(self._angles, side, self.thresholds)
+            raise
+
+    def score(self, shared_scores, side_scores) -> dict:
+        """Score every chunk; return each side's parts over the batch shape.
+
+        Args:
+            shared_scores: ``f(inputs, values, thresholds) -> {part: array}``, the
+                side-independent parts of a chunk, called once per chunk with the right
+                side's inputs.
+            side_scores: ``f(inputs, values, thresholds, shared) -> {part: array}``, one side's
+                parts of a chunk, ``shared`` being that chunk's side-independent parts.
+
+        Returns:
+            ``{side: {part: array}}``, read-only int8 arrays of shape :attr:`shape`; both
+            sides hold the same arrays of the side-independent parts.
+        """
+        shared, sided = {}, {side: {} for side in SIDES}
+        for index, inputs, values in self.chunks():
+            parts = shared_scores(inputs['right'], values, self.thresholds)
+            self._store(shared, index, parts)
+            for side in SIDES:
+                self._store(sided[side], index,
+                            side_scores(inputs[side], values, self.thresholds, parts))
+        shared = self._finish(shared)
+        return {side: {**shared, **self._finish(sided[side])} for side in SIDES}
+
+    def _store(self, arrays, index, parts):
+        """Write a chunk's ``parts`` into the flat int8 ``arrays``, allocated on first use."""
+        for name, value in parts.items():
+            if name not in arrays:
+                arrays[name] = np.empty(self.size, dtype=np.int8)
+            arrays[name][index] = value
+
+    def _finish(self, arrays):
+        """Return the flat ``arrays`` made read-only, in the batch shape."""
+        for array in arrays.values():
+            array.flags.writeable = False
+        return {name: array.reshape(self.shape) for name, array in arrays.items()}

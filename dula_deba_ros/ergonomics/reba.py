@@ -3,8 +3,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.bands import lower_arm_band, reba_risk_level, upper_arm_band
-from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
+from dula_deba_ros.ergonomics.bands import (
+    as_int8, lower_arm_band, reba_risk_level, side_scores, table_lookup, upper_arm_band)
+from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, PostureBatch
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.tables import REBA_TABLE_A, REBA_TABLE_B, REBA_TABLE_C
 from dula_deba_ros.ergonomics.task import REBA_LEGS, TaskParameters
@@ -12,10 +13,8 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 
 _SITTING = REBA_LEGS.index('sitting')
 _UNILATERAL = REBA_LEGS.index('unilateral')
-
-
-def _i8(mask):
-    return np.asarray(mask, dtype=np.int8)
+# The task parameters the chunk scorers read; the others enter through the task-only scores.
+_POSTURE_TASK = ('legs_code', 'shoulder_raised', 'arm_supported')
 
 
 @dataclass(frozen=True)
@@ -96,7 +95,57 @@ class RebaResult:
 def reba_load_score(load_kg, shock):
     """REBA load/force score (step 5): < 5 kg -> 0, 5..10 kg -> 1, > 10 kg -> 2; +1 shock."""
     load_kg = np.asarray(load_kg)
-    return _i8(load_kg >= 5) + _i8(load_kg > 10) + _i8(shock)
+    return as_int8(load_kg >= 5) + as_int8(load_kg > 10) + as_int8(shock)
+
+
+def _task_scores(values) -> dict:
+    """The scores of the task alone: load (step 5), coupling (step 11) and activity."""
+    return dict(
+        load=reba_load_score(values['load_kg'], values['shock']),
+        coupling=as_int8(values['coupling']),
+        activity=(as_int8(values['activity_static']) + as_int8(values['activity_repeated'])
+                  + as_int8(values['activity_rapid'])),
+    )
+
+
+def _neck_trunk_legs(inputs, values, t) -> dict:
+    """Group A, steps 1-6, from the side-independent inputs and the task-only load score."""
+    n = inputs.neck
+    # Step 1: 0..20 -> 1, > 20 or in extension -> 2; twisted or side bent +1: 1..3.
+    neck = (1 + as_int8((n > 20) | (n < -t.neck_extension_deg))
+            + as_int8(inputs.neck_twisted | inputs.neck_side_bent))
+    tr = inputs.trunk
+    # Step 2: upright 1, flexion or extension 0..20 -> 2, flexion 20..60 or extension beyond
+    # 20 -> 3, flexion > 60 -> 4; twisted or side bent +1: 1..5.
+    trunk = (1 + as_int8(np.abs(tr) > t.trunk_upright_deg) + as_int8((tr > 20) | (tr < -20))
+             + as_int8(tr > 60) + as_int8(inputs.trunk_twisted | inputs.trunk_side_bent))
+    # Step 3: bilateral, walking or sitting 1, unilateral 2; knees 30..60 deg +1, > 60 +2,
+    # except sitting: 1..4.
+    k = inputs.knee
+    legs_code = values['legs_code']
+    legs = (1 + as_int8(legs_code == _UNILATERAL)
+            + (as_int8(k >= 30) + as_int8(k > 60)) * as_int8(legs_code != _SITTING))
+    table_a = table_lookup(REBA_TABLE_A, trunk, neck, legs)
+    return dict(neck=neck, trunk=trunk, legs=legs, table_a=table_a,
+                score_a=table_a + values['load'])
+
+
+def _arm_and_wrist(inputs, values, t, group_a) -> dict:
+    """Group B of one side, steps 7-12, Table C with group A's Score A, and the REBA score."""
+    # Step 7: abducted or rotated +1, raised +1, supported or gravity assisted -1, at
+    # least 1: 1..6.
+    upper_arm = np.maximum(
+        upper_arm_band(inputs.upper_arm) + as_int8(inputs.abducted | inputs.upper_arm_rotated)
+        + as_int8(values['shoulder_raised']) - as_int8(values['arm_supported']), 1)
+    lower_arm = lower_arm_band(inputs.lower_arm)  # Step 8.
+    # Step 9: up to 15 deg 1, beyond 2; deviated or twisted +1: 1..3.
+    wrist = (1 + as_int8(np.abs(inputs.wrist) > 15)
+             + as_int8(inputs.wrist_deviated | inputs.wrist_twist_end))
+    table_b = table_lookup(REBA_TABLE_B, upper_arm, lower_arm, wrist)
+    score_b = table_b + values['coupling']
+    table_c = table_lookup(REBA_TABLE_C, group_a['score_a'], score_b)
+    return dict(upper_arm=upper_arm, lower_arm=lower_arm, wrist=wrist, table_b=table_b,
+                score_b=score_b, table_c=table_c, score=table_c + values['activity'])
 
 
 def reba_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
@@ -112,48 +161,20 @@ def reba_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
     Returns:
         Every intermediate score, int8 arrays over the broadcast batch shape.
     """
-    t = thresholds
-    # Group A, steps 1-6: a twist or a side bend adds a single +1.
-    n = inputs.neck
-    neck = np.clip(1 + _i8((n > 20) | (n < -t.neck_extension_deg))
-                   + _i8(inputs.neck_twisted | inputs.neck_side_bent), 1, 3)
-    tr = inputs.trunk
-    trunk = np.clip(1 + _i8(np.abs(tr) > t.trunk_upright_deg) + _i8((tr > 20) | (tr < -20))
-                    + _i8(tr > 60) + _i8(inputs.trunk_twisted | inputs.trunk_side_bent), 1, 5)
-    legs_code = task.legs_code
-    k = inputs.knee
-    knee_add = np.where(legs_code == _SITTING, np.int8(0),
-                        _i8((k >= 30) & (k <= 60)) + 2 * _i8(k > 60))
-    legs = np.clip(1 + _i8(legs_code == _UNILATERAL) + knee_add, 1, 4)
-    table_a = REBA_TABLE_A[trunk - 1, neck - 1, legs - 1]
-    load = reba_load_score(task.load_kg, task.shock)
-    score_a = table_a + load
-    # Group B, steps 7-12.
-    upper_arm = np.clip(upper_arm_band(inputs.upper_arm)
-                        + _i8(inputs.abducted | inputs.upper_arm_rotated)
-                        + _i8(task.shoulder_raised) - _i8(task.arm_supported), 1, 6)
-    lower_arm = lower_arm_band(inputs.lower_arm)
-    wrist = np.clip(1 + _i8(np.abs(inputs.wrist) > 15)
-                    + _i8(inputs.wrist_deviated | inputs.wrist_twist_end), 1, 3)
-    table_b = REBA_TABLE_B[upper_arm - 1, lower_arm - 1, wrist - 1]
-    coupling = task.coupling
-    score_b = table_b + coupling
-    table_c = REBA_TABLE_C[score_a - 1, score_b - 1]
-    activity = (_i8(task.activity_static) + _i8(task.activity_repeated)
-                + _i8(task.activity_rapid))
-    score = table_c + activity
-    shape = np.broadcast_shapes(inputs.shape, score.shape)
-    parts = dict(neck=neck, trunk=trunk, legs=legs, table_a=table_a, load=load,
-                 score_a=score_a, upper_arm=upper_arm, lower_arm=lower_arm, wrist=wrist,
-                 table_b=table_b, coupling=coupling, score_b=score_b, table_c=table_c,
-                 activity=activity, score=score)
-    return RebaSideScores(**{name: np.broadcast_to(np.asarray(value, dtype=np.int8), shape)
-                             for name, value in parts.items()})
+    fixed = _task_scores(task.encoded)
+    values = {**task.encoded, **fixed}
+    group_a = _neck_trunk_legs(inputs, values, thresholds)
+    parts = {**fixed, **group_a, **_arm_and_wrist(inputs, values, thresholds, group_a)}
+    shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
+    return side_scores(RebaSideScores, parts, shape)
 
 
 def reba(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
          thresholds: Thresholds = Thresholds()) -> RebaResult:
     """Score postures with REBA, both sides and the worse one.
+
+    Postures are scored in chunks (:class:`PostureBatch`); group A (neck, trunk, legs) is
+    side-independent and scored once for both sides, and the task-only scores once in all.
 
     Args:
         angles_deg: Postures, shape (..., 22), degrees, canonical joint order.
@@ -163,11 +184,13 @@ def reba(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    right = reba_side(ErgonomicInputs.from_angles(angles_deg, 'right', thresholds), task,
-                      thresholds)
-    left = reba_side(ErgonomicInputs.from_angles(angles_deg, 'left', thresholds), task,
-                     thresholds)
-    worse_side = _i8(left.score > right.score)
+    fixed = _task_scores(task.encoded)
+    batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
+                                                  for name in _POSTURE_TASK}}, thresholds)
+    sides = batch.score(_neck_trunk_legs, _arm_and_wrist)
+    fixed = {name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()}
+    right, left = (RebaSideScores(**fixed, **sides[side]) for side in SIDES)
+    worse_side = as_int8(left.score > right.score)
     score = np.maximum(right.score, left.score)
     return RebaResult(right=right, left=left, score=score, worse_side=worse_side,
                       risk_level=reba_risk_level(score), thresholds=thresholds, task=task)

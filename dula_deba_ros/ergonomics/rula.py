@@ -3,16 +3,16 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.bands import lower_arm_band, rula_action_level, upper_arm_band
-from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
+from dula_deba_ros.ergonomics.bands import (
+    as_int8, lower_arm_band, rula_action_level, side_scores, table_lookup, upper_arm_band)
+from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, PostureBatch
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.tables import RULA_TABLE_A, RULA_TABLE_B, RULA_TABLE_C
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 
-
-def _i8(mask):
-    return np.asarray(mask, dtype=np.int8)
+# The task parameters the chunk scorers read; the others enter through the task-only scores.
+_POSTURE_TASK = ('shoulder_raised', 'arm_supported', 'trunk_supported')
 
 
 @dataclass(frozen=True)
@@ -106,11 +106,64 @@ def rula_force_score(load_kg, load_mode_code, shock, paper_rule):
         Shock -> 3 under both rules.
     """
     load_kg = np.asarray(load_kg)
-    sustained = _i8(np.asarray(load_mode_code) != 0)
-    heavy = 3 - _i8(np.asarray(paper_rule) & (sustained == 0))
+    sustained = as_int8(np.asarray(load_mode_code) != 0)
+    heavy = 3 - as_int8(np.asarray(paper_rule) & (sustained == 0))
     force = np.where(load_kg < 2, np.int8(0),
                      np.where(load_kg <= 10, (1 + sustained).astype(np.int8), heavy))
     return np.where(shock, np.int8(3), force).astype(np.int8)
+
+
+def _task_scores(values) -> dict:
+    """The scores of the task alone: steps 7-8 and 11 and 13-14 (muscle, force, legs)."""
+    return dict(
+        muscle=as_int8(values['muscle_use']),
+        force=rula_force_score(values['load_kg'], values['load_mode_code'], values['shock'],
+                               values['paper_force_rule']),
+        legs=np.asarray(2 - as_int8(values['legs_supported'])),
+        muscle_b=as_int8(values['muscle_use_b']),
+        force_b=rula_force_score(values['load_kg_b'], values['load_mode_code_b'],
+                                 values['shock_b'], values['paper_force_rule']),
+    )
+
+
+def _neck_trunk_legs(inputs, values, t) -> dict:
+    """Group B, steps 9-15, from the side-independent inputs and the task-only scores."""
+    n = inputs.neck
+    # Step 9: 0..10 -> 1, 10..20 -> 2, > 20 -> 3, in extension -> 4 (where the flexion
+    # terms are 0, as -neck_extension_deg <= 0); twisted +1, side bent +1: 1..6.
+    neck = (1 + as_int8(n > 10) + as_int8(n > 20) + 3 * as_int8(n < -t.neck_extension_deg)
+            + as_int8(inputs.neck_twisted) + as_int8(inputs.neck_side_bent))
+    tr = inputs.trunk
+    # Step 10: upright 1, 0..20 -> 2, 20..60 -> 3, > 60 -> 4, or 1 when seated with the trunk
+    # well supported; twisted +1, side bent +1: 1..6.
+    flexion = as_int8(np.abs(tr) > t.trunk_upright_deg) + as_int8(tr > 20) + as_int8(tr > 60)
+    trunk = (1 + flexion * as_int8(~values['trunk_supported'])
+             + as_int8(inputs.trunk_twisted) + as_int8(inputs.trunk_side_bent))
+    table_b = table_lookup(RULA_TABLE_B, neck, trunk, values['legs'])
+    return dict(neck=neck, trunk=trunk, table_b=table_b,
+                score_d=table_b + values['muscle_b'] + values['force_b'])
+
+
+def _arm_and_wrist(inputs, values, t, group_b) -> dict:
+    """Group A of one side, steps 1-9, and the grand score (Table C) with group B's Score D."""
+    # Step 1: raised +1, abducted +1, supported or leaning -1, at least 1: 1..6.
+    upper_arm = np.maximum(
+        upper_arm_band(inputs.upper_arm) + as_int8(values['shoulder_raised'])
+        + as_int8(inputs.abducted) - as_int8(values['arm_supported']), 1)
+    # Step 2: across the midline or out to the side +1: 1..3.
+    lower_arm = lower_arm_band(inputs.lower_arm) + as_int8(inputs.midline_or_side)
+    # Step 3: neutral 1, up to 15 deg 2, beyond 3; deviated +1: 1..4.
+    wrist_abs = np.abs(inputs.wrist)
+    wrist = (1 + as_int8(wrist_abs > t.wrist_neutral_deg) + as_int8(wrist_abs > 15)
+             + as_int8(inputs.wrist_deviated))
+    # Step 4: twisted near the end of its range 2, else 1.
+    wrist_twist = 1 + as_int8(inputs.wrist_twist_end)
+    table_a = table_lookup(RULA_TABLE_A, upper_arm, lower_arm, wrist, wrist_twist)
+    score_c = table_a + values['muscle'] + values['force']
+    # Table C: Score C past 8 reads row 8, Score D past 7 reads column 7.
+    score = table_lookup(RULA_TABLE_C, np.minimum(score_c, 8), np.minimum(group_b['score_d'], 7))
+    return dict(upper_arm=upper_arm, lower_arm=lower_arm, wrist=wrist,
+                wrist_twist=wrist_twist, table_a=table_a, score_c=score_c, score=score)
 
 
 def rula_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
@@ -125,48 +178,20 @@ def rula_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
     Returns:
         Every intermediate score, int8 arrays over the broadcast batch shape.
     """
-    t = thresholds
-    # Group A, steps 1-8.
-    upper_arm = np.clip(upper_arm_band(inputs.upper_arm) + _i8(task.shoulder_raised)
-                        + _i8(inputs.abducted) - _i8(task.arm_supported), 1, 6)
-    lower_arm = np.clip(lower_arm_band(inputs.lower_arm) + _i8(inputs.midline_or_side), 1, 3)
-    wrist_abs = np.abs(inputs.wrist)
-    wrist = np.clip(1 + _i8(wrist_abs > t.wrist_neutral_deg) + _i8(wrist_abs > 15)
-                    + _i8(inputs.wrist_deviated), 1, 4)
-    wrist_twist = 1 + _i8(inputs.wrist_twist_end)
-    table_a = RULA_TABLE_A[upper_arm - 1, lower_arm - 1, wrist - 1, wrist_twist - 1]
-    muscle = _i8(task.muscle_use)
-    force = rula_force_score(task.load_kg, task.load_mode_code, task.shock,
-                             task.paper_force_rule)
-    score_c = table_a + muscle + force
-    # Group B, steps 9-15.
-    n = inputs.neck
-    neck_base = np.where(n < -t.neck_extension_deg, np.int8(4),
-                         1 + _i8(n > 10) + _i8(n > 20))
-    neck = np.clip(neck_base + _i8(inputs.neck_twisted) + _i8(inputs.neck_side_bent), 1, 6)
-    tr = inputs.trunk
-    trunk_band = 1 + _i8(np.abs(tr) > t.trunk_upright_deg) + _i8(tr > 20) + _i8(tr > 60)
-    trunk_base = np.where(task.trunk_supported, np.int8(1), trunk_band)
-    trunk = np.clip(trunk_base + _i8(inputs.trunk_twisted) + _i8(inputs.trunk_side_bent), 1, 6)
-    legs = 2 - _i8(task.legs_supported)
-    table_b = RULA_TABLE_B[neck - 1, trunk - 1, legs - 1]
-    muscle_b = _i8(task.group_b('muscle_use'))
-    force_b = rula_force_score(task.group_b('load_kg'), task.load_mode_code_b,
-                               task.group_b('shock'), task.paper_force_rule)
-    score_d = table_b + muscle_b + force_b
-    score = RULA_TABLE_C[np.minimum(score_c, 8) - 1, np.minimum(score_d, 7) - 1]
-    shape = np.broadcast_shapes(inputs.shape, score.shape)
-    parts = dict(upper_arm=upper_arm, lower_arm=lower_arm, wrist=wrist,
-                 wrist_twist=wrist_twist, table_a=table_a, muscle=muscle, force=force,
-                 score_c=score_c, neck=neck, trunk=trunk, legs=legs, table_b=table_b,
-                 muscle_b=muscle_b, force_b=force_b, score_d=score_d, score=score)
-    return RulaSideScores(**{name: np.broadcast_to(np.asarray(value, dtype=np.int8), shape)
-                             for name, value in parts.items()})
+    fixed = _task_scores(task.encoded)
+    values = {**task.encoded, **fixed}
+    group_b = _neck_trunk_legs(inputs, values, thresholds)
+    parts = {**fixed, **group_b, **_arm_and_wrist(inputs, values, thresholds, group_b)}
+    shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
+    return side_scores(RulaSideScores, parts, shape)
 
 
 def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
          thresholds: Thresholds = Thresholds()) -> RulaResult:
     """Score postures with RULA, both sides and the worse one.
+
+    Postures are scored in chunks (:class:`PostureBatch`); group B (neck, trunk, legs) is
+    side-independent and scored once for both sides, and the task-only scores once in all.
 
     Args:
         angles_deg: Postures, shape (..., 22), degrees, canonical joint order.
@@ -176,11 +201,13 @@ def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    right = rula_side(ErgonomicInputs.from_angles(angles_deg, 'right', thresholds), task,
-                      thresholds)
-    left = rula_side(ErgonomicInputs.from_angles(angles_deg, 'left', thresholds), task,
-                     thresholds)
-    worse_side = _i8(left.score > right.score)
+    fixed = _task_scores(task.encoded)
+    batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
+                                                  for name in _POSTURE_TASK}}, thresholds)
+    sides = batch.score(_neck_trunk_legs, _arm_and_wrist)
+    fixed = {name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()}
+    right, left = (RulaSideScores(**fixed, **sides[side]) for side in SIDES)
+    worse_side = as_int8(left.score > right.score)
     score = np.maximum(right.score, left.score)
     return RulaResult(right=right, left=left, score=score, worse_side=worse_side,
                       action_level=rula_action_level(score), thresholds=thresholds, task=task)

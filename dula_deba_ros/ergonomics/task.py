@@ -1,5 +1,6 @@
 """Task parameters (spec section 5): what joint angles cannot show, scalars or per posture."""
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import Mapping, Optional
 
 import numpy as np
@@ -161,22 +162,42 @@ class TaskParameters:
     @property
     def load_mode_code(self) -> np.ndarray:
         """Index of ``load_mode`` in :data:`LOAD_MODES`, int8."""
-        return _codes(self.load_mode, LOAD_MODES)
+        return self.encoded['load_mode_code']
 
     @property
     def load_mode_code_b(self) -> np.ndarray:
         """Index of the RULA group-B load mode in :data:`LOAD_MODES`, int8."""
-        return _codes(self.group_b('load_mode'), LOAD_MODES)
+        return self.encoded['load_mode_code_b']
 
     @property
     def legs_code(self) -> np.ndarray:
         """Index of ``legs`` in :data:`REBA_LEGS`, int8."""
-        return _codes(self.legs, REBA_LEGS)
+        return self.encoded['legs_code']
 
     @property
     def paper_force_rule(self) -> np.ndarray:
         """True where ``force_rule`` is ``'paper'``."""
-        return self.force_rule == 'paper'
+        return self.encoded['paper_force_rule']
+
+    @cached_property
+    def encoded(self) -> Mapping[str, np.ndarray]:
+        """The parameters as the scorers read them, computed once and cached; do not modify.
+
+        Booleans, ``load_kg`` and ``coupling`` as stored; the group-B values resolved
+        (``muscle_use_b``, ``load_kg_b``, ``shock_b``); the choices as read-only codes:
+        ``load_mode_code``, ``load_mode_code_b`` and ``legs_code`` (int8) and
+        ``paper_force_rule`` (bool).
+        """
+        values = {name: getattr(self, name) for name in _BOOL_FIELDS + ('load_kg', 'coupling')}
+        values.update({name: self.group_b(group_a) for name, group_a in _GROUP_B.items()
+                       if name != 'load_mode_b'})
+        values.update(load_mode_code=_codes(self.load_mode, LOAD_MODES),
+                      load_mode_code_b=_codes(self.group_b('load_mode'), LOAD_MODES),
+                      legs_code=_codes(self.legs, REBA_LEGS),
+                      paper_force_rule=np.asarray(self.force_rule == 'paper'))
+        for name in ('load_mode_code', 'load_mode_code_b', 'legs_code', 'paper_force_rule'):
+            values[name].flags.writeable = False
+        return values
 
     def as_dict(self) -> dict:
         """Return the parameters as plain Python values (lists for arrays), for reports."""
