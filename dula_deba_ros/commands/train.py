@@ -19,6 +19,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('out', type=pathlib.Path, help='checkpoint to write, e.g. dula.pt')
     parser.add_argument('--kind', choices=('dula', 'deba'), default='dula')
     parser.add_argument('--resume', action='store_true', help='continue from OUT.last')
+    parser.add_argument('--init', type=pathlib.Path,
+                        help='fine-tune: start from this checkpoint (its architecture wins)')
     parser.add_argument('--paper', action='store_true',
                         help="the paper's plain network: no band-edge features")
     parser.add_argument('--hidden', type=lambda s: tuple(int(h) for h in s.split(',')),
@@ -62,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         max_wall_s=args.minutes * 60.0, seed=args.seed, device=args.device,
         threads=args.threads)
     model, metrics = train(model_config, train_config, checkpoint=args.out, resume=args.resume,
-                           thresholds=thresholds, progress=not args.no_progress)
+                           init=args.init, thresholds=thresholds,
+                           progress=not args.no_progress)
     metrics['test'] = score_test_sets(model, args.kind, args.test_size,
                                       seed=args.seed + 1000, thresholds=thresholds)
     save_checkpoint(args.out, model, thresholds, metrics=metrics,

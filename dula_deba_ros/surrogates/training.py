@@ -102,7 +102,8 @@ def _device(name: str) -> torch.device:
 
 def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig(), *,
           checkpoint: Optional[pathlib.Path] = None, resume: bool = False,
-          thresholds: Thresholds = Thresholds(), progress: bool = True) -> tuple:
+          init: Optional[pathlib.Path] = None, thresholds: Thresholds = Thresholds(),
+          progress: bool = True) -> tuple:
     """Train a surrogate; checkpoint the best model every epoch, resumable.
 
     Args:
@@ -110,6 +111,8 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
         train_config: Schedule and budget.
         checkpoint: Where the best model goes; ``<checkpoint>.last`` holds the resumable state.
         resume: Continue from ``<checkpoint>.last`` if it exists.
+        init: Start from this checkpoint's weights (and its architecture) with a fresh
+            optimizer and schedule: fine-tuning.
         thresholds: Thresholds of the exact labels.
         progress: Show a tqdm bar.
 
@@ -123,11 +126,22 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
     kind = model_config.kind
     low, high = SCORE_RANGE[kind]
     torch.manual_seed(tc.seed)
-    model = build_model(model_config, thresholds).to(device)
+    if init is not None:
+        model, thresholds, init_payload = load_checkpoint(init)
+        model = model.to(device).train()
+        kind = model.config.kind
+        low, high = SCORE_RANGE[kind]
+    else:
+        model = build_model(model_config, thresholds).to(device)
     optimizer = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, tc.epochs,
                                                           eta_min=tc.lr * 0.01)
-    state = {'epoch': 0, 'wall_s': 0.0, 'best_accuracy': -1.0, 'stale': 0, 'curve': []}
+    state = {'epoch': 0, 'wall_s': 0.0, 'best_accuracy': -1.0, 'stale': 0, 'curve': [],
+             'base_wall_s': 0.0}
+    if init is not None:
+        # Fine-tuning continues the initial model's wall time and learning curve.
+        state['base_wall_s'] = float(init_payload['metrics'].get('train_wall_s', 0.0))
+        state['curve'] = list(init_payload['metrics'].get('learning_curve', []))
     last = pathlib.Path(f'{checkpoint}.last') if checkpoint else None
     if resume and last is not None and last.is_file():
         resumed, _, payload = load_checkpoint(last)
@@ -162,7 +176,8 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
         metrics = agreement(predict(model, validation.inputs), validation.labels, low, high)
         state['epoch'] += 1
         state['wall_s'] += time.monotonic() - start
-        state['curve'].append({'epoch': state['epoch'], 'wall_s': round(state['wall_s'], 2),
+        state['curve'].append({'epoch': state['epoch'],
+                               'wall_s': round(state['base_wall_s'] + state['wall_s'], 2),
                                'loss': total / len(y), 'accuracy': metrics['accuracy'],
                                'lowest_diagonal': metrics['lowest_diagonal']})
         if metrics['accuracy'] > state['best_accuracy']:
@@ -172,7 +187,8 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
             if checkpoint:
                 model.load_state_dict(best_state)
                 save_checkpoint(checkpoint, model.cpu(), thresholds, metrics={
-                    'validation': metrics, 'train_wall_s': state['wall_s'],
+                    'validation': metrics,
+                    'train_wall_s': state['base_wall_s'] + state['wall_s'],
                     'epoch': state['epoch'], 'learning_curve': state['curve']},
                     training={'train_config': asdict(tc)})
                 model.to(device)
@@ -192,5 +208,6 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
     bar.close()
     model.load_state_dict(best_state)
     model.cpu().eval()
-    return model, {'best_accuracy': state['best_accuracy'], 'train_wall_s': state['wall_s'],
+    return model, {'best_accuracy': state['best_accuracy'],
+                   'train_wall_s': state['base_wall_s'] + state['wall_s'],
                    'epochs': state['epoch'], 'learning_curve': state['curve']}

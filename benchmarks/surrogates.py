@@ -1,0 +1,91 @@
+"""Accuracy and speed of DULA, DEBA and the smooth relaxation; prints JSON.
+
+Accuracy: rounded and clipped outputs against the exact labels (DULA: RULA grand score, DEBA:
+REBA Score C) on a held-out label-balanced test set (the paper's) and a uniform-ROM test set,
+with the lowest diagonal of the row-normalized confusion matrix. Speed: postures per second for
+value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 and 100,000, on one
+thread. Extra checkpoints (e.g. the paper's plain network trained with ``dula-deba train
+--paper``) are added with ``--checkpoint NAME=PATH``.
+
+Usage: ``python benchmarks/surrogates.py [--test-size 200000] [--checkpoint paper-dula=out.pt]``
+"""
+import argparse
+import json
+import os
+import platform
+import time
+
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from dula_deba_ros.surrogates.checkpoint import read_checkpoint  # noqa: E402
+from dula_deba_ros.surrogates.evaluation import make_test_sets, score_test_sets  # noqa: E402
+from dula_deba_ros.surrogates.model import Surrogate  # noqa: E402
+from dula_deba_ros.surrogates.sampling import uniform_postures  # noqa: E402
+
+SOFT_TEMPERATURES_DEG = (0.002, 0.01, 0.1, 1.0)
+
+
+def speed(surrogate: Surrogate, batch: int, repeat: int, seed: int = 0) -> dict:
+    """Postures per second (and ms per call) for value and gradient of both sides."""
+    angles = np.deg2rad(uniform_postures(np.random.default_rng(seed), batch))
+    if batch == 1:
+        angles = angles[0]
+    surrogate.evaluate(angles)
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        surrogate.evaluate(angles)
+        times.append(time.perf_counter() - start)
+    best = min(times)
+    return {'batch': batch, 'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
+            'median_ms_per_call': float(np.median(times)) * 1e3}
+
+
+def main() -> None:
+    """Run the benchmark and print JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--test-size', type=int, default=200_000)
+    parser.add_argument('--seed', type=int, default=20221)
+    parser.add_argument('--repeat', type=int, default=20)
+    parser.add_argument('--checkpoint', action='append', default=[],
+                        help='NAME=PATH of another checkpoint to score')
+    parser.add_argument('--no-speed', action='store_true')
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    models = {'dula': ('dula', Surrogate.shipped('dula'), 'models/dula.pt'),
+              'deba': ('deba', Surrogate.shipped('deba'), 'models/deba.pt')}
+    for item in args.checkpoint:
+        name, path = item.split('=', 1)
+        surrogate = Surrogate.load(path)
+        models[name] = (surrogate.kind, surrogate, path)
+    for kind in ('dula', 'deba'):
+        for temperature in SOFT_TEMPERATURES_DEG:
+            models[f'soft-{kind}@{temperature}deg'] = (
+                kind, Surrogate.smooth(kind, temperature), None)
+    sets = {kind: make_test_sets(kind, args.test_size, args.seed) for kind in ('dula', 'deba')}
+    out = {'test_size': args.test_size, 'seed': args.seed, 'threads': 1,
+           'torch': torch.__version__, 'machine': platform.machine(),
+           'cpu_count': os.cpu_count(), 'models': {}}
+    for name, (kind, surrogate, path) in models.items():
+        entry = {'kind': kind}
+        metrics = score_test_sets(surrogate.module, kind, sets=sets[kind])
+        for set_name, m in metrics.items():
+            entry[set_name] = {'accuracy': m['accuracy'], 'lowest_diagonal':
+                               m['lowest_diagonal'], 'diagonal': m['diagonal']}
+        if path is not None:
+            payload = read_checkpoint(path)
+            entry['train_wall_s'] = payload['metrics'].get('train_wall_s')
+            entry['epochs'] = payload['metrics'].get('epochs')
+            entry['config'] = {k: v for k, v in payload['config'].items() if k != 'edges'}
+        if not args.no_speed and (path is not None or name.endswith('@1.0deg')):
+            entry['speed'] = [speed(surrogate, 1, args.repeat),
+                              speed(surrogate, 100_000, max(2, args.repeat // 10))]
+        out['models'][name] = entry
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == '__main__':
+    main()
