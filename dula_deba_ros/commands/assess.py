@@ -60,6 +60,16 @@ def add_output_options(parser: argparse.ArgumentParser, *, default_format: str):
                              '(e.g. {"abduction_deg": 45})')
 
 
+def add_surrogate_options(parser: argparse.ArgumentParser):
+    """Add the DULA/DEBA options ``assess`` and ``demo`` share."""
+    parser.add_argument('--no-surrogates', dest='surrogates', action='store_false',
+                        help='leave out the DULA/DEBA columns (dula, dula_right, dula_left, '
+                             'deba, ...: continuous scores of the shipped networks)')
+    parser.add_argument('--gradient', action='store_true',
+                        help='add DULA/DEBA gradient columns, score per radian, per side and '
+                             'joint (dula_right_grad_trunk_flexion, ...)')
+
+
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``assess`` subcommand to ``subparsers``."""
     parser = subparsers.add_parser(
@@ -79,6 +89,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='score the good rows and list the skipped rows on stderr '
                              'instead of failing')
     add_output_options(parser, default_format='csv')
+    add_surrogate_options(parser)
     parser.set_defaults(run=run)
     return parser
 
@@ -123,6 +134,15 @@ def load_task(path: Optional[str]) -> dict:
     return values
 
 
+def task_parameters(table: PostureTable, task: Mapping[str, object],
+                    task_source: str = 'task parameters') -> TaskParameters:
+    """Return the task parameters of every row: ``task`` overridden by the table's columns."""
+    try:
+        return TaskParameters.from_mapping({**task, **table.task_columns})
+    except ConfigError as error:
+        raise InputFileError(task_source, str(error)) from None
+
+
 def score_postures(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds,
                    *, task_source: str = 'task parameters') -> tuple[RulaResult, RebaResult]:
     """Score every posture of ``table`` in one call each of :func:`rula` and :func:`reba`.
@@ -136,26 +156,38 @@ def score_postures(table: PostureTable, task: Mapping[str, object], thresholds: 
     Returns:
         RULA and REBA, arrays of shape (N,).
     """
-    try:
-        parameters = TaskParameters.from_mapping({**task, **table.task_columns})
-    except ConfigError as error:
-        raise InputFileError(task_source, str(error)) from None
+    parameters = task_parameters(table, task, task_source)
     return (rula(table.angles_deg, parameters, thresholds),
             reba(table.angles_deg, parameters, thresholds))
 
 
 def report(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds, *,
-           output: Optional[str], output_format: str, task_source: str = 'task parameters'
-           ) -> int:
+           output: Optional[str], output_format: str, task_source: str = 'task parameters',
+           surrogates: bool = False, gradient: bool = False) -> int:
     """Score ``table``, write the scores (stdout or ``output``) and the summary (stderr).
+
+    Args:
+        table: The postures.
+        task: Task parameters for every row (the table's task columns override them).
+        thresholds: The thresholds.
+        output: Output file, or None for stdout.
+        output_format: ``csv``, ``json`` or ``text``.
+        task_source: Where ``task`` came from, for errors.
+        surrogates: Add the DULA/DEBA columns (shipped networks; needs torch).
+        gradient: Add their gradient columns too.
 
     Returns:
         The exit status, 0.
     """
     rula_result, reba_result = score_postures(table, task, thresholds,
                                               task_source=task_source)
-    scores = output_table(score_columns(rula_result, reba_result), rows=table.rows,
-                          ids=table.ids)
+    columns = score_columns(rula_result, reba_result)
+    if surrogates or gradient:
+        from dula_deba_ros.surrogates.columns import surrogate_columns
+        columns.update(surrogate_columns(table.angles_deg,
+                                         task_parameters(table, task, task_source),
+                                         gradient=gradient))
+    scores = output_table(columns, rows=table.rows, ids=table.ids)
     if output_format == 'json':
         text = format_json(scores, source=table.source, thresholds=thresholds.as_dict(),
                            skipped_rows=list(table.skipped_rows))
@@ -188,4 +220,5 @@ def run(args: argparse.Namespace) -> int:
     table = read_posture_csv(args.input, radians=args.radians, neutral=args.neutral,
                              lenient=args.lenient)
     return report(table, task, thresholds, output=args.output, output_format=args.format,
-                  task_source=args.task or 'task parameters')
+                  task_source=args.task or 'task parameters', surrogates=args.surrogates,
+                  gradient=args.gradient)

@@ -3,7 +3,8 @@ import argparse
 import csv
 import io
 
-from dula_deba_ros.commands.assess import add_output_options, load_thresholds, report
+from dula_deba_ros.commands.assess import (
+    add_output_options, add_surrogate_options, load_thresholds, report)
 from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
 from dula_deba_ros.io.posture_csv import parse_posture_csv
 from dula_deba_ros.io.score_table import write_text_atomic
@@ -32,6 +33,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--write-sample', metavar='FILE.csv',
                         help='write the sample as an input file for "assess" and exit')
     add_output_options(parser, default_format='text')
+    add_surrogate_options(parser)
     parser.set_defaults(run=run)
     return parser
 
@@ -44,4 +46,5 @@ def run(args: argparse.Namespace) -> int:
         return 0
     table = parse_posture_csv(io.StringIO(text), SOURCE)
     return report(table, {}, load_thresholds(args.thresholds), output=args.output,
-                  output_format=args.format)
+                  output_format=args.format, surrogates=args.surrogates,
+                  gradient=args.gradient)

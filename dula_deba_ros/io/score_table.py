@@ -107,7 +107,13 @@ def format_json(table: Mapping[str, Sequence], **metadata) -> str:
 
 
 def format_text(table: Mapping[str, Sequence], columns: Sequence[str] = TEXT_COLUMNS) -> str:
-    """Return an aligned text table of the main scores (``id`` or ``row``, then ``columns``)."""
+    """Return an aligned text table of the main scores (``id`` or ``row``, then ``columns``).
+
+    The DULA and DEBA values follow the RULA and REBA sides when the table has them.
+    """
+    extra = {'rula_left': 'dula', 'reba_left': 'deba'}
+    columns = [name for column in columns
+               for name in (column, extra.get(column)) if name in table]
     names = ['id' if 'id' in table else 'row', *columns]
     cells = [[str(value) for value in table[name]] for name in names]
     widths = [max([len(name)] + [len(cell) for cell in column])
