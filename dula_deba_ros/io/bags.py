@@ -223,7 +223,7 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
         elif tuple(msg.name) != names:
             if sorted(msg.name) != sorted(names):
                 raise InputFileError(str(path), f'{where}: joint names {list(msg.name)} differ '
-                                     f'from the first message\'s {list(names)}')
+                                     f"from the first message's {list(names)}")
             position = position[[list(msg.name).index(n) for n in names]]
         times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         rows.append(position)
