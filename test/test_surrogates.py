@@ -199,3 +199,25 @@ def test_smooth_relaxation_on_whole_degree_edges_follows_the_spec():
         predicted = predict(SmoothErgonomics(kind, 0.002), x)
         high = 7 if kind == 'dula' else 12
         assert agreement(predicted, exact, 1, high)['accuracy'] > 0.999
+
+
+@pytest.mark.parametrize('kind', ['dula', 'deba'])
+@pytest.mark.parametrize('activation', ['relu', 'silu'])
+@pytest.mark.parametrize('steering', [None, 3.0])
+def test_numpy_fast_path_equals_torch(kind, activation, steering):
+    model = build_model(SurrogateConfig(kind=kind, hidden=(16, 8), activation=activation,
+                                        band_features=True))
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(torch.randn_like(p) * 0.3)
+    fast = Surrogate(kind, model, gradient_temperature_deg=steering)
+    slow = Surrogate(kind, model, gradient_temperature_deg=steering)
+    slow._numpy = None
+    assert fast._numpy is not None
+    angles = posture_rad(np.random.default_rng(11), 300)
+    a, b = fast.evaluate(angles), slow.evaluate(angles)
+    np.testing.assert_allclose(a.right, b.right, atol=1e-4)
+    np.testing.assert_allclose(a.left, b.left, atol=1e-4)
+    scale = max(1.0, np.abs(b.gradient).max())
+    np.testing.assert_allclose(a.gradient_right, b.gradient_right, atol=1e-4 * scale)
+    np.testing.assert_allclose(a.gradient_left, b.gradient_left, atol=1e-4 * scale)

@@ -27,6 +27,8 @@ from dula_deba_ros.resources import share_file
 from dula_deba_ros.surrogates.checkpoint import load_checkpoint
 from dula_deba_ros.surrogates.encoding import (
     check_kind, FEATURES, joint_columns, JOINT_FEATURES, SCORE_RANGE, task_features)
+from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
+from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 
 _RIGHT_KNEE = JOINT_INDEX['right_knee_flexion']
@@ -82,6 +84,10 @@ class Surrogate:
             p.requires_grad_(False)
         self._columns = torch.as_tensor(joint_columns(kind))
         self._knee = (JOINT_FEATURES['deba'].index('knee_flexion') if kind == 'deba' else None)
+        # Trained networks run in numpy (fast for one posture); the smooth relaxation in torch.
+        self._numpy = (NumpyNet(module) if isinstance(module, SurrogateNet)
+                       and module.prior is None and module.config.activation in NUMPY_ACTIVATIONS
+                       else None)
 
     @classmethod
     def load(cls, path, gradient_temperature_deg: Optional[float] = 2.0) -> 'Surrogate':
@@ -141,7 +147,26 @@ class Surrogate:
         if self.kind == 'deba':
             activity = (np.asarray(task.activity_static, dtype=np.float32)
                         + np.asarray(task.activity_repeated) + np.asarray(task.activity_rapid))
-        # Both sides in one batch: (2, ...) -> one forward (and one backward) pass.
+        if self._numpy is not None:
+            values, grads = self._evaluate_numpy(angles.numpy(), tasks.numpy(), gradient)
+        else:
+            values, grads = self._evaluate_torch(angles, tasks, gradient)
+        values = {side: value + activity for side, value in values.items()}
+        worse_left = values['left'] > values['right']
+        value = np.where(worse_left, values['left'], values['right'])
+        low, high = SCORE_RANGE[self.kind]
+        if self.kind == 'deba':
+            high = 15
+        grad = None
+        if gradient:
+            grad = np.where(worse_left[..., None], grads['left'], grads['right'])
+        return SurrogateResult(
+            right=values['right'], left=values['left'], value=value,
+            gradient_right=grads.get('right'), gradient_left=grads.get('left'),
+            gradient=grad, rounded=np.clip(np.rint(value), low, high).astype(int))
+
+    def _evaluate_torch(self, angles, tasks, gradient):
+        """Both sides in one batch (2, ...): one forward and one backward pass."""
         x = angles.expand((2,) + angles.shape).clone().requires_grad_(gradient)
         inputs = torch.stack([self._side_inputs(x[0], 'right', tasks),
                               self._side_inputs(x[1], 'left', tasks)])
@@ -149,7 +174,7 @@ class Surrogate:
                  and hasattr(self.module, 'steering'))
         with torch.set_grad_enabled(gradient and not steer):
             out = self.module(inputs)
-        grad = None
+        grads = {}
         if gradient:
             with torch.enable_grad(), (self.module.steering(self.gradient_temperature_deg)
                                        if steer else contextlib.nullcontext()):
@@ -157,20 +182,49 @@ class Surrogate:
                 (grad,) = torch.autograd.grad(soft.sum(), x)
             # d/d(rad) = d/d(deg) * (180 / pi).
             grad = grad.numpy() * np.float32(180.0 / np.pi)
-        out = out.detach().numpy() + activity
-        values = {'right': out[0], 'left': out[1]}
-        grads = {} if grad is None else {'right': grad[0], 'left': grad[1]}
-        worse_left = values['left'] > values['right']
-        value = np.where(worse_left, values['left'], values['right'])
-        low, high = SCORE_RANGE[self.kind]
-        if self.kind == 'deba':
-            high = 15
-        if gradient:
-            grad = np.where(worse_left[..., None], grads['left'], grads['right'])
-        return SurrogateResult(
-            right=values['right'], left=values['left'], value=value,
-            gradient_right=grads.get('right'), gradient_left=grads.get('left'),
-            gradient=grad, rounded=np.clip(np.rint(value), low, high).astype(int))
+            grads = {'right': grad[0], 'left': grad[1]}
+        out = out.detach().numpy()
+        return {'right': out[0], 'left': out[1]}, grads
+
+    def _evaluate_numpy(self, angles_deg, tasks, gradient):
+        """Both sides through :class:`fast.NumpyNet`, gradients mapped back to the joints."""
+        shape = angles_deg.shape[:-1]
+        flat = angles_deg.reshape(-1, NUM_JOINTS)
+        flat_tasks = tasks.reshape(-1, tasks.shape[-1])
+        views = {'right': flat, 'left': flat[:, MIRROR_ORDER] * MIRROR_SIGN}
+        columns = self._columns.numpy()
+        inputs = []
+        for side in ('right', 'left'):
+            joints = views[side][:, columns]
+            if self._knee is not None:
+                joints[:, self._knee] = np.maximum(views[side][:, _RIGHT_KNEE],
+                                                   views[side][:, _LEFT_KNEE])
+            inputs.append(np.concatenate([joints, flat_tasks], axis=1))
+        x = np.concatenate(inputs).astype(np.float32)
+        floor = self.gradient_temperature_deg
+        value, grad_x = self._numpy.value_and_gradient(x, floor, gradient)
+        n = len(flat)
+        values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
+        if not gradient:
+            return values, {}
+        grads = {}
+        for i, side in enumerate(('right', 'left')):
+            g_view = np.zeros((n, NUM_JOINTS), dtype=np.float32)
+            g_joint = grad_x[i * n:(i + 1) * n, :len(columns)]
+            np.add.at(g_view.T, columns, g_joint.T)
+            if self._knee is not None:
+                # The knee input is the larger knee: its gradient goes to that knee only.
+                g_knee = g_view[:, _RIGHT_KNEE].copy()
+                left_larger = views[side][:, _LEFT_KNEE] > views[side][:, _RIGHT_KNEE]
+                g_view[:, _RIGHT_KNEE] = np.where(left_larger, 0, g_knee)
+                g_view[:, _LEFT_KNEE] = np.where(left_larger, g_knee, 0)
+            if side == 'left':
+                g_back = np.zeros_like(g_view)
+                g_back[:, MIRROR_ORDER] = g_view * MIRROR_SIGN
+                g_view = g_back
+            # d/d(rad) = d/d(deg) * (180 / pi).
+            grads[side] = (g_view * np.float32(180.0 / np.pi)).reshape(shape + (NUM_JOINTS,))
+        return values, grads
 
     @property
     def n_features(self) -> int:
