@@ -19,10 +19,10 @@ import numpy as np
 import pinocchio as pin
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.resources import share_file
 
 _LOG = logging.getLogger(__name__)
 
-PACKAGE_NAME = 'dula_deba_ros'
 URDF_NAME = 'kuka_lwr4.urdf'
 TOOL_FRAME = 'lwr_tool'
 JOINT_NAMES = tuple(f'lwr_joint_{i}' for i in range(1, 8))
@@ -34,18 +34,7 @@ def default_urdf_path() -> pathlib.Path:
     Raises:
         InputFileError: Neither place has the file.
     """
-    source = pathlib.Path(__file__).resolve().parents[2] / 'models' / URDF_NAME
-    if source.is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = pathlib.Path(get_package_share_directory(PACKAGE_NAME)) / 'models' / URDF_NAME
-    except (ImportError, LookupError, ValueError) as error:
-        raise InputFileError(str(source), f'not in the source tree, and no ament share '
-                                          f'directory of {PACKAGE_NAME}: {error}') from error
-    if not share.is_file():
-        raise InputFileError(str(share), 'KUKA LWR 4 URDF not installed')
-    return share
+    return share_file('models', URDF_NAME)
 
 
 @dataclass(frozen=True)
