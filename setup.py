@@ -16,6 +16,7 @@ SHARE_DIR = os.path.join('share', PACKAGE_NAME)
 # One executable per node module `dula_deba_ros/nodes/<name>.py` with a `main()`; the executable
 # shares the module's name. Adding a node is one line here.
 NODE_MODULES = (
+    'ergonomics_monitor',
 )
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.

@@ -1,0 +1,287 @@
+"""Score postures with RULA, REBA, DULA and DEBA at once, and describe the result; no ROS.
+
+The core of the ``ergonomics_monitor`` node (and of ``dula-deba bringup``'s report): an
+:class:`Assessor` is configured once (:class:`MonitorConfig`) and scores a batch of postures
+(radians, shape (n, 22)) with every method asked for, vectorized; an :class:`Assessment`
+turns the result into the contents of diagnostic statuses (:class:`StatusContent`, plain
+strings and levels), which the node copies into ``diagnostic_msgs`` messages. This module
+imports no ROS package.
+
+Levels (``diagnostic_msgs/DiagnosticStatus``): RULA action level 1 and REBA risk levels 0-1
+(negligible, low) are OK; RULA 2-3 and REBA 2-3 (medium, high) WARN; RULA 4 and REBA 4 (very
+high) ERROR. DULA and DEBA take the level of their rounded score's band.
+"""
+from dataclasses import dataclass, field, fields
+from functools import cached_property
+from typing import Optional
+
+import numpy as np
+
+from dula_deba_ros.ergonomics.bands import (
+    reba_risk_level, REBA_RISK_LEVELS, rula_action_level, RULA_ACTION_LEVELS)
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
+from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS
+from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
+from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError
+
+METHODS = ('rula', 'reba', 'dula', 'deba')
+SURROGATES = ('dula', 'deba')
+SIDE_CHOICES = ('worse', 'right', 'left')
+OK, WARN, ERROR = 0, 1, 2
+# Status level by RULA action level (index 1..4) and by REBA risk level (index 0..4).
+_RULA_LEVEL = (ERROR, OK, WARN, WARN, ERROR)
+_REBA_LEVEL = (OK, OK, WARN, WARN, ERROR)
+# Highest score of each method's scale (RULA 7, REBA 15).
+_TOP = {'rula': 7, 'dula': 7, 'reba': 15, 'deba': 15}
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """What the monitor scores and how; validated here, once.
+
+    Attributes:
+        methods: Subset of :data:`METHODS`, in that order.
+        side: ``'worse'`` (the worse side of each posture), ``'right'`` or ``'left'``: the
+            side whose score and gradient are published.
+        task: Task parameters (scalars).
+        thresholds: Thresholds of spec section 2.
+        model_paths: ``{'dula': path, 'deba': path}``; an empty path means the shipped model.
+        gradient_temperature_deg: Steering-gradient temperature of the surrogates (deg); None
+            for the models' own gradients.
+    """
+
+    methods: tuple = METHODS
+    side: str = 'worse'
+    task: TaskParameters = TaskParameters()
+    thresholds: Thresholds = Thresholds()
+    model_paths: dict = field(default_factory=lambda: {'dula': '', 'deba': ''})
+    gradient_temperature_deg: Optional[float] = 2.0
+
+    def __post_init__(self):
+        """Check the methods, the side and the temperature."""
+        methods = tuple(str(m) for m in self.methods)
+        unknown = sorted(set(methods) - set(METHODS))
+        if unknown or not methods:
+            raise ConfigError(f'methods must be a non-empty subset of {METHODS}, '
+                              f'got {list(methods)}')
+        object.__setattr__(self, 'methods', tuple(m for m in METHODS if m in methods))
+        if self.side not in SIDE_CHOICES:
+            raise ConfigError(f'side must be one of {SIDE_CHOICES}, got {self.side!r}')
+        temperature = self.gradient_temperature_deg
+        if temperature is not None and not temperature > 0:
+            raise ConfigError(f'gradient_temperature_deg must be > 0, got {temperature}')
+
+
+@dataclass(frozen=True)
+class StatusContent:
+    """The contents of one ``diagnostic_msgs/DiagnosticStatus``.
+
+    Attributes:
+        name: Status name, e.g. ``'ergonomics: rula'``.
+        level: :data:`OK`, :data:`WARN` or :data:`ERROR`.
+        message: One readable line.
+        values: ``(key, value)`` string pairs.
+    """
+
+    name: str
+    level: int
+    message: str
+    values: tuple
+
+
+def status_name(method: str) -> str:
+    """Return the diagnostic status name of ``method`` (or ``'input'``)."""
+    return f'ergonomics: {method}'
+
+
+def error_statuses(methods, problem: str) -> list:
+    """Statuses of a message that could not be scored: every method at ERROR, no scores."""
+    return [StatusContent(status_name(m), ERROR, f'bad joint state: {problem}',
+                          (('error', problem),)) for m in methods]
+
+
+def load_surrogates(config: MonitorConfig) -> dict:
+    """Load the DULA/DEBA models that ``config.methods`` name (torch; slow, once).
+
+    Returns:
+        Method name to :class:`~dula_deba_ros.surrogates.model.Surrogate`.
+
+    Raises:
+        CheckpointError, InputFileError: A model is missing or unreadable.
+    """
+    from dula_deba_ros.surrogates.model import Surrogate
+    out = {}
+    for kind in SURROGATES:
+        if kind in config.methods:
+            path = config.model_paths.get(kind, '')
+            t = config.gradient_temperature_deg
+            out[kind] = Surrogate.load(path, t) if path else Surrogate.shipped(kind, t)
+    return out
+
+
+class Assessor:
+    """Scores batches of postures with the configured methods.
+
+    Args:
+        config: What to score.
+        surrogates: Method name to a loaded surrogate; default :func:`load_surrogates`.
+    """
+
+    def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None):
+        """Store the configuration and load (or take) the surrogates."""
+        self.config = config
+        self.surrogates = load_surrogates(config) if surrogates is None else dict(surrogates)
+        missing = [m for m in SURROGATES if m in config.methods and m not in self.surrogates]
+        if missing:
+            raise ConfigError(f'no surrogate model for {missing}')
+
+    def assess(self, angles_rad: np.ndarray) -> 'Assessment':
+        """Score postures, shape (n, 22), radians; every method in one vectorized call."""
+        angles_rad = np.asarray(angles_rad, dtype=float)
+        if angles_rad.ndim != 2 or angles_rad.shape[1] != NUM_JOINTS:
+            raise ConfigError(f'postures must have shape (n, {NUM_JOINTS}), '
+                              f'got {angles_rad.shape}')
+        c = self.config
+        angles_deg = np.rad2deg(angles_rad)
+        results = {}
+        if 'rula' in c.methods:
+            results['rula'] = rula(angles_deg, c.task, c.thresholds)
+        if 'reba' in c.methods:
+            results['reba'] = reba(angles_deg, c.task, c.thresholds)
+        for kind in SURROGATES:
+            if kind in c.methods:
+                results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
+        return Assessment(angles_rad, results, c.side)
+
+
+def _side_index(side: str, worse_side: np.ndarray) -> np.ndarray:
+    """0 (right) or 1 (left) per posture for the configured side choice."""
+    if side == 'worse':
+        return np.asarray(worse_side, dtype=np.intp)
+    return np.full(np.shape(worse_side), SIDES.index(side), dtype=np.intp)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """Scores of a batch of postures by every configured method.
+
+    Attributes:
+        angles_rad: The postures, shape (n, 22), radians.
+        results: Method name to its result (``RulaResult``, ``RebaResult`` or
+            ``SurrogateResult``), arrays over (n,).
+        side: The side choice of :class:`MonitorConfig`.
+    """
+
+    angles_rad: np.ndarray
+    results: dict
+    side: str
+
+    def __len__(self) -> int:
+        """Number of postures."""
+        return len(self.angles_rad)
+
+    def worse_side(self, method: str) -> np.ndarray:
+        """0 where the right side is worse or equal, 1 where the left is, shape (n,)."""
+        result = self.results[method]
+        if method in SURROGATES:
+            return (result.left > result.right).astype(np.intp)
+        return np.asarray(result.worse_side, dtype=np.intp)
+
+    def reported_side(self, method: str) -> np.ndarray:
+        """Index into :data:`SIDES` of the side whose score is published, shape (n,)."""
+        return _side_index(self.side, self.worse_side(method))
+
+    def score(self, method: str) -> np.ndarray:
+        """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
+        result = self.results[method]
+        side = self.reported_side(method)
+        if method in SURROGATES:
+            return np.where(side == 1, result.left, result.right).astype(float)
+        return np.where(side == 1, result.left.score, result.right.score).astype(float)
+
+    def gradient(self, method: str) -> np.ndarray:
+        """Gradient of a surrogate's reported side, shape (n, 22), score per radian."""
+        result = self.results[method]
+        side = self.reported_side(method)
+        return np.where(side[:, None] == 1, result.gradient_left, result.gradient_right)
+
+    def band(self, method: str) -> np.ndarray:
+        """RULA action level (1..4) or REBA risk level (0..4) of the reported score, (n,)."""
+        score = self.score(method)
+        rounded = np.clip(np.rint(score), 1, _TOP[method]).astype(int)
+        return rula_action_level(rounded) if method in ('rula', 'dula') else reba_risk_level(
+            rounded)
+
+    @cached_property
+    def _summary(self) -> dict:
+        """Method name to (reported side, worse side, score, band), each (n,), computed once."""
+        return {m: (self.reported_side(m), self.worse_side(m), self.score(m), self.band(m))
+                for m in self.results}
+
+    def statuses(self, index: int) -> list:
+        """The diagnostic statuses of posture ``index``, one per method."""
+        return [self._status(method, index) for method in self.results]
+
+    def _status(self, method: str, i: int) -> StatusContent:
+        result = self.results[method]
+        side, worse, score, band = (a[i] for a in self._summary[method])
+        side, worse, band = SIDES[side], SIDES[worse], int(band)
+        exact = method in ('rula', 'reba')
+        if method in ('rula', 'dula'):
+            level, text, band_key = _RULA_LEVEL[band], RULA_ACTION_LEVELS[band], 'action_level'
+        else:
+            level, text, band_key = _REBA_LEVEL[band], REBA_RISK_LEVELS[band], 'risk_level'
+        shown = f'{int(score)}' if exact else f'{score:.2f}'
+        values = [('score', shown), ('side', side), ('worse_side', worse),
+                  (band_key, str(band)), (band_key.split('_')[0], text)]
+        if exact:
+            parts = RULA_PARTS if method == 'rula' else REBA_PARTS
+            for name in SIDES:
+                scores = result.side(name)
+                values += [(f'{name}.{part}', str(int(getattr(scores, part)[i])))
+                           for part in parts]
+        else:
+            gradient = result.gradient_left[i] if side == 'left' else result.gradient_right[i]
+            values += [('right', f'{result.right[i]:.3f}'), ('left', f'{result.left[i]:.3f}'),
+                       ('rounded', str(int(np.clip(np.rint(score), 1, _TOP[method])))),
+                       ('gradient_norm', f'{float(np.linalg.norm(gradient)):.3f}')]
+        message = f'{method.upper()} {shown} ({side} side): {text}'
+        return StatusContent(status_name(method), level, message, tuple(values))
+
+
+def task_defaults() -> dict:
+    """Parameter name (``task.<field>``) to default, for the task fields a scalar can set.
+
+    RULA's optional group-B fields (``*_b``, default "as group A") have no parameter.
+    """
+    return {f'task.{f.name}': f.default for f in fields(TaskParameters)
+            if f.default is not None}
+
+
+def threshold_defaults() -> dict:
+    """Parameter name (``thresholds.<field>``) to default, degrees."""
+    return {f'thresholds.{name}': value for name, value in Thresholds().as_dict().items()}
+
+
+def config_from_parameters(values: dict) -> MonitorConfig:
+    """Build a :class:`MonitorConfig` from flat parameter values.
+
+    Args:
+        values: ``task.<field>`` and ``thresholds.<field>`` entries, ``methods``, ``side``,
+            ``dula_model``, ``deba_model`` (paths, empty for the shipped models) and
+            ``gradient_temperature_deg`` (0 or less: the models' own gradients).
+
+    Raises:
+        ConfigError: A value is invalid; the message names the parameter.
+    """
+    task = {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('task.')}
+    thresholds = {k.split('.', 1)[1]: v for k, v in values.items()
+                  if k.startswith('thresholds.')}
+    temperature = float(values.get('gradient_temperature_deg', 2.0))
+    return MonitorConfig(
+        methods=tuple(values.get('methods', METHODS)), side=values.get('side', 'worse'),
+        task=TaskParameters.from_mapping(task), thresholds=Thresholds.from_mapping(thresholds),
+        model_paths={kind: str(values.get(f'{kind}_model', '')) for kind in SURROGATES},
+        gradient_temperature_deg=temperature if temperature > 0 else None)

@@ -1,0 +1,251 @@
+"""``ergonomics_monitor``: live RULA, REBA, DULA and DEBA of the human's joint states.
+
+Subscribes to ``human/joint_states`` (sensor_msgs/JointState, canonical or human model joint
+names, radians; sensor-data QoS) and publishes, for every message and stamped with its header
+stamp: ``ergonomics/assessment`` (diagnostic_msgs/DiagnosticArray, one status per method and
+one for the input), ``ergonomics/<method>`` (std_msgs/Float64), ``ergonomics/dula_gradient``
+and ``ergonomics/deba_gradient`` (sensor_msgs/JointState: canonical names, ``position`` the
+posture, ``effort`` the gradient in score per radian), and ``ergonomics/markers``
+(visualization_msgs/MarkerArray, gradient arrows; at most ``markers_max_rate_hz``, for the
+newest message). A bad message publishes no scores: the statuses go to ERROR and say why, and
+a throttled error is logged; the node keeps running.
+
+Messages that queue up while one is scored are taken together and scored as one batch (the
+scoring core is vectorized), so the node keeps up with rates above its single-message speed.
+"""
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+import torch
+from visualization_msgs.msg import MarkerArray
+
+from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
+from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
+from dula_deba_ros.nodes import monitor_messages as messages
+from dula_deba_ros.nodes.assessment import (
+    Assessor, config_from_parameters, ERROR, error_statuses, METHODS, OK, SIDE_CHOICES,
+    status_name, StatusContent, SURROGATES, task_defaults, threshold_defaults)
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+
+NODE_NAME = 'ergonomics_monitor'
+INPUT_TOPIC = 'human/joint_states'
+# At most this many queued messages are scored in one batch.
+MAX_BATCH = 256
+
+
+def parameter_specs() -> list:
+    """Every parameter of the node, with its default and description."""
+    specs = [ParameterSpec(name, default, f'task parameter {name[5:]} (spec section 5)')
+             for name, default in task_defaults().items()]
+    specs += [ParameterSpec(name, default, f'threshold {name[11:]}, degrees (spec section 2)')
+              for name, default in threshold_defaults().items()]
+    specs += [
+        ParameterSpec('methods', list(METHODS), f'methods to score, a subset of {METHODS}',
+                      read_only=True, list_of_str=True),
+        ParameterSpec('side', 'worse', 'side published on the score and gradient topics, one '
+                      f'of {SIDE_CHOICES}'),
+        ParameterSpec('dula_model', '', 'DULA checkpoint; empty: the installed models/dula.pt',
+                      read_only=True),
+        ParameterSpec('deba_model', '', 'DEBA checkpoint; empty: the installed models/deba.pt',
+                      read_only=True),
+        ParameterSpec('gradient_temperature_deg', 2.0, 'steering-gradient temperature of '
+                      "DULA/DEBA, degrees; 0: the models' own gradients", read_only=True),
+        ParameterSpec('neutral_joints', [], 'canonical joints a message may omit; they are '
+                      'taken as 0 (neutral)', list_of_str=True),
+        ParameterSpec('qos_depth', 100, 'depth of the sensor-data subscription queue',
+                      read_only=True),
+        ParameterSpec('frame_id', 'world', "frame of the marker arrows (the human model's "
+                      'world: x forward, y left, z up, floor at z = 0)'),
+        ParameterSpec('human_height_m', 1.75, 'body height of the model the arrows are drawn '
+                      'on, m', read_only=True),
+        ParameterSpec('markers', True, 'publish gradient arrows on ergonomics/markers'),
+        ParameterSpec('markers_max_rate_hz', 30.0, 'most marker arrays per second; 0: one '
+                      'for every message'),
+        ParameterSpec('arrow_scale_m', 0.05, 'arrow length per unit of gradient norm, m per '
+                      '(score/rad)'),
+        ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m'),
+        ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+    ]
+    return specs
+
+
+def check_options(values: dict) -> None:
+    """Validate the node's own options (the scoring options are checked by the core).
+
+    Raises:
+        ConfigError: A value is invalid; the message names the parameter.
+    """
+    try:
+        check_neutral(values['neutral_joints'])
+    except JointError as error:
+        raise ConfigError(f'parameter neutral_joints: {error}') from None
+    positive = ('human_height_m', 'arrow_scale_m', 'arrow_max_length_m', 'qos_depth')
+    for name in positive:
+        if not values[name] > 0:
+            raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
+    for name in ('markers_max_rate_hz', 'error_throttle_s'):
+        if not values[name] >= 0:
+            raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
+
+
+class ErgonomicsMonitor(Node):
+    """The monitor node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs):
+        """Declare and validate the parameters, load the models, create the topics."""
+        super().__init__(NODE_NAME, **kwargs)
+        self._values = declare(self, parameter_specs())
+        check_options(self._values)
+        config = config_from_parameters(self._values)
+        # One posture at a time is many small tensor operations: threads only add overhead.
+        torch.set_num_threads(1)
+        self._assessor = Assessor(config)
+        self._warn_thresholds(config)
+        self._arrow_model = None
+        if any(m in config.methods for m in SURROGATES):
+            from dula_deba_ros.kinematics.human import HumanModel
+            from dula_deba_ros.nodes.gradient_arrows import ArrowModel
+            self._arrow_model = ArrowModel(HumanModel(self._values['human_height_m']))
+        self._assessment_pub = self.create_publisher(
+            DiagnosticArray, 'ergonomics/assessment', 10)
+        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', 10)
+                            for m in config.methods}
+        self._gradient_pubs = {m: self.create_publisher(JointState, f'ergonomics/{m}_gradient',
+                                                        10)
+                               for m in config.methods if m in SURROGATES}
+        self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
+        # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
+        qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE,
+                         history=HistoryPolicy.KEEP_LAST, depth=self._values['qos_depth'])
+        self._sub = self.create_subscription(JointState, INPUT_TOPIC, self._on_joint_state, qos)
+        self._last_markers_s = -np.inf
+        self.scored = 0
+        self.rejected = 0
+        self.processing_s = []
+        self._pending = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.get_logger().info(
+            f'scoring {", ".join(config.methods)} of {INPUT_TOPIC} ({config.side} side)')
+
+    def _warn_thresholds(self, config) -> None:
+        for kind, surrogate in self._assessor.surrogates.items():
+            if surrogate.thresholds != config.thresholds:
+                self.get_logger().warning(
+                    f'{kind.upper()} was trained with other thresholds '
+                    f'({surrogate.thresholds.as_dict()}); its scores follow those')
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Accept a change only if the whole configuration stays valid."""
+        values = dict(self._values)
+        values.update({p.name: (list(p.value) if p.value is not None and
+                                p.type_.name == 'STRING_ARRAY' else p.value)
+                       for p in parameters})
+        try:
+            check_options(values)
+            config = config_from_parameters(values)
+        except DulaDebaError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._pending = (values, config)
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, parameters) -> None:
+        if self._pending is not None:
+            self._values, config = self._pending
+            self._assessor.config = config
+            self._pending = None
+
+    def _take_queued(self) -> list:
+        """Take the messages already queued on the subscription (without waiting)."""
+        taken = []
+        # The executor's own take (rclpy executors.py, _take_subscription), done here so that
+        # a backlog is scored as one batch instead of one callback per message.
+        with self._sub.handle:
+            while len(taken) < MAX_BATCH - 1:
+                got = self._sub.handle.take_message(self._sub.msg_type, self._sub.raw)
+                if got is None:
+                    break
+                taken.append(got[0])
+        return taken
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        """Score ``msg`` and the messages queued behind it; publish every result."""
+        start = time.perf_counter()
+        batch = [msg] + self._take_queued()
+        good, postures = [], []
+        neutral = self._values['neutral_joints']
+        for each in batch:
+            try:
+                angles, _ = canonical_posture(each.name, each.position, each.velocity,
+                                              each.effort, neutral=neutral)
+            except JointError as error:
+                self._reject(each, str(error))
+                continue
+            good.append(each)
+            postures.append(angles)
+        if not good:
+            return
+        assessment = self._assessor.assess(np.stack(postures))
+        elapsed_s = time.perf_counter() - start
+        for index, each in enumerate(good):
+            self._publish(assessment, index, each.header.stamp, elapsed_s, len(batch))
+        self.scored += len(good)
+        self.processing_s.append(elapsed_s)
+        if len(self.processing_s) > 10000:
+            del self.processing_s[:5000]
+        self._publish_markers(assessment, good[-1].header.stamp)
+
+    def _reject(self, msg: JointState, problem: str) -> None:
+        """Publish ERROR statuses (no scores) for a bad message and log it, throttled."""
+        self.rejected += 1
+        methods = self._assessor.config.methods
+        statuses = error_statuses(methods, problem) + [StatusContent(
+            status_name('input'), ERROR, f'bad joint state: {problem}',
+            (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
+        self._assessment_pub.publish(messages.diagnostic_array(statuses, msg.header.stamp))
+        self.get_logger().error(f'{INPUT_TOPIC}: {problem}; not scored',
+                                throttle_duration_sec=self._values['error_throttle_s'])
+
+    def _publish(self, assessment, index: int, stamp, elapsed_s: float, batch: int) -> None:
+        statuses = assessment.statuses(index) + [StatusContent(
+            status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
+            (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
+             ('rejected', str(self.rejected))))]
+        self._assessment_pub.publish(messages.diagnostic_array(statuses, stamp))
+        for method, publisher in self._score_pubs.items():
+            publisher.publish(Float64(data=float(assessment.score(method)[index])))
+        for method, publisher in self._gradient_pubs.items():
+            publisher.publish(messages.gradient_state(
+                assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
+
+    def _publish_markers(self, assessment, stamp) -> None:
+        rate = self._values['markers_max_rate_hz']
+        now = time.monotonic()
+        if (not self._values['markers'] or self._arrow_model is None
+                or (rate > 0 and now - self._last_markers_s < 1.0 / rate)):
+            return
+        self._last_markers_s = now
+        angles = assessment.angles_rad[-1]
+        arrows = {m: self._arrow_model.arrows(
+            angles, assessment.gradient(m)[-1], scale_m=self._values['arrow_scale_m'],
+            max_length_m=self._values['arrow_max_length_m'])
+            for m in self._gradient_pubs}
+        self._marker_pub.publish(
+            messages.arrow_markers(arrows, stamp, self._values['frame_id']))
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or shutdown; return the exit status."""
+    return run_nodes([ErgonomicsMonitor], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

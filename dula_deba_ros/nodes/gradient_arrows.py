@@ -1,0 +1,107 @@
+"""Gradient arrows on the body, as in the paper's Fig. 9: where each body part should move.
+
+No ROS: :func:`gradient_arrows` returns plain arrays, which the monitor turns into
+``visualization_msgs/Marker`` arrows. Each arrow belongs to one group of canonical joints (the
+trunk, the neck, and per side the shoulder, the elbow and forearm, the wrist, the knee) and
+sits on the point that group moves (the base of the neck, the head, the elbow, the wrist, the
+palm, the ankle). Its direction is the point's velocity in the world frame (x forward, y left,
+z up; :mod:`dula_deba_ros.kinematics.human`) when that group's joints move down the score
+gradient, ``-J_point[:, group] @ gradient[group]``; its length grows with the gradient's norm
+over the group (score per radian), ``scale_m * norm``, at most ``max_length_m``.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from dula_deba_ros.ergonomics.joints import AXIAL_JOINTS, JOINT_INDEX, SIDES
+from dula_deba_ros.kinematics.human import HumanModel
+from dula_deba_ros.kinematics.joint_names import HUMAN_FROM_CANONICAL_MATRIX, HUMAN_MODEL_JOINTS
+
+# (group name, frame the group moves, canonical joints of the group).
+_AXIAL_GROUPS = (
+    ('trunk', 'middle_head', AXIAL_JOINTS[:3]),
+    ('neck', 'head_center', AXIAL_JOINTS[3:]),
+)
+_SIDE_GROUPS = (
+    ('shoulder', 'lowerarm', ('shoulder_flexion', 'shoulder_abduction', 'shoulder_rotation')),
+    ('elbow', 'hand', ('elbow_flexion', 'forearm_pronation')),
+    ('wrist', 'palm', ('wrist_flexion', 'wrist_deviation')),
+    ('knee', 'foot', ('knee_flexion',)),
+)
+GROUPS = _AXIAL_GROUPS + tuple(
+    (f'{side}_{name}', f'{side}_{frame}', tuple(f'{side}_{j}' for j in joints))
+    for side in SIDES for name, frame, joints in _SIDE_GROUPS)
+GROUP_NAMES = tuple(group[0] for group in GROUPS)
+
+
+@dataclass(frozen=True)
+class Arrows:
+    """One arrow per joint group (:data:`GROUP_NAMES`).
+
+    Attributes:
+        start_m: Arrow tails, the moving points, shape (g, 3), world frame, m.
+        end_m: Arrow heads, shape (g, 3), m; equal to the tail where ``visible`` is False.
+        norm: Gradient norm over each group's joints, shape (g,), score per radian.
+        visible: Whether the arrow has a direction (the group's gradient moves its point).
+    """
+
+    start_m: np.ndarray
+    end_m: np.ndarray
+    norm: np.ndarray
+    visible: np.ndarray
+
+
+class ArrowModel:
+    """The kinematic model and the frame ids the arrows need; reuse one per node.
+
+    Args:
+        human: The human model (its height sets the body's size).
+    """
+
+    def __init__(self, human: HumanModel):
+        """Look up the frames and the velocity indices of the mapped model joints."""
+        self.human = human
+        model = human.model
+        self._frames = [human.frame_id(frame) for _, frame, _ in GROUPS]
+        v_index = [model.joints[model.getJointId(name)].idx_v for name in HUMAN_MODEL_JOINTS]
+        self._v_index = np.array(v_index)
+        self._columns = [np.array([JOINT_INDEX[j] for j in joints]) for _, _, joints in GROUPS]
+
+    def arrows(self, angles_rad: np.ndarray, gradient: np.ndarray, *, scale_m: float = 0.05,
+               max_length_m: float = 0.3, min_norm: float = 1e-3) -> Arrows:
+        """Compute the arrows of one posture.
+
+        Args:
+            angles_rad: Canonical posture, shape (22,), radians.
+            gradient: d(score)/d(angles), shape (22,), score per radian.
+            scale_m: Arrow length per unit of gradient norm, m per (score/rad).
+            max_length_m: Longest arrow, m.
+            min_norm: Groups with a smaller gradient norm get no arrow.
+
+        Returns:
+            The arrows, in the order of :data:`GROUP_NAMES`.
+        """
+        human = self.human
+        q = human.q_from_canonical(np.asarray(angles_rad, dtype=float))
+        pin.computeJointJacobians(human.model, human.data, q)  # also forward kinematics
+        gradient = np.asarray(gradient, dtype=float)
+        starts, ends, norms = [], [], []
+        for fid, columns in zip(self._frames, self._columns):
+            start = pin.updateFramePlacement(human.model, human.data, fid).translation.copy()
+            linear = pin.getFrameJacobian(human.model, human.data, fid,
+                                          pin.LOCAL_WORLD_ALIGNED)[:3, self._v_index]
+            # d(point)/d(canonical angles) by the chain rule through the affine joint map.
+            jacobian = linear @ HUMAN_FROM_CANONICAL_MATRIX[:, columns]
+            velocity = -jacobian @ gradient[columns]
+            norm = float(np.linalg.norm(gradient[columns]))
+            speed = float(np.linalg.norm(velocity))
+            end = start
+            if norm >= min_norm and speed > 1e-9:
+                end = start + velocity / speed * min(max_length_m, scale_m * norm)
+            starts.append(start)
+            ends.append(end)
+            norms.append(norm)
+        start_m, end_m = np.array(starts), np.array(ends)
+        return Arrows(start_m=start_m, end_m=end_m, norm=np.array(norms),
+                      visible=np.linalg.norm(end_m - start_m, axis=1) > 0)

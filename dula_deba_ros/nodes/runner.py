@@ -1,0 +1,103 @@
+"""What every node of the package shares: parameter declaration, the main loop, time stamps.
+
+Every node module's ``main()`` is ``run_nodes(NodeClass)``: init, spin a
+:class:`~rclpy.executors.SingleThreadedExecutor`, and on Ctrl-C (``KeyboardInterrupt``) or an
+external shutdown (``ExternalShutdownException``) destroy the nodes and shut rclpy down with
+exit status 0. A configuration error at start-up (a bad parameter value) is logged and gives
+exit status 2, as the ``dula-deba`` command's bad input does.
+"""
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
+
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from dula_deba_ros.exceptions import DulaDebaError
+from dula_deba_ros.io.joint_state import split_ns
+
+EXIT_OK = 0
+EXIT_BAD_CONFIG = 2
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One declared parameter.
+
+    Attributes:
+        name: Parameter name, dotted for groups (``task.load_kg``).
+        default: Default value: bool, int, float, str, or a list of str (``list_of_str``).
+        description: What it is, with its unit.
+        read_only: Set only at start-up (changing it would need the node rebuilt).
+        list_of_str: The default is a (possibly empty) list of strings.
+    """
+
+    name: str
+    default: object
+    description: str
+    read_only: bool = False
+    list_of_str: bool = False
+
+
+def declare(node, specs: Sequence[ParameterSpec]) -> dict:
+    """Declare ``specs`` on ``node`` and return their values (overrides applied).
+
+    Returns:
+        Parameter name to value; a string list parameter that is unset reads as ``[]``.
+    """
+    values = {}
+    for spec in specs:
+        descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        if spec.list_of_str:
+            parameter = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor)
+            value = parameter.value
+            if value is None:
+                value = list(spec.default)
+            values[spec.name] = list(value)
+        else:
+            parameter = node.declare_parameter(spec.name, spec.default, descriptor)
+            values[spec.name] = parameter.value
+    return values
+
+
+def to_time(time_ns: int) -> Time:
+    """Return integer nanoseconds as a ``builtin_interfaces/Time``."""
+    sec, nanosec = split_ns(time_ns)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = None) -> int:
+    """Create nodes, spin them in one SingleThreadedExecutor, and clean up.
+
+    Args:
+        factories: Callables returning a node each (e.g. node classes), called after init.
+        args: Command-line arguments for rclpy (default ``sys.argv``).
+
+    Returns:
+        The exit status: 0 after Ctrl-C or an external shutdown, 2 on a configuration error.
+    """
+    rclpy.init(args=args)
+    nodes, status = [], EXIT_OK
+    executor = SingleThreadedExecutor()
+    try:
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (DulaDebaError, ParameterException) as error:
+        rclpy.logging.get_logger('dula_deba_ros').fatal(f'configuration error: {error}')
+        status = EXIT_BAD_CONFIG
+    finally:
+        executor.shutdown()
+        for node in reversed(nodes):
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
