@@ -127,15 +127,27 @@ class Assessor:
     Args:
         config: What to score.
         surrogates: Method name to a loaded surrogate; default :func:`load_surrogates`.
+        fast: Score small batches of DULA/DEBA without torch
+            (:mod:`~dula_deba_ros.nodes.fast_surrogate`); same values and gradients.
     """
 
-    def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None):
-        """Store the configuration and load (or take) the surrogates."""
-        self.config = config
+    def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None, *,
+                 fast: bool = True):
+        """Load (or take) the surrogates and apply ``config``."""
         self.surrogates = load_surrogates(config) if surrogates is None else dict(surrogates)
+        self.fast = fast
+        self.configure(config)
+
+    def configure(self, config: MonitorConfig) -> None:
+        """Apply a new configuration (same methods and models; new task, side, thresholds)."""
         missing = [m for m in SURROGATES if m in config.methods and m not in self.surrogates]
         if missing:
             raise ConfigError(f'no surrogate model for {missing}')
+        self.config = config
+        self._scorers = dict(self.surrogates)
+        if self.fast:
+            from dula_deba_ros.nodes.fast_surrogate import fast_surrogates
+            self._scorers = fast_surrogates(self.surrogates, config.task)
 
     def assess(self, angles_rad: np.ndarray) -> 'Assessment':
         """Score postures, shape (n, 22), radians; every method in one vectorized call."""
@@ -152,7 +164,9 @@ class Assessor:
             results['reba'] = reba(angles_deg, c.task, c.thresholds)
         for kind in SURROGATES:
             if kind in c.methods:
-                results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
+                scorer = self._scorers[kind]
+                results[kind] = (scorer.evaluate(angles_rad) if self.fast
+                                 else scorer.evaluate(angles_rad, c.task))
         return Assessment(angles_rad, results, c.side)
 
 

@@ -160,7 +160,7 @@ class ErgonomicsMonitor(Node):
     def _after_set_parameters(self, parameters) -> None:
         if self._pending is not None:
             self._values, config = self._pending
-            self._assessor.config = config
+            self._assessor.configure(config)
             self._pending = None
 
     def _take_queued(self) -> list:
