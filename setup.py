@@ -17,6 +17,8 @@ SHARE_DIR = os.path.join('share', PACKAGE_NAME)
 # shares the module's name. Adding a node is one line here.
 NODE_MODULES = (
     'ergonomics_monitor',
+    'bag_replay',
+    'bag_record',
 )
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.

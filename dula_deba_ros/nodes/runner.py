@@ -1,10 +1,13 @@
 """What every node of the package shares: parameter declaration, the main loop, time stamps.
 
-Every node module's ``main()`` is ``run_nodes(NodeClass)``: init, spin a
+Every node module's ``main()`` is ``run_nodes([NodeClass])``: init, spin a
 :class:`~rclpy.executors.SingleThreadedExecutor`, and on Ctrl-C (``KeyboardInterrupt``) or an
-external shutdown (``ExternalShutdownException``) destroy the nodes and shut rclpy down with
-exit status 0. A configuration error at start-up (a bad parameter value) is logged and gives
-exit status 2, as the ``dula-deba`` command's bad input does.
+external shutdown (``ExternalShutdownException``) close and destroy the nodes and shut rclpy
+down with exit status 0. A configuration error at start-up (a bad parameter value) is logged
+and gives exit status 2, as the ``dula-deba`` command's bad input does. A node may end the run
+itself (a bag that has played): it sets its ``finished`` attribute, and its ``exit_status``
+attribute, if any, becomes the process's. A node's ``close()`` (stop and join its threads) is
+called before it is destroyed.
 """
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
@@ -86,7 +89,9 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
-        executor.spin()
+        while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
+            executor.spin_once(timeout_sec=0.1)
+        status = max([getattr(n, 'exit_status', EXIT_OK) for n in nodes], default=EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (DulaDebaError, ParameterException) as error:

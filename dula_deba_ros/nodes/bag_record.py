@@ -1,0 +1,139 @@
+"""``bag_record``: record topics into a ROS 2 bag (mcap or sqlite3) with rosbags.
+
+Each topic is subscribed to as soon as it appears in the ROS graph, with its publishers' type
+and a QoS they are all compatible with (reliable when every publisher is, else best effort);
+messages arrive as CDR bytes and are stamped with the receive time, as ``ros2 bag record``
+does. A writer thread feeds :func:`dula_deba_ros.io.bags.write_messages`; Ctrl-C, shutdown or
+``max_messages`` closes the bag properly (``metadata.yaml`` and the MCAP footer written).
+"""
+import pathlib
+import queue
+import threading
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.io.bags import qualified_topic, STORAGES, write_messages
+from dula_deba_ros.nodes.bag_playback import deserialize, message_class
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+
+NODE_NAME = 'bag_record'
+_END = object()
+
+PARAMETERS = (
+    ParameterSpec('bag', '', 'bag directory to create (must not exist)', read_only=True),
+    ParameterSpec('topics', [], 'topics to record', read_only=True, list_of_str=True),
+    ParameterSpec('storage', 'mcap', f'storage format, one of {sorted(STORAGES)}',
+                  read_only=True),
+    ParameterSpec('max_messages', 0, 'stop after this many messages; 0: until stopped',
+                  read_only=True),
+    ParameterSpec('qos_depth', 1000, 'subscription queue depth', read_only=True),
+    ParameterSpec('discovery_period_s', 0.2, 'how often to look for the topics, s',
+                  read_only=True),
+    ParameterSpec('exit_when_done', True, 'stop the process after max_messages',
+                  read_only=True),
+)
+
+
+class BagRecord(Node):
+    """The recorder node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs):
+        """Check the parameters, start the writer thread and look for the topics."""
+        super().__init__(NODE_NAME, **kwargs)
+        self._values = values = declare(self, PARAMETERS)
+        if not values['bag']:
+            raise ConfigError('parameter bag is required: the bag directory to create')
+        if not values['topics']:
+            raise ConfigError('parameter topics is required: the topics to record')
+        if values['storage'] not in STORAGES:
+            raise ConfigError(f'parameter storage must be one of {sorted(STORAGES)}, '
+                              f'got {values["storage"]!r}')
+        for name in ('max_messages', 'qos_depth', 'discovery_period_s'):
+            if values[name] < (0 if name == 'max_messages' else 1e-9):
+                raise ConfigError(f'parameter {name} is out of range: {values[name]}')
+        if pathlib.Path(values['bag']).exists():
+            raise ConfigError(f'parameter bag: {values["bag"]} exists already; not '
+                              'overwriting a bag')
+        self._wanted = [self.resolve_topic_name(t) for t in values['topics']]
+        self.recorded = 0
+        self.exit_status = 0
+        self.finished = False
+        self._queue = queue.Queue()
+        self._topic_subscriptions = {}
+        self._closed = False
+        self._error = None
+        self._writer = threading.Thread(target=self._write, name='bag_record', daemon=True)
+        self._writer.start()
+        self._timer = self.create_timer(values['discovery_period_s'], self._discover)
+        self._discover()
+
+    def _discover(self) -> None:
+        """Subscribe to every wanted topic that has appeared, with its publishers' QoS."""
+        types = dict(self.get_topic_names_and_types())
+        for topic in self._wanted:
+            if topic in self._topic_subscriptions or not types.get(topic):
+                continue
+            msgtype = types[topic][0]
+            infos = self.get_publishers_info_by_topic(topic)
+            reliable = bool(infos) and all(
+                i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            qos = QoSProfile(depth=self._values['qos_depth'], reliability=(
+                ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT))
+            self._topic_subscriptions[topic] = self.create_subscription(
+                message_class(msgtype), topic,
+                lambda data, t=topic, m=msgtype: self._receive(t, m, data), qos, raw=True)
+            self.get_logger().info(f'recording {topic} ({msgtype})')
+        if len(self._topic_subscriptions) == len(self._wanted):
+            self._timer.cancel()
+
+    def _receive(self, topic: str, msgtype: str, data: bytes) -> None:
+        limit = self._values['max_messages']
+        if self._closed or (limit and self.recorded >= limit):
+            return
+        self._queue.put((topic, self.get_clock().now().nanoseconds, msgtype, data))
+        self.recorded += 1
+        if limit and self.recorded >= limit:
+            self._finish()
+
+    def _messages(self):
+        """Messages for the bag writer, from the queue, until the end mark."""
+        while True:
+            item = self._queue.get()
+            if item is _END:
+                return
+            topic, stamp_ns, msgtype, data = item
+            yield qualified_topic(topic), stamp_ns, msgtype, deserialize(data, msgtype)
+
+    def _write(self) -> None:
+        try:
+            write_messages(self._values['bag'], self._messages(),
+                           storage=self._values['storage'])
+        except Exception as error:  # noqa: B902 - report, never die silently in a thread
+            self._error = error
+            self.exit_status = 1
+            self.get_logger().error(f'cannot write {self._values["bag"]}: {error}')
+            self.finished = True
+
+    def _finish(self) -> None:
+        """Stop taking messages and close the bag; mark the node finished if asked."""
+        if not self._closed:
+            self._closed = True
+            self._queue.put(_END)
+            self._writer.join(timeout=30.0)
+            self.get_logger().info(f'wrote {self.recorded} messages to {self._values["bag"]}')
+        self.finished = self.finished or bool(self._values['exit_when_done'])
+
+    def close(self) -> None:
+        """Close the bag (on shutdown)."""
+        self._finish()
+
+
+def main(args=None) -> int:
+    """Record until Ctrl-C, shutdown or ``max_messages``; return the exit status."""
+    return run_nodes([BagRecord], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
