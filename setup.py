@@ -19,6 +19,7 @@ NODE_MODULES = (
     'ergonomics_monitor',
     'bag_replay',
     'bag_record',
+    'teleop_sim',
 )
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.

@@ -1,0 +1,221 @@
+"""``teleop_sim``: the paper's simulated teleoperation cell, live on ROS topics.
+
+The operator (human model) holds the leader KUKA, the follower KUKA tracks it with a motion
+scale, and the operator works through one task (:mod:`dula_deba_ros.simulation`). Every tick
+(``rate_hz``; ``time_scale`` simulated seconds per second) it publishes ``human/joint_states``
+(canonical or human model names), ``leader/joint_states`` and ``follower/joint_states``
+(sensor_msgs/JointState), ``human/hand_pose``, ``leader/ee_pose``, ``follower/ee_pose`` and
+``follower/target_pose`` (geometry_msgs/PoseStamped), ``teleop/progress`` (std_msgs/Float64,
+0..1) and ``teleop/state`` (std_msgs/String, JSON: time, phase, progress, task error, clutches).
+
+Posture feedback: postures on ``optimal_posture`` (sensor_msgs/JointState, canonical names,
+transient local) are accepted in part (``acceptance``) and may trigger a clutch and
+reconfiguration; with ``feedback_period_s`` > 0 the node asks ``optimize_posture``
+(std_srvs/Trigger) for one that often. Services ``teleop/clutch`` (std_srvs/SetBool) and
+``teleop/reset`` (std_srvs/Trigger) work the clutch and restart the task.
+"""
+import json
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pinocchio as pin
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+from std_srvs.srv import SetBool, Trigger
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.exceptions import ConfigError, DulaDebaError
+from dula_deba_ros.io.joint_state import canonical_posture
+from dula_deba_ros.kinematics.joint_names import canonical_to_human
+from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.simulation.cell import CellConfig
+from dula_deba_ros.simulation.human_motion import MotionConfig
+from dula_deba_ros.simulation.tasks import TASK_TYPES
+from dula_deba_ros.simulation.teleop_cell import TeleopCell
+
+NODE_NAME = 'teleop_sim'
+NAME_SETS = ('canonical', 'human')
+OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+PARAMETERS = (
+    ParameterSpec('task', 'pick_and_place', f'task type, one of {TASK_TYPES}', read_only=True),
+    ParameterSpec('rate_hz', 50.0, 'ticks per second', read_only=True),
+    ParameterSpec('time_scale', 1.0, 'simulated seconds per wall-clock second',
+                  read_only=True),
+    ParameterSpec('motion_scale', 1.5, 'follower displacement per leader displacement',
+                  read_only=True),
+    ParameterSpec('acceptance', 1.0, 'how much of a suggested posture the operator takes on, '
+                  '0..1 (alpha of paper eq. 4)', read_only=True),
+    ParameterSpec('auto_clutch', True, 'clutch and reconfigure for a far suggestion',
+                  read_only=True),
+    ParameterSpec('human_height_m', 1.75, "operator's body height, m", read_only=True),
+    ParameterSpec('hand_speed_mps', 0.4, "operator's largest hand speed, m/s", read_only=True),
+    ParameterSpec('posture_gain_per_s', 1.5, 'rate of the move toward an accepted posture, '
+                  '1/s', read_only=True),
+    ParameterSpec('joint_names', 'canonical', f'names on human/joint_states, one of '
+                  f'{NAME_SETS}', read_only=True),
+    ParameterSpec('feedback_period_s', 0.0, 'ask optimize_posture this often (simulated s); '
+                  '0: never', read_only=True),
+    ParameterSpec('loop', False, 'start the task again when it is done', read_only=True),
+    ParameterSpec('exit_when_done', False, 'stop the process when the task is done',
+                  read_only=True),
+    ParameterSpec('frame_id', 'world', 'frame of the poses', read_only=True),
+    ParameterSpec('wait_for_subscribers', 0, 'hold the start until human/joint_states has '
+                  'this many subscribers', read_only=True),
+)
+
+
+def cell_config(values: dict) -> CellConfig:
+    """Build the cell's configuration from the node's parameter values."""
+    for name in ('rate_hz', 'time_scale'):
+        if not values[name] > 0:
+            raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
+    if values['joint_names'] not in NAME_SETS:
+        raise ConfigError(f'parameter joint_names must be one of {NAME_SETS}, '
+                          f'got {values["joint_names"]!r}')
+    if not values['feedback_period_s'] >= 0:
+        raise ConfigError('parameter feedback_period_s must be >= 0')
+    return CellConfig(
+        task=values['task'], motion_scale=values['motion_scale'],
+        acceptance=values['acceptance'], auto_clutch=values['auto_clutch'],
+        human_height_m=values['human_height_m'],
+        motion=MotionConfig(hand_speed_mps=values['hand_speed_mps'],
+                            posture_gain_per_s=values['posture_gain_per_s']))
+
+
+def pose_message(placement: np.ndarray, stamp, frame_id: str) -> PoseStamped:
+    """Return a homogeneous transform (4, 4), m, as a PoseStamped."""
+    msg = PoseStamped()
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    p = msg.pose.position
+    p.x, p.y, p.z = (float(v) for v in placement[:3, 3])
+    quaternion = pin.Quaternion(placement[:3, :3].copy())
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = quaternion.x, quaternion.y, quaternion.z, quaternion.w
+    return msg
+
+
+class TeleopSim(Node):
+    """The simulated cell node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs):
+        """Build the cell and the interfaces; start ticking."""
+        super().__init__(NODE_NAME, **kwargs)
+        self._values = values = declare(self, PARAMETERS)
+        self.cell = TeleopCell(cell_config(values))
+        self._dt_s = values['time_scale'] / values['rate_hz']
+        self._joints = {name: self.create_publisher(JointState, f'{name}/joint_states', 10)
+                        for name in ('human', 'leader', 'follower')}
+        self._poses = {name: self.create_publisher(PoseStamped, name, 10) for name in (
+            'human/hand_pose', 'leader/ee_pose', 'follower/ee_pose', 'follower/target_pose')}
+        self._progress = self.create_publisher(Float64, 'teleop/progress', 10)
+        self._state = self.create_publisher(String, 'teleop/state', 10)
+        self.create_subscription(JointState, 'optimal_posture', self._on_optimal,
+                                 OPTIMAL_POSTURE_QOS)
+        self.create_service(SetBool, 'teleop/clutch', self._on_clutch)
+        self.create_service(Trigger, 'teleop/reset', self._on_reset)
+        self._optimizer = self.create_client(Trigger, 'optimize_posture')
+        self._pending = None
+        self._next_feedback_s = values['feedback_period_s']
+        self.suggestions = 0
+        self.finished = False
+        self._waiting = values['wait_for_subscribers'] > 0
+        self.create_timer(1.0 / values['rate_hz'], self._tick)
+        self._publish(self.cell.state)
+        self.get_logger().info(f'{values["task"]} at {values["rate_hz"]:g} Hz, x'
+                               f'{values["time_scale"]:g} time, acceptance '
+                               f'{values["acceptance"]:g}')
+
+    def _on_optimal(self, msg: JointState) -> None:
+        try:
+            posture, _ = canonical_posture(msg.name, msg.position, msg.velocity, msg.effort)
+            self.cell.suggest(posture)
+        except DulaDebaError as error:
+            self.get_logger().error(f'optimal_posture ignored: {error}',
+                                    throttle_duration_sec=1.0)
+            return
+        self.suggestions += 1
+
+    def _on_clutch(self, request, response):
+        self.cell.clutch(bool(request.data))
+        response.success, response.message = True, f'phase {self.cell.phase}'
+        return response
+
+    def _on_reset(self, request, response):
+        self.cell.reset()
+        self._next_feedback_s = self._values['feedback_period_s']
+        response.success, response.message = True, 'task restarted'
+        return response
+
+    def _ask_for_feedback(self, time_s: float) -> None:
+        period = self._values['feedback_period_s']
+        if not period or time_s < self._next_feedback_s or self.cell.phase != 'task':
+            return
+        if self._pending is not None and not self._pending.done():
+            return
+        self._next_feedback_s = time_s + period
+        if self._optimizer.service_is_ready():
+            self._pending = self._optimizer.call_async(Trigger.Request())
+        else:
+            self.get_logger().warning('optimize_posture is not available; no feedback',
+                                      throttle_duration_sec=5.0)
+
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        if self._waiting:
+            if (self._joints['human'].get_subscription_count()
+                    < self._values['wait_for_subscribers']):
+                return
+            self._waiting = False
+        state = self.cell.step(self._dt_s)
+        self._publish(state)
+        self._ask_for_feedback(state.time_s)
+        if state.phase == 'done':
+            if self._values['loop']:
+                self.cell.reset()
+            elif self._values['exit_when_done']:
+                self.get_logger().info(f'task done in {state.time_s:.2f} s (simulated)')
+                self.finished = True
+
+    def _publish(self, state) -> None:
+        stamp = self.get_clock().now().to_msg()
+        human = JointState()
+        human.header.stamp = stamp
+        if self._values['joint_names'] == 'human':
+            model = canonical_to_human(dict(zip(CANONICAL_JOINTS, state.human_rad)))
+            human.name, human.position = list(model), [float(v) for v in model.values()]
+        else:
+            human.name, human.position = list(CANONICAL_JOINTS), state.human_rad.tolist()
+        self._joints['human'].publish(human)
+        for name, q in (('leader', state.leader_q), ('follower', state.follower_q)):
+            msg = JointState(name=list(KUKA_JOINTS), position=q.tolist())
+            msg.header.stamp = stamp
+            self._joints[name].publish(msg)
+        frame = self._values['frame_id']
+        target = np.eye(4)
+        target[:3, 3] = state.follower_target_m
+        for topic, placement in (('human/hand_pose', state.hand),
+                                 ('leader/ee_pose', state.leader_tool),
+                                 ('follower/ee_pose', state.follower_tool),
+                                 ('follower/target_pose', target)):
+            self._poses[topic].publish(pose_message(placement, stamp, frame))
+        self._progress.publish(Float64(data=state.progress))
+        self._state.publish(String(data=json.dumps({
+            'task': self._values['task'], 'time_s': round(state.time_s, 4),
+            'phase': state.phase, 'progress': round(state.progress, 4),
+            'task_error_m': round(state.task_error_m, 5), 'clutches': state.clutches,
+            'suggestions': self.suggestions})))
+
+
+def main(args=None) -> int:
+    """Run the simulated cell until Ctrl-C, shutdown or (optionally) the task's end."""
+    return run_nodes([TeleopSim], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
