@@ -20,6 +20,7 @@ NODE_MODULES = (
     'bag_replay',
     'bag_record',
     'teleop_sim',
+    'posture_optimizer',
 )
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.

@@ -31,8 +31,9 @@ from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, ERROR, error_statuses, METHODS, OK, SIDE_CHOICES,
-    status_name, StatusContent, SURROGATES, task_defaults, threshold_defaults)
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+    status_name, StatusContent, SURROGATES)
+from dula_deba_ros.nodes.runner import (
+    declare, ParameterSpec, run_nodes, scoring_parameter_specs)
 
 NODE_NAME = 'ergonomics_monitor'
 INPUT_TOPIC = 'human/joint_states'
@@ -42,10 +43,7 @@ MAX_BATCH = 256
 
 def parameter_specs() -> list:
     """Every parameter of the node, with its default and description."""
-    specs = [ParameterSpec(name, default, f'task parameter {name[5:]} (spec section 5)')
-             for name, default in task_defaults().items()]
-    specs += [ParameterSpec(name, default, f'threshold {name[11:]}, degrees (spec section 2)')
-              for name, default in threshold_defaults().items()]
+    specs = scoring_parameter_specs()
     specs += [
         ParameterSpec('methods', list(METHODS), f'methods to score, a subset of {METHODS}',
                       read_only=True, list_of_str=True),

@@ -66,6 +66,16 @@ def declare(node, specs: Sequence[ParameterSpec]) -> dict:
     return values
 
 
+def scoring_parameter_specs() -> list:
+    """The ``task.*`` and ``thresholds.*`` parameters that every scoring node declares."""
+    from dula_deba_ros.nodes.assessment import task_defaults, threshold_defaults
+    specs = [ParameterSpec(name, default, f'task parameter {name[5:]} (spec section 5)')
+             for name, default in task_defaults().items()]
+    specs += [ParameterSpec(name, default, f'threshold {name[11:]}, degrees (spec section 2)')
+              for name, default in threshold_defaults().items()]
+    return specs
+
+
 def to_time(time_ns: int) -> Time:
     """Return integer nanoseconds as a ``builtin_interfaces/Time``."""
     sec, nanosec = split_ns(time_ns)

@@ -1,0 +1,103 @@
+"""The posture optimizer node's core: a solver from parameter values, a result as JSON; no ROS.
+
+Builds the objective and solver of :mod:`dula_deba_ros.optimization` (the API the
+``dula-deba optimize`` command uses) from the node's flat parameter values, and turns an
+:class:`~dula_deba_ros.optimization.result.OptimizationResult` into the JSON summary the
+``optimize_posture`` service answers with.
+"""
+import json
+import math
+
+from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError
+
+MODELS = ('dula', 'deba', 'soft', 'rula', 'reba')
+SOLVERS = ('slsqp', 'cem')
+
+
+def build_solver(values: dict, human):
+    """Return the solver the parameters describe.
+
+    Args:
+        values: ``model``, ``model_path``, ``solver``, ``side``, ``tolerance_m``,
+            ``orientation_tolerance_deg`` (0: free), ``free_joints`` (empty: the default),
+            ``deadline_s`` (0: none), ``soft_kind``, ``soft_temperature_deg``,
+            ``cem_samples``, ``seed``, and the ``task.*`` and ``thresholds.*`` values.
+        human: The :class:`~dula_deba_ros.kinematics.human.HumanModel`.
+
+    Raises:
+        ConfigError: A value is invalid or the model and solver do not go together.
+    """
+    from dula_deba_ros.optimization.cem import CemSolver
+    from dula_deba_ros.optimization.objective import ExactObjective, SurrogateObjective
+    from dula_deba_ros.optimization.problem import ProblemConfig
+    from dula_deba_ros.optimization.slsqp import SlsqpSolver
+    from dula_deba_ros.surrogates.model import Surrogate
+
+    model, solver = values['model'], values['solver']
+    if model not in MODELS:
+        raise ConfigError(f'parameter model must be one of {MODELS}, got {model!r}')
+    if solver not in SOLVERS:
+        raise ConfigError(f'parameter solver must be one of {SOLVERS}, got {solver!r}')
+    if model in ('rula', 'reba') and solver == 'slsqp':
+        raise ConfigError(f'model {model} is piecewise constant: use solver cem')
+    task = TaskParameters.from_mapping(
+        {k[5:]: v for k, v in values.items() if k.startswith('task.')})
+    thresholds = Thresholds.from_mapping(
+        {k[11:]: v for k, v in values.items() if k.startswith('thresholds.')})
+    side = values['side']
+    if model in ('rula', 'reba'):
+        objective = ExactObjective(model, task, side, thresholds)
+    else:
+        if model == 'soft':
+            kind = {'rula': 'dula', 'reba': 'deba'}.get(values['soft_kind'])
+            if kind is None:
+                raise ConfigError('parameter soft_kind must be rula or reba, got '
+                                  f'{values["soft_kind"]!r}')
+            surrogate = Surrogate.smooth(kind, values['soft_temperature_deg'], thresholds)
+        elif values['model_path']:
+            surrogate = Surrogate.load(values['model_path'])
+        else:
+            surrogate = Surrogate.shipped(model)
+        objective = SurrogateObjective(surrogate, task, side)
+    orientation = values['orientation_tolerance_deg']
+    config = ProblemConfig(
+        side=side, tolerance_m=values['tolerance_m'],
+        orientation_tolerance_deg=orientation if orientation > 0 else None,
+        free_joints=tuple(values['free_joints']) or None,
+        deadline_s=values['deadline_s'] if values['deadline_s'] > 0 else None)
+    if solver == 'slsqp':
+        return SlsqpSolver(objective, human, config)
+    if values['cem_samples'] < 2:
+        raise ConfigError(f'parameter cem_samples must be >= 2, got {values["cem_samples"]}')
+    return CemSolver(objective, human, config, samples=values['cem_samples'],
+                     seed=values['seed'])
+
+
+def _number(value):
+    """A float for JSON, None for NaN or None."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    return round(float(value), 6)
+
+
+def summary(result, posture_stamp_s: float) -> str:
+    """The service's JSON answer: scores before and after, hand error, time, iterations."""
+    return json.dumps({
+        'status': result.status, 'message': result.message, 'model': result.objective,
+        'solver': result.solver, 'side': result.side, 'exact_kind': result.exact_kind,
+        'exact_before': _number(result.exact_before),
+        'exact_after': _number(result.exact_after),
+        'objective_before': _number(result.score_before),
+        'objective_after': _number(result.score_after),
+        'hand_error_m': _number(result.hand_error_m),
+        'orientation_error_rad': _number(result.orientation_error_rad),
+        'time_s': _number(result.wall_time_s), 'iterations': int(result.iterations),
+        'evaluations': int(result.evaluations), 'posture_stamp_s': _number(posture_stamp_s),
+    })
+
+
+def failure(reason: str) -> str:
+    """The JSON answer of a request that could not be solved at all."""
+    return json.dumps({'status': 'not_solved', 'message': reason})

@@ -1,0 +1,123 @@
+"""``posture_optimizer``: the ``optimize_posture`` service, an ergonomic posture on request.
+
+Keeps the latest valid posture from ``human/joint_states`` (canonical or human model joint
+names, sensor-data QoS). A call of ``optimize_posture`` (std_srvs/Trigger) optimizes it with
+the configured model (DULA, DEBA, the smooth relaxation, or exact RULA/REBA with CEM) and
+solver (SLSQP or CEM; :mod:`dula_deba_ros.optimization`), keeping the task side's hand where it
+is (within ``tolerance_m``), and answers with ``success`` and a JSON summary: scores before and
+after, hand error, time, iterations. A successful posture is published on ``optimal_posture``
+(sensor_msgs/JointState, canonical names, radians; reliable, transient local, so a late
+subscriber still gets the last one), stamped with the posture it started from. No posture yet,
+a failed solve (unreachable hand, start outside the ranges of motion) or a missed
+``deadline_s`` answer ``success`` false with the reason, and publish nothing.
+"""
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+import torch
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.exceptions import ConfigError, JointError
+from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
+from dula_deba_ros.nodes.optimizer_core import build_solver, failure, MODELS, SOLVERS, summary
+from dula_deba_ros.nodes.runner import (
+    declare, ParameterSpec, run_nodes, scoring_parameter_specs)
+
+NODE_NAME = 'posture_optimizer'
+OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def parameter_specs() -> list:
+    """Every parameter of the node, with its default and description."""
+    return scoring_parameter_specs() + [
+        ParameterSpec('model', 'dula', f'what to minimize, one of {MODELS}', read_only=True),
+        ParameterSpec('model_path', '', 'checkpoint of a dula/deba model; empty: the '
+                      'installed one', read_only=True),
+        ParameterSpec('solver', 'slsqp', f'one of {SOLVERS}', read_only=True),
+        ParameterSpec('side', 'right', 'task side: its hand is kept, its score minimized',
+                      read_only=True),
+        ParameterSpec('tolerance_m', 0.005, 'largest hand displacement, m', read_only=True),
+        ParameterSpec('orientation_tolerance_deg', 0.0, 'largest hand rotation, deg; 0: free',
+                      read_only=True),
+        ParameterSpec('free_joints', [], 'canonical joints the solver moves; empty: trunk, '
+                      'neck and the task arm', read_only=True, list_of_str=True),
+        ParameterSpec('deadline_s', 0.5, 'wall-clock budget of a solve, s; 0: none',
+                      read_only=True),
+        ParameterSpec('soft_kind', 'rula', 'score the soft model relaxes: rula or reba',
+                      read_only=True),
+        ParameterSpec('soft_temperature_deg', 2.0, 'temperature of the soft model, deg',
+                      read_only=True),
+        ParameterSpec('cem_samples', 2000, 'CEM population per iteration', read_only=True),
+        ParameterSpec('seed', 0, 'CEM seed', read_only=True),
+        ParameterSpec('human_height_m', 1.75, 'body height of the human model, m',
+                      read_only=True),
+        ParameterSpec('neutral_joints', [], 'canonical joints a message may omit (taken as 0)',
+                      read_only=True, list_of_str=True),
+    ]
+
+
+class PostureOptimizer(Node):
+    """The optimizer node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs):
+        """Declare and check the parameters, build the solver, create the interfaces."""
+        super().__init__(NODE_NAME, **kwargs)
+        from dula_deba_ros.kinematics.human import HumanModel
+        self._values = values = declare(self, parameter_specs())
+        try:
+            check_neutral(values['neutral_joints'])
+        except JointError as error:
+            raise ConfigError(f'parameter neutral_joints: {error}') from None
+        torch.set_num_threads(1)
+        self._solver = build_solver(values, HumanModel(values['human_height_m']))
+        self._latest = None
+        self.create_subscription(
+            JointState, 'human/joint_states', self._on_joint_state,
+            QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE,
+                       history=HistoryPolicy.KEEP_LAST, depth=5))
+        self._publisher = self.create_publisher(JointState, 'optimal_posture',
+                                                OPTIMAL_POSTURE_QOS)
+        self.create_service(Trigger, 'optimize_posture', self._on_optimize)
+        self.get_logger().info(f'optimize_posture: {values["model"]} by {values["solver"]}, '
+                               f'{values["side"]} hand held')
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            posture, _ = canonical_posture(msg.name, msg.position, msg.velocity, msg.effort,
+                                           neutral=self._values['neutral_joints'])
+        except JointError as error:
+            self.get_logger().error(f'human/joint_states: {error}; posture not kept',
+                                    throttle_duration_sec=1.0)
+            return
+        self._latest = (posture, msg.header.stamp)
+
+    def _on_optimize(self, request, response):
+        """Optimize the latest posture; answer with success and a JSON summary."""
+        if self._latest is None:
+            response.success = False
+            response.message = failure('no posture received on human/joint_states yet')
+            return response
+        posture, stamp = self._latest
+        result = self._solver.solve(posture)
+        response.success = bool(result.success)
+        response.message = summary(result, stamp.sec + stamp.nanosec * 1e-9)
+        if result.success:
+            msg = JointState(name=list(CANONICAL_JOINTS), position=result.posture_rad.tolist())
+            msg.header.stamp = stamp
+            self._publisher.publish(msg)
+        else:
+            self.get_logger().warning(f'optimize_posture: {result.status}: {result.message}')
+        return response
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or shutdown; return the exit status."""
+    return run_nodes([PostureOptimizer], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
