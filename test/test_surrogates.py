@@ -1,4 +1,6 @@
 """DULA/DEBA: training, checkpoints, gradients, the shipped models, the smooth relaxation."""
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -6,7 +8,7 @@ import torch
 from dula_deba_ros.ergonomics import JOINT_INDEX, mirror, reba, rula, TaskParameters, Thresholds
 from dula_deba_ros.exceptions import CheckpointError
 from dula_deba_ros.surrogates import checkpoint as ckpt
-from dula_deba_ros.surrogates.encoding import encode, FEATURES, labels
+from dula_deba_ros.surrogates.encoding import encode, FEATURES, JOINT_FEATURES, labels
 from dula_deba_ros.surrogates.evaluation import predict, score_test_sets
 from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.model import Surrogate
@@ -111,13 +113,10 @@ def finite_difference(surrogate, angles_rad, side, eps=1e-3):
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])
-@pytest.mark.parametrize('which', ['shipped', 'smooth'])
-def test_gradients_match_finite_differences(kind, which):
-    surrogate = (Surrogate.shipped(kind, gradient_temperature_deg=None) if which == 'shipped'
-                 else Surrogate.smooth(kind, temperature_deg=4.0))
-    rng = np.random.default_rng(5)
+def test_smooth_relaxation_gradients_match_finite_differences(kind):
+    surrogate = Surrogate.smooth(kind, temperature_deg=4.0)
     checked = 0
-    for angles in posture_rad(rng, 6).astype(np.float64):
+    for angles in posture_rad(np.random.default_rng(5), 6).astype(np.float64):
         result = surrogate.evaluate(angles)
         for side in ('right', 'left'):
             numeric = finite_difference(surrogate, angles, side)
@@ -126,6 +125,25 @@ def test_gradients_match_finite_differences(kind, which):
                 1.0, np.abs(numeric).max()))
             checked += np.abs(numeric).max() > 1e-3
     assert checked > 0, 'no posture had a non-zero gradient to check'
+
+
+@pytest.mark.parametrize('kind', ['dula', 'deba'])
+def test_shipped_network_gradients_match_finite_differences_in_float64(kind):
+    # The trained band steps are a hundredth of a degree wide: differences need float64 and
+    # steps far below that width.
+    module = copy.deepcopy(Surrogate.shipped(kind).module).double()
+    x = torch.from_numpy(balanced_sample(kind, np.random.default_rng(12), 24).inputs).double()
+    x.requires_grad_(True)
+    (grad,) = torch.autograd.grad(module(x).sum(), x)
+    n_joints = len(JOINT_FEATURES[kind])
+    eps = 1e-6
+    with torch.no_grad():
+        for j in range(n_joints):
+            step = torch.zeros_like(x)
+            step[:, j] = eps
+            numeric = (module(x + step) - module(x - step)) / (2 * eps)
+            torch.testing.assert_close(grad[:, j], numeric, atol=1e-4 * max(
+                1.0, float(numeric.abs().max())), rtol=1e-3)
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])
