@@ -35,6 +35,7 @@ lint: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/dula-deba demo
+	$(BIN)/dula-deba bringup --demo --out out/teleop_demo
 
 benchmark: $(STAMP)
 	$(BIN)/python benchmarks/scoring.py

@@ -6,13 +6,15 @@ scale, and the operator works through one task (:mod:`dula_deba_ros.simulation`)
 (canonical or human model names), ``leader/joint_states`` and ``follower/joint_states``
 (sensor_msgs/JointState), ``human/hand_pose``, ``leader/ee_pose``, ``follower/ee_pose`` and
 ``follower/target_pose`` (geometry_msgs/PoseStamped), ``teleop/progress`` (std_msgs/Float64,
-0..1) and ``teleop/state`` (std_msgs/String, JSON: time, phase, progress, task error, clutches).
+0..1) and ``teleop/state`` (std_msgs/String, JSON: simulated time, phase, progress, task
+error, clutches, suggestions, and ``stamp_ns``, the header stamp of the tick's messages).
 
 Posture feedback: postures on ``optimal_posture`` (sensor_msgs/JointState, canonical names,
 transient local) are accepted in part (``acceptance``) and may trigger a clutch and
 reconfiguration; with ``feedback_period_s`` > 0 the node asks ``optimize_posture``
-(std_srvs/Trigger) for one that often. Services ``teleop/clutch`` (std_srvs/SetBool) and
-``teleop/reset`` (std_srvs/Trigger) work the clutch and restart the task.
+(std_srvs/Trigger) for one that often, first at 0.5 s. Services ``teleop/clutch``
+(std_srvs/SetBool) and ``teleop/reset`` (std_srvs/Trigger) work the clutch and restart the
+task.
 """
 import json
 
@@ -38,6 +40,8 @@ from dula_deba_ros.simulation.teleop_cell import TeleopCell
 
 NODE_NAME = 'teleop_sim'
 NAME_SETS = ('canonical', 'human')
+# The first request for posture feedback, simulated s (the optimizer needs a posture first).
+FIRST_FEEDBACK_S = 0.5
 OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -54,7 +58,7 @@ PARAMETERS = (
                   read_only=True),
     ParameterSpec('human_height_m', 1.75, "operator's body height, m", read_only=True),
     ParameterSpec('hand_speed_mps', 0.4, "operator's largest hand speed, m/s", read_only=True),
-    ParameterSpec('posture_gain_per_s', 1.5, 'rate of the move toward an accepted posture, '
+    ParameterSpec('posture_gain_per_s', 3.0, 'rate of the move toward an accepted posture, '
                   '1/s', read_only=True),
     ParameterSpec('joint_names', 'canonical', f'names on human/joint_states, one of '
                   f'{NAME_SETS}', read_only=True),
@@ -120,8 +124,9 @@ class TeleopSim(Node):
         self.create_service(Trigger, 'teleop/reset', self._on_reset)
         self._optimizer = self.create_client(Trigger, 'optimize_posture')
         self._pending = None
-        self._next_feedback_s = values['feedback_period_s']
+        self._next_feedback_s = FIRST_FEEDBACK_S
         self.suggestions = 0
+        self.answers = []
         self.finished = False
         self._waiting = values['wait_for_subscribers'] > 0
         self.create_timer(1.0 / values['rate_hz'], self._tick)
@@ -147,7 +152,7 @@ class TeleopSim(Node):
 
     def _on_reset(self, request, response):
         self.cell.reset()
-        self._next_feedback_s = self._values['feedback_period_s']
+        self._next_feedback_s = FIRST_FEEDBACK_S
         response.success, response.message = True, 'task restarted'
         return response
 
@@ -160,9 +165,21 @@ class TeleopSim(Node):
         self._next_feedback_s = time_s + period
         if self._optimizer.service_is_ready():
             self._pending = self._optimizer.call_async(Trigger.Request())
+            self._pending.add_done_callback(self._on_answer)
         else:
             self.get_logger().warning('optimize_posture is not available; no feedback',
                                       throttle_duration_sec=5.0)
+
+    def _on_answer(self, future) -> None:
+        """Keep the optimizer's answer (its JSON summary and success)."""
+        response = future.result()
+        try:
+            answer = json.loads(response.message)
+        except ValueError:
+            answer = {'message': response.message}
+        self.answers.append({'success': bool(response.success), **answer})
+        if not response.success:
+            self.get_logger().info(f'no posture suggestion: {answer.get("message")}')
 
     def _tick(self) -> None:
         if self.finished:
@@ -209,7 +226,8 @@ class TeleopSim(Node):
             'task': self._values['task'], 'time_s': round(state.time_s, 4),
             'phase': state.phase, 'progress': round(state.progress, 4),
             'task_error_m': round(state.task_error_m, 5), 'clutches': state.clutches,
-            'suggestions': self.suggestions})))
+            'suggestions': self.suggestions,
+            'stamp_ns': stamp.sec * 1_000_000_000 + stamp.nanosec})))
 
 
 def main(args=None) -> int:

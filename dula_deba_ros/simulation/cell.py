@@ -79,8 +79,8 @@ class CellConfig:
     motion_scale: float = 1.5
     acceptance: float = 1.0
     auto_clutch: bool = True
-    clutch_threshold_rad: float = 0.15
-    reconfigured_rad: float = 0.02
+    clutch_threshold_rad: float = 0.3
+    reconfigured_rad: float = 0.05
     max_clutch_s: float = 3.0
     human_height_m: float = 1.75
     start_rad: Optional[tuple] = None

@@ -12,7 +12,8 @@ optimal posture ``q*`` only as far as they accept it. Here, per step of ``dt`` s
 suggestion, 1 adopts it), ``k`` the posture gain (1/s) and ``v_hand`` the largest hand speed.
 The posture term lives in the task's null space, so it never pulls the hand off the task.
 While clutched (the leader decoupled) there is no task term and the whole body moves toward
-``q_goal``: the reconfiguration. Postures stay inside the ranges of motion.
+``q_goal``: the reconfiguration. Postures stay inside the ranges of motion: a joint that would
+pass its limit is held on it and the step is solved again with the other joints.
 """
 from dataclasses import dataclass
 from typing import Optional
@@ -36,7 +37,7 @@ class MotionConfig:
 
     side: str = 'right'
     hand_speed_mps: float = 0.4
-    posture_gain_per_s: float = 1.5
+    posture_gain_per_s: float = 3.0
     damping: float = 1e-4
 
     def __post_init__(self):
@@ -101,15 +102,24 @@ class HumanMotion:
         posture = np.zeros_like(q) if goal_rad is None else (
             min(1.0, c.posture_gain_per_s * dt_s) * (np.asarray(goal_rad, float) - q))
         if hand_target_m is None:
-            dq = posture
-        else:
-            placement, jacobian = self.human.placement_and_jacobian(q, self.frame)
-            jac = jacobian[:3]                                        # (3, 22), m/rad
+            return np.clip(q + posture, self._lower, self._upper)
+        placement, jacobian = self.human.placement_and_jacobian(q, self.frame)
+        error = np.asarray(hand_target_m, float) - placement[:3, 3]
+        distance = float(np.linalg.norm(error))
+        step = c.hand_speed_mps * dt_s
+        if distance > step:
+            error *= step / distance
+        # Joints that would pass a limit are held there and the task is solved again with
+        # the others (a clamping loop), so a joint on its limit does not stall the hand.
+        free = np.ones(len(q), dtype=bool)
+        for _ in range(4):
+            jac = jacobian[:3] * free                                 # (3, 22), m/rad
             pinv = jac.T @ np.linalg.inv(jac @ jac.T + c.damping * np.eye(3))
-            error = np.asarray(hand_target_m, float) - placement[:3, 3]
-            distance = float(np.linalg.norm(error))
-            step = c.hand_speed_mps * dt_s
-            if distance > step:
-                error *= step / distance
-            dq = pinv @ error + posture - pinv @ (jac @ posture)
-        return np.clip(q + dq, self._lower, self._upper)
+            drift = posture * free
+            dq = pinv @ error + drift - pinv @ (jac @ drift)
+            new = q + dq
+            blocked = free & (((new < self._lower) & (dq < 0)) | ((new > self._upper) & (dq > 0)))
+            if not blocked.any():
+                break
+            free &= ~blocked
+        return np.clip(q + dq * free, self._lower, self._upper)

@@ -1,0 +1,88 @@
+"""``dula-deba bringup``: every node in one process, or the live demo with its report."""
+import argparse
+import json
+import sys
+
+PROG = 'dula-deba'
+TASKS = ('pick_and_place', 'valve_turning', 'welding')
+DEFAULT_OUT = 'out/teleop_demo'
+
+DESCRIPTION = """\
+Run the package's ROS 2 nodes in one process with one SingleThreadedExecutor: the simulated
+teleoperation cell (teleop_sim; or bag_replay with --replay), ergonomics_monitor,
+posture_optimizer (optimize_posture service) and, with --record, bag_record. Runs until
+Ctrl-C. ROS parameters come from --params-file (by node name, as in config/*.yaml).
+
+--demo instead runs the cell's task twice, without and with posture feedback (the cell asks
+optimize_posture every --feedback-period-s seconds and the operator accepts --acceptance of
+the suggestion), watches the monitor's RULA and DULA, and writes to --out: scores.png (RULA
+and DULA over time, both runs), summary.json and report.md (task completion times, mean
+scores, risk reduction)."""
+
+EPILOG = f"""\
+exit status: 0 done; 2 bad configuration; 130 interrupted.
+
+examples:
+  {PROG} bringup --task welding --feedback-period-s 3
+  {PROG} bringup --replay recording.mcap --record scored_bag
+  {PROG} bringup --demo --task pick_and_place --out {DEFAULT_OUT}"""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``bringup`` subcommand to ``subparsers``."""
+    parser = subparsers.add_parser(
+        'bringup', help='run every ROS 2 node in one process, or the live demo',
+        description=DESCRIPTION, epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--task', choices=TASKS, default='pick_and_place',
+                        help='task of the simulated cell (default: pick_and_place)')
+    parser.add_argument('--feedback-period-s', type=float, default=None,
+                        help='ask for a posture this often, simulated s (default: 0, never; '
+                             'the demo: 3)')
+    parser.add_argument('--acceptance', type=float, default=1.0,
+                        help='share of a suggestion the operator takes on, 0..1 (default: 1)')
+    parser.add_argument('--time-scale', type=float, default=1.0,
+                        help='demo: simulated seconds per second (default: 1)')
+    parser.add_argument('--replay', metavar='BAG', help='play a bag instead of the cell')
+    parser.add_argument('--record', metavar='BAG', help='record into this new bag')
+    parser.add_argument('--record-topic', metavar='TOPIC', action='append',
+                        help='topic to record (repeat; default: human/joint_states and '
+                             'ergonomics/assessment)')
+    parser.add_argument('--params-file', metavar='FILE.yaml', help='ROS 2 parameter file')
+    parser.add_argument('--ros-args', dest='ros_args', nargs=argparse.REMAINDER, default=[],
+                        metavar='ARG', help='the rest goes to ROS 2 for every node, e.g. '
+                                            '--ros-args -r __ns:=/cell')
+    parser.add_argument('--demo', action='store_true',
+                        help='run the task without and with feedback and write the report')
+    parser.add_argument('--out', default=DEFAULT_OUT,
+                        help=f'demo: folder of the report (default: {DEFAULT_OUT})')
+    parser.set_defaults(run=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dula-deba bringup``; return the exit status."""
+    from dula_deba_ros.exceptions import ConfigError
+    from dula_deba_ros.nodes import bringup
+
+    if not 0.0 <= args.acceptance <= 1.0:
+        raise ConfigError(f'--acceptance must be in [0, 1], got {args.acceptance}')
+    if args.feedback_period_s is not None and not args.feedback_period_s >= 0:
+        raise ConfigError('--feedback-period-s must be >= 0')
+    if not args.time_scale > 0:
+        raise ConfigError('--time-scale must be > 0')
+    ros_args = [PROG, '--ros-args', *args.ros_args]
+    if args.params_file:
+        ros_args += ['--params-file', args.params_file]
+    if args.demo:
+        options = bringup.DemoOptions(
+            task=args.task, acceptance=args.acceptance, time_scale=args.time_scale,
+            feedback_period_s=3.0 if args.feedback_period_s is None else args.feedback_period_s)
+        summary = bringup.run_demo(options, args.out, ros_args)
+        print(json.dumps(summary, indent=2))
+        print(f'{PROG}: report written to {args.out}/report.md', file=sys.stderr)
+        return 0
+    return bringup.run_bringup(
+        replay=args.replay, record=args.record,
+        record_topics=args.record_topic or ('human/joint_states', 'ergonomics/assessment'),
+        task=args.task, feedback_period_s=args.feedback_period_s or 0.0, args=ros_args)

@@ -1,0 +1,179 @@
+"""Every node in one process, one SingleThreadedExecutor: ``dula-deba bringup`` and its demo.
+
+:func:`run_bringup` starts the simulated cell (or a bag replay), the ergonomics monitor, the
+posture optimizer and optionally a recorder, and spins them until Ctrl-C. :func:`run_demo`
+runs the cell's task twice, without and then with posture feedback (the cell asks
+``optimize_posture`` every ``feedback_period_s`` and accepts the answer), observes what the
+monitor publishes, and writes the comparison (:mod:`dula_deba_ros.simulation.demo_report`).
+Parameters from a ``--params-file`` apply by node name; the ones given here win.
+"""
+from dataclasses import dataclass
+import json
+import time
+from typing import Optional, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+
+def overrides(values: dict) -> list:
+    """Parameter overrides for a node's ``parameter_overrides`` from a plain dict."""
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+class DemoObserver(Node):
+    """Keeps the monitor's RULA and DULA and the cell's states, joined by header stamp."""
+
+    def __init__(self, **kwargs):
+        """Subscribe to ``ergonomics/assessment`` and ``teleop/state``."""
+        super().__init__('demo_observer', **kwargs)
+        self.scores = {}
+        self.states = {}
+        self.last_state = None
+        self.create_subscription(DiagnosticArray, 'ergonomics/assessment', self._on_assessment,
+                                 1000)
+        self.create_subscription(String, 'teleop/state', self._on_state, 1000)
+
+    def _on_assessment(self, msg: DiagnosticArray) -> None:
+        values = {}
+        for status in msg.status:
+            keys = {kv.key: kv.value for kv in status.values}
+            if 'score' in keys:
+                values[status.name.split(': ')[-1]] = float(keys['score'])
+        if 'rula' in values and 'dula' in values:
+            stamp = msg.header.stamp
+            self.scores[stamp.sec * 1_000_000_000 + stamp.nanosec] = values
+
+    def _on_state(self, msg: String) -> None:
+        state = json.loads(msg.data)
+        self.states[state['stamp_ns']] = state
+        self.last_state = state
+
+    def record(self, task: str, optimizations: list):
+        """The run as a :class:`~dula_deba_ros.simulation.demo_report.RunRecord`."""
+        from dula_deba_ros.simulation.demo_report import RunRecord
+        run = RunRecord(task=task, optimizations=optimizations)
+        for stamp, state in sorted(self.states.items()):
+            score = self.scores.get(stamp)
+            if score is None:
+                continue
+            run.time_s.append(state['time_s'])
+            run.rula.append(score['rula'])
+            run.dula.append(score['dula'])
+            run.phase.append(state['phase'])
+        last = self.last_state or {}
+        run.completion_s = last.get('time_s') if last.get('phase') == 'done' else None
+        run.clutches = last.get('clutches', 0)
+        run.suggestions = last.get('suggestions', 0)
+        return run
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    """Settings of the demo.
+
+    Attributes:
+        task: Task type of the cell.
+        feedback_period_s: How often the cell asks for a posture in the feedback run, s.
+        acceptance: Alpha of the operator model.
+        time_scale: Simulated seconds per second.
+        rate_hz: Cell ticks per second.
+        max_run_s: Longest wall-clock time of a run, s.
+    """
+
+    task: str = 'pick_and_place'
+    feedback_period_s: float = 3.0
+    acceptance: float = 1.0
+    time_scale: float = 1.0
+    rate_hz: float = 50.0
+    max_run_s: float = 120.0
+
+
+def _spin(executor, done, timeout_s: float) -> bool:
+    """Spin until ``done()`` or the timeout; return whether ``done()`` came true."""
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok() and not done():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return done()
+
+
+def _demo_run(options: DemoOptions, feedback: bool):
+    """One run of the cell; return its RunRecord."""
+    from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
+    from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
+    from dula_deba_ros.nodes.teleop_sim import TeleopSim
+    executor = SingleThreadedExecutor()
+    nodes = [DemoObserver(), ErgonomicsMonitor(parameter_overrides=overrides(
+        {'methods': ['rula', 'dula'], 'markers': False}))]
+    if feedback:
+        nodes.append(PostureOptimizer(parameter_overrides=overrides({'model': 'dula'})))
+    try:
+        for node in nodes:
+            executor.add_node(node)
+        _spin(executor, lambda: nodes[1].count_subscribers('ergonomics/assessment') > 0, 10.0)
+        cell = TeleopSim(parameter_overrides=overrides({
+            'task': options.task, 'time_scale': options.time_scale,
+            'rate_hz': options.rate_hz, 'acceptance': options.acceptance,
+            'feedback_period_s': options.feedback_period_s if feedback else 0.0,
+            'exit_when_done': True, 'wait_for_subscribers': len(nodes) - 1}))
+        nodes.append(cell)
+        executor.add_node(cell)
+        _spin(executor, lambda: cell.finished, options.max_run_s)
+        _spin(executor, lambda: False, 0.3)  # the last assessments
+        return nodes[0].record(options.task, cell.answers)
+    finally:
+        executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+
+
+def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
+    """Run the task without and with feedback and write the report; return its summary."""
+    from dula_deba_ros.simulation.demo_report import write_report
+    rclpy.init(args=args)
+    try:
+        runs = {'without_feedback': _demo_run(options, False),
+                'with_feedback': _demo_run(options, True)}
+    finally:
+        rclpy.try_shutdown()
+    return write_report(runs, out_dir)
+
+
+def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
+                record_topics: Sequence[str] = ('human/joint_states', 'ergonomics/assessment'),
+                task: str = 'pick_and_place', feedback_period_s: float = 0.0,
+                args: Optional[Sequence[str]] = None) -> int:
+    """Run every node in one process until Ctrl-C; return the exit status.
+
+    Args:
+        replay: A bag to play instead of running the simulated cell.
+        record: A bag directory to record ``record_topics`` into.
+        record_topics: Topics to record.
+        task: The cell's task type.
+        feedback_period_s: How often the cell asks for a posture (0: never).
+        args: rclpy arguments (``--ros-args --params-file ...``).
+    """
+    from dula_deba_ros.nodes.bag_record import BagRecord
+    from dula_deba_ros.nodes.bag_replay import BagReplay
+    from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
+    from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
+    from dula_deba_ros.nodes.runner import run_nodes
+    from dula_deba_ros.nodes.teleop_sim import TeleopSim
+
+    factories = [ErgonomicsMonitor, PostureOptimizer]
+    if replay:
+        factories.append(lambda: BagReplay(parameter_overrides=overrides(
+            {'bag': replay, 'exit_when_done': False})))
+    else:
+        factories.append(lambda: TeleopSim(parameter_overrides=overrides(
+            {'task': task, 'feedback_period_s': feedback_period_s, 'loop': True})))
+    if record:
+        factories.append(lambda: BagRecord(parameter_overrides=overrides(
+            {'bag': record, 'topics': list(record_topics), 'exit_when_done': False})))
+    return run_nodes(factories, args)

@@ -1,0 +1,145 @@
+"""The live demo's report: the same task with and without posture feedback, compared. No ROS.
+
+A run is what the monitor said while the simulated cell worked (:class:`RunRecord`: simulated
+time, RULA and DULA of every scored joint state, the cell's phase). :func:`summarize` computes
+per run the task completion time, the time-weighted mean RULA and DULA, the share of time at
+RULA action level 3 or more, the clutches, and between the runs the risk reduction
+``1 - mean_with / mean_without``. :func:`write_report` writes ``summary.json``,
+``scores.png`` (RULA and DULA over time, both runs; matplotlib's Agg canvas) and
+``report.md`` into a folder.
+"""
+from dataclasses import dataclass, field
+import json
+import pathlib
+
+from matplotlib.figure import Figure
+import numpy as np
+
+RUNS = ('without_feedback', 'with_feedback')
+LABELS = {'without_feedback': 'without posture feedback',
+          'with_feedback': 'with posture feedback'}
+
+
+@dataclass
+class RunRecord:
+    """One run of the cell, as observed on the topics.
+
+    Attributes:
+        task: The task type.
+        time_s: Simulated time of each scored joint state, s.
+        rula: RULA of each (the monitor's reported side).
+        dula: DULA of each.
+        phase: The cell's phase at each (``'task'``, ``'clutch'``, ``'done'``).
+        completion_s: Simulated time the task was done, s (None if it was not).
+        clutches: Reconfigurations.
+        suggestions: Optimal postures the operator received.
+        optimizations: JSON answers of optimize_posture, parsed.
+    """
+
+    task: str
+    time_s: list = field(default_factory=list)
+    rula: list = field(default_factory=list)
+    dula: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+    completion_s: object = None
+    clutches: int = 0
+    suggestions: int = 0
+    optimizations: list = field(default_factory=list)
+
+
+def _time_weighted_mean(time_s: np.ndarray, values: np.ndarray) -> float:
+    """Mean of a piecewise-constant series (each value holds until the next sample)."""
+    if len(values) == 1:
+        return float(values[0])
+    weights = np.diff(time_s)
+    return float(np.sum(values[:-1] * weights) / max(np.sum(weights), 1e-12))
+
+
+def run_summary(run: RunRecord) -> dict:
+    """Numbers of one run."""
+    order = np.argsort(run.time_s, kind='stable')
+    time_s = np.asarray(run.time_s, float)[order]
+    rula, dula = np.asarray(run.rula, float)[order], np.asarray(run.dula, float)[order]
+    if not len(time_s):
+        return {'samples': 0, 'completion_s': run.completion_s}
+    high = (rula >= 5).astype(float)  # RULA action level 3 or 4
+    return {
+        'samples': int(len(time_s)),
+        'completion_s': None if run.completion_s is None else round(run.completion_s, 3),
+        'mean_rula': round(_time_weighted_mean(time_s, rula), 3),
+        'mean_dula': round(_time_weighted_mean(time_s, dula), 3),
+        'max_rula': int(rula.max()), 'final_rula': int(rula[-1]),
+        'share_rula_action_3_or_more': round(_time_weighted_mean(time_s, high), 3),
+        'clutches': int(run.clutches), 'suggestions': int(run.suggestions),
+        'optimizations': len(run.optimizations),
+        'optimizations_succeeded': sum(1 for o in run.optimizations if o.get('success')),
+    }
+
+
+def summarize(runs: dict) -> dict:
+    """Numbers of both runs and the comparison (risk reduction, extra time)."""
+    out = {name: run_summary(run) for name, run in runs.items()}
+    without, with_ = out.get('without_feedback'), out.get('with_feedback')
+    if without and with_ and without.get('samples') and with_.get('samples'):
+        comparison = {}
+        for score in ('rula', 'dula'):
+            before, after = without[f'mean_{score}'], with_[f'mean_{score}']
+            comparison[f'{score}_risk_reduction'] = round(1.0 - after / before, 3)
+        if without['completion_s'] and with_['completion_s']:
+            comparison['completion_time_ratio'] = round(
+                with_['completion_s'] / without['completion_s'], 3)
+        out['comparison'] = comparison
+    return out
+
+
+def scores_figure(runs: dict) -> Figure:
+    """RULA (steps) and DULA (lines) over simulated time, one colour per run."""
+    figure = Figure(figsize=(9, 6), dpi=100)
+    axes = figure.subplots(2, 1, sharex=True)
+    colors = {'without_feedback': '#c62828', 'with_feedback': '#1565c0'}
+    for name, run in runs.items():
+        order = np.argsort(run.time_s, kind='stable')
+        time_s = np.asarray(run.time_s, float)[order]
+        axes[0].step(time_s, np.asarray(run.rula)[order], where='post', color=colors.get(name),
+                     label=LABELS.get(name, name))
+        axes[1].plot(time_s, np.asarray(run.dula)[order], color=colors.get(name),
+                     label=LABELS.get(name, name))
+        if run.completion_s is not None:
+            for ax in axes:
+                ax.axvline(run.completion_s, color=colors.get(name), linestyle=':')
+    axes[0].set_ylabel('RULA')
+    axes[0].set_ylim(0.5, 7.5)
+    axes[1].set_ylabel('DULA')
+    axes[1].set_ylim(0.5, 7.5)
+    axes[1].set_xlabel('simulated time (s); dotted: task done')
+    axes[0].legend(loc='upper right')
+    task = next(iter(runs.values())).task if runs else ''
+    axes[0].set_title(f"{task}: the operator's risk with and without posture feedback")
+    figure.tight_layout()
+    return figure
+
+
+def write_report(runs: dict, folder) -> dict:
+    """Write ``summary.json``, ``scores.png`` and ``report.md`` into ``folder``.
+
+    Returns:
+        The summary.
+    """
+    folder = pathlib.Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = summarize(runs)
+    (folder / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    scores_figure(runs).savefig(folder / 'scores.png')
+    lines = ['# Simulated teleoperation: posture feedback', '',
+             f'Task: {next(iter(runs.values())).task}', '', '![scores](scores.png)', '',
+             '| | ' + ' | '.join(LABELS.get(n, n) for n in runs) + ' |',
+             '|---|' + '---|' * len(runs)]
+    for key, label in (('completion_s', 'task completion time (s)'),
+                       ('mean_rula', 'mean RULA'), ('mean_dula', 'mean DULA'),
+                       ('share_rula_action_3_or_more', 'share of time at RULA >= 5'),
+                       ('clutches', 'clutches'), ('suggestions', 'suggestions')):
+        lines.append(f'| {label} | ' + ' | '.join(str(summary[n].get(key)) for n in runs) + ' |')
+    for key, value in summary.get('comparison', {}).items():
+        lines.append(f'\n{key.replace("_", " ")}: {value}')
+    (folder / 'report.md').write_text('\n'.join(lines) + '\n')
+    return summary

@@ -1,0 +1,39 @@
+"""The live demo's report from run records: numbers and files, without ROS."""
+import json
+
+import pytest
+
+from dula_deba_ros.simulation.demo_report import RunRecord, summarize, write_report
+
+
+def record(rula, dula, completion_s, clutches=0):
+    """A run sampled every 0.5 s."""
+    return RunRecord(task='welding', time_s=[0.5 * i for i in range(len(rula))], rula=rula,
+                     dula=dula, phase=['task'] * len(rula), completion_s=completion_s,
+                     clutches=clutches, suggestions=clutches,
+                     optimizations=[{'success': True}] * clutches)
+
+
+def test_time_weighted_means_levels_and_risk_reduction():
+    without = record([6, 6, 4, 4, 4], [6.2, 5.8, 4.1, 3.9, 4.0], completion_s=2.0)
+    with_ = record([6, 3, 3, 3, 3], [6.0, 3.1, 2.9, 3.0, 3.0], completion_s=3.0, clutches=1)
+    summary = summarize({'without_feedback': without, 'with_feedback': with_})
+    # Each value holds until the next sample: (6 + 6 + 4 + 4) / 4 and (6 + 3 + 3 + 3) / 4.
+    assert summary['without_feedback']['mean_rula'] == 5.0
+    assert summary['with_feedback']['mean_rula'] == 3.75
+    assert summary['without_feedback']['share_rula_action_3_or_more'] == 0.5
+    assert summary['with_feedback']['share_rula_action_3_or_more'] == 0.25
+    assert summary['comparison']['rula_risk_reduction'] == pytest.approx(1 - 3.75 / 5.0)
+    assert summary['comparison']['completion_time_ratio'] == 1.5
+    assert summary['with_feedback']['optimizations_succeeded'] == 1
+
+
+def test_report_files_are_written(tmp_path):
+    runs = {'without_feedback': record([5, 5, 4], [5.0, 4.9, 4.2], 1.0),
+            'with_feedback': record([5, 3, 3], [5.0, 3.2, 3.0], 1.5, clutches=1)}
+    summary = write_report(runs, tmp_path / 'demo')
+    assert json.loads((tmp_path / 'demo' / 'summary.json').read_text()) == summary
+    assert (tmp_path / 'demo' / 'scores.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    report = (tmp_path / 'demo' / 'report.md').read_text()
+    assert 'task completion time (s) | 1.0 | 1.5' in report
+    assert 'rula risk reduction' in report
