@@ -1,0 +1,179 @@
+"""Gradient-free postural optimization: the cross-entropy method (the paper's baseline).
+
+Each iteration draws a population (default 10,000) from a diagonal Gaussian over the free
+joints, clipped to the ranges of motion, and projects it onto the hand constraint: a few
+chord-Newton steps ``z += J^+ (p* - p(z))`` with the damped pseudo-inverse of the hand
+Jacobian at the distribution's mean and the population's own hand positions (batched forward
+kinematics, :class:`~dula_deba_ros.optimization.batch_kinematics.HandChain`). What the
+projection cannot bring within the tolerance stays infeasible: the elites are the feasible
+samples with the lowest score (ties: the smallest change from the start, in radians), then
+the infeasible ones by how far they miss. The Gaussian moves toward the elites (smoothed), and
+the best feasible sample ever seen is returned. Works on any objective with batched
+``values``: exact RULA/REBA (piecewise constant, where a gradient cannot help) or a surrogate.
+
+Seeded: a solve draws from ``numpy.random.default_rng(seed)``, so the same start and seed
+give the same result.
+"""
+from typing import Optional
+
+import numpy as np
+
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.kinematics.human import HumanModel
+from dula_deba_ros.optimization.base import Clock, DeadlineReached, PosturalSolver
+from dula_deba_ros.optimization.batch_kinematics import HandChain
+from dula_deba_ros.optimization.ik import dls_step
+from dula_deba_ros.optimization.objective import PostureObjective
+from dula_deba_ros.optimization.problem import (
+    HAND_FRAMES, HandConstraint, INNER_TOLERANCE, ProblemConfig)
+from dula_deba_ros.optimization.result import STATUS_DEADLINE, STATUS_OPTIMAL
+
+
+def rotation_errors(rotation: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angles and small-angle error vectors of a batch of orientations against a target.
+
+    Args:
+        rotation: World <- hand, shape (N, 3, 3).
+        target: World <- target, shape (3, 3).
+
+    Returns:
+        ``(angle (N,) rad, error (N, 3))``: the angle of ``target^T R``, and the world-frame
+        rotation vector (``sin(angle)`` long) that turns the hand back toward the target.
+    """
+    relative = np.einsum('ji,njk->nik', target, rotation)  # target^T R
+    cos = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    skew = 0.5 * (relative - np.transpose(relative, (0, 2, 1)))
+    local = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=-1)
+    return np.arccos(cos), -np.einsum('nij,nj->ni', rotation, local)
+
+
+class CemSolver(PosturalSolver):
+    """The cross-entropy method with projection onto the hand constraint.
+
+    Args:
+        objective: Any objective (exact RULA/REBA or a surrogate).
+        human: The human model.
+        config: Side, tolerances, free joints, deadline.
+        samples: Population per iteration.
+        elite_fraction: Share of the population that updates the Gaussian.
+        iterations: Most iterations.
+        initial_std_deg: Initial standard deviation of every free joint, deg (capped at a
+            quarter of its range).
+        min_std_deg: Floor of the standard deviations, deg.
+        stop_std_deg: Stop once every standard deviation is below this, deg.
+        smoothing: Weight of the elites' statistics in each update, in (0, 1].
+        projection_steps: Chord-Newton steps onto the hand constraint per iteration.
+        seed: Seed of the generator of each solve.
+    """
+
+    solver_name = 'cem'
+
+    def __init__(self, objective: PostureObjective, human: HumanModel,
+                 config: ProblemConfig = ProblemConfig(), *, samples: int = 10_000,
+                 elite_fraction: float = 0.02, iterations: int = 25,
+                 initial_std_deg: float = 20.0, min_std_deg: float = 0.2,
+                 stop_std_deg: float = 0.5, smoothing: float = 0.8, projection_steps: int = 3,
+                 seed: Optional[int] = 0):
+        """Check the settings and read the hand chain."""
+        super().__init__(objective, human, config)
+        if samples < 2 or not 0 < elite_fraction <= 1 or iterations < 1:
+            raise ConfigError(f'need samples >= 2, 0 < elite_fraction <= 1, iterations >= 1; '
+                              f'got {samples}, {elite_fraction}, {iterations}')
+        if not (initial_std_deg > 0 and min_std_deg >= 0 and 0 < smoothing <= 1
+                and projection_steps >= 0):
+            raise ConfigError('need initial_std_deg > 0, min_std_deg >= 0, 0 < smoothing <= 1 '
+                              'and projection_steps >= 0')
+        self.samples = int(samples)
+        self.elites = max(2, int(round(elite_fraction * samples)))
+        self.iterations = int(iterations)
+        span = (self.upper_rad - self.lower_rad)[self.free_index]
+        self.initial_std_rad = np.minimum(np.deg2rad(initial_std_deg), span / 4.0)
+        self.min_std_rad = np.deg2rad(min_std_deg)
+        self.stop_std_rad = np.deg2rad(stop_std_deg)
+        self.smoothing = float(smoothing)
+        self.projection_steps = int(projection_steps)
+        self.seed = seed
+        self.chain = HandChain(human, HAND_FRAMES[config.side])
+
+    def _hand(self, postures: np.ndarray, constraint: HandConstraint) -> tuple:
+        """Hand errors of a population: position (N,) m, orientation (N,) rad or None."""
+        position, rotation, _ = self.chain.forward(postures)
+        error = np.linalg.norm(position - constraint.target_position_m, axis=-1)
+        angle = None
+        if constraint.orientation_tolerance_rad is not None:
+            angle = rotation_errors(rotation, constraint.target_rotation)[0]
+        return error, angle, position, rotation
+
+    def _project(self, postures: np.ndarray, constraint: HandConstraint, mean: np.ndarray):
+        """Chord-Newton steps of the population onto the hand target, in place."""
+        free = self.free_index
+        state = constraint.state(mean)
+        oriented = constraint.orientation_tolerance_rad is not None
+        jacobian = state.frame_jacobian if oriented else state.frame_jacobian[:3]
+        jacobian = jacobian[:, free]
+        # The damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1, shared by the population.
+        pseudo_inverse = dls_step(jacobian, np.eye(jacobian.shape[0]))
+        lower, upper = self.lower_rad[free], self.upper_rad[free]
+        for _ in range(self.projection_steps):
+            position, rotation, _ = self.chain.forward(postures)
+            error = constraint.target_position_m - position
+            if oriented:
+                error = np.concatenate(
+                    [error, rotation_errors(rotation, constraint.target_rotation)[1]], axis=-1)
+            postures[:, free] = np.clip(postures[:, free] + error @ pseudo_inverse.T, lower,
+                                        upper)
+
+    def _optimize(self, initial_rad, constraint, clock: Clock):
+        rng = np.random.default_rng(self.seed)
+        free = self.free_index
+        lower, upper = self.lower_rad[free], self.upper_rad[free]
+        start = initial_rad[free]
+        mean, std = start.copy(), self.initial_std_rad.copy()
+        best_posture = initial_rad
+        best_key = (self.value(initial_rad), 0.0)
+        tolerance = constraint.tolerance_m * INNER_TOLERANCE
+        tolerance_rad = constraint.orientation_tolerance_rad
+        iterations = evaluations = 0
+        status, message = STATUS_OPTIMAL, ''
+        try:
+            for iterations in range(1, self.iterations + 1):
+                clock.check()
+                postures = np.repeat(initial_rad[None], self.samples, axis=0)
+                postures[:, free] = np.clip(
+                    mean + std * rng.standard_normal((self.samples, len(free))), lower, upper)
+                postures[0] = best_posture  # elitism: the best stays in the population
+                center = initial_rad.copy()
+                center[free] = mean
+                self._project(postures, constraint, center)
+                error, angle, _, _ = self._hand(postures, constraint)
+                miss = np.maximum(error - tolerance, 0.0) / tolerance
+                if angle is not None:
+                    miss += np.maximum(angle - tolerance_rad, 0.0) / tolerance_rad
+                scores, ranks = self.objective.values_and_ranking(postures)
+                evaluations += len(postures)
+                change = np.linalg.norm(postures[:, free] - start, axis=-1)
+                feasible = np.flatnonzero(miss == 0)
+                if len(feasible):
+                    # The best: lowest score, then the smallest change from the start.
+                    first = feasible[np.lexsort((change[feasible], scores[feasible]))[0]]
+                    if (scores[first], change[first]) < best_key:
+                        best_key = (scores[first], change[first])
+                        best_posture = postures[first].copy()
+                # Elites: ties (common on exact scores' plateaus) broken at random, so that
+                # the Gaussian keeps the spread of a plateau instead of collapsing.
+                order = np.lexsort((rng.random(len(miss)), np.where(miss > 0, 0.0, ranks),
+                                    miss))
+                elites = postures[order[:self.elites]][:, free]
+                mean = (1 - self.smoothing) * mean + self.smoothing * elites.mean(axis=0)
+                std = np.maximum((1 - self.smoothing) * std
+                                 + self.smoothing * elites.std(axis=0), self.min_std_rad)
+                if np.all(std < self.stop_std_rad):
+                    message = f'converged after {iterations} iterations'
+                    break
+            else:
+                message = f'stopped after {iterations} iterations'
+        except DeadlineReached:
+            status = STATUS_DEADLINE
+            message = (f'deadline of {self.config.deadline_s * 1e3:g} ms reached after '
+                       f'{iterations - 1} iterations; returning the best feasible posture so far')
+        return best_posture, iterations, evaluations, status, message

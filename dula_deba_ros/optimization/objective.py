@@ -1,0 +1,316 @@
+"""What the postural optimizers minimize: the risk score of one side (paper eq. 1 and 5).
+
+An objective scores canonical postures in radians: :meth:`PostureObjective.values` a batch
+(a CEM population), :meth:`PostureObjective.value_and_gradient` one posture with its gradient
+in score per radian (SLSQP). The side is the task side, the hand that holds the tool or the
+leader device. Surrogate objectives (DULA, DEBA, the smooth relaxation) have gradients; the
+exact RULA and REBA scores are piecewise constant and only serve gradient-free solvers.
+
+Continuation: a surrogate's :meth:`PostureObjective.continuation` lists softer objectives
+ending with the surrogate itself; SLSQP solves them in turn, each warm-started from the last.
+The sharp surrogates are flat between band edges, and RULA's and REBA's Table C are flat where
+one group is already at its worst (RULA 7 at any Score D from 7 up), so no temperature gives a
+gradient there. The softer stages are the smooth relaxation of the same score at the
+``continuation_deg`` temperatures, shaped: plus ``shaping`` times the sum of its two group
+scores (Tables A and B), which fall wherever any body part improves.
+"""
+import copy
+from typing import Optional, Sequence
+
+import numpy as np
+import torch
+
+from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
+from dula_deba_ros.ergonomics.joints import (
+    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS, SIDES)
+from dula_deba_ros.ergonomics.reba import reba_side
+from dula_deba_ros.ergonomics.rula import rula_side
+from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.optimization.lean_surrogate import lean_module
+from dula_deba_ros.surrogates.encoding import joint_columns, JOINT_FEATURES, task_features
+from dula_deba_ros.surrogates.model import Surrogate
+from dula_deba_ros.surrogates.network import SurrogateNet
+from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+
+EXACT_KINDS = ('rula', 'reba')
+# Temperatures (deg) of the continuation stages before the surrogate itself, and the weight of
+# their group scores.
+DEFAULT_CONTINUATION_DEG = (30.0, 10.0, 3.0)
+DEFAULT_SHAPING = 0.25
+_DEG_PER_RAD = 180.0 / np.pi
+# Above the largest sum of Tables A and B (RULA 9 + 9, REBA 9 + 12).
+_GROUP_SUM_LIMIT = 32.0
+
+
+def check_side(side: str) -> str:
+    """Return ``side`` if it is ``'right'`` or ``'left'``, else raise ConfigError."""
+    if side not in SIDES:
+        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
+    return side
+
+
+def check_scalar_task(task: TaskParameters) -> TaskParameters:
+    """Return ``task`` if every field is a scalar (one posture is optimized at a time)."""
+    arrays = [name for name, value in vars(task).items()
+              if value is not None and np.ndim(value) > 0]
+    if arrays:
+        raise ConfigError(f'optimization needs scalar task parameters; arrays: {arrays}')
+    return task
+
+
+def exact_side_scores(kind: str, angles_rad: np.ndarray, side: str,
+                      task: TaskParameters = TaskParameters(),
+                      thresholds: Thresholds = Thresholds()) -> np.ndarray:
+    """Exact RULA grand score or REBA score (with activity) of one side.
+
+    Args:
+        kind: ``'rula'`` or ``'reba'``.
+        angles_rad: Postures, shape (..., 22), radians.
+        side: ``'right'`` or ``'left'``.
+        task: Task parameters.
+        thresholds: Thresholds of spec section 2.
+
+    Returns:
+        Scores, shape (...), int.
+    """
+    if kind not in EXACT_KINDS:
+        raise ConfigError(f'unknown exact score {kind!r}; expected one of {EXACT_KINDS}')
+    inputs = ErgonomicInputs.from_angles(np.rad2deg(angles_rad), check_side(side), thresholds)
+    scorer = rula_side if kind == 'rula' else reba_side
+    return np.asarray(scorer(inputs, task, thresholds).score, dtype=int)
+
+
+class PostureObjective:
+    """Base class: a risk score of one side to minimize over canonical postures.
+
+    Attributes:
+        name: Label for reports, e.g. ``'dula'``, ``'soft-dula'``, ``'rula'``.
+        exact_kind: The exact score it stands for, ``'rula'`` or ``'reba'``.
+        side: The task side, ``'right'`` or ``'left'``.
+        differentiable: Whether :meth:`value_and_gradient` is available.
+        task: The task parameters the exact score is computed with.
+        thresholds: The thresholds the exact score is computed with.
+    """
+
+    name = 'objective'
+    exact_kind = 'rula'
+    side = 'right'
+    differentiable = False
+    task = TaskParameters()
+    thresholds = Thresholds()
+
+    def values(self, angles_rad: np.ndarray) -> np.ndarray:
+        """Score postures, shape (N, 22) radians -> (N,)."""
+        raise NotImplementedError
+
+    def value(self, angles_rad: np.ndarray) -> float:
+        """Score one posture, shape (22,), radians."""
+        return float(self.values(np.asarray(angles_rad, dtype=float)[None])[0])
+
+    def values_and_ranking(self, angles_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values, and values that order a population (CEM's elites), (N, 22) -> 2 x (N,).
+
+        The ranking is the value itself unless a subclass breaks its ties.
+        """
+        values = self.values(angles_rad)
+        return values, values
+
+    def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
+        """Value and gradient at one posture (22,), radians; gradient (22,) score per rad."""
+        raise ConfigError(f'{self.name} is piecewise constant and has no useful gradient; '
+                          'use a gradient-free solver (CEM) or a surrogate')
+
+    def continuation(self) -> tuple['PostureObjective', ...]:
+        """Softer objectives to solve first, ending with this one."""
+        return (self,)
+
+
+class ExactObjective(PostureObjective):
+    """Exact RULA or REBA of one side (no gradient: for CEM).
+
+    Args:
+        kind: ``'rula'`` or ``'reba'``.
+        task: Task parameters (scalars).
+        side: The task side.
+        thresholds: Thresholds of spec section 2.
+    """
+
+    def __init__(self, kind: str, task: TaskParameters = TaskParameters(), side: str = 'right',
+                 thresholds: Thresholds = Thresholds()):
+        """Check and store the settings."""
+        if kind not in EXACT_KINDS:
+            raise ConfigError(f'unknown exact score {kind!r}; expected one of {EXACT_KINDS}')
+        self.name = self.exact_kind = kind
+        self.task = check_scalar_task(task)
+        self.side = check_side(side)
+        self.thresholds = thresholds
+
+    def values(self, angles_rad: np.ndarray) -> np.ndarray:
+        """Exact side scores, shape (N, 22) radians -> (N,) float."""
+        return exact_side_scores(self.exact_kind, angles_rad, self.side, self.task,
+                                 self.thresholds).astype(float)
+
+    def values_and_ranking(self, angles_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact scores, and the same with ties broken by the sum of Tables A and B.
+
+        Lexicographic: the group sum (at most 18 for RULA, 21 for REBA) is scaled below one
+        score step, so a lower score always ranks first; among equal scores, the posture
+        whose body parts score lower does (the plateaus of Table C otherwise give no order).
+        """
+        inputs = ErgonomicInputs.from_angles(np.rad2deg(angles_rad), self.side, self.thresholds)
+        scorer = rula_side if self.exact_kind == 'rula' else reba_side
+        parts = scorer(inputs, self.task, self.thresholds)
+        scores = parts.score.astype(float)
+        return scores, scores + (parts.table_a.astype(float) + parts.table_b) / _GROUP_SUM_LIMIT
+
+
+def _with_temperature(module: torch.nn.Module, temperature_deg: Optional[float]):
+    """Return ``module`` with its smooth relaxation (or prior) at ``temperature_deg``."""
+    if temperature_deg is None:
+        return module
+    if isinstance(module, SmoothErgonomics):
+        return SmoothErgonomics(module.kind, temperature_deg, module.thresholds)
+    # A deep copy: a shallow one would share the submodule dict, and so the original's prior.
+    softened = copy.deepcopy(module)
+    softened.prior = SmoothErgonomics(module.prior.kind, temperature_deg,
+                                      module.prior.thresholds)
+    return softened
+
+
+def _own_temperature(module: torch.nn.Module) -> Optional[float]:
+    """The temperature continuation can soften: the relaxation's or a network's prior's."""
+    if isinstance(module, SmoothErgonomics):
+        return module.temperature_deg
+    if isinstance(module, SurrogateNet) and module.prior is not None:
+        return module.prior.temperature_deg
+    return None
+
+
+class SurrogateObjective(PostureObjective):
+    """DULA, DEBA or the smooth relaxation of one side, with its gradient.
+
+    Args:
+        surrogate: The surrogate (``Surrogate.shipped``, ``Surrogate.smooth``, ...).
+        task: Task parameters (scalars); DEBA's value includes the activity score.
+        side: The task side.
+        temperature_deg: Score the surrogate's smooth relaxation (a network's prior) at this
+            temperature instead of its own; None keeps its own.
+        continuation_deg: Temperatures of the softer stages of :meth:`continuation`; those
+            not above the surrogate's own are dropped.
+        shaping: Weight of the group scores in the softer stages.
+        stage_shaping: This objective's own group-score weight (for the smooth relaxation
+            only; 0 is the surrogate itself).
+    """
+
+    differentiable = True
+
+    def __init__(self, surrogate: Surrogate, task: TaskParameters = TaskParameters(),
+                 side: str = 'right', *, temperature_deg: Optional[float] = None,
+                 continuation_deg: Sequence[float] = DEFAULT_CONTINUATION_DEG,
+                 shaping: float = DEFAULT_SHAPING, stage_shaping: float = 0.0):
+        """Encode the task once and copy the module to numpy where possible."""
+        self.surrogate = surrogate
+        self.thresholds = surrogate.thresholds
+        self.task = check_scalar_task(task)
+        self.side = check_side(side)
+        self.exact_kind = 'rula' if surrogate.kind == 'dula' else 'reba'
+        own = _own_temperature(surrogate.module)
+        if temperature_deg is not None and own is None:
+            raise ConfigError(f'{surrogate.name} has no smooth relaxation to soften')
+        if temperature_deg is not None and not temperature_deg > 0:
+            raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
+        self.temperature_deg = temperature_deg
+        self.continuation_deg = tuple(float(t) for t in continuation_deg)
+        self.shaping = float(shaping)
+        self.stage_shaping = float(stage_shaping)
+        if self.stage_shaping and not isinstance(surrogate.module, SmoothErgonomics):
+            raise ConfigError('stage_shaping applies to the smooth relaxation only')
+        own = temperature_deg if temperature_deg is not None else own
+        self.name = surrogate.name + (
+            f'@{own:g}deg' if temperature_deg is not None or self.stage_shaping else '') + (
+            f'+{self.stage_shaping:g}groups' if self.stage_shaping else '')
+        self._module = _with_temperature(surrogate.module, temperature_deg)
+        kind = surrogate.kind
+        self._n_joints = len(JOINT_FEATURES[kind])
+        self._tasks = task_features(kind, task, ()).astype(float)
+        self._tasks_torch = torch.from_numpy(task_features(kind, task, (1,)))
+        self._activity = 0.0
+        if kind == 'deba':
+            self._activity = float(task.activity_static) + float(task.activity_repeated) + \
+                float(task.activity_rapid)
+        columns = joint_columns(kind)
+        if self.side == 'right':
+            self._source, self._sign = columns, np.ones(len(columns))
+        else:
+            self._source, self._sign = MIRROR_ORDER[columns], MIRROR_SIGN[columns]
+        self._knee = (JOINT_FEATURES['deba'].index('knee_flexion') if kind == 'deba' else None)
+        # d(features)/d(angles): one product maps a feature gradient back to the 22 joints;
+        # DEBA's knee feature reads the larger knee, so there is a matrix for either knee.
+        self._chain = {}
+        for knee in ('right_knee_flexion', 'left_knee_flexion'):
+            matrix = np.zeros((self._n_joints, NUM_JOINTS))
+            matrix[np.arange(self._n_joints), self._source] = self._sign
+            if self._knee is not None:
+                matrix[self._knee] = 0.0
+                matrix[self._knee, JOINT_INDEX[knee]] = 1.0
+            self._chain[JOINT_INDEX[knee]] = matrix * _DEG_PER_RAD
+        self._lean = lean_module(self._module, self._n_joints, shaping=self.stage_shaping)
+        self._stages = None
+
+    def _features(self, angles_deg: np.ndarray) -> tuple[np.ndarray, Optional[int]]:
+        """Encode one posture (22,), degrees; also return the knee that DEBA reads."""
+        joints = angles_deg[self._source] * self._sign
+        knee = None
+        if self._knee is not None:
+            right, left = JOINT_INDEX['right_knee_flexion'], JOINT_INDEX['left_knee_flexion']
+            knee = right if angles_deg[right] >= angles_deg[left] else left
+            joints[self._knee] = angles_deg[knee]
+        return np.concatenate([joints, self._tasks]), knee
+
+    def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
+        """Value and gradient (22,), score per radian, at one posture (22,), radians."""
+        angles_deg = np.asarray(angles_rad, dtype=float) * _DEG_PER_RAD
+        if angles_deg.shape != (NUM_JOINTS,):
+            raise ConfigError(f'expected one posture of shape (22,), got {angles_deg.shape}')
+        features, knee = self._features(angles_deg)
+        if self._lean is not None:
+            value, feature_grad = self._lean(features)
+        else:
+            value, feature_grad = self._torch_value_and_gradient(features)
+        chain = self._chain[JOINT_INDEX['right_knee_flexion'] if knee is None else knee]
+        return value + self._activity, feature_grad[:self._n_joints] @ chain
+
+    def value(self, angles_rad: np.ndarray) -> float:
+        """Score one posture (22,), radians, by the lean path (no batch forward)."""
+        return self.value_and_gradient(angles_rad)[0]
+
+    def _torch_value_and_gradient(self, features: np.ndarray) -> tuple[float, np.ndarray]:
+        """Fallback for modules the lean path cannot copy: one torch forward and backward."""
+        x = torch.tensor(features, dtype=torch.float32).requires_grad_(True)
+        out = self._module(x[None])[0]
+        (grad,) = torch.autograd.grad(out, x)
+        return float(out), grad.double().numpy()
+
+    def values(self, angles_rad: np.ndarray) -> np.ndarray:
+        """Surrogate values, shape (N, 22) radians -> (N,), one batched torch forward."""
+        if self.stage_shaping:
+            return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
+        angles = torch.as_tensor(np.rad2deg(np.asarray(angles_rad, dtype=np.float32)))
+        tasks = self._tasks_torch.expand(angles.shape[:-1] + self._tasks_torch.shape[-1:])
+        with torch.no_grad():
+            out = self._module(self.surrogate._side_inputs(angles, self.side, tasks))
+        return out.double().numpy() + self._activity
+
+    def continuation(self) -> tuple[PostureObjective, ...]:
+        """Shaped smooth relaxations above the own temperature, then this objective."""
+        if self._stages is None:
+            own = self.temperature_deg or _own_temperature(self.surrogate.module) or 0.0
+            kind, thresholds = self.surrogate.kind, self.surrogate.thresholds
+            softer = tuple(
+                SurrogateObjective(Surrogate.smooth(kind, t, thresholds), self.task, self.side,
+                                   continuation_deg=(), stage_shaping=self.shaping)
+                for t in self.continuation_deg if t > own)
+            self._stages = softer + (self,)
+        return self._stages

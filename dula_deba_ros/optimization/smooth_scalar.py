@@ -1,0 +1,356 @@
+"""The smooth relaxation of one posture in plain Python floats, with its gradient.
+
+The same function as :class:`dula_deba_ros.surrogates.smooth.SmoothErgonomics` (same soft
+steps, shifts, clamps and multilinear table interpolation; ``test_optimization_objective``
+checks value and gradient against it), written for one posture at a time: an optimizer calls
+it a few hundred times a solve, and a torch forward and backward of the relaxation costs about
+3,000 operator dispatches (several ms), while these float operations take tens of
+microseconds. The gradient is the chain rule written out: each part score is a sum of soft
+steps of one to three joints, each table lookup a multilinear interpolation with its partial
+derivatives, and the grand score a lookup of the two group scores.
+"""
+import math
+from typing import Sequence
+
+from dula_deba_ros.ergonomics import tables
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.surrogates.encoding import check_kind, FEATURES
+from dula_deba_ros.surrogates.smooth import MAX_SHIFT_UNITS, SHIFT_TEMPERATURES
+
+
+def _clamp(x: float, low: float, high: float) -> tuple[float, float]:
+    """``torch.clamp`` and its derivative: 1 where ``low <= x <= high``, else 0."""
+    if x < low:
+        return low, 0.0
+    if x > high:
+        return high, 0.0
+    return x, 1.0
+
+
+def _sigmoid(z: float) -> float:
+    if z >= 0:
+        return 1.0 / (1.0 + math.exp(-z))
+    e = math.exp(z)
+    return e / (1.0 + e)
+
+
+def _lerp2(v: list, f0: float, f1: float) -> float:
+    """Bilinear interpolation of 4 corners (index bit 0: dimension 0)."""
+    a = v[0] + f0 * (v[1] - v[0])
+    return a + f1 * (v[2] + f0 * (v[3] - v[2]) - a)
+
+
+def _grad2(v: list, f0: float, f1: float) -> tuple:
+    """Bilinear interpolation of 4 corners and its two partial derivatives."""
+    a0, b0 = v[1] - v[0], v[3] - v[2]
+    a, b = v[0] + f0 * a0, v[2] + f0 * b0
+    return a + f1 * (b - a), a0 + f1 * (b0 - a0), b - a
+
+
+def _reduce(v: list, f0: float) -> tuple[list, list]:
+    """Interpolate dimension 0 away: the pairs' values at ``f0`` and their differences."""
+    d = [b - a for a, b in zip(v[0::2], v[1::2])]
+    return [a + f0 * e for a, e in zip(v[0::2], d)], d
+
+
+def _grad3(v: list, f0: float, f1: float, f2: float) -> tuple:
+    """Trilinear interpolation of 8 corners and its three partial derivatives."""
+    r, d = _reduce(v, f0)
+    value, d1, d2 = _grad2(r, f1, f2)
+    return value, _lerp2(d, f1, f2), d1, d2
+
+
+def _grad4(v: list, f0: float, f1: float, f2: float, f3: float) -> tuple:
+    """Quadrilinear interpolation of 16 corners and its four partial derivatives."""
+    r, d = _reduce(v, f0)
+    value, d1, d2, d3 = _grad3(r, f1, f2, f3)
+    e, _ = _reduce(d, f1)
+    return value, _lerp2(e, f2, f3), d1, d2, d3
+
+
+_GRADIENTS = {2: _grad2, 3: _grad3, 4: _grad4}
+
+
+def _interpolate(table, scores: Sequence[float]) -> tuple[float, list]:
+    """Multilinear interpolation at continuous 1-based scores, as ``smooth.interpolate``.
+
+    Args:
+        table: ``(flat values, shape, strides)`` of the table.
+        scores: One score per table dimension (2 to 4 of them).
+
+    Returns:
+        ``(value, partials)``: the interpolated value and its derivative by each score (0
+        where the score is clamped to the table).
+    """
+    flat, shape, strides = table
+    offsets = [0]
+    fracs, slopes = [], []
+    for score, size, stride in zip(scores, shape, strides):
+        raw = score - 1.0
+        index = min(max(raw, 0.0), size - 1.0)
+        low = min(math.floor(index), max(size - 2, 0))
+        fracs.append(index - low)
+        slopes.append(0.0 <= raw <= size - 1.0)
+        base = low * stride
+        step = base + stride if low + 1 <= size - 1 else base
+        offsets = [o + base for o in offsets] + [o + step for o in offsets]
+    value, *partials = _GRADIENTS[len(scores)]([flat[o] for o in offsets], *fracs)
+    return value, [p if slope else 0.0 for p, slope in zip(partials, slopes)]
+
+
+def _table(array) -> tuple:
+    """``(flat values, shape, strides)`` of a numpy table, as Python floats and ints."""
+    shape = array.shape
+    strides = [1] * len(shape)
+    for dim in range(len(shape) - 2, -1, -1):
+        strides[dim] = strides[dim + 1] * shape[dim + 1]
+    return [float(v) for v in array.ravel()], shape, strides
+
+
+_TABLES = {name: _table(getattr(tables, name)) for name in (
+    'RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A', 'REBA_TABLE_B',
+    'REBA_TABLE_C')}
+
+
+class ScalarSmooth:
+    """Smooth RULA grand score (``'dula'``) or REBA Score C (``'deba'``) of one encoded side.
+
+    Args:
+        kind: ``'dula'`` or ``'deba'``.
+        temperature_deg: Softness of the band steps, degrees (loads: tenths of this, kg).
+        thresholds: Thresholds of spec section 2.
+    """
+
+    def __init__(self, kind: str, temperature_deg: float, thresholds: Thresholds = Thresholds()):
+        """Store the settings; raise ConfigError for a temperature that is not > 0."""
+        if not temperature_deg > 0:
+            raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
+        self.kind = check_kind(kind)
+        self.temperature_deg = float(temperature_deg)
+        self.thresholds = thresholds
+        self.features = FEATURES[kind]
+        self._index = {name: i for i, name in enumerate(self.features)}
+        # The common soft step (degrees, the edge in the lower band): 1 / T and the shift.
+        self._inverse = 1.0 / self.temperature_deg
+        self._shift = min(SHIFT_TEMPERATURES * self.temperature_deg, MAX_SHIFT_UNITS)
+
+    def _step(self, x: float, edge: float) -> tuple[float, float]:
+        """Soft ``x > edge`` and its derivative by ``x``."""
+        s = _sigmoid((x - edge - self._shift) * self._inverse)
+        return s, s * (1.0 - s) * self._inverse
+
+    def _soft(self, x: float, edge: float, unit: float = 1.0, holds_edge: bool = False
+              ) -> float:
+        """Soft ``x > edge`` (``x >= edge`` when ``holds_edge``) in ``unit``, value only."""
+        temperature = self.temperature_deg * unit
+        shift = min(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * unit)
+        shift = -shift if holds_edge else shift
+        return _sigmoid((x - edge - shift) / temperature)
+
+    def _beyond(self, x: float, threshold: float) -> tuple[float, float]:
+        """Soft ``abs(x) > threshold`` and its derivative by ``x``."""
+        p, dp = self._step(x, threshold)
+        m, dm = self._step(-x, threshold)
+        return p + m, dp - dm
+
+    def value_and_gradient(self, inputs: Sequence[float], joints: int, shaping: float = 0.0
+                           ) -> tuple[float, dict]:
+        """Score one encoded side.
+
+        Args:
+            inputs: Encoded features (``encoding.encode`` order), degrees and kg, as floats.
+            joints: How many leading features carry a gradient (the joint features).
+            shaping: Add ``shaping`` times the sum of the two group scores (RULA Tables A and
+                B, REBA Tables A and B): where Table C is flat (say RULA 7 at any Score D from
+                7 up) the groups still show which way is better. 0 gives the relaxation itself.
+
+        Returns:
+            ``(value, gradient)``: the smooth score and ``{feature index: d score / d
+            feature}`` (per degree) over the first ``joints`` features.
+        """
+        f = dict(zip(self.features, inputs))
+        arm = self._arm(f)
+        if self.kind == 'dula':
+            value, grad = self._rula(f, arm, shaping)
+        else:
+            value, grad = self._reba(f, arm, shaping)
+        index = self._index
+        return value, {index[name]: d for name, d in grad.items() if index[name] < joints}
+
+    def _arm(self, f: dict) -> dict:
+        """Soft steps both scores share: (value, derivative by its joint) of each."""
+        t = self.thresholds
+        a = f['right_shoulder_flexion']
+        s20, d20 = self._step(a, 20)
+        s45, d45 = self._step(a, 45)
+        s90, d90 = self._step(a, 90)
+        back, dback = self._step(-a, 20)
+        e = f['right_elbow_flexion']
+        bent, dbent = self._step(60 - e, 0)
+        over, dover = self._step(e, 100)
+        n = f['neck_flexion']
+        extended, dextended = self._step(-n, t.neck_extension_deg)
+        return {
+            'upper_arm_band': (1.0 + s20 + s45 + s90 + back, d20 + d45 + d90 - dback),
+            'lower_arm_band': (1.0 + bent + over, dover - dbent),
+            'rotated': self._beyond(f['right_shoulder_rotation'], t.arm_rotation_deg),
+            'abducted': self._step(f['right_shoulder_abduction'], t.abduction_deg),
+            'deviated': self._beyond(f['right_wrist_deviation'], t.wrist_deviation_deg),
+            'twisted_wrist': self._beyond(f['right_forearm_pronation'], t.wrist_twist_deg),
+            'neck_twist': self._beyond(f['neck_rotation'], t.neck_twist_deg),
+            'neck_side': self._beyond(f['neck_lateral_bend'], t.neck_side_bend_deg),
+            'trunk_twist': self._beyond(f['trunk_rotation'], t.trunk_twist_deg),
+            'trunk_side': self._beyond(f['trunk_lateral_bend'], t.trunk_side_bend_deg),
+            'extended': (extended, -dextended),
+        }
+
+    def _force(self, f: dict) -> float:
+        """Soft RULA force/load score; the task features are constants here."""
+        load = f['load_kg']
+        over_2 = self._soft(load, 2.0, 0.1, holds_edge=True)
+        over_10 = self._soft(load, 10.0, 0.1)
+        sustained = f['load_static'] + f['load_repeated']
+        heavy = 3 - f['paper_rule'] * (1 - sustained)
+        force = over_2 * (1 - over_10) * (1 + sustained) + over_10 * heavy
+        return f['shock'] * 3 + (1 - f['shock']) * force
+
+    def _rula(self, f: dict, c: dict, shaping: float) -> tuple[float, dict]:
+        t = self.thresholds
+        band, dband = c['upper_arm_band']
+        abducted, dabducted = c['abducted']
+        upper_arm, pass_ua = _clamp(band + f['shoulder_raised'] + abducted
+                                    - f['arm_supported'], 1, 6)
+        lower_band, dlower_band = c['lower_arm_band']
+        rotated, drotated = c['rotated']
+        lower_arm, pass_la = _clamp(lower_band + rotated, 1, 3)
+        w = f['right_wrist_flexion']
+        w_neutral, dw_neutral = self._beyond(w, t.wrist_neutral_deg)
+        w_15, dw_15 = self._beyond(w, 15.0)
+        deviated, ddeviated = c['deviated']
+        wrist, pass_wr = _clamp(1.0 + w_neutral + w_15 + deviated, 1, 4)
+        twisted, dtwisted = c['twisted_wrist']
+        table_a, (da_ua, da_la, da_wr, da_wt) = _interpolate(
+            _TABLES['RULA_TABLE_A'], [upper_arm, lower_arm, wrist, 1.0 + twisted])
+        extra = f['muscle_use'] + self._force(f)
+        n = f['neck_flexion']
+        extended, dextended = c['extended']
+        n_10, dn_10 = self._step(n, 10)
+        n_20, dn_20 = self._step(n, 20)
+        flexed = 1.0 + n_10 + n_20
+        neck_twist, dneck_twist = c['neck_twist']
+        neck_side, dneck_side = c['neck_side']
+        neck, pass_neck = _clamp(extended * 4.0 + (1.0 - extended) * flexed + neck_twist
+                                 + neck_side, 1, 6)
+        tr = f['trunk_flexion']
+        upright, dupright = self._beyond(tr, t.trunk_upright_deg)
+        tr_20, dtr_20 = self._step(tr, 20)
+        tr_60, dtr_60 = self._step(tr, 60)
+        supported = f['trunk_supported']
+        trunk_twist, dtrunk_twist = c['trunk_twist']
+        trunk_side, dtrunk_side = c['trunk_side']
+        trunk, pass_trunk = _clamp(supported + (1 - supported) * (1.0 + upright + tr_20 + tr_60)
+                                   + trunk_twist + trunk_side, 1, 6)
+        table_b, (db_neck, db_trunk, _) = _interpolate(
+            _TABLES['RULA_TABLE_B'], [neck, trunk, 2 - f['legs_supported']])
+        score_c, pass_c = _clamp(table_a + extra, 1, 8)
+        score_d, pass_d = _clamp(table_b + extra, 1, 7)
+        value, (dc_c, dc_d) = _interpolate(_TABLES['RULA_TABLE_C'], [score_c, score_d])
+        g_a = dc_c * pass_c + shaping
+        g_b = dc_d * pass_d + shaping
+        g_ua = g_a * da_ua * pass_ua
+        g_la = g_a * da_la * pass_la
+        g_wr = g_a * da_wr * pass_wr
+        g_neck = g_b * db_neck * pass_neck
+        g_trunk = g_b * db_trunk * pass_trunk
+        grad = {
+            'right_shoulder_flexion': g_ua * dband,
+            'right_shoulder_abduction': g_ua * dabducted,
+            'right_elbow_flexion': g_la * dlower_band,
+            'right_shoulder_rotation': g_la * drotated,
+            'right_wrist_flexion': g_wr * (dw_neutral + dw_15),
+            'right_wrist_deviation': g_wr * ddeviated,
+            'right_forearm_pronation': g_a * da_wt * dtwisted,
+            'neck_flexion': g_neck * (dextended * (4.0 - flexed)
+                                      + (1.0 - extended) * (dn_10 + dn_20)),
+            'neck_rotation': g_neck * dneck_twist,
+            'neck_lateral_bend': g_neck * dneck_side,
+            'trunk_flexion': g_trunk * (1 - supported) * (dupright + dtr_20 + dtr_60),
+            'trunk_rotation': g_trunk * dtrunk_twist,
+            'trunk_lateral_bend': g_trunk * dtrunk_side,
+        }
+        return value + shaping * (table_a + table_b), grad
+
+    def _reba(self, f: dict, c: dict, shaping: float) -> tuple[float, dict]:
+        t = self.thresholds
+        n = f['neck_flexion']
+        n_20, dn_20 = self._step(n, 20)
+        extended, dextended = c['extended']
+        neck_twist, dneck_twist = c['neck_twist']
+        neck_side, dneck_side = c['neck_side']
+        # either(p, q) = 1 - (1 - p)(1 - q): d/dp = 1 - q.
+        neck, pass_neck = _clamp(1.0 + 1.0 - (1.0 - n_20) * (1.0 - extended)
+                                 + 1.0 - (1.0 - neck_twist) * (1.0 - neck_side), 1, 3)
+        tr = f['trunk_flexion']
+        upright, dupright = self._beyond(tr, t.trunk_upright_deg)
+        forward, dforward = self._step(tr, 20)
+        backward, dbackward = self._step(-tr, 20)
+        tr_60, dtr_60 = self._step(tr, 60)
+        trunk_twist, dtrunk_twist = c['trunk_twist']
+        trunk_side, dtrunk_side = c['trunk_side']
+        trunk, pass_trunk = _clamp(
+            1.0 + upright + 1.0 - (1.0 - forward) * (1.0 - backward) + tr_60
+            + 1.0 - (1.0 - trunk_twist) * (1.0 - trunk_side), 1, 5)
+        k = f['knee_flexion']
+        k_60, dk_60 = self._step(k, 60)
+        k_30 = self._soft(k, 30, holds_edge=True)
+        dk_30 = k_30 * (1.0 - k_30) * self._inverse
+        knee_add = k_30 * (1.0 - k_60) + 2.0 * k_60
+        standing = 1 - f['legs_sitting']
+        legs, pass_legs = _clamp(1.0 + f['legs_unilateral'] + standing * knee_add, 1, 4)
+        load = f['load_kg']
+        load_score = (self._soft(load, 5.0, 0.1, holds_edge=True) + self._soft(load, 10.0, 0.1)
+                      + f['shock'])
+        band, dband = c['upper_arm_band']
+        abducted, dabducted = c['abducted']
+        rotated, drotated = c['rotated']
+        upper_arm, pass_ua = _clamp(band + 1.0 - (1.0 - abducted) * (1.0 - rotated)
+                                    + f['shoulder_raised'] - f['arm_supported'], 1, 6)
+        lower_band, dlower_band = c['lower_arm_band']
+        lower_arm, pass_la = _clamp(lower_band, 1, 2)
+        w_15, dw_15 = self._beyond(f['right_wrist_flexion'], 15.0)
+        deviated, ddeviated = c['deviated']
+        twisted, dtwisted = c['twisted_wrist']
+        wrist, pass_wr = _clamp(1.0 + w_15 + 1.0 - (1.0 - deviated) * (1.0 - twisted), 1, 3)
+        table_a, (da_trunk, da_neck, da_legs) = _interpolate(
+            _TABLES['REBA_TABLE_A'], [trunk, neck, legs])
+        table_b, (db_ua, db_la, db_wr) = _interpolate(
+            _TABLES['REBA_TABLE_B'], [upper_arm, lower_arm, wrist])
+        score_a, pass_a = _clamp(table_a + load_score, 1, 12)
+        score_b, pass_b = _clamp(table_b + f['coupling'], 1, 12)
+        value, (dc_a, dc_b) = _interpolate(_TABLES['REBA_TABLE_C'], [score_a, score_b])
+        g_a = dc_a * pass_a + shaping
+        g_b = dc_b * pass_b + shaping
+        g_neck = g_a * da_neck * pass_neck
+        g_trunk = g_a * da_trunk * pass_trunk
+        g_ua = g_b * db_ua * pass_ua
+        g_wr = g_b * db_wr * pass_wr
+        grad = {
+            'neck_flexion': g_neck * ((1.0 - extended) * dn_20 + (1.0 - n_20) * dextended),
+            'neck_rotation': g_neck * (1.0 - neck_side) * dneck_twist,
+            'neck_lateral_bend': g_neck * (1.0 - neck_twist) * dneck_side,
+            'trunk_flexion': g_trunk * (dupright + (1.0 - backward) * dforward
+                                        - (1.0 - forward) * dbackward + dtr_60),
+            'trunk_rotation': g_trunk * (1.0 - trunk_side) * dtrunk_twist,
+            'trunk_lateral_bend': g_trunk * (1.0 - trunk_twist) * dtrunk_side,
+            'knee_flexion': g_a * da_legs * pass_legs * standing * (
+                dk_30 * (1.0 - k_60) - k_30 * dk_60 + 2.0 * dk_60),
+            'right_shoulder_flexion': g_ua * dband,
+            'right_shoulder_abduction': g_ua * (1.0 - rotated) * dabducted,
+            'right_shoulder_rotation': g_ua * (1.0 - abducted) * drotated,
+            'right_elbow_flexion': g_b * db_la * pass_la * dlower_band,
+            'right_wrist_flexion': g_wr * dw_15,
+            'right_wrist_deviation': g_wr * (1.0 - twisted) * ddeviated,
+            'right_forearm_pronation': g_wr * (1.0 - deviated) * dtwisted,
+        }
+        return value + shaping * (table_a + table_b), grad
