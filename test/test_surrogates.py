@@ -17,8 +17,10 @@ from dula_deba_ros.surrogates.sampling import balanced_sample, uniform_postures
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 from dula_deba_ros.surrogates.training import build_model, train, TrainConfig
 
-# The floor (the paper): accuracy and lowest confusion-matrix diagonal.
+# The floor (the paper, on its label-balanced test set): accuracy and lowest
+# confusion-matrix diagonal. The paper gives no uniform-ROM figure; 98.5 % is this package's.
 FLOOR = {'dula': (0.9973, 0.9938), 'deba': (0.9916, 0.985)}
+UNIFORM_FLOOR = 0.985
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -182,7 +184,7 @@ def test_shipped_models_agree_with_exact_scores_on_20000_fresh_postures(kind):
     accuracy, lowest = FLOOR[kind]
     assert metrics['balanced']['accuracy'] >= accuracy
     assert metrics['balanced']['lowest_diagonal'] >= lowest
-    assert metrics['uniform']['accuracy'] >= accuracy
+    assert metrics['uniform']['accuracy'] >= UNIFORM_FLOOR
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])

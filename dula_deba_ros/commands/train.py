@@ -30,6 +30,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='initial softness of the band-edge features, deg')
     parser.add_argument('--epochs', type=int, default=60)
     parser.add_argument('--samples-per-epoch', type=int, default=500_000)
+    parser.add_argument('--uniform-fraction', type=float, default=0.0,
+                        help='share of each epoch drawn uniform in the ranges of motion')
     parser.add_argument('--batch-size', type=int, default=1024)
     parser.add_argument('--lr', type=float, default=2e-3)
     parser.add_argument('--patience', type=int, default=12)
@@ -60,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
                                    band_temperature=args.band_temperature)
     train_config = TrainConfig(
         epochs=args.epochs, samples_per_epoch=args.samples_per_epoch,
+        uniform_fraction=args.uniform_fraction,
         batch_size=args.batch_size, lr=args.lr, patience=args.patience,
         max_wall_s=args.minutes * 60.0, seed=args.seed, device=args.device,
         threads=args.threads)

@@ -17,7 +17,8 @@ from dula_deba_ros.surrogates.encoding import band_edges, FEATURES, SCORE_RANGE
 from dula_deba_ros.surrogates.evaluation import predict
 from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
-from dula_deba_ros.surrogates.sampling import balanced_sample, MAX_LOAD_KG
+from dula_deba_ros.surrogates.sampling import (
+    balanced_sample, MAX_LOAD_KG, Sample, uniform_sample)
 
 LOGGER = logging.getLogger(__name__)
 
@@ -29,6 +30,8 @@ class TrainConfig:
     Attributes:
         epochs: Number of epochs; each draws ``samples_per_epoch`` fresh balanced samples.
         samples_per_epoch: Fresh label-balanced training postures per epoch.
+        uniform_fraction: Share of each epoch's samples drawn uniform in the ranges of motion
+            instead (more wide, high-score postures than the balanced sample has).
         val_size: Fixed balanced validation postures (seeded apart from training).
         batch_size: Minibatch size.
         lr: Peak Adam learning rate; cosine decay to ``lr * 0.01`` over ``epochs``.
@@ -42,6 +45,7 @@ class TrainConfig:
 
     epochs: int = 40
     samples_per_epoch: int = 500_000
+    uniform_fraction: float = 0.0
     val_size: int = 120_000
     batch_size: int = 1024
     lr: float = 2e-3
@@ -57,6 +61,8 @@ class TrainConfig:
         for name in ('epochs', 'samples_per_epoch', 'val_size', 'batch_size', 'patience'):
             if int(getattr(self, name)) < 1:
                 raise ConfigError(f'train config {name} must be >= 1')
+        if not 0.0 <= self.uniform_fraction < 1.0:
+            raise ConfigError('train config uniform_fraction must be in [0, 1)')
         if not (self.lr > 0 and self.max_wall_s > 0):
             raise ConfigError('train config lr and max_wall_s must be > 0')
         if self.device not in ('cpu', 'cuda', 'auto'):
@@ -158,7 +164,12 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
     while state['epoch'] < tc.epochs and state['wall_s'] < tc.max_wall_s:
         start = time.monotonic()
         rng = np.random.default_rng([tc.seed, 2, state['epoch']])
-        sample = balanced_sample(kind, rng, tc.samples_per_epoch, thresholds)
+        n_uniform = int(tc.uniform_fraction * tc.samples_per_epoch)
+        sample = balanced_sample(kind, rng, tc.samples_per_epoch - n_uniform, thresholds)
+        if n_uniform:
+            extra = uniform_sample(kind, rng, n_uniform, thresholds)
+            sample = Sample(np.concatenate([sample.inputs, extra.inputs]),
+                            np.concatenate([sample.labels, extra.labels]))
         x = torch.from_numpy(sample.inputs).to(device)
         y = torch.from_numpy(sample.labels.astype(np.float32)).to(device)
         model.train()
