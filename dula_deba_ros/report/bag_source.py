@@ -1,0 +1,131 @@
+"""JointState messages of a ROS 2 bag as chunks of canonical postures, streamed (rosbags, no ROS).
+
+Each distinct joint-name list is checked once, by
+:func:`~dula_deba_ros.io.joint_state.canonical_posture` (the check the nodes make), and then
+mapped for a whole chunk at once: canonical names by indexing, human model names by
+:func:`~dula_deba_ros.kinematics.joint_names.human_to_canonical`.
+"""
+import os
+import pathlib
+import sys
+from typing import Iterator, Optional
+
+import numpy as np
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
+from dula_deba_ros.exceptions import InputFileError, JointError
+from dula_deba_ros.io.bags import JOINT_STATE, qualified_topic, read_messages
+from dula_deba_ros.io.joint_state import canonical_posture
+
+
+def message_count(path, topic: str) -> Optional[int]:
+    """Return the number of messages on ``topic`` from the bag's index, or None if unknown."""
+    try:
+        from rosbags.highlevel import AnyReader
+        with AnyReader([pathlib.Path(path)]) as reader:
+            return sum(c.msgcount for c in reader.connections
+                       if c.topic == qualified_topic(topic))
+    except Exception:  # a damaged bag: read_messages reports it properly
+        return None
+
+
+class _Chunk:
+    """Messages gathered for one chunk: times and (name-list key, positions) per message."""
+
+    def __init__(self, path: str, neutral: tuple):
+        self.path, self.neutral = path, neutral
+        self.layouts = {}
+        self.clear()
+
+    def clear(self):
+        self.times, self.keys, self.positions, self.indices = [], [], [], []
+
+    def add(self, index: int, topic: str, msg, timestamp_ns: int):
+        where = f'message {index} on {topic}'
+        names = tuple(msg.name)
+        position = np.asarray(msg.position, dtype=float)
+        if names not in self.layouts:
+            try:
+                _, name_set = canonical_posture(names, np.zeros(len(names)),
+                                                neutral=self.neutral)
+            except JointError as error:
+                raise InputFileError(self.path, f'{where}: {error}') from None
+            self.layouts[names] = name_set
+        if len(position) != len(names):
+            raise InputFileError(self.path, f'{where}: {len(names)} names but '
+                                 f'{len(position)} positions')
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        self.times.append((stamp_ns or timestamp_ns) * 1e-9)
+        self.keys.append(names)
+        self.positions.append(position)
+        self.indices.append(index)
+
+    def angles_deg(self, topic: str) -> np.ndarray:
+        """The chunk's postures, shape (m, 22), degrees; raises on a non-finite position."""
+        groups = {}
+        for row, names in enumerate(self.keys):
+            groups.setdefault(names, []).append(row)
+        out = np.zeros((len(self.keys), NUM_JOINTS))
+        for names, rows in groups.items():
+            positions = np.stack([self.positions[r] for r in rows])
+            bad = ~np.isfinite(positions)
+            if bad.any():
+                row, column = np.argwhere(bad)[0]
+                raise InputFileError(self.path, f'message {self.indices[rows[row]]} on {topic}: '
+                                     f'position of {names[column]} is not finite '
+                                     f'({positions[row, column]})')
+            out[rows] = np.rad2deg(self._canonical_rad(names, positions))
+        return out
+
+    def _canonical_rad(self, names: tuple, positions: np.ndarray) -> np.ndarray:
+        if self.layouts[names] == 'canonical':
+            canonical = np.zeros((len(positions), NUM_JOINTS))
+            canonical[:, [JOINT_INDEX[n] for n in names]] = positions
+            return canonical
+        from dula_deba_ros.kinematics.joint_names import human_to_canonical
+        values = human_to_canonical({n: positions[:, j] for j, n in enumerate(names)},
+                                    neutral=self.neutral, strict=False)
+        return np.stack([np.broadcast_to(values[n], (len(positions),))
+                         for n in CANONICAL_JOINTS], axis=-1)
+
+
+def iter_bag_chunks(path, options) -> Iterator[tuple]:
+    """Stream a bag's JointState topic in chunks.
+
+    Args:
+        path: A bag directory or storage file.
+        options: A :class:`~dula_deba_ros.report.sources.SourceOptions` (chunk size, topic,
+            neutral joints, progress).
+
+    Yields:
+        ``(start, time_s, angles_deg)``: 0-based number of the chunk's first message; times,
+        shape (m,), seconds (header stamps, else bag times); postures, shape (m, 22), degrees.
+
+    Raises:
+        InputFileError: The topic is missing, empty or not JointState, a message's names or
+            positions are bad (the message is named), or the bag is unreadable.
+    """
+    from tqdm import tqdm
+    topic = qualified_topic(options.topic)
+    total = message_count(path, topic) if options.progress else None
+    chunk = _Chunk(str(path), options.neutral)
+    start = 0
+    with tqdm(total=total, unit='msg', unit_scale=True, desc=os.path.basename(str(path)),
+              disable=not options.progress, file=sys.stderr) as bar:
+        for index, (name, timestamp_ns, msgtype, msg) in enumerate(
+                read_messages(path, [topic])):
+            if msgtype != JOINT_STATE:
+                raise InputFileError(str(path), f'message {index} on {name} is {msgtype}, '
+                                     f'not {JOINT_STATE}')
+            chunk.add(index, name, msg, timestamp_ns)
+            if len(chunk.keys) == options.chunk_size:
+                yield start, np.array(chunk.times), chunk.angles_deg(topic)
+                bar.update(len(chunk.keys))
+                start += len(chunk.keys)
+                chunk.clear()
+        if chunk.keys:
+            yield start, np.array(chunk.times), chunk.angles_deg(topic)
+            bar.update(len(chunk.keys))
+        elif start == 0:
+            raise InputFileError(str(path), f'topic {topic} has no messages')

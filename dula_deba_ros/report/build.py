@@ -1,0 +1,286 @@
+"""The report pipeline: stream a recording, score every frame four ways, keep bounded summaries.
+
+For each chunk of frames (:mod:`~dula_deba_ros.report.sources`): exact RULA and REBA, DULA and
+DEBA (values only, both sides), one ``frames.csv`` row per frame, then the summaries the HTML
+report is drawn from: min/max envelopes of the score series, level and deviation tallies, the
+worst moments, the gradient ranking over the worst frames and the range-of-motion counts. None
+of them grows with the recording's length, so neither does memory.
+"""
+from dataclasses import dataclass, field
+import json
+import logging
+import pathlib
+import time
+from typing import Iterable, Mapping, Optional
+
+import numpy as np
+
+from dula_deba_ros.ergonomics.bands import reba_risk_level, rula_action_level
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion
+from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS
+from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
+from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.io.score_table import PART_COLUMNS
+from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns, FramesCsvWriter
+from dula_deba_ros.report.moments import WorstMoments
+from dula_deba_ros.report.ranking import GradientRanking
+from dula_deba_ros.report.series import DEVIATION_OFFSET, Envelope, Tally
+from dula_deba_ros.report.sources import iter_recording, recording_kind, SourceOptions
+
+_LOG = logging.getLogger(__name__)
+
+# Series kept for the plots (Fig. 7 and 8 of the paper), in Envelope column order.
+SERIES = ('rula', 'dula_rounded', 'dula', 'reba', 'deba_rounded', 'deba',
+          'dula_deviation', 'deba_deviation')
+SCORE_RANGES = {'dula': (1, 7), 'deba': (1, 15)}
+EXACT_OF = {'dula': 'rula', 'deba': 'reba'}
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """What the report computes.
+
+    Attributes:
+        task: Task parameters for every frame (JSON-like mapping); CSV task columns override.
+        task_source: Where ``task`` came from, for errors.
+        thresholds: Thresholds of the exact scores (the surrogates keep theirs).
+        parts: Write every part score column to ``frames.csv``.
+        max_points: Most points per plotted series.
+        moments: Worst moments listed per method.
+        moment_window_s: One worst moment per window of this many seconds.
+        html: Write ``report.html``.
+        figures_dir: Also write the report's figures as PNG files there.
+        title: Report title; default from the recording's name.
+    """
+
+    task: Mapping = field(default_factory=dict)
+    task_source: str = 'task parameters'
+    thresholds: Thresholds = Thresholds()
+    parts: bool = False
+    max_points: int = 5000
+    moments: int = 5
+    moment_window_s: float = 1.0
+    html: bool = True
+    figures_dir: Optional[str] = None
+    title: str = ''
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What :func:`build_report` wrote.
+
+    Attributes:
+        frames: Frames scored.
+        frames_csv: The per-frame CSV file.
+        html: The HTML report, or None.
+        summary_json: ``summary.json``: the summaries as JSON.
+        figures: PNG files written to ``figures_dir``.
+        wall_s: Wall time, seconds (without loading the surrogates).
+        stage_s: Wall time per stage, seconds: ``read`` (parsing the recording), ``exact``
+            (RULA, REBA), ``surrogates`` (DULA, DEBA values), ``frames_csv``, ``summaries``,
+            ``gradients`` (the ranking's frames), ``html`` (summary, figures, page).
+    """
+
+    frames: int
+    frames_csv: pathlib.Path
+    html: Optional[pathlib.Path]
+    summary_json: pathlib.Path
+    figures: tuple
+    wall_s: float
+    stage_s: Mapping = field(default_factory=dict)
+
+    @property
+    def streaming_s(self) -> float:
+        """Seconds spent streaming the frames (every stage but ``html``)."""
+        return sum(s for stage, s in self.stage_s.items() if stage != 'html')
+
+
+class Accumulators:
+    """Everything the report keeps while streaming; memory bounded by its options."""
+
+    def __init__(self, options: ReportOptions, surrogates: Mapping):
+        """Start empty; ``surrogates`` maps ``'dula'``/``'deba'`` to a Surrogate."""
+        self.options = options
+        self.envelope = Envelope(SERIES, options.max_points)
+        sizes = {'rula_action_level': 5, 'reba_risk_level': 5, 'dula_action_level': 5,
+                 'deba_risk_level': 5, 'rula_score': 16, 'reba_score': 16,
+                 'dula_rounded': 16, 'deba_rounded': 16}
+        sizes.update({f'{kind}_deviation{side}': 2 * DEVIATION_OFFSET + 1
+                      for kind in SCORE_RANGES for side in ('', '_right', '_left')})
+        self.tally = Tally(sizes)
+        self.moments = {
+            'rula': WorstMoments(RULA_PARTS, rula_action_level, options.moments,
+                                 options.moment_window_s),
+            'reba': WorstMoments(REBA_PARTS, reba_risk_level, options.moments,
+                                 options.moment_window_s)}
+        self.ranking = {kind: GradientRanking(s) for kind, s in surrogates.items()}
+        self.rom = RangeOfMotion.default()
+        self.outside = np.zeros(len(CANONICAL_JOINTS), dtype=np.int64)
+        self.outside_frames = 0
+        self.sums = {name: 0.0 for name in ('rula', 'reba', 'dula', 'deba')}
+        self.frames = 0
+        self.start_time_s = None
+        self.task_columns = set()
+        self.first_time_s = None
+        self.last_time_s = None
+
+    def add(self, start, time_s, angles_deg, task, results: Mapping):
+        """Add a scored chunk; ``results`` maps rula, reba, dula, deba to their results."""
+        r, b, d, e = (results[k] for k in ('rula', 'reba', 'dula', 'deba'))
+        deviation = {'dula': d.rounded - r.score, 'deba': e.rounded - b.score}
+        self.envelope.add(start, time_s, np.stack(
+            [r.score, d.rounded, d.value, b.score, e.rounded, e.value, deviation['dula'],
+             deviation['deba']], axis=-1))
+        tally = self.tally
+        tally.add('rula_action_level', r.action_level)
+        tally.add('reba_risk_level', b.risk_level)
+        tally.add('dula_action_level', rula_action_level(d.rounded))
+        tally.add('deba_risk_level', reba_risk_level(e.rounded))
+        for name, values in (('rula_score', r.score), ('reba_score', b.score),
+                             ('dula_rounded', d.rounded), ('deba_rounded', e.rounded)):
+            tally.add(name, values)
+        for kind, result in (('dula', d), ('deba', e)):
+            exact = results[EXACT_OF[kind]]
+            low, high = SCORE_RANGES[kind]
+            tally.add(f'{kind}_deviation', deviation[kind] + DEVIATION_OFFSET)
+            for side in ('right', 'left'):
+                rounded = np.clip(np.rint(getattr(result, side)), low, high).astype(int)
+                tally.add(f'{kind}_deviation_{side}',
+                          rounded - exact.side(side).score + DEVIATION_OFFSET)
+        self.moments['rula'].add(start, time_s, r, d, angles_deg)
+        self.moments['reba'].add(start, time_s, b, e, angles_deg)
+        outside = self.rom.violations(angles_deg)
+        self.outside += outside.sum(axis=0)
+        self.outside_frames += int(outside.any(axis=1).sum())
+        for name, values in (('rula', r.score), ('reba', b.score), ('dula', d.value),
+                             ('deba', e.value)):
+            self.sums[name] += float(np.sum(values))
+        self.frames += len(time_s)
+        if self.first_time_s is None:
+            self.first_time_s = float(time_s[0])
+        self.last_time_s = float(time_s[-1])
+
+    def add_gradients(self, angles_deg, task, results: Mapping):
+        """Differentiate the chunk's high-scoring frames for the gradient rankings."""
+        for kind, ranking in self.ranking.items():
+            ranking.add(angles_deg, task, results[EXACT_OF[kind]].score)
+
+
+class StageClock:
+    """Wall time per stage of the pipeline, seconds (``read``, ``exact``, ...)."""
+
+    def __init__(self):
+        """Start the first lap now."""
+        self.seconds = {}
+        self._last = time.perf_counter()
+
+    def lap(self, stage: str):
+        """Add the time since the last lap to ``stage``."""
+        now = time.perf_counter()
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + now - self._last
+        self._last = now
+
+
+def chunk_task(task: Mapping, task_columns: Mapping, source: str) -> TaskParameters:
+    """Task parameters of a chunk: ``task`` with the chunk's per-frame columns over it."""
+    try:
+        return TaskParameters.from_mapping({**task, **task_columns})
+    except ConfigError as error:
+        raise InputFileError(source, str(error)) from None
+
+
+def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
+                 options: ReportOptions = ReportOptions(), surrogates: Optional[Mapping] = None,
+                 kind: Optional[str] = None) -> ReportResult:
+    """Score a recording frame by frame and write ``frames.csv``, ``summary.json``, the HTML.
+
+    Args:
+        path: An MVNX file, a bag, or a posture CSV file.
+        out_dir: Folder for the outputs (created if missing).
+        source: How to read the recording (chunk size, topic, neutral joints, progress, ...).
+        options: What to compute and write.
+        surrogates: ``'dula'`` and ``'deba'`` to a Surrogate; default the shipped models.
+        kind: The recording kind; default from the path.
+
+    Returns:
+        The files written and the frame count.
+
+    Raises:
+        InputFileError: The recording or the task parameters are bad; no ``frames.csv`` is
+            left behind.
+    """
+    kind = kind or recording_kind(path)
+    return report_chunks(iter_recording(path, source, kind=kind), out_dir, name=str(path),
+                         kind=kind, neutral=source.neutral, options=options,
+                         surrogates=surrogates)
+
+
+def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=(),
+                  options: ReportOptions = ReportOptions(),
+                  surrogates: Optional[Mapping] = None) -> ReportResult:
+    """Score a stream of :class:`~dula_deba_ros.report.sources.RecordingChunk` and write the report.
+
+    Args:
+        chunks: The recording's chunks, in order (e.g. from
+            :func:`~dula_deba_ros.report.sources.iter_recording`).
+        out_dir: Folder for the outputs (created if missing).
+        name: The recording's name, for the report and errors.
+        kind: Its kind, for the report.
+        neutral: The joints it was read with at 0, for the report.
+        options: What to compute and write.
+        surrogates: ``'dula'`` and ``'deba'`` to a Surrogate; default the shipped models.
+
+    Returns:
+        The files written and the frame count.
+    """
+    if surrogates is None:
+        from dula_deba_ros.surrogates.model import Surrogate
+        surrogates = {k: Surrogate.shipped(k) for k in ('dula', 'deba')}
+    started = time.perf_counter()
+    chunk_task(options.task, {}, options.task_source)
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    columns = FRAME_COLUMNS + (PART_COLUMNS if options.parts else ())
+    acc = Accumulators(options, surrogates)
+    clock = StageClock()
+    with FramesCsvWriter(out_dir / 'frames.csv', columns) as writer:
+        for chunk in chunks:
+            clock.lap('read')
+            if acc.start_time_s is None:
+                acc.start_time_s = float(chunk.time_s[0])
+            time_s = chunk.time_s - acc.start_time_s
+            task = chunk_task(options.task, chunk.task_columns, name)
+            acc.task_columns.update(chunk.task_columns)
+            results = {'rula': rula(chunk.angles_deg, task, options.thresholds),
+                       'reba': reba(chunk.angles_deg, task, options.thresholds)}
+            clock.lap('exact')
+            angles_rad = np.deg2rad(chunk.angles_deg)
+            for method, surrogate in surrogates.items():
+                results[method] = surrogate.evaluate(angles_rad, task, gradient=False)
+            clock.lap('surrogates')
+            writer.write(frame_columns(chunk.start, time_s, results['rula'], results['reba'],
+                                       results['dula'], results['deba'], parts=options.parts))
+            clock.lap('frames_csv')
+            acc.add(chunk.start, time_s, chunk.angles_deg, task, results)
+            clock.lap('summaries')
+            acc.add_gradients(chunk.angles_deg, task, results)
+            clock.lap('gradients')
+        if acc.frames == 0:
+            raise InputFileError(name, 'no frames')
+        frames_csv = writer.commit()
+    clock.lap('frames_csv')
+    from dula_deba_ros.report.summary import summary_dict
+    summary = summary_dict(acc, path=name, kind=kind, neutral=neutral, options=options)
+    summary_json = out_dir / 'summary.json'
+    summary_json.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+    html, figures = None, ()
+    if options.html or options.figures_dir:
+        from dula_deba_ros.report.html import write_outputs
+        html, figures = write_outputs(acc, summary, out_dir, options, surrogates)
+    clock.lap('html')
+    wall_s = time.perf_counter() - started
+    _LOG.info('%s: %d frames in %.2f s', name, acc.frames, wall_s)
+    return ReportResult(acc.frames, frames_csv, html, summary_json, figures, wall_s,
+                        dict(clock.seconds))

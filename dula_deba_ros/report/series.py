@@ -1,0 +1,117 @@
+"""Bounded summaries of per-frame series for plots: min/max envelopes and level tallies.
+
+A recording of any length is plotted from at most ``max_points`` buckets of consecutive frames
+per series: each bucket keeps the minimum, maximum and mean of its frames, so a spike of one
+frame still shows in the envelope. Buckets start one frame wide and double in width (pairs
+merged) whenever there would be more than ``max_points``; memory is O(max_points).
+"""
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from dula_deba_ros.exceptions import ConfigError
+
+# Score deviations (rounded surrogate - exact) are tallied with this offset (REBA spans 1..15).
+DEVIATION_OFFSET = 15
+
+
+class Envelope:
+    """Min, max and mean of several series over buckets of consecutive frames.
+
+    Args:
+        names: The series, in the column order of :meth:`add`'s ``values``.
+        max_points: Most buckets kept (at least 2).
+    """
+
+    def __init__(self, names: Sequence[str], max_points: int = 5000):
+        """Start with no frames and one-frame buckets."""
+        if int(max_points) < 2:
+            raise ConfigError(f'max_points must be at least 2, got {max_points}')
+        self.names = tuple(names)
+        self.max_points = int(max_points)
+        self.width = 1
+        self.frames = 0
+        width = len(self.names)
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._count = np.zeros(0, dtype=np.int64)
+        self._time_sum = np.zeros(0)
+        self._min = np.zeros((0, width))
+        self._max = np.zeros((0, width))
+        self._sum = np.zeros((0, width))
+
+    def add(self, start: int, time_s: np.ndarray, values: np.ndarray):
+        """Add consecutive frames.
+
+        Args:
+            start: 0-based frame number of the first row; chunks come in order.
+            time_s: Times, shape (m,), seconds.
+            values: Shape (m, n_series), in the order of ``names``.
+        """
+        values = np.asarray(values, dtype=float)
+        if len(time_s) == 0:
+            return
+        ids = (start + np.arange(len(time_s))) // self.width
+        self._append(ids, np.ones(len(ids), dtype=np.int64), np.asarray(time_s, float),
+                     values, values, values)
+        self.frames = max(self.frames, start + len(time_s))
+        while len(self._ids) > self.max_points:
+            self.width *= 2
+            self._ids //= 2
+            self._regroup()
+
+    def _append(self, ids, count, time_sum, low, high, total):
+        self._ids = np.concatenate([self._ids, ids])
+        self._count = np.concatenate([self._count, count])
+        self._time_sum = np.concatenate([self._time_sum, time_sum])
+        self._min = np.concatenate([self._min, low])
+        self._max = np.concatenate([self._max, high])
+        self._sum = np.concatenate([self._sum, total])
+        self._regroup()
+
+    def _regroup(self):
+        """Merge neighbouring entries of one bucket id (ids are non-decreasing)."""
+        if len(self._ids) < 2 or np.all(np.diff(self._ids) > 0):
+            return
+        starts = np.flatnonzero(np.r_[True, np.diff(self._ids) != 0])
+        self._ids = self._ids[starts]
+        self._count = np.add.reduceat(self._count, starts)
+        self._time_sum = np.add.reduceat(self._time_sum, starts)
+        self._min = np.minimum.reduceat(self._min, starts, axis=0)
+        self._max = np.maximum.reduceat(self._max, starts, axis=0)
+        self._sum = np.add.reduceat(self._sum, starts, axis=0)
+
+    def __len__(self) -> int:
+        """Return the number of buckets."""
+        return len(self._ids)
+
+    def series(self) -> Mapping[str, np.ndarray]:
+        """Return ``time_s`` (mean time of each bucket) and ``{name}_min/_max/_mean``."""
+        out = {'time_s': self._time_sum / np.maximum(self._count, 1)}
+        mean = self._sum / np.maximum(self._count, 1)[:, None]
+        for j, name in enumerate(self.names):
+            out[f'{name}_min'] = self._min[:, j]
+            out[f'{name}_max'] = self._max[:, j]
+            out[f'{name}_mean'] = mean[:, j]
+        return out
+
+
+class Tally:
+    """Counts of small non-negative integers (levels, score deviations), by name.
+
+    Args:
+        sizes: Name to the number of values counted (``0 .. size - 1``).
+    """
+
+    def __init__(self, sizes: Mapping[str, int]):
+        """Start with zero counts."""
+        self.counts = {name: np.zeros(int(size), dtype=np.int64) for name, size in sizes.items()}
+
+    def add(self, name: str, values: np.ndarray):
+        """Count ``values`` (ints in ``0 .. size - 1``) under ``name``."""
+        size = len(self.counts[name])
+        self.counts[name] += np.bincount(np.asarray(values, dtype=np.int64).ravel(),
+                                         minlength=size)[:size]
+
+    def as_dict(self) -> dict:
+        """Return name to a list of counts."""
+        return {name: counts.tolist() for name, counts in self.counts.items()}

@@ -1,0 +1,249 @@
+"""Recordings as a stream of chunks of canonical postures: MVNX files, ROS 2 bags, CSV files.
+
+Every reader yields :class:`RecordingChunk` in recording order and holds one chunk at a time,
+so memory stays flat with the recording's length. Angles are as recorded, never clipped to a
+range of motion (the report counts the frames outside). Joints named neutral are 0 in every
+frame and need not be in the input.
+
+* MVNX (``.mvnx``): :func:`~dula_deba_ros.io.mvnx.iter_mvnx_frames`; times from the first
+  data frame.
+* Bags (a directory with ``metadata.yaml``, or a ``.mcap``/``.db3`` file):
+  ``sensor_msgs/msg/JointState`` on one topic, canonical or human model joint names, radians;
+  times are the header stamps (the bag time where a stamp is zero).
+* CSV (``.csv``): posture rows as :mod:`~dula_deba_ros.io.posture_csv` reads them (canonical
+  joints in degrees, or radians with ``radians``; human model joints; task parameter columns;
+  ``id``), plus an optional ``time_s`` column; without it, times are ``frame / rate_hz``.
+"""
+import csv
+from dataclasses import dataclass, field
+import io
+import os
+import pathlib
+import sys
+from typing import Iterator, Mapping, Optional
+
+import numpy as np
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
+from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
+from dula_deba_ros.io.cells import parse_numbers
+from dula_deba_ros.io.joint_columns import check_neutral
+from dula_deba_ros.io.posture_csv import parse_posture_csv
+
+KINDS = ('mvnx', 'bag', 'csv')
+TIME_COLUMN = 'time_s'
+DEFAULT_TOPIC = 'human/joint_states'
+# The report scores angles as recorded; this range lets the CSV reader accept any finite value.
+UNBOUNDED = RangeOfMotion({name: (-1e9, 1e9) for name in CANONICAL_JOINTS})
+
+
+@dataclass(frozen=True)
+class SourceOptions:
+    """How to read a recording.
+
+    Attributes:
+        chunk_size: Frames per chunk.
+        topic: Bags: the JointState topic.
+        neutral: Joints (canonical, or human model names) scored at 0, present or not.
+        radians: CSV: canonical joint columns are radians.
+        rate_hz: CSV without a ``time_s`` column: frame rate for the times (default 1 Hz,
+            so times are frame numbers).
+        trunk_reference: MVNX: ``'vertical'`` or ``'pelvis'``.
+        shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
+        progress: Show a tqdm bar on stderr.
+    """
+
+    chunk_size: int = 4096
+    topic: str = DEFAULT_TOPIC
+    neutral: tuple = ()
+    radians: bool = False
+    rate_hz: Optional[float] = None
+    trunk_reference: str = 'vertical'
+    shoulder_reference: str = 'trunk'
+    progress: bool = False
+
+    def __post_init__(self):
+        """Validate the chunk size and rate; map neutral joints to canonical names."""
+        if int(self.chunk_size) < 1:
+            raise ConfigError(f'chunk_size must be at least 1, got {self.chunk_size}')
+        if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ConfigError(f'rate_hz must be a positive number, got {self.rate_hz}')
+        object.__setattr__(self, 'neutral', check_neutral(tuple(self.neutral)))
+
+
+@dataclass(frozen=True)
+class RecordingChunk:
+    """Consecutive frames of a recording.
+
+    Attributes:
+        start: 0-based frame number of the first row.
+        time_s: Frame times as recorded, shape (m,), seconds.
+        angles_deg: Canonical postures, shape (m, 22), degrees.
+        task_columns: CSV task parameter name to per-frame values, shape (m,); else empty.
+    """
+
+    start: int
+    time_s: np.ndarray
+    angles_deg: np.ndarray
+    task_columns: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+def recording_kind(path) -> str:
+    """Return ``'mvnx'``, ``'bag'`` or ``'csv'`` for a recording path.
+
+    Raises:
+        InputFileError: The path does not exist or is of no known kind.
+    """
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise InputFileError(str(path), 'no such file or directory')
+    if path.is_dir():
+        if (path / 'metadata.yaml').is_file() or any(path.glob('*.mcap')) or any(
+                path.glob('*.db3')):
+            return 'bag'
+        raise InputFileError(str(path), 'a directory without metadata.yaml, .mcap or .db3 '
+                             'files is not a bag')
+    suffix = path.suffix.lower()
+    kinds = {'.mvnx': 'mvnx', '.csv': 'csv', '.mcap': 'bag', '.db3': 'bag'}
+    if suffix not in kinds:
+        raise InputFileError(str(path), f'unknown recording type {suffix or "(no suffix)"!r}; '
+                             'expected .mvnx, .csv, or a bag (directory, .mcap or .db3)')
+    return kinds[suffix]
+
+
+def _neutralized(angles_deg: np.ndarray, neutral: tuple) -> np.ndarray:
+    if neutral:
+        angles_deg[:, [JOINT_INDEX[name] for name in neutral]] = 0.0
+    return angles_deg
+
+
+def iter_recording(path, options: SourceOptions = SourceOptions(), *,
+                   kind: Optional[str] = None) -> Iterator[RecordingChunk]:
+    """Stream a recording in chunks of frames.
+
+    Args:
+        path: The recording.
+        options: How to read it.
+        kind: ``'mvnx'``, ``'bag'`` or ``'csv'``; by default from the path.
+
+    Yields:
+        :class:`RecordingChunk` in recording order.
+
+    Raises:
+        InputFileError: The recording is missing, of no known kind, malformed, truncated or
+            empty; the message names the file and the frame, message or row.
+    """
+    kind = kind or recording_kind(path)
+    if kind not in KINDS:
+        raise ConfigError(f'recording kind {kind!r} is not one of {KINDS}')
+    if kind == 'mvnx':
+        from dula_deba_ros.io.mvnx import iter_mvnx_frames
+        for chunk in iter_mvnx_frames(path, options.chunk_size,
+                                      trunk_reference=options.trunk_reference,
+                                      shoulder_reference=options.shoulder_reference,
+                                      progress=options.progress):
+            yield RecordingChunk(chunk.start, chunk.time_s,
+                                 _neutralized(chunk.angles_deg, options.neutral))
+    elif kind == 'bag':
+        from dula_deba_ros.report.bag_source import iter_bag_chunks
+        for start, time_s, angles_deg in iter_bag_chunks(path, options):
+            yield RecordingChunk(start, time_s, _neutralized(angles_deg, options.neutral))
+    else:
+        yield from _csv_chunks(pathlib.Path(path), options)
+
+
+def _progress_bar(total: Optional[int], unit: str, path, enabled: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, unit=unit, unit_scale=True, desc=os.path.basename(str(path)),
+                disable=not enabled, file=sys.stderr)
+
+
+def _line(cells: list) -> str:
+    """One CSV line of ``cells``; quoted by the csv module only where a cell needs it."""
+    line = ','.join(cells)
+    if line.count(',') == len(cells) - 1 and not any(c in line for c in '"\r\n'):
+        return line + '\n'
+    stream = io.StringIO()
+    csv.writer(stream, lineterminator='\n').writerow(cells)
+    return stream.getvalue()
+
+
+def _remapped(error: InputFileError, rows: list) -> InputFileError:
+    """The error with chunk rows (1-based) turned back into file rows."""
+    if isinstance(error, InputFileErrorGroup):
+        return InputFileErrorGroup([_remapped(e, rows) for e in error.errors], total=error.total)
+    row = error.row
+    if row is not None and 1 <= row <= len(rows):
+        row = rows[row - 1]
+    return InputFileError(error.path, error.reason, row=row, column=error.column)
+
+
+class _CsvChunker:
+    """Cuts a posture CSV file into chunks the posture reader parses, with file row numbers."""
+
+    def __init__(self, path: pathlib.Path, options: SourceOptions, header: list):
+        self.path, self.options, self.source = path, options, str(path)
+        self.width = len(header)
+        times = [i for i, name in enumerate(header) if name == TIME_COLUMN]
+        if len(times) > 1:
+            raise InputFileError(self.source, 'duplicate column', row=0, column=TIME_COLUMN)
+        self.time_index = times[0] if times else None
+        self.header_line = _line([n for i, n in enumerate(header) if i != self.time_index])
+
+    def parse(self, start: int, records: list) -> RecordingChunk:
+        """Parse ``(row, cells)`` records (non-blank, right length) into a chunk."""
+        rows = [row for row, _ in records]
+        t = self.time_index
+        lines = [self.header_line] + [
+            _line(cells if t is None else cells[:t] + cells[t + 1:]) for _, cells in records]
+        try:
+            table = parse_posture_csv(lines, self.source, radians=self.options.radians,
+                                      neutral=self.options.neutral, range_of_motion=UNBOUNDED)
+        except InputFileError as error:
+            raise _remapped(error, rows) from None
+        if t is None:
+            time_s = (start + np.arange(len(rows))) / (self.options.rate_hz or 1.0)
+        else:
+            time_s, problems = parse_numbers([cells[t] for _, cells in records])
+            if problems:
+                index, reason = problems[0]
+                raise InputFileError(self.source, reason, row=rows[index], column=TIME_COLUMN)
+        return RecordingChunk(start, time_s, _neutralized(table.angles_deg,
+                                                          self.options.neutral),
+                              dict(table.task_columns))
+
+
+def _csv_chunks(path: pathlib.Path, options: SourceOptions) -> Iterator[RecordingChunk]:
+    """Stream a posture CSV file (see the module docstring)."""
+    try:
+        stream = open(path, newline='', encoding='utf-8-sig')
+    except OSError as error:
+        raise InputFileError(str(path), f'cannot read the file: {error.strerror}') from None
+    bar = _progress_bar(os.path.getsize(path), 'B', path, options.progress)
+    with stream, bar:
+        records = csv.reader(stream)
+        try:
+            header = next((r for r in records if any(c.strip() for c in r)), None)
+            if header is None:
+                raise InputFileError(str(path), 'empty file: no header row and no postures')
+            chunker = _CsvChunker(path, options, [c.strip() for c in header])
+            start, pending = 0, []
+            for row, cells in enumerate(records, start=1):
+                if not any(c.strip() for c in cells):
+                    continue
+                if len(cells) != chunker.width:
+                    raise InputFileError(str(path), f'has {len(cells)} cells, the header has '
+                                         f'{chunker.width}', row=row)
+                pending.append((row, cells))
+                if len(pending) == options.chunk_size:
+                    yield chunker.parse(start, pending)
+                    bar.update(sum(len(c) for _, cells in pending for c in cells) + len(
+                        pending) * chunker.width)
+                    start, pending = start + len(pending), []
+        except csv.Error as error:
+            raise InputFileError(str(path), f'not a CSV file: {error}') from None
+        except UnicodeDecodeError as error:
+            raise InputFileError(str(path), f'not a UTF-8 text file ({error.reason})') from None
+        if pending or start == 0:
+            # With no rows at all, the reader reports the header's errors, or no postures.
+            yield chunker.parse(start, pending)
