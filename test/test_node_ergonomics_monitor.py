@@ -170,7 +170,7 @@ def test_scores_gradients_and_markers_match_the_core(monitor):
             assert list(gradient.name) == list(CANONICAL_JOINTS)
             np.testing.assert_allclose(gradient.position, postures[index], atol=1e-12)
             np.testing.assert_allclose(gradient.effort, surrogate[method].gradient[index],
-                                       rtol=1e-2, atol=1e-2)
+                                       rtol=1e-3, atol=1e-3)
     for method in METHODS:
         # Float64 topics arrive in publishing order, one per message.
         expected = (exact[method].score if method in exact else surrogate[method].value)
@@ -267,7 +267,7 @@ def test_parameters_side_task_neutral_joints_and_runtime_changes(ros_env, tmp_pa
         assert peer.scores['rula'] == [float(result.left.score)]
         left = Surrogate.shipped('dula').evaluate(posture, task)
         gradient = peer.gradients['dula', key(stamp_of(0))]
-        np.testing.assert_allclose(gradient.effort, left.gradient_left, rtol=1e-2, atol=1e-2)
+        np.testing.assert_allclose(gradient.effort, left.gradient_left, rtol=1e-3, atol=1e-3)
         assert peer.scores['dula'][0] == pytest.approx(float(left.left), abs=1e-4)
         # A bad value is rejected with a reason; a good one changes the scores.
         assert 'load_kg' in set_parameter(peer, 'task.load_kg', -1.0).reason

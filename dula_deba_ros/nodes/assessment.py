@@ -33,6 +33,10 @@ OK, WARN, ERROR = 0, 1, 2
 # Status level by RULA action level (index 1..4) and by REBA risk level (index 0..4).
 _RULA_LEVEL = (ERROR, OK, WARN, WARN, ERROR)
 _REBA_LEVEL = (OK, OK, WARN, WARN, ERROR)
+_PARTS = {'rula': RULA_PARTS, 'reba': REBA_PARTS}
+# Key-value keys of the part scores, side by side: right.upper_arm, ..., left.score.
+_PART_KEYS = {m: tuple(f'{side}.{part}' for side in SIDES for part in parts)
+              for m, parts in _PARTS.items()}
 # Highest score of each method's scale (RULA 7, REBA 15).
 _TOP = {'rula': 7, 'dula': 7, 'reba': 15, 'deba': 15}
 
@@ -127,15 +131,11 @@ class Assessor:
     Args:
         config: What to score.
         surrogates: Method name to a loaded surrogate; default :func:`load_surrogates`.
-        fast: Score small batches of DULA/DEBA without torch
-            (:mod:`~dula_deba_ros.nodes.fast_surrogate`); same values and gradients.
     """
 
-    def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None, *,
-                 fast: bool = True):
+    def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None):
         """Load (or take) the surrogates and apply ``config``."""
         self.surrogates = load_surrogates(config) if surrogates is None else dict(surrogates)
-        self.fast = fast
         self.configure(config)
 
     def configure(self, config: MonitorConfig) -> None:
@@ -144,10 +144,6 @@ class Assessor:
         if missing:
             raise ConfigError(f'no surrogate model for {missing}')
         self.config = config
-        self._scorers = dict(self.surrogates)
-        if self.fast:
-            from dula_deba_ros.nodes.fast_surrogate import fast_surrogates
-            self._scorers = fast_surrogates(self.surrogates, config.task)
 
     def assess(self, angles_rad: np.ndarray) -> 'Assessment':
         """Score postures, shape (n, 22), radians; every method in one vectorized call."""
@@ -164,9 +160,7 @@ class Assessor:
             results['reba'] = reba(angles_deg, c.task, c.thresholds)
         for kind in SURROGATES:
             if kind in c.methods:
-                scorer = self._scorers[kind]
-                results[kind] = (scorer.evaluate(angles_rad) if self.fast
-                                 else scorer.evaluate(angles_rad, c.task))
+                results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
         return Assessment(angles_rad, results, c.side)
 
 
@@ -207,8 +201,18 @@ class Assessment:
         """Index into :data:`SIDES` of the side whose score is published, shape (n,)."""
         return _side_index(self.side, self.worse_side(method))
 
+    @cached_property
+    def _cache(self) -> dict:
+        """Arrays computed once per method: ``(name, method)`` to array."""
+        return {}
+
     def score(self, method: str) -> np.ndarray:
         """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
+        if ('score', method) not in self._cache:
+            self._cache['score', method] = self._score(method)
+        return self._cache['score', method]
+
+    def _score(self, method: str) -> np.ndarray:
         result = self.results[method]
         side = self.reported_side(method)
         if method in SURROGATES:
@@ -217,6 +221,11 @@ class Assessment:
 
     def gradient(self, method: str) -> np.ndarray:
         """Gradient of a surrogate's reported side, shape (n, 22), score per radian."""
+        if ('gradient', method) not in self._cache:
+            self._cache['gradient', method] = self._gradient(method)
+        return self._cache['gradient', method]
+
+    def _gradient(self, method: str) -> np.ndarray:
         result = self.results[method]
         side = self.reported_side(method)
         return np.where(side[:, None] == 1, result.gradient_left, result.gradient_right)
@@ -233,6 +242,13 @@ class Assessment:
         """Method name to (reported side, worse side, score, band), each (n,), computed once."""
         return {m: (self.reported_side(m), self.worse_side(m), self.score(m), self.band(m))
                 for m in self.results}
+
+    @cached_property
+    def _parts(self) -> dict:
+        """RULA/REBA part scores of both sides, (n, 2 * parts) int, in :data:`_PART_KEYS`."""
+        return {m: np.stack([getattr(self.results[m].side(side), part)
+                             for side in SIDES for part in _PARTS[m]], axis=-1)
+                for m in ('rula', 'reba') if m in self.results}
 
     def statuses(self, index: int) -> list:
         """The diagnostic statuses of posture ``index``, one per method."""
@@ -251,11 +267,7 @@ class Assessment:
         values = [('score', shown), ('side', side), ('worse_side', worse),
                   (band_key, str(band)), (band_key.split('_')[0], text)]
         if exact:
-            parts = RULA_PARTS if method == 'rula' else REBA_PARTS
-            for name in SIDES:
-                scores = result.side(name)
-                values += [(f'{name}.{part}', str(int(getattr(scores, part)[i])))
-                           for part in parts]
+            values += zip(_PART_KEYS[method], map(str, self._parts[method][i].tolist()))
         else:
             gradient = result.gradient_left[i] if side == 'left' else result.gradient_right[i]
             values += [('right', f'{result.right[i]:.3f}'), ('left', f'{result.left[i]:.3f}'),

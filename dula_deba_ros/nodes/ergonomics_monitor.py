@@ -119,6 +119,10 @@ class ErgonomicsMonitor(Node):
                                                         10)
                                for m in config.methods if m in SURROGATES}
         self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
+        self._diagnostics = messages.DiagnosticBuilder()
+        self._gradients = {m: messages.GradientBuilder() for m in self._gradient_pubs}
+        self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
+        self._score_msg = Float64()
         # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE,
@@ -208,7 +212,7 @@ class ErgonomicsMonitor(Node):
         statuses = error_statuses(methods, problem) + [StatusContent(
             status_name('input'), ERROR, f'bad joint state: {problem}',
             (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
-        self._assessment_pub.publish(messages.diagnostic_array(statuses, msg.header.stamp))
+        self._assessment_pub.publish(self._diagnostics.build(statuses, msg.header.stamp))
         self.get_logger().error(f'{INPUT_TOPIC}: {problem}; not scored',
                                 throttle_duration_sec=self._values['error_throttle_s'])
 
@@ -217,11 +221,12 @@ class ErgonomicsMonitor(Node):
             status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
             (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
              ('rejected', str(self.rejected))))]
-        self._assessment_pub.publish(messages.diagnostic_array(statuses, stamp))
+        self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
         for method, publisher in self._score_pubs.items():
-            publisher.publish(Float64(data=float(assessment.score(method)[index])))
+            self._score_msg.data = float(assessment.score(method)[index])
+            publisher.publish(self._score_msg)
         for method, publisher in self._gradient_pubs.items():
-            publisher.publish(messages.gradient_state(
+            publisher.publish(self._gradients[method].build(
                 assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
 
     def _publish_markers(self, assessment, stamp) -> None:
@@ -236,8 +241,7 @@ class ErgonomicsMonitor(Node):
             angles, assessment.gradient(m)[-1], scale_m=self._values['arrow_scale_m'],
             max_length_m=self._values['arrow_max_length_m'])
             for m in self._gradient_pubs}
-        self._marker_pub.publish(
-            messages.arrow_markers(arrows, stamp, self._values['frame_id']))
+        self._marker_pub.publish(self._markers.build(arrows, stamp, self._values['frame_id']))
 
 
 def main(args=None) -> int:

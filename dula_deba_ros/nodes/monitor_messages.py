@@ -3,11 +3,16 @@
 The monitor's scoring core (:mod:`dula_deba_ros.nodes.assessment`,
 :mod:`dula_deba_ros.nodes.gradient_arrows`) returns strings, levels and arrays; this module
 copies them into ``diagnostic_msgs``, ``sensor_msgs`` and ``visualization_msgs`` messages.
+At 1 kHz building a hundred key-values per message is a large share of the monitor's time, so
+:class:`DiagnosticBuilder` and :class:`GradientBuilder` keep their messages and only overwrite
+the values (publishing serializes a message at once, so reusing it is safe).
 """
+import array
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
@@ -19,55 +24,90 @@ ARROW_COLORS = {'dula': (1.0, 0.5, 0.0, 1.0), 'deba': (0.6, 0.2, 0.9, 1.0)}
 _CANONICAL_NAMES = list(CANONICAL_JOINTS)
 
 
-def diagnostic_array(statuses, stamp) -> DiagnosticArray:
-    """Return a DiagnosticArray of :class:`~dula_deba_ros.nodes.assessment.StatusContent`."""
-    out = DiagnosticArray(header=Header(stamp=stamp))
-    out.status = [
-        DiagnosticStatus(level=bytes([status.level]), name=status.name,
-                         message=status.message, hardware_id=HARDWARE_ID,
-                         values=[KeyValue(key=k, value=v) for k, v in status.values])
-        for status in statuses]
-    return out
+class DiagnosticBuilder:
+    """Builds DiagnosticArrays, reusing the messages of statuses with the same keys."""
+
+    def __init__(self):
+        """Start with no cached statuses."""
+        self._array = DiagnosticArray()
+        self._cache = {}
+
+    def build(self, statuses, stamp) -> DiagnosticArray:
+        """Return the (reused) DiagnosticArray of ``statuses``, stamped ``stamp``."""
+        out = self._array
+        out.header.stamp = stamp
+        built = []
+        for status in statuses:
+            keys = tuple(k for k, _ in status.values)
+            cached = self._cache.get((status.name, keys))
+            if cached is None:
+                cached = DiagnosticStatus(name=status.name, hardware_id=HARDWARE_ID,
+                                          values=[KeyValue(key=k) for k in keys])
+                self._cache[status.name, keys] = cached
+            cached.level = bytes([status.level])
+            cached.message = status.message
+            for kv, (_, value) in zip(cached.values, status.values):
+                kv.value = value
+            built.append(cached)
+        out.status = built
+        return out
 
 
-def gradient_state(angles_rad, gradient, stamp) -> JointState:
-    """Return a JointState: canonical names, posture (rad) and gradient (score/rad) as effort."""
-    return JointState(header=Header(stamp=stamp), name=_CANONICAL_NAMES,
-                      position=angles_rad.tolist(), effort=gradient.tolist())
+class GradientBuilder:
+    """Builds the gradient JointStates (canonical names), reusing one message."""
+
+    def __init__(self):
+        """Create the message with the canonical names."""
+        self._msg = JointState(name=_CANONICAL_NAMES)
+
+    def build(self, angles_rad, gradient, stamp) -> JointState:
+        """Return the JointState: posture (rad) as position, gradient (score/rad) as effort."""
+        msg = self._msg
+        msg.header.stamp = stamp
+        msg.position = array.array('d', angles_rad.astype(float).tobytes())
+        msg.effort = array.array('d', gradient.astype(float).tobytes())
+        return msg
 
 
-def arrow_markers(arrows_by_method, stamp, frame_id: str) -> MarkerArray:
-    """Return arrow markers (namespace ``<method>_gradient``, one id per joint group).
+class MarkerBuilder:
+    """Builds the gradient arrows (namespace ``<method>_gradient``, one id per joint group).
 
     Args:
-        arrows_by_method: Method name (``'dula'``, ``'deba'``) to
-            :class:`~dula_deba_ros.nodes.gradient_arrows.Arrows`.
-        stamp: Header stamp.
-        frame_id: Frame of the arrow coordinates.
-
-    Returns:
-        One marker per group and method: an ARROW where the group's gradient moves it, a
-        DELETE of the same id where not (so no stale arrow stays).
+        methods: The surrogates whose gradients are drawn (``'dula'``, ``'deba'``).
     """
-    header = Header(stamp=stamp, frame_id=frame_id)
-    out = MarkerArray()
-    for method, arrows in arrows_by_method.items():
-        r, g, b, a = ARROW_COLORS.get(method, (1.0, 1.0, 1.0, 1.0))
-        for index, name in enumerate(GROUP_NAMES):
-            marker = Marker(header=header, ns=f'{method}_gradient', id=index,
-                            type=Marker.ARROW)
-            if not arrows.visible[index]:
-                marker.action = Marker.DELETE
-                out.markers.append(marker)
-                continue
-            marker.action = Marker.ADD
-            marker.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-                             for p in (arrows.start_m[index], arrows.end_m[index])]
-            # ARROW with points: x shaft diameter, y head diameter, z head length (m).
-            marker.scale.x, marker.scale.y, marker.scale.z = 0.012, 0.025, 0.03
-            marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
-            marker.pose.orientation.w = 1.0
-            marker.text = name
-            marker.lifetime.sec = 1
-            out.markers.append(marker)
-    return out
+
+    def __init__(self, methods):
+        """Create one reusable marker per method and joint group."""
+        self._array = MarkerArray()
+        self._markers = {}
+        for method in methods:
+            r, g, b, a = ARROW_COLORS.get(method, (1.0, 1.0, 1.0, 1.0))
+            for index, name in enumerate(GROUP_NAMES):
+                marker = Marker(ns=f'{method}_gradient', id=index, type=Marker.ARROW,
+                                text=name, points=[Point(), Point()])
+                # ARROW with points: x shaft diameter, y head diameter, z head length (m).
+                marker.scale.x, marker.scale.y, marker.scale.z = 0.012, 0.025, 0.03
+                marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+                marker.pose.orientation.w = 1.0
+                marker.lifetime.sec = 1
+                self._markers[method, index] = marker
+        self._array.markers = list(self._markers.values())
+
+    def build(self, arrows_by_method, stamp, frame_id: str) -> MarkerArray:
+        """Return the arrows of each method's :class:`~.gradient_arrows.Arrows`.
+
+        A group whose gradient does not move its point gets a DELETE of its id (no stale
+        arrow stays); the others an ARROW from the moving point along its motion.
+        """
+        for method, arrows in arrows_by_method.items():
+            for index in range(len(GROUP_NAMES)):
+                marker = self._markers[method, index]
+                marker.header.stamp, marker.header.frame_id = stamp, frame_id
+                if not arrows.visible[index]:
+                    marker.action = Marker.DELETE
+                    continue
+                marker.action = Marker.ADD
+                for point, xyz in zip(marker.points, (arrows.start_m[index],
+                                                      arrows.end_m[index])):
+                    point.x, point.y, point.z = (float(v) for v in xyz)
+        return self._array

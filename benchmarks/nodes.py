@@ -1,0 +1,242 @@
+"""Latency, drops, memory and service round trip of the nodes, printed as JSON.
+
+Starts ``ergonomics_monitor`` (all four methods, gradients and markers, its defaults) and
+``posture_optimizer`` as separate processes, like ``ros2 run``, on this machine's loopback in a
+domain of their own, and drives them from a peer node in this process (its own context and
+SingleThreadedExecutor), as the node tests do. Measured:
+
+* ``latency_100hz``: publish of a ``human/joint_states`` message (header stamp = send time) to
+  arrival of its ``ergonomics/assessment`` (same stamp) at 100 Hz: median, p99, max, ms.
+* ``drops_1khz``: messages published at 1 kHz for ``--kilohertz-s`` seconds (30 by default)
+  against the assessments that came back (counted as serialized bytes, so the peer does not
+  become the bottleneck), and the monitor's batch sizes.
+* ``memory_1khz``: the monitor's resident set size before and after that run, MB.
+* ``service``: round trip of ``optimize_posture`` (DULA, SLSQP), median and p90, ms.
+
+Goals (issue 5): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB, service
+median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30]``.
+"""
+import argparse
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO_ROOT))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='dula_deba_bench_log_'))
+
+from builtin_interfaces.msg import Time  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS  # noqa: E402
+from dula_deba_ros.simulation.cell import default_start_rad  # noqa: E402
+
+GOALS = {'latency_p99_ms': 5.0, 'drops': 0, 'memory_growth_mb': 5.0, 'service_median_ms': 50.0}
+
+
+def start(module: str, log_dir: pathlib.Path, *parameters: str) -> subprocess.Popen:
+    """Start a node module as its own process, output to ``log_dir``."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
+    command = [sys.executable, '-m', f'dula_deba_ros.nodes.{module}', '--ros-args']
+    for parameter in parameters:
+        command += ['-p', parameter]
+    log = open(log_dir / f'{module}.log', 'w')
+    return subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def rss_mb(pid: int) -> float:
+    """Resident set size of a process, MB (Linux /proc)."""
+    for line in pathlib.Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1]) / 1024.0
+    return float('nan')
+
+
+class Driver:
+    """The peer: publishes postures, receives assessments, calls the service."""
+
+    def __init__(self):
+        """Create the context, node, publisher, subscriptions and client."""
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('benchmark_driver', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.publisher = self.node.create_publisher(
+            JointState, 'human/joint_states',
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.latencies_ms, self.raw_count = {}, 0
+        self.node.create_subscription(DiagnosticArray, 'ergonomics/assessment',
+                                      self._on_assessment, 1000)
+        self.client = self.node.create_client(Trigger, 'optimize_posture')
+        postures = default_start_rad() + np.random.default_rng(0).normal(0, 0.05, (50, 22))
+        self.postures = [p.tolist() for p in postures]
+        self.sent = 0
+
+    def _on_assessment(self, msg):
+        now_ns = time.time_ns()
+        sent_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.latencies_ms[sent_ns] = (now_ns - sent_ns) * 1e-6
+        for status in msg.status:
+            if status.name == 'ergonomics: input':
+                self.batches.append(int({kv.key: kv.value for kv in status.values}
+                                        .get('batch', 1)))
+
+    def spin_for(self, seconds: float):
+        """Spin for ``seconds``."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.001)
+
+    def publish(self):
+        """Publish the next posture stamped with the wall-clock time now."""
+        msg = JointState(name=list(CANONICAL_JOINTS),
+                         position=self.postures[self.sent % len(self.postures)])
+        now_ns = time.time_ns()
+        msg.header.stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
+        self.publisher.publish(msg)
+        self.sent += 1
+
+    def drive(self, rate_hz: float, seconds: float):
+        """Publish at ``rate_hz`` for ``seconds``, spinning in between; return the count."""
+        start, first = time.monotonic(), self.sent
+        while time.monotonic() - start < seconds:
+            due = int((time.monotonic() - start) * rate_hz) + 1
+            while self.sent - first < due:
+                self.publish()
+            # Wait for messages until the next one is due (no busy loop: the monitor needs
+            # the CPU more than we do).
+            wait_s = start + (self.sent - first) / rate_hz - time.monotonic()
+            self.executor.spin_once(timeout_sec=max(wait_s, 0.0))
+        return self.sent - first
+
+    def connect(self, timeout_s: float = 120.0):
+        """Publish probes until assessments come back (both ways matched)."""
+        self.batches = []
+        end = time.monotonic() + timeout_s
+        while not self.latencies_ms:
+            if time.monotonic() > end:
+                raise RuntimeError('the monitor did not answer')
+            self.publish()
+            self.spin_for(0.1)
+
+
+def latency(driver: Driver, seconds: float) -> dict:
+    """Latency publish -> assessment at 100 Hz."""
+    driver.latencies_ms.clear()
+    driver.batches = []
+    sent = driver.drive(100.0, seconds)
+    driver.spin_for(1.0)
+    values = np.array(list(driver.latencies_ms.values()))
+    return {'rate_hz': 100, 'sent': sent, 'received': int(len(values)),
+            'median_ms': round(float(np.median(values)), 3),
+            'p99_ms': round(float(np.percentile(values, 99)), 3),
+            'max_ms': round(float(values.max()), 3)}
+
+
+def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
+    """Drops and memory at 1 kHz; assessments are counted as raw bytes."""
+    counter = {'n': 0}
+    raw = driver.node.create_subscription(
+        DiagnosticArray, 'ergonomics/assessment',
+        lambda _: counter.__setitem__('n', counter['n'] + 1), 1000, raw=True)
+    driver.spin_for(1.0)
+    before_mb = rss_mb(monitor_pid)
+    counter['n'] = 0
+    sent = driver.drive(1000.0, seconds)
+    driver.spin_for(3.0)
+    after_mb = rss_mb(monitor_pid)
+    driver.node.destroy_subscription(raw)
+    drops = {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'received': counter['n'],
+             'dropped': max(0, sent - counter['n'])}
+    memory = {'rss_before_mb': round(before_mb, 1), 'rss_after_mb': round(after_mb, 1),
+              'growth_mb': round(after_mb - before_mb, 2)}
+    return drops, memory
+
+
+def service(driver: Driver, calls: int) -> dict:
+    """Round trip of optimize_posture."""
+    end = time.monotonic() + 120.0
+    while not driver.client.service_is_ready():
+        if time.monotonic() > end:
+            raise RuntimeError('optimize_posture did not appear')
+        driver.spin_for(0.1)
+    times_ms, successes = [], 0
+    for i in range(calls):
+        driver.publish()
+        driver.spin_for(0.05)
+        start = time.perf_counter()
+        future = driver.client.call_async(Trigger.Request())
+        while not future.done():
+            driver.executor.spin_once(timeout_sec=0.001)
+        times_ms.append((time.perf_counter() - start) * 1e3)
+        successes += bool(future.result().success)
+    times = np.array(times_ms[1:])  # the first call also loads caches
+    return {'calls': calls, 'succeeded': successes,
+            'median_ms': round(float(np.median(times)), 2),
+            'p90_ms': round(float(np.percentile(times, 90)), 2),
+            'first_ms': round(times_ms[0], 2)}
+
+
+def main() -> int:
+    """Run the benchmark and print JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--latency-s', type=float, default=10.0)
+    parser.add_argument('--kilohertz-s', type=float, default=30.0)
+    parser.add_argument('--service-calls', type=int, default=30)
+    args = parser.parse_args()
+    log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
+    monitor = start('ergonomics_monitor', log_dir)
+    optimizer = start('posture_optimizer', log_dir, 'model:=dula')
+    driver = Driver()
+    try:
+        driver.connect()
+        driver.drive(100.0, 2.0)  # warm-up
+        driver.spin_for(0.5)
+        result = {'latency_100hz': latency(driver, args.latency_s)}
+        result['drops_1khz'], result['memory_1khz'] = kilohertz(driver, args.kilohertz_s,
+                                                                monitor.pid)
+        batches = np.array(driver.batches or [1])
+        result['drops_1khz']['batch_median'] = float(np.median(batches))
+        result['drops_1khz']['batch_max'] = int(batches.max())
+        result['service'] = service(driver, args.service_calls)
+    finally:
+        driver.executor.shutdown()
+        driver.node.destroy_node()
+        rclpy.try_shutdown(context=driver.context)
+        for process in (monitor, optimizer):
+            process.send_signal(2)
+        statuses = [process.wait(timeout=30) for process in (monitor, optimizer)]
+    result['goals'] = {
+        'latency_p99_ms': [result['latency_100hz']['p99_ms'], GOALS['latency_p99_ms']],
+        'dropped': [result['drops_1khz']['dropped'], GOALS['drops']],
+        'memory_growth_mb': [result['memory_1khz']['growth_mb'], GOALS['memory_growth_mb']],
+        'service_median_ms': [result['service']['median_ms'], GOALS['service_median_ms']]}
+    result['met'] = {
+        'latency': result['latency_100hz']['p99_ms'] <= GOALS['latency_p99_ms'],
+        'drops': result['drops_1khz']['dropped'] == 0,
+        'memory': result['memory_1khz']['growth_mb'] < GOALS['memory_growth_mb'],
+        'service': result['service']['median_ms'] <= GOALS['service_median_ms']}
+    result['exit_status'] = statuses
+    result['machine'] = {'python': platform.python_version(), 'cpus': os.cpu_count(),
+                         'platform': platform.platform()}
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
