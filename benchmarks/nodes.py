@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -79,22 +80,28 @@ class Driver:
         self.publisher = self.node.create_publisher(
             JointState, 'human/joint_states',
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-        self.latencies_ms, self.raw_count = {}, 0
-        self.node.create_subscription(DiagnosticArray, 'ergonomics/assessment',
-                                      self._on_assessment, 1000)
+        self.latencies_ms, self.batches = {}, []
+        self.decoding = self.node.create_subscription(
+            DiagnosticArray, 'ergonomics/assessment', self._on_assessment, 1000)
         self.client = self.node.create_client(Trigger, 'optimize_posture')
         postures = default_start_rad() + np.random.default_rng(0).normal(0, 0.05, (50, 22))
         self.postures = [p.tolist() for p in postures]
         self.sent = 0
+        self.batches, self.processing_ms = [], []
 
     def _on_assessment(self, msg):
         now_ns = time.time_ns()
         sent_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.latencies_ms[sent_ns] = (now_ns - sent_ns) * 1e-6
+        self.note_batch(msg)
+
+    def note_batch(self, msg):
+        """Keep the batch size the monitor reports in its input status."""
         for status in msg.status:
             if status.name == 'ergonomics: input':
-                self.batches.append(int({kv.key: kv.value for kv in status.values}
-                                        .get('batch', 1)))
+                values = {kv.key: kv.value for kv in status.values}
+                self.batches.append(int(values.get('batch', 1)))
+                self.processing_ms.append(float(values.get('processing_ms', 'nan')))
 
     def spin_for(self, seconds: float):
         """Spin for ``seconds``."""
@@ -126,7 +133,6 @@ class Driver:
 
     def connect(self, timeout_s: float = 120.0):
         """Publish probes until assessments come back (both ways matched)."""
-        self.batches = []
         end = time.monotonic() + timeout_s
         while not self.latencies_ms:
             if time.monotonic() > end:
@@ -138,22 +144,39 @@ class Driver:
 def latency(driver: Driver, seconds: float) -> dict:
     """Latency publish -> assessment at 100 Hz."""
     driver.latencies_ms.clear()
-    driver.batches = []
+    driver.processing_ms = []
     sent = driver.drive(100.0, seconds)
     driver.spin_for(1.0)
     values = np.array(list(driver.latencies_ms.values()))
+    # The monitor's own time from taking a message to publishing it (no transport, no
+    # waiting for the CPU before the callback): what the node costs.
+    processing = np.array(driver.processing_ms)
     return {'rate_hz': 100, 'sent': sent, 'received': int(len(values)),
             'median_ms': round(float(np.median(values)), 3),
             'p99_ms': round(float(np.percentile(values, 99)), 3),
-            'max_ms': round(float(values.max()), 3)}
+            'max_ms': round(float(values.max()), 3),
+            'monitor_processing_median_ms': round(float(np.median(processing)), 3),
+            'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3)}
 
 
 def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
-    """Drops and memory at 1 kHz; assessments are counted as raw bytes."""
+    """Drops and memory at 1 kHz.
+
+    Assessments are counted as serialized bytes (one in 100 is decoded for the monitor's batch
+    size), so that decoding a hundred key-values a message does not make the driver the
+    bottleneck.
+    """
     counter = {'n': 0}
-    raw = driver.node.create_subscription(
-        DiagnosticArray, 'ergonomics/assessment',
-        lambda _: counter.__setitem__('n', counter['n'] + 1), 1000, raw=True)
+
+    def count(data):
+        counter['n'] += 1
+        if counter['n'] % 100 == 0:
+            driver.note_batch(deserialize_message(data, DiagnosticArray))
+
+    driver.node.destroy_subscription(driver.decoding)
+    driver.batches = []
+    raw = driver.node.create_subscription(DiagnosticArray, 'ergonomics/assessment', count,
+                                          QoSProfile(depth=5000), raw=True)
     driver.spin_for(1.0)
     before_mb = rss_mb(monitor_pid)
     counter['n'] = 0

@@ -47,3 +47,4 @@ ergonomics_monitor:
     arrow_scale_m: 0.05
     arrow_max_length_m: 0.3
     error_throttle_s: 1.0
+    lazy_publishing: true          # skip topics without subscribers (checked 5 times a second)

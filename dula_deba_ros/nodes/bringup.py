@@ -135,11 +135,13 @@ def _demo_run(options: DemoOptions, feedback: bool):
 
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
     """Run the task without and with feedback and write the report; return its summary."""
+    from dula_deba_ros.report.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     rclpy.init(args=args)
     try:
-        runs = {'without_feedback': _demo_run(options, False),
-                'with_feedback': _demo_run(options, True)}
+        with limited_threads(1):
+            runs = {'without_feedback': _demo_run(options, False),
+                    'with_feedback': _demo_run(options, True)}
     finally:
         rclpy.try_shutdown()
     return write_report(runs, out_dir)
@@ -176,4 +178,4 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
     if record:
         factories.append(lambda: BagRecord(parameter_overrides=overrides(
             {'bag': record, 'topics': list(record_topics), 'exit_when_done': False})))
-    return run_nodes(factories, args)
+    return run_nodes(factories, args, one_math_thread=True)

@@ -39,6 +39,8 @@ NODE_NAME = 'ergonomics_monitor'
 INPUT_TOPIC = 'human/joint_states'
 # At most this many queued messages are scored in one batch.
 MAX_BATCH = 256
+# How often the monitor looks up which of its topics have subscribers, s.
+LISTENER_REFRESH_S = 0.2
 
 
 def parameter_specs() -> list:
@@ -70,6 +72,8 @@ def parameter_specs() -> list:
                       '(score/rad)'),
         ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m'),
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+        ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
+                      'up five times a second)'),
     ]
     return specs
 
@@ -123,6 +127,14 @@ class ErgonomicsMonitor(Node):
         self._gradients = {m: messages.GradientBuilder() for m in self._gradient_pubs}
         self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
         self._score_msg = Float64()
+        # Topics nobody subscribes to are not published (publishing costs about 0.1 ms a
+        # message); who listens is looked up a few times a second, not for every message.
+        self._listened = set()
+        self._all_publishers = ([self._assessment_pub, self._marker_pub]
+                                + list(self._score_pubs.values())
+                                + list(self._gradient_pubs.values()))
+        self._refresh_listeners()
+        self.create_timer(LISTENER_REFRESH_S, self._refresh_listeners)
         # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE,
@@ -164,6 +176,12 @@ class ErgonomicsMonitor(Node):
             self._values, config = self._pending
             self._assessor.configure(config)
             self._pending = None
+
+    def _refresh_listeners(self) -> None:
+        if not self._values['lazy_publishing']:
+            self._listened = set(self._all_publishers)
+            return
+        self._listened = {p for p in self._all_publishers if p.get_subscription_count() > 0}
 
     def _take_queued(self) -> list:
         """Take the messages already queued on the subscription (without waiting)."""
@@ -212,27 +230,33 @@ class ErgonomicsMonitor(Node):
         statuses = error_statuses(methods, problem) + [StatusContent(
             status_name('input'), ERROR, f'bad joint state: {problem}',
             (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
-        self._assessment_pub.publish(self._diagnostics.build(statuses, msg.header.stamp))
+        if self._assessment_pub in self._listened:
+            self._assessment_pub.publish(self._diagnostics.build(statuses, msg.header.stamp))
         self.get_logger().error(f'{INPUT_TOPIC}: {problem}; not scored',
                                 throttle_duration_sec=self._values['error_throttle_s'])
 
     def _publish(self, assessment, index: int, stamp, elapsed_s: float, batch: int) -> None:
-        statuses = assessment.statuses(index) + [StatusContent(
-            status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
-            (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
-             ('rejected', str(self.rejected))))]
-        self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
+        listened = self._listened
+        if self._assessment_pub in listened:
+            statuses = assessment.statuses(index) + [StatusContent(
+                status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
+                (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
+                 ('rejected', str(self.rejected))))]
+            self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
         for method, publisher in self._score_pubs.items():
-            self._score_msg.data = float(assessment.score(method)[index])
-            publisher.publish(self._score_msg)
+            if publisher in listened:
+                self._score_msg.data = float(assessment.score(method)[index])
+                publisher.publish(self._score_msg)
         for method, publisher in self._gradient_pubs.items():
-            publisher.publish(self._gradients[method].build(
-                assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
+            if publisher in listened:
+                publisher.publish(self._gradients[method].build(
+                    assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
 
     def _publish_markers(self, assessment, stamp) -> None:
         rate = self._values['markers_max_rate_hz']
         now = time.monotonic()
         if (not self._values['markers'] or self._arrow_model is None
+                or self._marker_pub not in self._listened
                 or (rate > 0 and now - self._last_markers_s < 1.0 / rate)):
             return
         self._last_markers_s = now
@@ -246,7 +270,7 @@ class ErgonomicsMonitor(Node):
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or shutdown; return the exit status."""
-    return run_nodes([ErgonomicsMonitor], args)
+    return run_nodes([ErgonomicsMonitor], args, one_math_thread=True)
 
 
 if __name__ == '__main__':

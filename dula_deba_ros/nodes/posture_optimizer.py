@@ -116,7 +116,7 @@ class PostureOptimizer(Node):
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or shutdown; return the exit status."""
-    return run_nodes([PostureOptimizer], args)
+    return run_nodes([PostureOptimizer], args, one_math_thread=True)
 
 
 if __name__ == '__main__':

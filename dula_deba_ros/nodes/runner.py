@@ -82,16 +82,24 @@ def to_time(time_ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = None) -> int:
+def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = None, *,
+              one_math_thread: bool = False) -> int:
     """Create nodes, spin them in one SingleThreadedExecutor, and clean up.
 
     Args:
         factories: Callables returning a node each (e.g. node classes), called after init.
         args: Command-line arguments for rclpy (default ``sys.argv``).
+        one_math_thread: Run torch and OpenBLAS on one thread: a node scores one message
+            (or a small batch) at a time, where more threads only wait for each other
+            (:func:`dula_deba_ros.report.threads.limited_threads`).
 
     Returns:
         The exit status: 0 after Ctrl-C or an external shutdown, 2 on a configuration error.
     """
+    if one_math_thread:
+        from dula_deba_ros.report.threads import limited_threads
+        with limited_threads(1):
+            return run_nodes(factories, args)
     rclpy.init(args=args)
     nodes, status = [], EXIT_OK
     executor = SingleThreadedExecutor()

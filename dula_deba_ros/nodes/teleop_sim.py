@@ -232,7 +232,7 @@ class TeleopSim(Node):
 
 def main(args=None) -> int:
     """Run the simulated cell until Ctrl-C, shutdown or (optionally) the task's end."""
-    return run_nodes([TeleopSim], args)
+    return run_nodes([TeleopSim], args, one_math_thread=True)
 
 
 if __name__ == '__main__':
