@@ -35,7 +35,7 @@ def test_bringup_runs_cell_monitor_and_optimizer_in_one_process(ros_env, tmp_pat
 def test_demo_writes_the_report_and_feedback_lowers_the_risk(ros_env, tmp_path):
     out = tmp_path / 'demo'
     process = NodeProcess(CLI, ros_env, tmp_path / 'run', args=[
-        'bringup', '--demo', '--task', 'welding', '--time-scale', '3', '--out', str(out)],
+        'bringup', '--demo', '--task', 'welding', '--time-scale', '6', '--out', str(out)],
         namespace='/demo_test')
     assert process.wait(120.0) == 0, process.output()
     summary = json.loads((out / 'summary.json').read_text())

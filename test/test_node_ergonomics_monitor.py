@@ -294,10 +294,9 @@ def set_parameter(peer, name, value):
     return future.result().results[0]
 
 
+# The other invalid values are checked without ROS in test_node_assessment.py.
 @pytest.mark.parametrize('parameters, problem', [
     ({'task.coupling': 7}, 'coupling'),
-    ({'thresholds.abduction_deg': -5.0}, 'abduction_deg'),
-    ({'side': 'middle'}, 'side'),
     ({'neutral_joints': ['elbow']}, 'neutral_joints'),
 ])
 def test_bad_parameters_stop_the_node_with_a_clear_error(ros_env, tmp_path, parameters,
