@@ -55,7 +55,7 @@ class NodeProcess:
     def __init__(self, module: str, env: dict, folder: pathlib.Path, parameters=None,
                  args=(), namespace: str = ''):
         """Start the process."""
-        command = [sys.executable, '-m', module, *args, '--ros-args']
+        command = [*self.command(module, args), '--ros-args']
         if namespace:
             command += ['-r', f'__ns:={namespace}']
         for name, value in (parameters or {}).items():
@@ -66,6 +66,10 @@ class NodeProcess:
         self._err = open(self.folder / 'stderr.txt', 'w')
         self.process = subprocess.Popen(command, env=env, stdout=self._out, stderr=self._err,
                                         cwd=self.folder)
+
+    def command(self, module: str, args) -> list:
+        """The command line before ``--ros-args``: ``python -m module args``."""
+        return [sys.executable, '-m', module, *args]
 
     def output(self) -> str:
         """Everything the process wrote so far, stdout then stderr."""
