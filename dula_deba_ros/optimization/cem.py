@@ -70,7 +70,7 @@ class CemSolver(PosturalSolver):
 
     def __init__(self, objective: PostureObjective, human: HumanModel,
                  config: ProblemConfig = ProblemConfig(), *, samples: int = 10_000,
-                 elite_fraction: float = 0.02, iterations: int = 25,
+                 elite_fraction: float = 0.02, iterations: int = 20,
                  initial_std_deg: float = 20.0, min_std_deg: float = 0.2,
                  stop_std_deg: float = 0.5, smoothing: float = 0.8, projection_steps: int = 3,
                  seed: Optional[int] = 0):

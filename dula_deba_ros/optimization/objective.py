@@ -37,7 +37,7 @@ from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 EXACT_KINDS = ('rula', 'reba')
 # Temperatures (deg) of the continuation stages before the surrogate itself, and the weight of
 # their group scores.
-DEFAULT_CONTINUATION_DEG = (30.0, 10.0, 3.0)
+DEFAULT_CONTINUATION_DEG = (20.0, 6.0)
 DEFAULT_SHAPING = 0.25
 _DEG_PER_RAD = 180.0 / np.pi
 # Above the largest sum of Tables A and B (RULA 9 + 9, REBA 9 + 12).

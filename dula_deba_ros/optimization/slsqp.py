@@ -50,11 +50,15 @@ class _Stage:
         self.iterations = 0
         self.values = {}
         self.best: Optional[tuple[float, np.ndarray]] = None
+        self._posture_key = self._posture = None
 
     def posture(self, z: np.ndarray) -> np.ndarray:
-        x = self.base.copy()
-        x[self.free] = z
-        return np.clip(x, self.lower, self.upper)
+        key = z.tobytes()
+        if key != self._posture_key:
+            x = self.base.copy()
+            x[self.free] = z
+            self._posture_key, self._posture = key, np.clip(x, self.lower, self.upper)
+        return self._posture
 
     def fun(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         self.clock.check()

@@ -76,36 +76,45 @@ def _interpolate(table, scores: Sequence[float]) -> tuple[float, list]:
     """Multilinear interpolation at continuous 1-based scores, as ``smooth.interpolate``.
 
     Args:
-        table: ``(flat values, shape, strides)`` of the table.
+        table: ``(flat values, dimensions)`` of :func:`_table`.
         scores: One score per table dimension (2 to 4 of them).
 
     Returns:
         ``(value, partials)``: the interpolated value and its derivative by each score (0
         where the score is clamped to the table).
     """
-    flat, shape, strides = table
+    flat, dimensions = table
     offsets = [0]
     fracs, slopes = [], []
-    for score, size, stride in zip(scores, shape, strides):
-        raw = score - 1.0
-        index = min(max(raw, 0.0), size - 1.0)
-        low = min(math.floor(index), max(size - 2, 0))
+    for score, (top, top_low, stride) in zip(scores, dimensions):
+        index = score - 1.0
+        slope = True
+        if index < 0.0:
+            index, slope = 0.0, False
+        elif index > top:
+            index, slope = float(top), False
+        low = min(int(index), top_low)
         fracs.append(index - low)
-        slopes.append(0.0 <= raw <= size - 1.0)
+        slopes.append(slope)
         base = low * stride
-        step = base + stride if low + 1 <= size - 1 else base
+        step = base + stride if low < top else base
         offsets = [o + base for o in offsets] + [o + step for o in offsets]
     value, *partials = _GRADIENTS[len(scores)]([flat[o] for o in offsets], *fracs)
     return value, [p if slope else 0.0 for p, slope in zip(partials, slopes)]
 
 
 def _table(array) -> tuple:
-    """``(flat values, shape, strides)`` of a numpy table, as Python floats and ints."""
+    """``(flat values, dimensions)`` of a numpy table, as Python floats and ints.
+
+    Each dimension is ``(last index, last lower corner of a cell, stride)``.
+    """
     shape = array.shape
     strides = [1] * len(shape)
     for dim in range(len(shape) - 2, -1, -1):
         strides[dim] = strides[dim + 1] * shape[dim + 1]
-    return [float(v) for v in array.ravel()], shape, strides
+    dimensions = tuple((size - 1, max(size - 2, 0), stride)
+                       for size, stride in zip(shape, strides))
+    return [float(v) for v in array.ravel()], dimensions
 
 
 _TABLES = {name: _table(getattr(tables, name)) for name in (
@@ -137,7 +146,12 @@ class ScalarSmooth:
 
     def _step(self, x: float, edge: float) -> tuple[float, float]:
         """Soft ``x > edge`` and its derivative by ``x``."""
-        s = _sigmoid((x - edge - self._shift) * self._inverse)
+        z = (x - edge - self._shift) * self._inverse
+        if z >= 0:
+            s = 1.0 / (1.0 + math.exp(-z))
+        else:
+            e = math.exp(z)
+            s = e / (1.0 + e)
         return s, s * (1.0 - s) * self._inverse
 
     def _soft(self, x: float, edge: float, unit: float = 1.0, holds_edge: bool = False
