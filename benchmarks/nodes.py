@@ -42,7 +42,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS  # noqa: E402
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion  # noqa: E402
 from dula_deba_ros.simulation.cell import default_start_rad  # noqa: E402
 
 GOALS = {'latency_p99_ms': 5.0, 'drops': 0, 'memory_growth_mb': 5.0, 'service_median_ms': 50.0}
@@ -84,7 +84,10 @@ class Driver:
         self.decoding = self.node.create_subscription(
             DiagnosticArray, 'ergonomics/assessment', self._on_assessment, 1000)
         self.client = self.node.create_client(Trigger, 'optimize_posture')
-        postures = default_start_rad() + np.random.default_rng(0).normal(0, 0.05, (50, 22))
+        rom = RangeOfMotion.default()
+        noise = np.random.default_rng(0).normal(0, 0.05, (50, 22))
+        postures = np.clip(default_start_rad() + noise, np.deg2rad(rom.lower_deg),
+                           np.deg2rad(rom.upper_deg))
         self.postures = [p.tolist() for p in postures]
         self.sent = 0
         self.batches, self.processing_ms = [], []
@@ -198,7 +201,7 @@ def service(driver: Driver, calls: int) -> dict:
         if time.monotonic() > end:
             raise RuntimeError('optimize_posture did not appear')
         driver.spin_for(0.1)
-    times_ms, successes = [], 0
+    times_ms, successes, failures = [], 0, {}
     for i in range(calls):
         driver.publish()
         driver.spin_for(0.05)
@@ -208,8 +211,11 @@ def service(driver: Driver, calls: int) -> dict:
             driver.executor.spin_once(timeout_sec=0.001)
         times_ms.append((time.perf_counter() - start) * 1e3)
         successes += bool(future.result().success)
+        if not future.result().success:
+            status = json.loads(future.result().message).get('status', '?')
+            failures[status] = failures.get(status, 0) + 1
     times = np.array(times_ms[1:])  # the first call also loads caches
-    return {'calls': calls, 'succeeded': successes,
+    return {'calls': calls, 'succeeded': successes, 'failures': failures,
             'median_ms': round(float(np.median(times)), 2),
             'p90_ms': round(float(np.percentile(times, 90)), 2),
             'first_ms': round(times_ms[0], 2)}
