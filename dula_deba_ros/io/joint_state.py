@@ -116,13 +116,3 @@ def canonical_posture(names: Sequence[str], position: Sequence[float],
     angles_rad[[JOINT_INDEX[name] for name in names]] = values
     return angles_rad, which
 
-
-def stamp_ns(sec: int, nanosec: int) -> int:
-    """Return a ROS time (``builtin_interfaces/Time`` fields) as integer nanoseconds."""
-    return int(sec) * 1_000_000_000 + int(nanosec)
-
-
-def split_ns(time_ns: int) -> tuple[int, int]:
-    """Return integer nanoseconds as ``(sec, nanosec)`` of a ``builtin_interfaces/Time``."""
-    sec, nanosec = divmod(int(time_ns), 1_000_000_000)
-    return sec, nanosec

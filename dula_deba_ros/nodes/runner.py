@@ -12,7 +12,6 @@ called before it is destroyed.
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -20,7 +19,6 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from dula_deba_ros.exceptions import DulaDebaError
-from dula_deba_ros.io.joint_state import split_ns
 
 EXIT_OK = 0
 EXIT_BAD_CONFIG = 2
@@ -74,12 +72,6 @@ def scoring_parameter_specs() -> list:
     specs += [ParameterSpec(name, default, f'threshold {name[11:]}, degrees (spec section 2)')
               for name, default in threshold_defaults().items()]
     return specs
-
-
-def to_time(time_ns: int) -> Time:
-    """Return integer nanoseconds as a ``builtin_interfaces/Time``."""
-    sec, nanosec = split_ns(time_ns)
-    return Time(sec=sec, nanosec=nanosec)
 
 
 def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = None, *,
