@@ -48,7 +48,7 @@ def test_replay_and_record_round_trip_at_twice_the_rate(ros_env, tmp_path):
         'bag': str(tmp_path / 'recorded'), 'topics': ['human/joint_states'],
         'max_messages': len(time_s)})
     replay = NodeProcess(REPLAY, ros_env, tmp_path / 'replay', {
-        'bag': str(source), 'rate': 2.0, 'wait_for_subscribers': 1, 'start_delay_s': 0.5})
+        'bag': str(source), 'rate': 2.0, 'wait_for_subscribers': 1, 'start_delay_s': 1.0})
     try:
         wait_ok(replay)
         wait_ok(recorder)
@@ -61,8 +61,9 @@ def test_replay_and_record_round_trip_at_twice_the_rate(ros_env, tmp_path):
     np.testing.assert_allclose(got_time_s, time_s, atol=1e-9)
     np.testing.assert_array_equal(got_positions, positions)
     received_ns = [t for _, t, _, _ in read_messages(tmp_path / 'recorded')]
-    # Recorded every 10 ms, played at rate 2: 5 ms apart (the median ignores a start-up burst).
-    assert 0.004 < np.median(np.diff(received_ns)) * 1e-9 < 0.0075
+    # Recorded every 10 ms, played at rate 2: 5 ms apart. Messages sent before the recorder
+    # matched arrive in a burst, so only the last 20 are timed.
+    assert 0.004 < np.median(np.diff(received_ns[-20:])) * 1e-9 < 0.0075
     assert 'played 60 messages' in replay.output()
     # Any message type plays: a PoseStamped bag, recorded into sqlite3, stopped with SIGINT.
     recorder = NodeProcess(RECORD, ros_env, tmp_path / 'record2', {

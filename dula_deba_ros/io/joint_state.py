@@ -115,4 +115,3 @@ def canonical_posture(names: Sequence[str], position: Sequence[float],
     angles_rad = np.zeros(NUM_JOINTS)
     angles_rad[[JOINT_INDEX[name] for name in names]] = values
     return angles_rad, which
-
