@@ -23,10 +23,10 @@ forward, y left, z up, origin on the floor under the pelvis), m; a row whose thr
 cells are empty keeps its hand where it is.
 
 Output: one row per posture: id, row, the optimal joints in the input's columns and units,
-score_before and score_after (exact RULA for dula/soft/rula, REBA for deba/reba, of the task
-side), objective_before and objective_after (the minimized model), hand_error_m, time_s,
-success, status, iterations and message. A row that cannot be optimized (target out of reach,
-deadline) has success false and its reason; the others are still written."""
+score_before and score_after (the task side's exact RULA, or REBA for deba, reba and
+--soft-kind reba), objective_before and objective_after (the minimized model), hand_error_m,
+time_s, success, status, iterations and message. A row that cannot be optimized (target out of
+reach, deadline) has success false and its reason; the others are still written."""
 
 EPILOG = f"""\
 models: dula, deba (the shipped networks, models/dula.pt and deba.pt); soft (the smooth

@@ -3,7 +3,8 @@
 :meth:`PosturalSolver.solve` turns every run-time failure into a result (``success`` False):
 a start of another shape or with non-finite angles, a start outside the ranges of motion, a
 bad or unreachable target, a missed deadline. A subclass implements :meth:`_optimize` from a
-feasible start.
+feasible start. Solvers are not thread safe (they share the human model's Pinocchio data and
+keep per-solve caches): one solver per thread.
 """
 import logging
 import time
@@ -158,21 +159,22 @@ class PosturalSolver:
             self._values[key] = self.objective.value(angles_rad)
         return self._values[key]
 
-    def _exact(self, angles_rad: np.ndarray) -> float:
-        return float(exact_side_scores(self.objective.exact_kind, angles_rad,
-                                       self.objective.side, self.objective.task,
-                                       self.objective.thresholds))
+    def _exact(self, angles_rad: np.ndarray) -> np.ndarray:
+        """Exact scores of postures (..., 22), one batched call."""
+        return exact_side_scores(self.objective.exact_kind, angles_rad, self.objective.side,
+                                 self.objective.task, self.objective.thresholds).astype(float)
 
     def _result(self, start: np.ndarray, posture: np.ndarray, constraint: HandConstraint,
                 clock: Clock, status: str, message: str, iterations: int, evaluations: int
                 ) -> OptimizationResult:
         state = constraint.state(posture)
+        exact_before, exact_after = self._exact(np.stack([start, posture]))
         result = OptimizationResult(
             posture_rad=posture, start_rad=start, objective=self.objective.name,
             solver=self.solver_name, side=self.config.side,
             exact_kind=self.objective.exact_kind, score_before=self.value(start),
-            score_after=self.value(posture), exact_before=self._exact(start),
-            exact_after=self._exact(posture), hand_error_m=state.position_error_m,
+            score_after=self.value(posture), exact_before=float(exact_before),
+            exact_after=float(exact_after), hand_error_m=state.position_error_m,
             orientation_error_rad=state.orientation_error_rad, iterations=int(iterations),
             evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),
             success=status == STATUS_OPTIMAL, status=status, message=message,
@@ -194,7 +196,7 @@ class PosturalSolver:
             exact_kind=self.objective.exact_kind,
             score_before=self.value(start) if valid else nan,
             score_after=self.value(start) if valid else nan,
-            exact_before=self._exact(start) if valid else nan,
-            exact_after=self._exact(start) if valid else nan, hand_error_m=nan,
+            exact_before=float(self._exact(start)) if valid else nan,
+            exact_after=float(self._exact(start)) if valid else nan, hand_error_m=nan,
             orientation_error_rad=None, iterations=0, evaluations=0,
             wall_time_s=clock.elapsed_s(), success=False, status=status, message=message)
