@@ -15,7 +15,7 @@ from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.objective import (
     exact_side_scores, ExactObjective, SurrogateObjective)
-from dula_deba_ros.optimization.smooth_scalar import ScalarSmooth
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 from dula_deba_ros.surrogates.encoding import encode, JOINT_FEATURES
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet

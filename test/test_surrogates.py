@@ -241,3 +241,17 @@ def test_numpy_fast_path_equals_torch(kind, activation, steering):
     scale = max(1.0, np.abs(b.gradient).max())
     np.testing.assert_allclose(a.gradient_right, b.gradient_right, atol=1e-4 * scale)
     np.testing.assert_allclose(a.gradient_left, b.gradient_left, atol=1e-4 * scale)
+
+
+@pytest.mark.parametrize('kind', ['dula', 'deba'])
+def test_steering_gradient_is_the_relaxation_gradient_for_one_or_many_postures(kind):
+    surrogate = Surrogate.shipped(kind, gradient_temperature_deg=3.0)
+    relaxation = Surrogate.smooth(kind, temperature_deg=3.0)
+    angles = posture_rad(np.random.default_rng(13), 40)
+    many = surrogate.evaluate(angles)                      # 80 rows: torch
+    few = surrogate.evaluate(angles[:3])                   # 6 rows: plain floats
+    reference = relaxation.evaluate(angles)
+    np.testing.assert_allclose(many.gradient_right, reference.gradient_right, atol=1e-3)
+    np.testing.assert_allclose(few.gradient_left, reference.gradient_left[:3], atol=1e-3)
+    own = Surrogate.shipped(kind, gradient_temperature_deg=None).evaluate(angles)
+    np.testing.assert_allclose(many.value, own.value)

@@ -11,7 +11,7 @@ Modules (import them directly; this package imports nothing):
 - :mod:`~dula_deba_ros.optimization.initial_posture`: start postures for path and trajectory
   tasks, and interface reconfiguration.
 - :mod:`~dula_deba_ros.optimization.result`: the one result type of every solver.
-- :mod:`~dula_deba_ros.optimization.smooth_scalar`, :mod:`~dula_deba_ros.optimization.
+- :mod:`~dula_deba_ros.surrogates.smooth_scalar`, :mod:`~dula_deba_ros.optimization.
   lean_surrogate`, :mod:`~dula_deba_ros.optimization.batch_kinematics`,
   :mod:`~dula_deba_ros.optimization.ik`, :mod:`~dula_deba_ros.optimization.base`: the fast
   one-posture scoring path, batched kinematics, differential IK and the shared solver logic.

@@ -3,7 +3,7 @@
 SLSQP asks for one value and one gradient at a time, a few hundred times a solve. A torch
 forward and backward of one posture costs milliseconds in operator dispatch; this module copies
 the network's weights into numpy (a handful of matrix-vector products, backward by hand) and
-scores the smooth relaxation with :mod:`~dula_deba_ros.optimization.smooth_scalar`, for tens to
+scores the smooth relaxation with :mod:`~dula_deba_ros.surrogates.smooth_scalar`, for tens to
 hundreds of microseconds. It understands the package's modules: the smooth relaxation
 (``SmoothErgonomics``) and ``SurrogateNet`` (scaled inputs, soft band features, a ReLU, SiLU,
 GELU, Softplus or Tanh MLP, an optional smooth-relaxation prior); for any other module
@@ -19,7 +19,7 @@ import numpy as np
 from scipy.special import erf
 import torch
 
-from dula_deba_ros.optimization.smooth_scalar import ScalarSmooth
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 

@@ -65,31 +65,22 @@ class NumpyNet:
         self.biases = [layer.bias.detach().numpy().astype(np.float32) for layer in linear]
         self.n_inputs = config.n_inputs
 
-    def value_and_gradient(self, x: np.ndarray, temperature_floor: float = None,
-                           gradient: bool = True) -> tuple:
+    def value_and_gradient(self, x: np.ndarray, gradient: bool = True) -> tuple:
         """Forward and backward pass.
 
         Args:
             x: Encoded inputs, (B, n_inputs), float32.
-            temperature_floor: Soften the band steps to at least this (deg) for the gradient
-                pass (the steering gradient); the value is always the network's own.
             gradient: Also return d(value)/d(x).
 
         Returns:
             (values (B,), gradients (B, n_inputs) or None).
         """
-        value, _ = self._forward(x, None, False)
-        if not gradient:
-            return value, None
-        _, grad = self._forward(x, temperature_floor, True)
-        return value, grad
+        return self._forward(x, gradient)
 
-    def _forward(self, x, temperature_floor, backward):
+    def _forward(self, x, backward):
         scaled = (x - self.offset) * self.inv_scale
         if self.band:
             temperature = self.temperature
-            if temperature_floor is not None:
-                temperature = np.maximum(temperature, temperature_floor * self.edge_unit)
             steps = _sigmoid((x[:, self.edge_index] - self.edge_value) / temperature)
             h = np.concatenate([scaled, 2 * steps - 1], axis=1)
         else:

@@ -6,12 +6,11 @@ value is the network's REBA Score C plus the activity score, comparable with REB
 
 Steering gradient: the exact scores are flat inside each band, and so is any surrogate that
 matches them to 99.9 %; its gradient is nearly zero inside bands and spikes at band edges. A
-:class:`Surrogate` therefore reports, by default, the gradient of the same model with its band
-steps softened to at least ``gradient_temperature_deg`` (2 deg; the module's ``steering``
-context), which points toward lower bands from inside a band. ``gradient_temperature_deg=None``
+:class:`Surrogate` therefore reports, by default, the gradient of the smooth relaxation of the
+same worksheet at ``gradient_temperature_deg`` (2 deg, :mod:`.smooth`), which points toward
+lower bands from inside a band, beside the network's value. ``gradient_temperature_deg=None``
 gives the model's own gradient, the derivative of the reported value.
 """
-import contextlib
 from dataclasses import dataclass
 from typing import Optional
 
@@ -30,6 +29,10 @@ from dula_deba_ros.surrogates.encoding import (
 from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
 from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
+
+# Up to this many encoded rows, the steering gradient is computed in plain floats.
+SCALAR_STEERING_ROWS = 16
 
 _RIGHT_KNEE = JOINT_INDEX['right_knee_flexion']
 _LEFT_KNEE = JOINT_INDEX['left_knee_flexion']
@@ -88,6 +91,11 @@ class Surrogate:
         self._numpy = (NumpyNet(module) if isinstance(module, SurrogateNet)
                        and module.prior is None and module.config.activation in NUMPY_ACTIVATIONS
                        else None)
+        # The steering gradient's relaxation: torch for batches, plain floats for a few rows.
+        self._steer = self._steer_scalar = None
+        if gradient_temperature_deg is not None:
+            self._steer = SmoothErgonomics(kind, gradient_temperature_deg, thresholds)
+            self._steer_scalar = ScalarSmooth(kind, gradient_temperature_deg, thresholds)
 
     @classmethod
     def load(cls, path, gradient_temperature_deg: Optional[float] = 2.0) -> 'Surrogate':
@@ -147,10 +155,13 @@ class Surrogate:
         if self.kind == 'deba':
             activity = (np.asarray(task.activity_static, dtype=np.float32)
                         + np.asarray(task.activity_repeated) + np.asarray(task.activity_rapid))
+        own_gradient = gradient and self._steer is None
         if self._numpy is not None:
-            values, grads = self._evaluate_numpy(angles.numpy(), tasks.numpy(), gradient)
+            values, grads = self._evaluate_numpy(angles.numpy(), tasks.numpy(), own_gradient)
         else:
-            values, grads = self._evaluate_torch(angles, tasks, gradient)
+            values, grads = self._evaluate_torch(angles, tasks, own_gradient)
+        if gradient and self._steer is not None:
+            grads = self._steering_gradient(angles.numpy(), tasks.numpy())
         values = {side: value + activity for side, value in values.items()}
         worse_left = values['left'] > values['right']
         value = np.where(worse_left, values['left'], values['right'])
@@ -170,25 +181,19 @@ class Surrogate:
         x = angles.expand((2,) + angles.shape).clone().requires_grad_(gradient)
         inputs = torch.stack([self._side_inputs(x[0], 'right', tasks),
                               self._side_inputs(x[1], 'left', tasks)])
-        steer = (gradient and self.gradient_temperature_deg is not None
-                 and hasattr(self.module, 'steering'))
-        with torch.set_grad_enabled(gradient and not steer):
+        with torch.set_grad_enabled(gradient):
             out = self.module(inputs)
         grads = {}
         if gradient:
-            with torch.enable_grad(), (self.module.steering(self.gradient_temperature_deg)
-                                       if steer else contextlib.nullcontext()):
-                soft = self.module(inputs) if steer else out
-                (grad,) = torch.autograd.grad(soft.sum(), x)
+            (grad,) = torch.autograd.grad(out.sum(), x)
             # d/d(rad) = d/d(deg) * (180 / pi).
             grad = grad.numpy() * np.float32(180.0 / np.pi)
             grads = {'right': grad[0], 'left': grad[1]}
         out = out.detach().numpy()
         return {'right': out[0], 'left': out[1]}, grads
 
-    def _evaluate_numpy(self, angles_deg, tasks, gradient):
-        """Both sides through :class:`fast.NumpyNet`, gradients mapped back to the joints."""
-        shape = angles_deg.shape[:-1]
+    def _encode_both(self, angles_deg, tasks):
+        """Encoded inputs of both sides, (2 N, n_features), and the two side views (N, 22)."""
         flat = angles_deg.reshape(-1, NUM_JOINTS)
         flat_tasks = tasks.reshape(-1, tasks.shape[-1])
         views = {'right': flat, 'left': flat[:, MIRROR_ORDER] * MIRROR_SIGN}
@@ -200,13 +205,12 @@ class Surrogate:
                 joints[:, self._knee] = np.maximum(views[side][:, _RIGHT_KNEE],
                                                    views[side][:, _LEFT_KNEE])
             inputs.append(np.concatenate([joints, flat_tasks], axis=1))
-        x = np.concatenate(inputs).astype(np.float32)
-        floor = self.gradient_temperature_deg
-        value, grad_x = self._numpy.value_and_gradient(x, floor, gradient)
-        n = len(flat)
-        values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
-        if not gradient:
-            return values, {}
+        return np.concatenate(inputs).astype(np.float32), views
+
+    def _joint_gradients(self, grad_x, views, shape):
+        """Map input gradients (2 N, >= n_joint_features), per degree, to the 22 joints."""
+        columns = self._columns.numpy()
+        n = len(views['right'])
         grads = {}
         for i, side in enumerate(('right', 'left')):
             g_view = np.zeros((n, NUM_JOINTS), dtype=np.float32)
@@ -224,7 +228,33 @@ class Surrogate:
                 g_view = g_back
             # d/d(rad) = d/d(deg) * (180 / pi).
             grads[side] = (g_view * np.float32(180.0 / np.pi)).reshape(shape + (NUM_JOINTS,))
-        return values, grads
+        return grads
+
+    def _evaluate_numpy(self, angles_deg, tasks, gradient):
+        """Both sides through :class:`fast.NumpyNet`, gradients mapped back to the joints."""
+        shape = angles_deg.shape[:-1]
+        x, views = self._encode_both(angles_deg, tasks)
+        value, grad_x = self._numpy.value_and_gradient(x, gradient)
+        n = len(views['right'])
+        values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
+        return values, (self._joint_gradients(grad_x, views, shape) if gradient else {})
+
+    def _steering_gradient(self, angles_deg, tasks):
+        """Gradient of the smooth relaxation at the steering temperature, both sides."""
+        shape = angles_deg.shape[:-1]
+        x, views = self._encode_both(angles_deg, tasks)
+        n_joints = len(self._columns)
+        if len(x) <= SCALAR_STEERING_ROWS:
+            grad_x = np.zeros((len(x), n_joints), dtype=np.float32)
+            for row, inputs in enumerate(x.tolist()):
+                _, partial = self._steer_scalar.value_and_gradient(inputs, n_joints)
+                for index, value in partial.items():
+                    grad_x[row, index] = value
+        else:
+            xt = torch.from_numpy(x).requires_grad_(True)
+            (grad,) = torch.autograd.grad(self._steer(xt).sum(), xt)
+            grad_x = grad.numpy()[:, :n_joints]
+        return self._joint_gradients(grad_x, views, shape)
 
     @property
     def n_features(self) -> int:

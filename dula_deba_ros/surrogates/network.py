@@ -1,5 +1,4 @@
 """The DULA/DEBA network: a config dataclass beside the model, input scaling inside it."""
-import contextlib
 from dataclasses import asdict, dataclass, field
 from typing import Optional
 
@@ -92,9 +91,6 @@ class SurrogateNet(nn.Module):
         """Build the layers; ``offset``/``scale`` (n_inputs,) normalize the raw inputs."""
         super().__init__()
         self.config = config
-        # While set (deg), the band features and the prior are no sharper than this: see
-        # :meth:`steering`.
-        self.temperature_floor = None
         self.prior = (None if config.prior_temperature is None else
                       SmoothErgonomics(config.kind, config.prior_temperature, thresholds))
         n_in = config.n_inputs
@@ -130,27 +126,8 @@ class SurrogateNet(nn.Module):
         if not self.config.band_features:
             return scaled
         temperature = self.log_temperature.exp() * self.edge_unit        # (n_edges,)
-        if self.temperature_floor is not None:
-            temperature = torch.maximum(temperature, self.temperature_floor * self.edge_unit)
         steps = torch.sigmoid((x[..., self.edge_index] - self.edge_value) / temperature)
         return torch.cat([scaled, 2.0 * steps - 1.0], dim=-1)
-
-    @contextlib.contextmanager
-    def steering(self, temperature_deg: float):
-        """Soften every band step to at least ``temperature_deg`` within the context.
-
-        Used for steering gradients: the trained network is nearly flat inside each band.
-        """
-        prior_temperature = self.prior.temperature_deg if self.prior is not None else None
-        self.temperature_floor = float(temperature_deg)
-        if self.prior is not None:
-            self.prior.temperature_deg = max(prior_temperature, temperature_deg)
-        try:
-            yield self
-        finally:
-            self.temperature_floor = None
-            if self.prior is not None:
-                self.prior.temperature_deg = prior_temperature
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Return the continuous score, (..., n_in) -> (...)."""

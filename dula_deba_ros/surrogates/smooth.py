@@ -12,7 +12,6 @@ the side the spec gives them (edges belong to the lower band, except ``30 <= kne
 It takes the same encoded inputs as DULA/DEBA (``encoding.encode``), so it is a drop-in
 surrogate with a per-joint gradient everywhere.
 """
-import contextlib
 import functools
 
 import numpy as np
@@ -140,16 +139,6 @@ class SmoothErgonomics(nn.Module):
         self._constant('step_edge', torch.tensor([r[3] for r in steps]))
         self._constant('step_unit', torch.tensor([r[4] for r in steps]))
         self._constant('step_held', torch.tensor([-1.0 if r[5] else 1.0 for r in steps]))
-
-    @contextlib.contextmanager
-    def steering(self, temperature_deg: float):
-        """Soften the steps to at least ``temperature_deg`` within the context."""
-        sharp = self.temperature_deg
-        self.temperature_deg = max(sharp, float(temperature_deg))
-        try:
-            yield self
-        finally:
-            self.temperature_deg = sharp
 
     def _constant(self, name, value):
         """Register a buffer that is rebuilt from the spec, not saved in checkpoints."""
