@@ -15,11 +15,11 @@ from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.objective import (
     exact_side_scores, ExactObjective, SurrogateObjective)
-from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 from dula_deba_ros.surrogates.encoding import encode, JOINT_FEATURES
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 TASKS = {'dula': TaskParameters(load_kg=3.0, muscle_use=True),
          'deba': TaskParameters(load_kg=6.0, coupling=1, legs='unilateral')}

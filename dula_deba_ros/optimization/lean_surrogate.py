@@ -19,9 +19,9 @@ import numpy as np
 from scipy.special import erf
 import torch
 
-from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 # value_and_gradient(features (n,), float64) -> (value, d value / d features (n,)).
 FeatureFunction = Callable[[np.ndarray], tuple]
