@@ -85,6 +85,7 @@ def sweeps_figure(path: pathlib.Path):
             axes[1, column].plot(degrees, np.deg2rad(result.gradient_right[:, JOINT_INDEX[joint]]),
                                  lw=1, label=name)
         axes[1, column].set_xlabel(f'{joint} (deg)')
+        axes[1, column].set_yscale('symlog', linthresh=0.02)
     axes[0, 0].set_ylabel('score (right side)')
     axes[1, 0].set_ylabel('d score / d joint (per deg)')
     axes[0, 0].legend(fontsize=7)
