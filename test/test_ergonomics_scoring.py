@@ -264,3 +264,15 @@ def test_action_and_risk_levels():
     result = reba(posture(), TaskParameters(activity_static=True))
     assert result.score == result.right.table_c + 1
     assert result.risk_level == (0 if result.score == 1 else 1 if result.score <= 3 else 2)
+
+
+def test_task_rows_index_per_posture_arrays_and_keep_scalars():
+    task = TaskParameters(load_kg=np.array([1.0, 6.0, 12.0]), legs='sitting',
+                          coupling=np.array([0, 2, 3]))
+    picked = task.rows(np.array([False, True, True]), 3)
+    np.testing.assert_array_equal(picked.load_kg, [6.0, 12.0])
+    np.testing.assert_array_equal(picked.coupling, [2, 3])
+    assert picked.legs == 'sitting'
+    assert task.rows(slice(0, 1), 3).load_kg.tolist() == [1.0]
+    # An array that is not per posture (another length) is kept whole.
+    assert task.rows(slice(0, 1), 5).load_kg.shape == (3,)

@@ -199,6 +199,25 @@ class TaskParameters:
             values[name].flags.writeable = False
         return values
 
+    def rows(self, index, n: int) -> 'TaskParameters':
+        """Return the parameters of some postures of a batch of ``n``.
+
+        Args:
+            index: A slice, boolean mask or integer index over the ``n`` postures.
+            n: The batch size; per-posture arrays (leading length ``n``) are indexed,
+                scalars and other shapes kept.
+
+        Returns:
+            New, validated task parameters.
+        """
+        values = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is not None and np.ndim(value) and np.shape(value)[0] == n:
+                value = np.asarray(value)[index]
+            values[f.name] = value
+        return TaskParameters(**values)
+
     def as_dict(self) -> dict:
         """Return the parameters as plain Python values (lists for arrays), for reports."""
         out = {}

@@ -54,17 +54,6 @@ class JointAdvice:
     typical_range_deg: float
 
 
-def task_rows(task: TaskParameters, rows: np.ndarray, n: int) -> TaskParameters:
-    """Return the task parameters of ``rows`` of a chunk of ``n`` frames (arrays sliced)."""
-    values = {}
-    for name in task.__dataclass_fields__:
-        value = getattr(task, name)
-        if value is not None and np.ndim(value) and np.shape(value)[0] == n:
-            value = np.asarray(value)[rows]
-        values[name] = value
-    return TaskParameters(**values)
-
-
 class GradientRanking:
     """Accumulates scaled gradients of one surrogate over the high-scoring frames.
 
@@ -107,7 +96,7 @@ class GradientRanking:
             # Evenly spaced: neighbouring frames of a recording have nearly equal gradients.
             rows = rows[np.linspace(0, len(rows) - 1, self.max_rows).round().astype(int)]
         result = self.surrogate.evaluate(np.deg2rad(angles_deg[rows]),
-                                         task_rows(task, rows, len(exact_score)))
+                                         task.rows(rows, len(exact_score)))
         scaled = result.gradient * TYPICAL_RANGE_RAD
         score = np.minimum(exact_score[rows], MAX_SCORE - 1)
         np.add.at(self.count, score, 1)

@@ -47,7 +47,7 @@ def surrogate_columns(angles_deg: np.ndarray, task: TaskParameters, *, gradient:
              for kind in kinds} if gradient else {}
     for start in range(0, n, CHUNK):
         part = slice(start, min(n, start + CHUNK))
-        chunk_task = _task_rows(task, part, n)
+        chunk_task = task.rows(part, n)
         for kind in kinds:
             result = surrogates[kind].evaluate(np.deg2rad(angles_deg[part]), chunk_task,
                                                gradient=gradient)
@@ -63,14 +63,3 @@ def surrogate_columns(angles_deg: np.ndarray, task: TaskParameters, *, gradient:
             for j, joint in enumerate(CANONICAL_JOINTS):
                 columns[f'{kind}_{side}_grad_{joint}'] = np.round(array[:, j], decimals)
     return columns
-
-
-def _task_rows(task: TaskParameters, part: slice, n: int) -> TaskParameters:
-    """The task parameters of rows ``part`` (per-row arrays sliced, scalars kept)."""
-    values = {}
-    for name in task.__dataclass_fields__:
-        value = getattr(task, name)
-        if value is not None and np.ndim(value) and np.shape(value)[0] == n:
-            value = value[part]
-        values[name] = value
-    return TaskParameters(**values)

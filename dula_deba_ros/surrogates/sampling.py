@@ -116,7 +116,7 @@ def balanced_sample(kind: str, rng: np.random.Generator, n: int,
             take[where] = True
             counts[label - low] += where.size
         if take.any():
-            kept_x.append(encode(kind, angles[take], _select(task, take)))
+            kept_x.append(encode(kind, angles[take], task.rows(take, chunk)))
             kept_y.append(y[take])
         if (counts >= quota).all():
             break
@@ -126,14 +126,3 @@ def balanced_sample(kind: str, rng: np.random.Generator, n: int,
     x, y = np.concatenate(kept_x), np.concatenate(kept_y)
     order = rng.permutation(y.size)
     return Sample(x[order], y[order])
-
-
-def _select(task: TaskParameters, mask: np.ndarray) -> TaskParameters:
-    """Return the task parameters of the postures where ``mask`` is True."""
-    values = {}
-    for name in task.__dataclass_fields__:
-        value = getattr(task, name)
-        if value is not None and np.ndim(value):
-            value = value[mask]
-        values[name] = value
-    return TaskParameters(**values)
