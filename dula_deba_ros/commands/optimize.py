@@ -5,10 +5,9 @@ import io
 import sys
 
 from dula_deba_ros.commands.assess import joint_list, load_task, load_thresholds
+from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 PROG = 'dula-deba'
-MODELS = ('dula', 'deba', 'soft', 'rula', 'reba')
-SOLVERS = ('slsqp', 'cem')
 TARGET_COLUMNS = ('target_x_m', 'target_y_m', 'target_z_m')
 
 DESCRIPTION = """\
@@ -146,16 +145,9 @@ def _is_number(cell: str) -> bool:
 
 def build_objective(args: argparse.Namespace, task, thresholds):
     """Return the objective of ``--model`` for one row's task parameters."""
-    from dula_deba_ros.optimization.objective import ExactObjective, SurrogateObjective
-    from dula_deba_ros.surrogates.model import Surrogate
-    if args.model in ('rula', 'reba'):
-        return ExactObjective(args.model, task, args.side, thresholds)
-    if args.model == 'soft':
-        kind = 'dula' if args.soft_kind == 'rula' else 'deba'
-        surrogate = Surrogate.smooth(kind, args.temperature_deg, thresholds)
-    else:
-        surrogate = Surrogate.shipped(args.model)
-    return SurrogateObjective(surrogate, task, args.side)
+    from dula_deba_ros.optimization.objective import make_objective
+    return make_objective(args.model, task, args.side, thresholds, soft_kind=args.soft_kind,
+                          soft_temperature_deg=args.temperature_deg)
 
 
 def joint_columns_out(header: list) -> tuple[tuple, bool]:

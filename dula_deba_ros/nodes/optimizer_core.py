@@ -11,9 +11,7 @@ import math
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
-
-MODELS = ('dula', 'deba', 'soft', 'rula', 'reba')
-SOLVERS = ('slsqp', 'cem')
+from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 
 def build_solver(values: dict, human):
@@ -30,10 +28,9 @@ def build_solver(values: dict, human):
         ConfigError: A value is invalid or the model and solver do not go together.
     """
     from dula_deba_ros.optimization.cem import CemSolver
-    from dula_deba_ros.optimization.objective import ExactObjective, SurrogateObjective
+    from dula_deba_ros.optimization.objective import make_objective
     from dula_deba_ros.optimization.problem import ProblemConfig
     from dula_deba_ros.optimization.slsqp import SlsqpSolver
-    from dula_deba_ros.surrogates.model import Surrogate
 
     model, solver = values['model'], values['solver']
     if model not in MODELS:
@@ -47,20 +44,12 @@ def build_solver(values: dict, human):
     thresholds = Thresholds.from_mapping(
         {k[11:]: v for k, v in values.items() if k.startswith('thresholds.')})
     side = values['side']
-    if model in ('rula', 'reba'):
-        objective = ExactObjective(model, task, side, thresholds)
-    else:
-        if model == 'soft':
-            kind = {'rula': 'dula', 'reba': 'deba'}.get(values['soft_kind'])
-            if kind is None:
-                raise ConfigError('parameter soft_kind must be rula or reba, got '
-                                  f'{values["soft_kind"]!r}')
-            surrogate = Surrogate.smooth(kind, values['soft_temperature_deg'], thresholds)
-        elif values['model_path']:
-            surrogate = Surrogate.load(values['model_path'])
-        else:
-            surrogate = Surrogate.shipped(model)
-        objective = SurrogateObjective(surrogate, task, side)
+    if model == 'soft' and values['soft_kind'] not in ('rula', 'reba'):
+        raise ConfigError('parameter soft_kind must be rula or reba, got '
+                          f'{values["soft_kind"]!r}')
+    objective = make_objective(model, task, side, thresholds, soft_kind=values['soft_kind'],
+                               soft_temperature_deg=values['soft_temperature_deg'],
+                               model_path=values['model_path'] or None)
     orientation = values['orientation_tolerance_deg']
     config = ProblemConfig(
         side=side, tolerance_m=values['tolerance_m'],

@@ -29,6 +29,7 @@ from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.lean_surrogate import lean_module
+from dula_deba_ros.optimization.names import MODELS
 from dula_deba_ros.surrogates.encoding import joint_columns, JOINT_FEATURES, task_features
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateNet
@@ -314,3 +315,40 @@ class SurrogateObjective(PostureObjective):
                 for t in self.continuation_deg if t > own)
             self._stages = softer + (self,)
         return self._stages
+
+
+SOFT_KINDS = {'rula': 'dula', 'reba': 'deba'}
+
+
+def make_objective(model: str, task: TaskParameters = TaskParameters(), side: str = 'right',
+                   thresholds: Thresholds = Thresholds(), *, soft_kind: str = 'rula',
+                   soft_temperature_deg: float = 2.0,
+                   model_path: Optional[str] = None) -> PostureObjective:
+    """Return the objective of a model name, as the optimize command and node take it.
+
+    Args:
+        model: One of :data:`MODELS`: the shipped ``dula``/``deba`` (or ``model_path``), the
+            smooth relaxation ``soft`` of ``soft_kind``, or exact ``rula``/``reba``.
+        task: Task parameters (scalars).
+        side: The task side.
+        thresholds: Thresholds of spec section 2.
+        soft_kind: ``rula`` or ``reba``: what ``soft`` relaxes.
+        soft_temperature_deg: Temperature of ``soft``, deg.
+        model_path: A DULA/DEBA checkpoint to use instead of the shipped one.
+
+    Raises:
+        ConfigError: An unknown model or soft kind.
+    """
+    if model not in MODELS:
+        raise ConfigError(f'model must be one of {MODELS}, got {model!r}')
+    if model in EXACT_KINDS:
+        return ExactObjective(model, task, side, thresholds)
+    if model == 'soft':
+        if soft_kind not in SOFT_KINDS:
+            raise ConfigError(f'soft kind must be rula or reba, got {soft_kind!r}')
+        surrogate = Surrogate.smooth(SOFT_KINDS[soft_kind], soft_temperature_deg, thresholds)
+    elif model_path:
+        surrogate = Surrogate.load(model_path)
+    else:
+        surrogate = Surrogate.shipped(model)
+    return SurrogateObjective(surrogate, task, side)
