@@ -1,10 +1,15 @@
 """A numpy copy of a trained :class:`SurrogateNet` with a hand-written backward pass.
 
 For one posture, torch's per-operation overhead (and autograd's) dominates a network this
-small; the same arithmetic in numpy on float32 gives value and input gradient in a fraction of
-the time. Tests keep it equal to the torch module.
+small; the same arithmetic in numpy gives value and input gradient in a fraction of the time.
+:class:`~dula_deba_ros.surrogates.model.Surrogate` uses it in float32 for batches, the
+optimizers (``optimization/lean_surrogate.py``) in float64 for one posture at a time. Tests
+keep it equal to the torch module.
 """
+import math
+
 import numpy as np
+from scipy.special import erf
 
 from dula_deba_ros.exceptions import ConfigError
 
@@ -29,47 +34,61 @@ def _tanh(z):
 
 
 def _softplus(z):
-    return np.logaddexp(0, z), _sigmoid(z)
+    # torch.nn.Softplus(beta=1, threshold=20): linear above the threshold.
+    return (np.where(z > 20.0, z, np.log1p(np.exp(np.minimum(z, 20.0)))),
+            np.where(z > 20.0, 1.0, _sigmoid(z)))
+
+
+def _gelu(z):
+    cdf = 0.5 * (1.0 + erf(z / math.sqrt(2.0)))
+    return z * cdf, cdf + z * np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
 
 
 # Activation and its derivative, as (value, derivative) of the pre-activation.
-ACTIVATIONS = {'relu': _relu, 'silu': _silu, 'tanh': _tanh, 'softplus': _softplus}
+ACTIVATIONS = {'relu': _relu, 'silu': _silu, 'tanh': _tanh, 'softplus': _softplus,
+               'gelu': _gelu}
 
 
 class NumpyNet:
-    """Value and input gradient of a band-feature MLP without a smooth prior.
+    """Value and input gradient of a band-feature MLP.
 
     Args:
-        module: A :class:`network.SurrogateNet` (no ``prior``; activation in
-            :data:`ACTIVATIONS`).
+        module: A :class:`network.SurrogateNet` with an activation in :data:`ACTIVATIONS`.
+        dtype: Arithmetic precision.
+        without_prior: Copy only the MLP of a network with a smooth-relaxation prior (the
+            caller adds the prior); otherwise such a network is refused.
     """
 
-    def __init__(self, module):
-        """Copy the weights of ``module`` as float32 arrays."""
+    def __init__(self, module, dtype=np.float32, without_prior: bool = False):
+        """Copy the weights of ``module`` as arrays of ``dtype``."""
         config = module.config
-        if module.prior is not None or config.activation not in ACTIVATIONS:
+        if config.activation not in ACTIVATIONS or (module.prior is not None
+                                                    and not without_prior):
             raise ConfigError('the numpy path needs a network without a prior and an '
                               f'activation in {sorted(ACTIVATIONS)}')
         self.activation = ACTIVATIONS[config.activation]
-        self.offset = module.offset.numpy().astype(np.float32)
-        self.inv_scale = (1 / module.scale.numpy()).astype(np.float32)
+        self.offset = module.offset.numpy().astype(dtype)
+        self.inv_scale = (1 / module.scale.numpy()).astype(dtype)
         self.band = config.band_features
         if self.band:
             self.edge_index = module.edge_index.numpy()
-            self.edge_value = module.edge_value.numpy().astype(np.float32)
-            self.edge_unit = module.edge_unit.numpy().astype(np.float32)
+            self.edge_value = module.edge_value.numpy().astype(dtype)
+            self.edge_unit = module.edge_unit.numpy().astype(dtype)
             self.temperature = (np.exp(module.log_temperature.detach().numpy())
-                                * self.edge_unit).astype(np.float32)
+                                * self.edge_unit).astype(dtype)
+            # (n_edges, n_inputs): 1 where an edge belongs to an input, to sum edge gradients.
+            self.edge_to_input = np.zeros((len(self.edge_index), config.n_inputs), dtype=dtype)
+            self.edge_to_input[np.arange(len(self.edge_index)), self.edge_index] = 1
         linear = [layer for layer in module.mlp if hasattr(layer, 'weight')]
-        self.weights = [layer.weight.detach().numpy().astype(np.float32) for layer in linear]
-        self.biases = [layer.bias.detach().numpy().astype(np.float32) for layer in linear]
+        self.weights = [layer.weight.detach().numpy().astype(dtype) for layer in linear]
+        self.biases = [layer.bias.detach().numpy().astype(dtype) for layer in linear]
         self.n_inputs = config.n_inputs
 
     def value_and_gradient(self, x: np.ndarray, gradient: bool = True) -> tuple:
         """Forward and backward pass.
 
         Args:
-            x: Encoded inputs, (B, n_inputs), float32.
+            x: Encoded inputs, (B, n_inputs), of the copy's dtype.
             gradient: Also return d(value)/d(x).
 
         Returns:
@@ -92,12 +111,12 @@ class NumpyNet:
         value = (h @ self.weights[-1].T + self.biases[-1])[:, 0]
         if not backward:
             return value, None
-        g = np.broadcast_to(self.weights[-1], (len(x), self.weights[-1].shape[1]))
+        g = self.weights[-1]                                      # (1, width): broadcasts
         for w, d in zip(reversed(self.weights[:-1]), reversed(derivatives)):
             g = (g * d) @ w                                       # (B, width_in)
         grad = g[:, :self.n_inputs] * self.inv_scale
         if self.band:
             # d/dx of 2 * sigmoid((x - e) / T) - 1 is 2 s (1 - s) / T, summed per input.
             ds = g[:, self.n_inputs:] * 2 * steps * (1 - steps) / temperature
-            np.add.at(grad.T, self.edge_index, ds.T)
+            grad = grad + ds @ self.edge_to_input
         return value, grad
