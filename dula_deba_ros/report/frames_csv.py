@@ -11,16 +11,16 @@ side rounded and clipped to the score range). With part scores, every RULA and R
 both sides follows (``rula_right_upper_arm``, ..., as ``dula-deba assess`` names them).
 """
 import csv
+import io
 import os
 import pathlib
-import queue
 import tempfile
-import threading
 from typing import Mapping
 
 import numpy as np
 
 from dula_deba_ros.io.score_table import PART_COLUMNS
+from dula_deba_ros.report.csv_text import csv_rows
 
 FRAME_COLUMNS = (
     'frame', 'time_s', 'rula', 'rula_right', 'rula_left', 'rula_action_level', 'reba',
@@ -68,63 +68,37 @@ def frame_columns(start: int, time_s: np.ndarray, rula_result, reba_result, dula
 class FramesCsvWriter:
     """Appends chunks of columns to a CSV file, made visible only by :meth:`commit`.
 
-    Rows are formatted and written by a background thread, so that formatting one chunk
-    overlaps with scoring the next (the networks release the GIL while they compute). At most
-    ``queue_size`` chunks wait for it; :meth:`write` blocks beyond that, so memory stays
-    bounded. An error of the thread is raised by the next :meth:`write` or :meth:`commit`.
+    Rows are formatted by :func:`~dula_deba_ros.report.csv_text.csv_rows` (array operations,
+    the bytes ``csv.writer`` would write) in the caller's thread, so their cost is the
+    ``frames_csv`` stage's.
 
     Args:
         path: The CSV file to write (its folder must exist).
         columns: The column names, in order.
-        queue_size: Chunks that may wait to be written.
     """
 
-    def __init__(self, path, columns=FRAME_COLUMNS, *, queue_size: int = 2):
-        """Open a temporary file beside ``path``, write the header, start the thread."""
+    def __init__(self, path, columns=FRAME_COLUMNS):
+        """Open a temporary file beside ``path`` and write the header."""
         self.path = pathlib.Path(path)
         self.columns = tuple(columns)
         handle, self.temporary = tempfile.mkstemp(prefix=f'.{self.path.name}.', suffix='.tmp',
                                                   dir=self.path.parent)
-        self.stream = os.fdopen(handle, 'w', encoding='utf-8', newline='')
-        self.writer = csv.writer(self.stream, lineterminator='\n')
-        self.writer.writerow(self.columns)
+        self.stream = os.fdopen(handle, 'wb')
+        header = io.StringIO()
+        csv.writer(header, lineterminator='\n').writerow(self.columns)
+        self.stream.write(header.getvalue().encode('utf-8'))
         self.rows = 0
-        self._error = None
-        self._queue = queue.Queue(maxsize=queue_size)
-        self._thread = threading.Thread(target=self._drain, name='frames.csv', daemon=True)
-        self._thread.start()
-
-    def _drain(self):
-        while True:
-            columns = self._queue.get()
-            if columns is None:
-                return
-            if self._error is None:
-                try:
-                    self.writer.writerows(zip(*(np.asarray(columns[name]).tolist()
-                                                for name in self.columns)))
-                except BaseException as error:  # raised again in the caller's thread
-                    self._error = error
-
-    def _raise(self):
-        if self._error is not None:
-            raise self._error
 
     def write(self, columns: Mapping[str, np.ndarray]):
         """Append rows: ``columns`` maps every column name to an array of shape (m,)."""
-        self._raise()
-        self._queue.put({name: columns[name] for name in self.columns})
+        self.stream.write(csv_rows([columns[name] for name in self.columns]))
         self.rows += len(columns[self.columns[0]])
 
     def _finish(self):
-        if self._thread.is_alive():
-            self._queue.put(None)
-            self._thread.join()
         self.stream.close()
-        self._raise()
 
     def commit(self) -> pathlib.Path:
-        """Write what is queued, close the file and rename it into place; return the path."""
+        """Close the file and rename it into place; return the path."""
         self._finish()
         umask = os.umask(0)
         os.umask(umask)
@@ -133,11 +107,8 @@ class FramesCsvWriter:
         return self.path
 
     def abort(self):
-        """Stop the thread, close and delete the temporary file."""
-        try:
-            self._finish()
-        except Exception:  # the rows are discarded anyway
-            pass
+        """Close and delete the temporary file."""
+        self._finish()
         if os.path.exists(self.temporary):
             os.unlink(self.temporary)
 

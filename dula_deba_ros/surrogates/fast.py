@@ -23,6 +23,10 @@ def _relu(z):
     return np.maximum(z, 0), (z > 0).astype(z.dtype)
 
 
+def _relu_in_place(z):
+    return np.maximum(z, 0, out=z)
+
+
 def _silu(z):
     s = _sigmoid(z)
     return z * s, s * (1 + z * (1 - s))
@@ -67,6 +71,8 @@ class NumpyNet:
             raise ConfigError('the numpy path needs a network without a prior and an '
                               f'activation in {sorted(ACTIVATIONS)}')
         self.activation = ACTIVATIONS[config.activation]
+        self.activation_value = (_relu_in_place if config.activation == 'relu'
+                                 else lambda z: self.activation(z)[0])
         self.offset = module.offset.numpy().astype(dtype)
         self.inv_scale = (1 / module.scale.numpy()).astype(dtype)
         self.band = config.band_features
@@ -95,6 +101,39 @@ class NumpyNet:
             (values (B,), gradients (B, n_inputs) or None).
         """
         return self._forward(x, gradient)
+
+    def values(self, x: np.ndarray, block_rows: int = 1024) -> np.ndarray:
+        """Forward pass only, for large batches: the values of :meth:`value_and_gradient`.
+
+        The same arithmetic without the activations' derivatives, in place, over blocks of
+        rows small enough for the intermediate layers to stay in the CPU cache. Every block
+        has at least ``block_rows`` rows (or is the whole batch): BLAS computes a row of a
+        small matrix product (under a few hundred rows) with another kernel, whose float32
+        rounding differs, so blocks that large give the very values of one whole-batch pass.
+
+        Args:
+            x: Encoded inputs, (B, n_inputs), of the copy's dtype.
+            block_rows: Fewest rows per block (blocks have at most twice as many).
+
+        Returns:
+            Values, (B,).
+        """
+        out = np.empty(len(x), dtype=self.weights[-1].dtype)
+        bounds = np.linspace(0, len(x), max(1, len(x) // block_rows) + 1).astype(int)
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            out[start:stop] = self._block_values(x[start:stop])
+        return out
+
+    def _block_values(self, x):
+        h = (x - self.offset) * self.inv_scale
+        if self.band:
+            steps = _sigmoid((x[:, self.edge_index] - self.edge_value) / self.temperature)
+            h = np.concatenate([h, 2 * steps - 1], axis=1)
+        for w, b in zip(self.weights[:-1], self.biases[:-1]):
+            h = h @ w.T
+            h += b
+            h = self.activation_value(h)
+        return (h @ self.weights[-1].T + self.biases[-1])[:, 0]
 
     def _forward(self, x, backward):
         scaled = (x - self.offset) * self.inv_scale

@@ -234,7 +234,10 @@ class Surrogate:
         """Both sides through :class:`fast.NumpyNet`, gradients mapped back to the joints."""
         shape = angles_deg.shape[:-1]
         x, views = self._encode_both(angles_deg, tasks)
-        value, grad_x = self._numpy.value_and_gradient(x, gradient)
+        if not gradient and len(x) > SCALAR_STEERING_ROWS:
+            value, grad_x = self._numpy.values(x), None  # large batches: forward pass only
+        else:
+            value, grad_x = self._numpy.value_and_gradient(x, gradient)
         n = len(views['right'])
         values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
         return values, (self._joint_gradients(grad_x, views, shape) if gradient else {})
