@@ -276,3 +276,59 @@ def test_task_rows_index_per_posture_arrays_and_keep_scalars():
     assert task.rows(slice(0, 1), 3).load_kg.tolist() == [1.0]
     # An array that is not per posture (another length) is kept whole.
     assert task.rows(slice(0, 1), 5).load_kg.shape == (3,)
+
+
+def _parts_of(result):
+    """Every intermediate score of both sides, and the worse side's, as one dict of arrays."""
+    parts = {f'{side}.{name}': value for side in ('right', 'left')
+             for name, value in getattr(result, side).as_dict().items()}
+    return {**parts, 'score': result.score, 'worse_side': result.worse_side}
+
+
+def test_small_batches_score_exactly_as_the_vectorized_path():
+    # Batches of up to SMALL_BATCH postures are scored posture by posture on Python numbers;
+    # every part of every posture must equal the vectorized (chunked) path's and the
+    # independent scalar reference's.
+    from dula_deba_ros.ergonomics.inputs import SMALL_BATCH
+    rng = np.random.default_rng(77)
+    n = 600
+    angles = random_postures(rng, n)
+    task_values = random_tasks(rng, n)
+    task = TaskParameters(**task_values)
+    th = Thresholds()
+    whole = {'rula': _parts_of(rula(angles, task, th)), 'reba': _parts_of(reba(angles, task, th))}
+    start = 0
+    for size in list(range(1, SMALL_BATCH + 1)) * (n // (SMALL_BATCH * 4)):
+        rows = slice(start, start + size)
+        small_task = task.rows(rows, n)
+        for method, scorer in (('rula', rula), ('reba', reba)):
+            got = _parts_of(scorer(angles[rows], small_task, th))
+            for name, value in got.items():
+                assert value.dtype == np.int8 and value.shape == (size,), (method, name)
+                np.testing.assert_array_equal(value, whole[method][name][rows],
+                                              err_msg=f'{method} {name} rows {rows}')
+        start += size
+    assert start > n // 2
+    for i in range(0, n, 7):
+        task_i = {k: (v[i].item() if hasattr(v[i], 'item') else v[i])
+                  for k, v in task_values.items()}
+        single_task = TaskParameters(**task_i)
+        expected = scalar_reference.score_posture(dict(zip(CANONICAL_JOINTS, angles[i])),
+                                                  task_i, th.as_dict())
+        r, b = rula(angles[i], single_task, th), reba(angles[i], single_task, th)
+        assert (int(r.right.score), int(r.left.score), int(b.right.score),
+                int(b.left.score)) == expected
+
+
+def test_small_batch_with_a_non_finite_angle_raises_like_a_large_one():
+    bad = posture(right_shoulder_flexion=float('nan'))
+    with pytest.raises(Exception) as single:
+        rula(bad)
+    with pytest.raises(Exception) as large:
+        rula(np.stack([bad] * 50))
+    assert single.type is large.type
+    assert str(single.value) == str(large.value)
+    assert 'upper_arm' in str(single.value)
+    # A non-finite flag joint is read as "flag off" by both paths.
+    flag = posture(neck_rotation=float('nan'))
+    assert rula(flag).right.neck == rula(np.stack([flag] * 50)).right.neck[0]

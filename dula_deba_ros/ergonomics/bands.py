@@ -2,7 +2,10 @@
 
 A stated band edge belongs to the lower band ("20-45" holds 45; "> 90" starts above 90),
 spec section 3. Every function takes arrays of any shape (broadcasting together) and returns
-int8 arrays.
+int8 arrays; the rule helpers (:func:`as_int8`, :func:`maximum`, :func:`table_lookup` and the
+bands) also take plain Python numbers and then return plain ints, so that the same rules score
+one posture without numpy's per-call overhead (:class:`~dula_deba_ros.ergonomics.inputs.
+PostureBatch`'s small-batch path).
 """
 import numpy as np
 
@@ -26,7 +29,12 @@ _REBA_RISK_BY_SCORE = _frozen((0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 3, 4, 4, 4, 4, 4))
 
 
 def as_int8(mask):
-    """Return ``mask`` as int8 (True -> 1); a boolean array is viewed, not copied."""
+    """Return ``mask`` as int8 (True -> 1); a boolean array is viewed, not copied.
+
+    A Python bool or int gives a Python int.
+    """
+    if type(mask) is bool or type(mask) is int:
+        return int(mask)
     array = np.asarray(mask)
     return array.view(np.int8) if array.dtype == bool else array.astype(np.int8, copy=False)
 
@@ -39,6 +47,13 @@ def upper_arm_band(angle_deg):
     """
     a = angle_deg
     return 1 + as_int8(a > 20) + as_int8(a > 45) + as_int8(a > 90) + as_int8(a < -20)
+
+
+def maximum(a, b):
+    """Elementwise maximum; Python numbers (finite) give a Python number."""
+    if (type(a) is int or type(a) is float) and (type(b) is int or type(b) is float):
+        return max(a, b)
+    return np.maximum(a, b)
 
 
 def lower_arm_band(angle_deg):
@@ -57,14 +72,39 @@ def table_lookup(table, *scores):
         *scores: One 1-based integer score array per axis, broadcasting together.
 
     Returns:
-        The table values, int8, of the broadcast shape of ``scores``.
+        The table values, int8, of the broadcast shape of ``scores``; a Python int where
+        every score is a Python int.
     """
+    if all(type(score) is int for score in scores):
+        return _table_list(table)[_flat_index(table.shape, scores)]
     index = np.asarray(scores[0], dtype=np.int16)
     offset = 1  # The same Horner sum of the scores (1, 1, ...), which must land on 0.
     for size, score in zip(table.shape[1:], scores[1:]):
         index = index * size + score
         offset = offset * size + 1
     return table.reshape(-1).take(index - offset)
+
+
+def _flat_index(shape, scores) -> int:
+    """Flat index of 1-based ``scores`` in a C-ordered table of ``shape``, range-checked."""
+    index = 0
+    for size, score in zip(shape, scores):
+        if not 1 <= score <= size:
+            raise IndexError(f'score {score} outside the table axis 1..{size}')
+        index = index * size + score - 1
+    return index
+
+
+_TABLE_LISTS = {}
+
+
+def _table_list(table) -> list:
+    """The flattened table as a list of Python ints, made once per table."""
+    key = id(table)
+    if key not in _TABLE_LISTS:
+        # Keep the table itself alive with its list, so that its id is never reused.
+        _TABLE_LISTS[key] = (table, table.reshape(-1).tolist())
+    return _TABLE_LISTS[key][1]
 
 
 def side_scores(cls, parts, shape):

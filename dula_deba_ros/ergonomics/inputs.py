@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from dula_deba_ros.ergonomics.bands import maximum
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import JointError
@@ -20,6 +21,9 @@ _FLAG_FIELDS = ('abducted', 'upper_arm_rotated', 'midline_or_side', 'wrist_devia
 # Postures per chunk: a transposed chunk (22 x 8192 float64, 1.4 MiB) and the temporaries
 # of its scores stay in the L2 cache.
 CHUNK_POSTURES = 8192
+# Batches of at most this many postures are scored posture by posture with Python numbers:
+# the same rules, without numpy's per-call overhead (one posture: ~0.05 ms instead of ~0.5).
+SMALL_BATCH = 4
 
 
 def _postures(angles_deg):
@@ -39,11 +43,11 @@ def _axial_fields(columns, t: Thresholds) -> dict:
     return dict(
         neck=joint('neck_flexion'),
         trunk=joint('trunk_flexion'),
-        knee=np.maximum(joint('right_knee_flexion'), joint('left_knee_flexion')),
-        neck_twisted=np.abs(joint('neck_rotation')) > t.neck_twist_deg,
-        neck_side_bent=np.abs(joint('neck_lateral_bend')) > t.neck_side_bend_deg,
-        trunk_twisted=np.abs(joint('trunk_rotation')) > t.trunk_twist_deg,
-        trunk_side_bent=np.abs(joint('trunk_lateral_bend')) > t.trunk_side_bend_deg,
+        knee=maximum(joint('right_knee_flexion'), joint('left_knee_flexion')),
+        neck_twisted=abs(joint('neck_rotation')) > t.neck_twist_deg,
+        neck_side_bent=abs(joint('neck_lateral_bend')) > t.neck_side_bend_deg,
+        trunk_twisted=abs(joint('trunk_rotation')) > t.trunk_twist_deg,
+        trunk_side_bent=abs(joint('trunk_lateral_bend')) > t.trunk_side_bend_deg,
     )
 
 
@@ -52,7 +56,7 @@ def _arm_fields(columns, side: str, t: Thresholds) -> dict:
     def joint(name):
         return columns[JOINT_INDEX[f'{side}_{name}']]
 
-    rotation = np.abs(joint('shoulder_rotation')) > t.arm_rotation_deg
+    rotation = abs(joint('shoulder_rotation')) > t.arm_rotation_deg
     return dict(
         upper_arm=joint('shoulder_flexion'),
         lower_arm=joint('elbow_flexion'),
@@ -60,8 +64,8 @@ def _arm_fields(columns, side: str, t: Thresholds) -> dict:
         abducted=joint('shoulder_abduction') > t.abduction_deg,
         upper_arm_rotated=rotation,
         midline_or_side=rotation,
-        wrist_deviated=np.abs(joint('wrist_deviation')) > t.wrist_deviation_deg,
-        wrist_twist_end=np.abs(joint('forearm_pronation')) > t.wrist_twist_deg,
+        wrist_deviated=abs(joint('wrist_deviation')) > t.wrist_deviation_deg,
+        wrist_twist_end=abs(joint('forearm_pronation')) > t.wrist_twist_deg,
     )
 
 
@@ -119,8 +123,8 @@ class ErgonomicInputs:
     def _unchecked(cls, values: dict) -> 'ErgonomicInputs':
         """Wrap fields that already are finite float and boolean arrays: no copy, no check."""
         inputs = object.__new__(cls)
-        for name, value in values.items():
-            object.__setattr__(inputs, name, value)
+        # The frozen dataclass's fields live in its __dict__: set them all at once.
+        inputs.__dict__.update(values)
         return inputs
 
     @property
@@ -228,6 +232,10 @@ class PostureBatch:
             ``{side: {part: array}}``, read-only int8 arrays of shape :attr:`shape`; both
             sides hold the same arrays of the side-independent parts.
         """
+        if 0 < self.size <= SMALL_BATCH:
+            small = self._score_small(shared_scores, side_scores)
+            if small is not None:
+                return small
         shared, sided = {}, {side: {} for side in SIDES}
         for index, inputs, values in self.chunks():
             parts = shared_scores(inputs['right'], values, self.thresholds)
@@ -237,6 +245,40 @@ class PostureBatch:
                             side_scores(inputs[side], values, self.thresholds, parts))
         shared = self._finish(shared)
         return {side: {**shared, **self._finish(sided[side])} for side in SIDES}
+
+    def _score_small(self, shared_scores, side_scores):
+        """:meth:`score` posture by posture on Python numbers; None if an angle is not finite.
+
+        Non-finite postures go through the vectorized path, which raises the batch's error.
+        """
+        rows = self._flat.tolist()
+        if not all(math.isfinite(sum(row)) for row in rows):
+            return None
+        t = self.thresholds
+        scalars = {name: value.item() for name, value in self._values.items()
+                   if value.ndim == 0}
+        per_posture = {name: value for name, value in self._values.items() if value.ndim}
+        shared, sided = [], {side: [] for side in SIDES}
+        for i, row in enumerate(rows):
+            values = {**scalars, **{name: value[i].item() for name, value in per_posture.items()}}
+            axial = _axial_fields(row, t)
+            inputs = {side: ErgonomicInputs._unchecked({**axial, **_arm_fields(row, side, t)})
+                      for side in SIDES}
+            parts = shared_scores(inputs['right'], values, t)
+            shared.append(parts)
+            for side in SIDES:
+                sided[side].append(side_scores(inputs[side], values, t, parts))
+        shared = self._stack(shared)
+        return {side: {**shared, **self._stack(sided[side])} for side in SIDES}
+
+    def _stack(self, rows) -> dict:
+        """Per-posture part dicts to read-only int8 arrays of shape :attr:`shape`."""
+        names = list(rows[0])
+        # (parts, n): one array, each part a contiguous row of it.
+        table = np.fromiter((parts[name] for name in names for parts in rows), dtype=np.int8,
+                            count=len(names) * len(rows)).reshape(len(names), len(rows))
+        table.flags.writeable = False
+        return {name: table[i].reshape(self.shape) for i, name in enumerate(names)}
 
     def _store(self, arrays, index, parts):
         """Write a chunk's ``parts`` into the flat int8 ``arrays``, allocated on first use."""

@@ -4,7 +4,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from dula_deba_ros.ergonomics.bands import (
-    as_int8, lower_arm_band, reba_risk_level, side_scores, table_lookup, upper_arm_band)
+    as_int8, lower_arm_band, maximum, reba_risk_level, side_scores, table_lookup, upper_arm_band)
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, PostureBatch
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.tables import REBA_TABLE_A, REBA_TABLE_B, REBA_TABLE_C
@@ -117,7 +117,7 @@ def _neck_trunk_legs(inputs, values, t) -> dict:
     tr = inputs.trunk
     # Step 2: upright 1, flexion or extension 0..20 -> 2, flexion 20..60 or extension beyond
     # 20 -> 3, flexion > 60 -> 4; twisted or side bent +1: 1..5.
-    trunk = (1 + as_int8(np.abs(tr) > t.trunk_upright_deg) + as_int8((tr > 20) | (tr < -20))
+    trunk = (1 + as_int8(abs(tr) > t.trunk_upright_deg) + as_int8((tr > 20) | (tr < -20))
              + as_int8(tr > 60) + as_int8(inputs.trunk_twisted | inputs.trunk_side_bent))
     # Step 3: bilateral, walking or sitting 1, unilateral 2; knees 30..60 deg +1, > 60 +2,
     # except sitting: 1..4.
@@ -134,12 +134,12 @@ def _arm_and_wrist(inputs, values, t, group_a) -> dict:
     """Group B of one side, steps 7-12, Table C with group A's Score A, and the REBA score."""
     # Step 7: abducted or rotated +1, raised +1, supported or gravity assisted -1, at
     # least 1: 1..6.
-    upper_arm = np.maximum(
+    upper_arm = maximum(
         upper_arm_band(inputs.upper_arm) + as_int8(inputs.abducted | inputs.upper_arm_rotated)
         + as_int8(values['shoulder_raised']) - as_int8(values['arm_supported']), 1)
     lower_arm = lower_arm_band(inputs.lower_arm)  # Step 8.
     # Step 9: up to 15 deg 1, beyond 2; deviated or twisted +1: 1..3.
-    wrist = (1 + as_int8(np.abs(inputs.wrist) > 15)
+    wrist = (1 + as_int8(abs(inputs.wrist) > 15)
              + as_int8(inputs.wrist_deviated | inputs.wrist_twist_end))
     table_b = table_lookup(REBA_TABLE_B, upper_arm, lower_arm, wrist)
     score_b = table_b + values['coupling']
@@ -184,11 +184,12 @@ def reba(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    fixed = _task_scores(task.encoded)
+    fixed = task.memo('reba_task_scores', lambda: _task_scores(task.encoded))
     batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
                                                   for name in _POSTURE_TASK}}, thresholds)
     sides = batch.score(_neck_trunk_legs, _arm_and_wrist)
-    fixed = {name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()}
+    fixed = task.memo(('reba_task_scores', batch.shape), lambda: {
+        name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
     right, left = (RebaSideScores(**fixed, **sides[side]) for side in SIDES)
     worse_side = as_int8(left.score > right.score)
     score = np.maximum(right.score, left.score)

@@ -4,7 +4,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from dula_deba_ros.ergonomics.bands import (
-    as_int8, lower_arm_band, rula_action_level, side_scores, table_lookup, upper_arm_band)
+    as_int8, lower_arm_band, maximum, rula_action_level, side_scores, table_lookup, upper_arm_band)
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, PostureBatch
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.tables import RULA_TABLE_A, RULA_TABLE_B, RULA_TABLE_C
@@ -136,8 +136,8 @@ def _neck_trunk_legs(inputs, values, t) -> dict:
     tr = inputs.trunk
     # Step 10: upright 1, 0..20 -> 2, 20..60 -> 3, > 60 -> 4, or 1 when seated with the trunk
     # well supported; twisted +1, side bent +1: 1..6.
-    flexion = as_int8(np.abs(tr) > t.trunk_upright_deg) + as_int8(tr > 20) + as_int8(tr > 60)
-    trunk = (1 + flexion * as_int8(~values['trunk_supported'])
+    flexion = as_int8(abs(tr) > t.trunk_upright_deg) + as_int8(tr > 20) + as_int8(tr > 60)
+    trunk = (1 + flexion * (1 - as_int8(values['trunk_supported']))
              + as_int8(inputs.trunk_twisted) + as_int8(inputs.trunk_side_bent))
     table_b = table_lookup(RULA_TABLE_B, neck, trunk, values['legs'])
     return dict(neck=neck, trunk=trunk, table_b=table_b,
@@ -147,13 +147,13 @@ def _neck_trunk_legs(inputs, values, t) -> dict:
 def _arm_and_wrist(inputs, values, t, group_b) -> dict:
     """Group A of one side, steps 1-9, and the grand score (Table C) with group B's Score D."""
     # Step 1: raised +1, abducted +1, supported or leaning -1, at least 1: 1..6.
-    upper_arm = np.maximum(
+    upper_arm = maximum(
         upper_arm_band(inputs.upper_arm) + as_int8(values['shoulder_raised'])
         + as_int8(inputs.abducted) - as_int8(values['arm_supported']), 1)
     # Step 2: across the midline or out to the side +1: 1..3.
     lower_arm = lower_arm_band(inputs.lower_arm) + as_int8(inputs.midline_or_side)
     # Step 3: neutral 1, up to 15 deg 2, beyond 3; deviated +1: 1..4.
-    wrist_abs = np.abs(inputs.wrist)
+    wrist_abs = abs(inputs.wrist)
     wrist = (1 + as_int8(wrist_abs > t.wrist_neutral_deg) + as_int8(wrist_abs > 15)
              + as_int8(inputs.wrist_deviated))
     # Step 4: twisted near the end of its range 2, else 1.
@@ -201,11 +201,12 @@ def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    fixed = _task_scores(task.encoded)
+    fixed = task.memo('rula_task_scores', lambda: _task_scores(task.encoded))
     batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
                                                   for name in _POSTURE_TASK}}, thresholds)
     sides = batch.score(_neck_trunk_legs, _arm_and_wrist)
-    fixed = {name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()}
+    fixed = task.memo(('rula_task_scores', batch.shape), lambda: {
+        name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
     right, left = (RulaSideScores(**fixed, **sides[side]) for side in SIDES)
     worse_side = as_int8(left.score > right.score)
     score = np.maximum(right.score, left.score)

@@ -199,6 +199,18 @@ class TaskParameters:
             values[name].flags.writeable = False
         return values
 
+    def memo(self, key, compute):
+        """Return ``compute()``, computed once per key for these parameters and cached.
+
+        For values derived from the parameters alone (a method's task-only scores), which a
+        scorer called once per posture would otherwise recompute on every call. The cached
+        values must be treated as read-only.
+        """
+        cache = self.__dict__.setdefault('_memo', {})
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
+
     def rows(self, index, n: int) -> 'TaskParameters':
         """Return the parameters of some postures of a batch of ``n``.
 
