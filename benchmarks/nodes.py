@@ -3,18 +3,24 @@
 Starts ``ergonomics_monitor`` (all four methods, gradients and markers, its defaults) and
 ``posture_optimizer`` as separate processes, like ``ros2 run``, on this machine's loopback in a
 domain of their own, and drives them from a peer node in this process (its own context and
-SingleThreadedExecutor), as the node tests do. Measured:
+SingleThreadedExecutor), as the node tests do. In the 100 Hz run the peer listens to every
+output (the score, gradient and marker topics counted as raw bytes), so the monitor publishes
+all of them, as when a lab plots the scores and shows the arrows (``--assessment-only``: the
+assessment alone); at 1 kHz it listens to the assessment only. Measured:
 
 * ``latency_100hz``: publish of a ``human/joint_states`` message (header stamp = send time) to
   arrival of its ``ergonomics/assessment`` (same stamp) at 100 Hz: median, p99, max, ms.
 * ``drops_1khz``: messages published at 1 kHz for ``--kilohertz-s`` seconds (30 by default)
   against the assessments that came back (counted as serialized bytes, so the peer does not
   become the bottleneck), and the monitor's batch sizes.
-* ``memory_1khz``: the monitor's resident set size before and after that run, MB.
+* ``memory_1khz``: the monitor's resident set size before and after that run, MB (the monitor
+  scores a batch of every size class once at start-up, so what it allocates for them is in
+  "before").
 * ``service``: round trip of ``optimize_posture`` (DULA, SLSQP), median and p90, ms.
 
 Goals (issue 5): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB, service
-median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30]``.
+median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30]
+[--assessment-only]``.
 """
 import argparse
 import json
@@ -40,11 +46,16 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion  # noqa: E402
 from dula_deba_ros.simulation.cell import default_start_rad  # noqa: E402
 
+OTHER_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 'deba')]
+                + [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')]
+                + [('ergonomics/markers', MarkerArray)])
 GOALS = {'latency_p99_ms': 5.0, 'drops': 0, 'memory_growth_mb': 5.0, 'service_median_ms': 50.0}
 
 
@@ -70,7 +81,7 @@ def rss_mb(pid: int) -> float:
 class Driver:
     """The peer: publishes postures, receives assessments, calls the service."""
 
-    def __init__(self):
+    def __init__(self, assessment_only: bool = False):
         """Create the context, node, publisher, subscriptions and client."""
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -83,6 +94,13 @@ class Driver:
         self.latencies_ms, self.batches = {}, []
         self.decoding = self.node.create_subscription(
             DiagnosticArray, 'ergonomics/assessment', self._on_assessment, 1000)
+        # Every other output has a listener too (counted, not decoded), as when a lab plots
+        # the scores and shows the arrows: the monitor publishes all of them.
+        self.other_counts = {topic: 0 for topic, _ in OTHER_TOPICS}
+        self.others = [] if assessment_only else [
+            self.node.create_subscription(kind, topic, self._counter(topic),
+                                          QoSProfile(depth=5000), raw=True)
+            for topic, kind in OTHER_TOPICS]
         self.client = self.node.create_client(Trigger, 'optimize_posture')
         rom = RangeOfMotion.default()
         noise = np.random.default_rng(0).normal(0, 0.05, (50, 22))
@@ -91,6 +109,11 @@ class Driver:
         self.postures = [p.tolist() for p in postures]
         self.sent = 0
         self.batches, self.processing_ms = [], []
+
+    def _counter(self, topic):
+        def count(_):
+            self.other_counts[topic] += 1
+        return count
 
     def _on_assessment(self, msg):
         now_ns = time.time_ns()
@@ -148,8 +171,10 @@ def latency(driver: Driver, seconds: float) -> dict:
     """Latency publish -> assessment at 100 Hz."""
     driver.latencies_ms.clear()
     driver.processing_ms = []
+    counted = dict(driver.other_counts)
     sent = driver.drive(100.0, seconds)
     driver.spin_for(1.0)
+    others = {topic: n - counted[topic] for topic, n in driver.other_counts.items()}
     values = np.array(list(driver.latencies_ms.values()))
     # The monitor's own time from taking a message to publishing it (no transport, no
     # waiting for the CPU before the callback): what the node costs.
@@ -159,7 +184,8 @@ def latency(driver: Driver, seconds: float) -> dict:
             'p99_ms': round(float(np.percentile(values, 99)), 3),
             'max_ms': round(float(values.max()), 3),
             'monitor_processing_median_ms': round(float(np.median(processing)), 3),
-            'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3)}
+            'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3),
+            'other_topics_received': others if driver.others else 'not subscribed'}
 
 
 def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
@@ -177,6 +203,11 @@ def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
             driver.note_batch(deserialize_message(data, DiagnosticArray))
 
     driver.node.destroy_subscription(driver.decoding)
+    # At 1 kHz this peer could not count eight topics' messages (8,000 callbacks a second
+    # in Python) and would starve the monitor of the CPU: the assessment alone is counted.
+    for subscription in driver.others:
+        driver.node.destroy_subscription(subscription)
+    driver.others = []
     driver.batches = []
     raw = driver.node.create_subscription(DiagnosticArray, 'ergonomics/assessment', count,
                                           QoSProfile(depth=5000), raw=True)
@@ -227,11 +258,14 @@ def main() -> int:
     parser.add_argument('--latency-s', type=float, default=10.0)
     parser.add_argument('--kilohertz-s', type=float, default=30.0)
     parser.add_argument('--service-calls', type=int, default=30)
+    parser.add_argument('--assessment-only', action='store_true',
+                        help='subscribe to ergonomics/assessment only (the monitor then skips '
+                        'its other topics)')
     args = parser.parse_args()
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
     monitor = start('ergonomics_monitor', log_dir)
     optimizer = start('posture_optimizer', log_dir, 'model:=dula')
-    driver = Driver()
+    driver = Driver(args.assessment_only)
     try:
         driver.connect()
         driver.drive(100.0, 2.0)  # warm-up

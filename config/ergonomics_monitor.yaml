@@ -39,7 +39,7 @@ ergonomics_monitor:
     deba_model: ''
     gradient_temperature_deg: 2.0  # 0: the models' own gradients
     # neutral_joints: [neck_rotation]   # joints a message may omit (taken as 0)
-    qos_depth: 100
+    qos_depth: 1000
     frame_id: world
     human_height_m: 1.75
     markers: true

@@ -135,7 +135,11 @@ class Assessor:
 
     def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None):
         """Load (or take) the surrogates and apply ``config``."""
+        from dula_deba_ros.surrogates.one_posture import one_posture
         self.surrogates = load_surrogates(config) if surrogates is None else dict(surrogates)
+        # One posture (a live stream's usual batch) goes through the one-posture path, which
+        # computes only the published side's gradient.
+        self._one = {kind: one_posture(s) for kind, s in self.surrogates.items()}
         self.configure(config)
 
     def configure(self, config: MonitorConfig) -> None:
@@ -160,7 +164,11 @@ class Assessor:
             results['reba'] = reba(angles_deg, c.task, c.thresholds)
         for kind in SURROGATES:
             if kind in c.methods:
-                results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
+                one = self._one.get(kind)
+                if len(angles_rad) == 1 and one is not None and one.applies(angles_rad, c.task):
+                    results[kind] = one(angles_rad, c.task, gradient=c.side)
+                else:
+                    results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
         return Assessment(angles_rad, results, c.side)
 
 
@@ -227,6 +235,9 @@ class Assessment:
 
     def _gradient(self, method: str) -> np.ndarray:
         result = self.results[method]
+        if result.gradient_left is None or result.gradient_right is None:
+            # Only the reported side's gradient was computed (one-posture scoring).
+            return result.gradient_right if result.gradient_left is None else result.gradient_left
         side = self.reported_side(method)
         return np.where(side[:, None] == 1, result.gradient_left, result.gradient_right)
 
@@ -238,26 +249,36 @@ class Assessment:
             rounded)
 
     @cached_property
-    def _summary(self) -> dict:
-        """Method name to (reported side, worse side, score, band), each (n,), computed once."""
-        return {m: (self.reported_side(m), self.worse_side(m), self.score(m), self.band(m))
-                for m in self.results}
+    def _rows(self) -> dict:
+        """Method name to the per-posture fields of its status, as Python lists, made once.
 
-    @cached_property
-    def _parts(self) -> dict:
-        """RULA/REBA part scores of both sides, (n, 2 * parts) int, in :data:`_PART_KEYS`."""
-        return {m: np.stack([getattr(self.results[m].side(side), part)
-                             for side in SIDES for part in _PARTS[m]], axis=-1)
-                for m in ('rula', 'reba') if m in self.results}
+        Each is ``(side, worse, score, band, extra)``: indices into :data:`SIDES`, the
+        reported score, its band, and per posture the part scores (RULA/REBA, ints in
+        :data:`_PART_KEYS` order) or ``(right, left, rounded, gradient norm)`` (DULA/DEBA).
+        """
+        rows = {}
+        for m, result in self.results.items():
+            score = self.score(m)
+            if m in SURROGATES:
+                rounded = np.clip(np.rint(score), 1, _TOP[m]).astype(int)
+                extra = list(zip(np.asarray(result.right, dtype=float).tolist(),
+                                 np.asarray(result.left, dtype=float).tolist(),
+                                 rounded.tolist(),
+                                 np.linalg.norm(self.gradient(m), axis=-1).tolist()))
+            else:
+                extra = np.stack([getattr(result.side(side), part) for side in SIDES
+                                  for part in _PARTS[m]], axis=-1).tolist()
+            rows[m] = (self.reported_side(m).tolist(), self.worse_side(m).tolist(),
+                       score.tolist(), self.band(m).tolist(), extra)
+        return rows
 
     def statuses(self, index: int) -> list:
         """The diagnostic statuses of posture ``index``, one per method."""
         return [self._status(method, index) for method in self.results]
 
     def _status(self, method: str, i: int) -> StatusContent:
-        result = self.results[method]
-        side, worse, score, band = (a[i] for a in self._summary[method])
-        side, worse, band = SIDES[side], SIDES[worse], int(band)
+        sides, worses, scores, bands, extras = self._rows[method]
+        side, worse, score, band = SIDES[sides[i]], SIDES[worses[i]], scores[i], bands[i]
         exact = method in ('rula', 'reba')
         if method in ('rula', 'dula'):
             level, text, band_key = _RULA_LEVEL[band], RULA_ACTION_LEVELS[band], 'action_level'
@@ -267,12 +288,11 @@ class Assessment:
         values = [('score', shown), ('side', side), ('worse_side', worse),
                   (band_key, str(band)), (band_key.split('_')[0], text)]
         if exact:
-            values += zip(_PART_KEYS[method], map(str, self._parts[method][i].tolist()))
+            values += zip(_PART_KEYS[method], map(str, extras[i]))
         else:
-            gradient = result.gradient_left[i] if side == 'left' else result.gradient_right[i]
-            values += [('right', f'{result.right[i]:.3f}'), ('left', f'{result.left[i]:.3f}'),
-                       ('rounded', str(int(np.clip(np.rint(score), 1, _TOP[method])))),
-                       ('gradient_norm', f'{float(np.linalg.norm(gradient)):.3f}')]
+            right, left, rounded, norm = extras[i]
+            values += [('right', f'{right:.3f}'), ('left', f'{left:.3f}'),
+                       ('rounded', str(rounded)), ('gradient_norm', f'{norm:.3f}')]
         message = f'{method.upper()} {shown} ({side} side): {text}'
         return StatusContent(status_name(method), level, message, tuple(values))
 

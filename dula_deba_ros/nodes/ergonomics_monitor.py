@@ -21,17 +21,20 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 import torch
 from visualization_msgs.msg import MarkerArray
 
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
 from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, ERROR, error_statuses, METHODS, OK, SIDE_CHOICES,
     status_name, StatusContent, SURROGATES)
+from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)
 
@@ -59,7 +62,8 @@ def parameter_specs() -> list:
                       "DULA/DEBA, degrees; 0: the models' own gradients", read_only=True),
         ParameterSpec('neutral_joints', [], 'canonical joints a message may omit; they are '
                       'taken as 0 (neutral)', list_of_str=True),
-        ParameterSpec('qos_depth', 100, 'depth of the sensor-data subscription queue',
+        ParameterSpec('qos_depth', 1000, 'depth of the sensor-data subscription queue (1 s at '
+                      '1 kHz)',
                       read_only=True),
         ParameterSpec('frame_id', 'world', "frame of the marker arrows (the human model's "
                       'world: x forward, y left, z up, floor at z = 0)'),
@@ -115,15 +119,26 @@ class ErgonomicsMonitor(Node):
             from dula_deba_ros.kinematics.human import HumanModel
             from dula_deba_ros.nodes.gradient_arrows import ArrowModel
             self._arrow_model = ArrowModel(HumanModel(self._values['human_height_m']))
+        # A batch publishes up to MAX_BATCH messages on each topic at once: the writers keep
+        # them all until delivered (a shallower reliable history drops the oldest of a burst).
         self._assessment_pub = self.create_publisher(
-            DiagnosticArray, 'ergonomics/assessment', 10)
-        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', 10)
+            DiagnosticArray, 'ergonomics/assessment', MAX_BATCH)
+        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', MAX_BATCH)
                             for m in config.methods}
         self._gradient_pubs = {m: self.create_publisher(JointState, f'ergonomics/{m}_gradient',
-                                                        10)
+                                                        MAX_BATCH)
                                for m in config.methods if m in SURROGATES}
         self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
         self._diagnostics = messages.DiagnosticBuilder()
+        # The assessment goes out as CDR bytes written directly (a fifth of rclpy's message
+        # conversion time), where they read back exactly on this RMW; else as a message.
+        self._cdr = DiagnosticSerializer(messages.HARDWARE_ID)
+        sample = self._warm_up()
+        if not serializer_matches(self._cdr, sample + error_statuses(config.methods, 'check'),
+                                  DiagnosticArray, serialize_message, deserialize_message):
+            self.get_logger().info('publishing the assessment as messages (the direct CDR '
+                                   'bytes do not read back on this middleware)')
+            self._cdr = None
         self._gradients = {m: messages.GradientBuilder() for m in self._gradient_pubs}
         self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
         self._score_msg = Float64()
@@ -149,6 +164,22 @@ class ErgonomicsMonitor(Node):
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.get_logger().info(
             f'scoring {", ".join(config.methods)} of {INPUT_TOPIC} ({config.side} side)')
+
+    def _warm_up(self) -> list:
+        """Score batches of every size class once; return the statuses of one posture.
+
+        The first batch through each path (one posture, small batches, the vectorized and the
+        torch steering-gradient paths) allocates its buffers and caches; done here, memory
+        does not grow when the first burst of messages arrives, nor does that burst wait.
+        """
+        rng = np.random.default_rng(0)
+        for n in (1, 3, 9, 17, MAX_BATCH):
+            assessment = self._assessor.assess(rng.normal(0.0, 0.3, (n, NUM_JOINTS)))
+            for index in range(n):
+                assessment.statuses(index)
+                for method in self._gradient_pubs:
+                    assessment.gradient(method)
+        return self._assessor.assess(np.zeros((1, NUM_JOINTS))).statuses(0)
 
     def _warn_thresholds(self, config) -> None:
         for kind, surrogate in self._assessor.surrogates.items():
@@ -231,7 +262,7 @@ class ErgonomicsMonitor(Node):
             status_name('input'), ERROR, f'bad joint state: {problem}',
             (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
         if self._assessment_pub in self._listened:
-            self._assessment_pub.publish(self._diagnostics.build(statuses, msg.header.stamp))
+            self._publish_statuses(statuses, msg.header.stamp)
         self.get_logger().error(f'{INPUT_TOPIC}: {problem}; not scored',
                                 throttle_duration_sec=self._values['error_throttle_s'])
 
@@ -242,7 +273,7 @@ class ErgonomicsMonitor(Node):
                 status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
                 (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
                  ('rejected', str(self.rejected))))]
-            self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
+            self._publish_statuses(statuses, stamp)
         for method, publisher in self._score_pubs.items():
             if publisher in listened:
                 self._score_msg.data = float(assessment.score(method)[index])
@@ -251,6 +282,12 @@ class ErgonomicsMonitor(Node):
             if publisher in listened:
                 publisher.publish(self._gradients[method].build(
                     assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
+
+    def _publish_statuses(self, statuses, stamp) -> None:
+        if self._cdr is None:
+            self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
+        else:
+            self._assessment_pub.publish(self._cdr.serialize(statuses, stamp.sec, stamp.nanosec))
 
     def _publish_markers(self, assessment, stamp) -> None:
         rate = self._values['markers_max_rate_hz']

@@ -37,13 +37,15 @@ class DiagnosticBuilder:
         out = self._array
         out.header.stamp = stamp
         built = []
-        for status in statuses:
+        for position, status in enumerate(statuses):
             keys = tuple(k for k, _ in status.values)
-            cached = self._cache.get((status.name, keys))
+            # By position too: two statuses of one array never share a message object.
+            cache_key = (position, status.name, keys)
+            cached = self._cache.get(cache_key)
             if cached is None:
                 cached = DiagnosticStatus(name=status.name, hardware_id=HARDWARE_ID,
                                           values=[KeyValue(key=k) for k in keys])
-                self._cache[status.name, keys] = cached
+                self._cache[cache_key] = cached
             cached.level = bytes([status.level])
             cached.message = status.message
             for kv, (_, value) in zip(cached.values, status.values):

@@ -1,0 +1,112 @@
+"""``diagnostic_msgs/DiagnosticArray`` written straight to CDR bytes, for publishing raw.
+
+The monitor's assessment has about a hundred key-values. rclpy converts a Python message to C
+field by field before serializing it, about 1.2 us a key-value, a large share of one
+message's time. :class:`DiagnosticSerializer` writes the same bytes from the statuses'
+strings: every string's CDR bytes (uint32 length with the NUL, the UTF-8 bytes, NUL) are
+cached by its text, and the keys, names and short values of a live stream repeat, so a message
+is mostly a join of cached blocks and alignment padding.
+
+The layout is plain (XCDR1) little-endian CDR after the 4-byte encapsulation header, as
+``rclpy.serialization.serialize_message`` gives it (the only difference: padding bytes are
+zero here, whatever they are there). :func:`serializer_matches` checks that against the
+running RMW at start-up; where it does not match, the monitor publishes messages instead.
+"""
+import struct
+from typing import Sequence
+
+_HEADER = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
+_PACK_UINT32 = struct.Struct('<I').pack
+_PACK_STAMP = struct.Struct('<iI').pack
+# Strings cached at most; a stream's distinct strings (keys, names, scores) stay far below.
+_MAX_CACHED = 20000
+
+
+_PADS = (b'', b'\x00', b'\x00' * 2, b'\x00' * 3)
+
+
+def _block(text: str) -> tuple:
+    """A CDR string (uint32 length with the NUL, UTF-8, NUL) and the padding it leaves."""
+    data = text.encode('utf-8') + b'\x00'
+    return _PACK_UINT32(len(data)) + data, _PADS[-len(data) % 4]
+
+
+class DiagnosticSerializer:
+    """Serializes DiagnosticArrays from status contents.
+
+    Args:
+        hardware_id: ``hardware_id`` of every status.
+    """
+
+    def __init__(self, hardware_id: str = ''):
+        """Start with an empty string cache."""
+        self._blocks = {}
+        self.hardware_id = hardware_id
+        self._hardware_id = _block(hardware_id)
+
+    def _string(self, text: str) -> tuple:
+        block = self._blocks.get(text)
+        if block is None:
+            block = _block(text)
+            if len(self._blocks) < _MAX_CACHED:
+                self._blocks[text] = block
+        return block
+
+    def serialize(self, statuses: Sequence, sec: int, nanosec: int,
+                  frame_id: str = '') -> bytes:
+        """Return the serialized DiagnosticArray.
+
+        Args:
+            statuses: Objects with ``name``, ``level`` (0..3), ``message`` and ``values``
+                (``(key, value)`` string pairs), such as
+                :class:`~dula_deba_ros.nodes.assessment.StatusContent`.
+            sec: Header stamp, seconds.
+            nanosec: Header stamp, nanoseconds.
+            frame_id: Header frame id.
+
+        Returns:
+            The bytes ``serialize_message`` gives for the same message (up to padding).
+        """
+        string = self._string
+        # A string's length (uint32) is 4-aligned: the padding a string leaves is written only
+        # when a string or a uint32 follows; the status level (an octet) follows unaligned.
+        frame, pad = string(frame_id)
+        parts = [_HEADER, _PACK_STAMP(sec, nanosec), frame, pad, _PACK_UINT32(len(statuses))]
+        pad = b''
+        for status in statuses:
+            name, name_pad = string(status.name)
+            message, message_pad = string(status.message)
+            hardware, hardware_pad = self._hardware_id
+            parts += (bytes((status.level,)), _PADS[(len(pad) - 1) % 4], name, name_pad,
+                      message, message_pad, hardware, hardware_pad,
+                      _PACK_UINT32(len(status.values)))
+            pad = b''
+            for key, value in status.values:
+                key, key_pad = string(key)
+                value, value_pad = string(value)
+                parts += (pad, key, key_pad, value)
+                pad = value_pad
+        return b''.join(parts)
+
+
+def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence,
+                       message_type, serialize, deserialize) -> bool:
+    """Whether ``serializer``'s bytes of ``statuses`` read back as the same message.
+
+    Args:
+        serializer: The serializer.
+        statuses: Sample status contents.
+        message_type: ``diagnostic_msgs.msg.DiagnosticArray``.
+        serialize: ``rclpy.serialization.serialize_message``.
+        deserialize: ``rclpy.serialization.deserialize_message``.
+    """
+    data = serializer.serialize(statuses, 1, 2, 'frame')
+    try:
+        msg = deserialize(data, message_type)
+    except Exception:  # noqa: B902 - any failure means: do not publish raw
+        return False
+    expected = deserialize(serialize(msg), message_type)
+    return (len(serialize(msg)) == len(data) and msg == expected
+            and [(s.name, s.level[0], s.message, [(kv.key, kv.value) for kv in s.values])
+                 for s in msg.status]
+            == [(s.name, s.level, s.message, list(s.values)) for s in statuses])

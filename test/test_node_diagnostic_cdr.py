@@ -1,0 +1,81 @@
+"""DiagnosticArrays written directly as CDR read back as the message rclpy would serialize."""
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from dula_deba_ros.nodes.assessment import (
+    Assessor, error_statuses, MonitorConfig, StatusContent)
+from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
+from dula_deba_ros.nodes.monitor_messages import HARDWARE_ID
+
+
+def random_statuses(rng):
+    """Statuses whose strings have every length modulo 4, empty and non-ASCII ones."""
+    alphabet = list('abcxyz019 _.:') + ['é', '°', '✓']
+
+    def text():
+        return ''.join(rng.choice(alphabet, size=rng.integers(0, 9)))
+    return [StatusContent(text(), int(rng.integers(0, 4)), text(),
+                          tuple((text(), text()) for _ in range(rng.integers(0, 6))))
+            for _ in range(rng.integers(0, 5))]
+
+
+def check(serializer, statuses, sec, nanosec, frame_id=''):
+    data = serializer.serialize(statuses, sec, nanosec, frame_id)
+    expected_msg = DiagnosticArray(status=[
+        DiagnosticStatus(name=s.name, level=bytes([s.level]), message=s.message,
+                         hardware_id=serializer.hardware_id,
+                         values=[KeyValue(key=k, value=v) for k, v in s.values])
+        for s in statuses])
+    expected_msg.header.stamp = Time(sec=sec, nanosec=nanosec)
+    expected_msg.header.frame_id = frame_id
+    expected = serialize_message(expected_msg)
+    assert len(data) == len(expected)
+    got = deserialize_message(data, DiagnosticArray)
+    assert got == deserialize_message(expected, DiagnosticArray)
+    return got
+
+
+def test_random_statuses_read_back_as_rclpy_serializes_them():
+    rng = np.random.default_rng(3)
+    serializer = DiagnosticSerializer(HARDWARE_ID)
+    for trial in range(300):
+        statuses = random_statuses(rng)
+        got = check(serializer, statuses, int(rng.integers(-2**31, 2**31)),
+                    int(rng.integers(0, 10**9)), frame_id='f' * (trial % 6))
+        assert [s.name for s in got.status] == [s.name for s in statuses]
+        assert all(s.hardware_id == HARDWARE_ID for s in got.status)
+
+
+def test_the_monitors_statuses_and_errors_round_trip():
+    assessor = Assessor(MonitorConfig())
+    angles = np.random.default_rng(4).normal(0.0, 0.4, (5, 22))
+    assessment = assessor.assess(angles)
+    serializer = DiagnosticSerializer(HARDWARE_ID)
+    for i in range(len(angles)):
+        statuses = assessment.statuses(i)
+        got = check(serializer, statuses, 1, 2)
+        assert got.status[0].values[0].key == 'score'
+        assert serializer_matches(serializer, statuses, DiagnosticArray, serialize_message,
+                                  deserialize_message)
+    check(serializer, error_statuses(('rula', 'dula'), 'NaN in right_elbow_flexion'), 3, 4)
+
+
+def test_a_mismatch_is_detected():
+    class Broken(DiagnosticSerializer):
+        def serialize(self, statuses, sec, nanosec, frame_id=''):
+            return super().serialize(statuses, sec, nanosec, frame_id)[:-3]
+
+    statuses = [StatusContent('ergonomics: rula', 1, 'RULA 4', (('score', '4'),))]
+    assert serializer_matches(DiagnosticSerializer(), statuses, DiagnosticArray,
+                              serialize_message, deserialize_message)
+    assert not serializer_matches(Broken(), statuses, DiagnosticArray, serialize_message,
+                                  deserialize_message)
+
+
+@pytest.mark.parametrize('level', [0, 1, 2, 3])
+def test_levels(level):
+    got = check(DiagnosticSerializer(), [StatusContent('n', level, 'm', ())], 0, 0)
+    assert got.status[0].level == bytes([level])
