@@ -56,12 +56,14 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io import mvnx_xml
+from dula_deba_ros.io import mvnx_scan, mvnx_xml
 
 _LOG = logging.getLogger(__name__)
 
 TRUNK_REFERENCES = ('vertical', 'pelvis')
 SHOULDER_REFERENCES = ('trunk', 'shoulder_segment')
+# 'scan': the byte scanner (mvnx_scan), the XML reader where it stops; 'xml': the XML reader.
+PARSERS = ('scan', 'xml')
 SPINE = ('jL5S1', 'jL4L3', 'jL1T12', 'jT9T8')
 NECK = ('jT1C7', 'jC1Head')
 # Per-axis signs (x, y, z) from the raw ISB Euler angles to Xsens' jointAngle (module docstring).
@@ -235,8 +237,11 @@ def canonical_angles(header: mvnx_xml.MvnxHeader, raw_deg: np.ndarray,
     return out
 
 
-def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int):
-    """Raise ConfigError for an unknown reference or a chunk size below 1."""
+def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int,
+                   parser: str = 'scan'):
+    """Raise ConfigError for an unknown reference or parser or a chunk size below 1."""
+    if parser not in PARSERS:
+        raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
     if trunk_reference not in TRUNK_REFERENCES:
         raise ConfigError(f'trunk_reference {trunk_reference!r} is not one of {TRUNK_REFERENCES}')
     if shoulder_reference not in SHOULDER_REFERENCES:
@@ -247,8 +252,8 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
 
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
-                     shoulder_reference: str = 'trunk',
-                     progress: bool = False) -> Iterator[MvnxChunk]:
+                     shoulder_reference: str = 'trunk', progress: bool = False,
+                     parser: str = 'scan') -> Iterator[MvnxChunk]:
     """Stream an MVNX file in chunks of data frames; memory stays flat with its length.
 
     Args:
@@ -257,6 +262,9 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         trunk_reference: ``'vertical'`` (trunk vs gravity) or ``'pelvis'``.
         shoulder_reference: ``'trunk'`` (humerus vs T8) or ``'shoulder_segment'``.
         progress: Show a tqdm bar over the file's bytes.
+        parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.io.mvnx_scan`, the same frames and
+            errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
+            element).
 
     Yields:
         :class:`MvnxChunk` in file order. On a bad frame or truncated XML, the frames read
@@ -267,13 +275,14 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             data frame (0-based) or element.
         ConfigError: An option is invalid.
     """
-    _check_options(trunk_reference, shoulder_reference, chunk_size)
+    _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
     need = mvnx_xml.Needs(t8=trunk_reference == 'vertical',
                           t4_shoulders=shoulder_reference == 'trunk',
                           joints=SPINE + NECK + tuple(
                               f'j{s}{j}' for s in ('Right', 'Left')
                               for j in ('Shoulder', 'Elbow', 'Wrist', 'Knee')))
-    for block in mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress):
+    reader = mvnx_scan if parser == 'scan' else mvnx_xml
+    for block in reader.iter_frame_blocks(path, int(chunk_size), need, progress=progress):
         angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
                                   trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference)
@@ -283,7 +292,7 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
 
 
 def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical',
-              shoulder_reference: str = 'trunk') -> MvnxRecording:
+              shoulder_reference: str = 'trunk', parser: str = 'scan') -> MvnxRecording:
     """Read a whole MVNX recording (version 3 or 4).
 
     Args:
@@ -291,6 +300,7 @@ def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical'
         progress: Show a tqdm bar over the file's bytes.
         trunk_reference: ``'vertical'`` (trunk vs gravity) or ``'pelvis'``.
         shoulder_reference: ``'trunk'`` (humerus vs T8) or ``'shoulder_segment'``.
+        parser: ``'scan'`` or ``'xml'`` (see :func:`iter_mvnx_frames`).
 
     Returns:
         The recording; angles outside the ranges of motion are kept as recorded.
@@ -300,7 +310,8 @@ def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical'
         ConfigError: An option is invalid.
     """
     chunks = list(iter_mvnx_frames(path, trunk_reference=trunk_reference,
-                                   shoulder_reference=shoulder_reference, progress=progress))
+                                   shoulder_reference=shoulder_reference, progress=progress,
+                                   parser=parser))
     if not chunks:
         raise InputFileError(str(path), 'no data frames (type="normal") in <frames>')
     header = chunks[0].header

@@ -1,0 +1,104 @@
+"""The MVNX byte scanner reads what the XML reader reads, and fails where and as it fails."""
+import numpy as np
+import pytest
+from test_mvnx import frame_xml, KICKING, write_mvnx
+
+from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.io.decimals import parse_decimals
+from dula_deba_ros.io.mvnx import iter_mvnx_frames
+
+FIELDS = ('start', 'time_s', 'frame_index', 'raw_joint_angles_deg', 'angles_deg')
+
+
+def read_both(path, **kwargs):
+    """Chunks and error message of each parser: {'scan': (chunks, message), 'xml': ...}."""
+    out = {}
+    for parser in ('scan', 'xml'):
+        chunks, message = [], None
+        try:
+            for chunk in iter_mvnx_frames(path, parser=parser, **kwargs):
+                chunks.append(chunk)
+        except InputFileError as error:
+            message = str(error)
+        out[parser] = chunks, message
+    return out
+
+
+def assert_same(both):
+    (scan, scan_error), (xml, xml_error) = both['scan'], both['xml']
+    assert scan_error == xml_error
+    assert len(scan) == len(xml)
+    for a, b in zip(scan, xml):
+        assert a.header == b.header
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize('kwargs', [
+    {'chunk_size': 100}, {'chunk_size': 4096},
+    {'chunk_size': 64, 'trunk_reference': 'pelvis', 'shoulder_reference': 'shoulder_segment'}])
+def test_real_recording_reads_the_same(kwargs):
+    both = read_both(KICKING, **kwargs)
+    assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 540
+    assert_same(both)
+
+
+@pytest.mark.parametrize('fraction', [0.2, 0.5, 0.93, 0.99999])
+def test_truncated_real_recording_fails_alike_after_the_same_frames(tmp_path, fraction):
+    data = KICKING.read_bytes()
+    path = tmp_path / 'cut.mvnx'
+    path.write_bytes(data[:int(len(data) * fraction)])
+    both = read_both(path, chunk_size=50)
+    assert 'truncated XML' in both['scan'][1]
+    assert_same(both)
+
+
+@pytest.mark.parametrize('change', [
+    (b'</jointAngle>', b'</jointAngleX>', 300),
+    (b'<jointAngle>', b'<jointAngle>abc ', 200),
+    (b'type="normal"', b'type="normal" type="normal"', 100),
+    (b'</frame>', b'</framez>', 250),
+    (b'<orientation>', b'<!-- note --><orientation>', 10),
+    (b'<frame ', b'<frame time="x" ', 400),
+    (b'.', b'..', 539),
+])
+def test_bad_real_recording_fails_alike_after_the_same_frames(tmp_path, change):
+    """One frame of the real file spoilt: the same good frames, then the same error."""
+    old, new, frame = change
+    data = KICKING.read_bytes()
+    at = 0
+    for _ in range(frame + 3):  # two calibration frames come first
+        at = data.index(b'<frame ', at + 1)
+    if old == b'.':  # inside the joint angles, which the scanner parses
+        at = data.index(b'<jointAngle>', at)
+    at = data.index(old, at)
+    path = tmp_path / 'bad.mvnx'
+    path.write_bytes(data[:at] + new + data[at + len(old):])
+    both = read_both(path, chunk_size=64)
+    assert_same(both)
+
+
+@pytest.mark.parametrize('frames, kwargs', [
+    ([frame_xml(), frame_xml(joint_text=' '.join(['0'] * 63))], {}),
+    ([frame_xml(joint_text='abc' + ' 0' * 65)], {}),
+    ([frame_xml(orientation=False)], {}),
+    ([frame_xml()], {'with_joints': False}),
+    ([frame_xml(), frame_xml(time='17'), frame_xml(time='33')], {'namespace': False}),
+    ([], {}),
+])
+def test_synthetic_files_read_alike(tmp_path, frames, kwargs):
+    """Version 4 layout, 9 and 12 decimals, bad values: the XML reader's frames and errors."""
+    assert_same(read_both(write_mvnx(tmp_path / 'v4.mvnx', frames, **kwargs)))
+
+
+def test_parse_decimals_equals_float_or_refuses():
+    rng = np.random.default_rng(3)
+    tokens = [f'{v:.{d}f}' for v, d in zip(rng.normal(0, 50, 5000), rng.integers(1, 8, 5000))]
+    tokens += ['-0.000000', '0.5', '12345678.1234567']
+    values = parse_decimals(' '.join(tokens).encode())
+    expected = np.array([float(t) for t in tokens])
+    np.testing.assert_array_equal(values, expected)
+    np.testing.assert_array_equal(np.signbit(values), np.signbit(expected))
+    for bad in (b'1.0  2.0', b'1.0 2', b'1e3', b'1.0 2-.0', b'nan', b'', b' 1.0', b'-.5', b'5.',
+                b'1.0\t2.0', b'123456789.0', b'1.123456789', b'1.0 2.0.0'):
+        assert parse_decimals(bad) is None, bad
