@@ -6,9 +6,12 @@ in a fresh process (all four methods: RULA, REBA, DULA, DEBA, both sides; HTML r
 included). Per run: the command's wall time (interpreter start and imports included), the
 time it streamed the frames (parsing, scoring, ``frames.csv``, summaries; the command prints
 it), frames per second of both, and the process's peak resident size (``wait4`` rusage). The
-longest also runs as a bag (``dula-deba convert``) and as a CSV file. In this process,
-two stages are timed apart: the MVNX parser alone, and the report pipeline fed from memory
-(no parsing), per stage, which is what the 50,000 frames/s goal is held against.
+longest also runs as a bag (``dula-deba convert``) and as a CSV file. The 50,000 frames/s
+goal is held against ``goal.frames_per_s``: the streaming rate of ``dula-deba report`` on the
+longest MVNX recording, parsing included (the command's end-to-end rate, interpreter start,
+imports and HTML included, stands beside it). In this process, two stages are timed apart:
+the MVNX readers alone (byte scanner and XML reader), and the report pipeline fed from memory
+(no parsing), per stage.
 
 Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]``
 """
@@ -63,11 +66,11 @@ def run_measured(args, env) -> dict:
     return measured
 
 
-def parse_rate(path) -> float:
-    """Frames per second of the MVNX reader alone."""
+def parse_rate(path, parser: str = 'scan') -> float:
+    """Frames per second of the MVNX reader alone (canonical angles included)."""
     from dula_deba_ros.io.mvnx import iter_mvnx_frames
     started, frames = time.perf_counter(), 0
-    for chunk in iter_mvnx_frames(path, 4096):
+    for chunk in iter_mvnx_frames(path, 4096, parser=parser):
         frames += len(chunk.time_s)
     return frames / (time.perf_counter() - started)
 
@@ -140,17 +143,25 @@ def main() -> int:
     largest = folder / f'kicking_x{max(sizes)}.mvnx'
     peaks = [runs[f'mvnx_x{s}']['peak_rss_mb'] for s in sizes]
     pipeline = pipeline_rate(largest, args.threads, folder / 'pipeline')
+    command = runs[f'mvnx_x{max(sizes)}']
     result = {
+        'goal': {
+            'held_against': f'streaming frames/s of dula-deba report on mvnx_x{max(sizes)} '
+                            '(parsing, scoring, frames.csv, summaries; the command prints it)',
+            'frames_per_s': command['streaming_frames_per_s'],
+            'goal_frames_per_s': GOAL_FRAMES_PER_S,
+            'met': command['streaming_frames_per_s'] >= GOAL_FRAMES_PER_S,
+            'command_end_to_end_frames_per_s': command['command_frames_per_s']},
         'benchmark': 'dula-deba report (RULA, REBA, DULA, DEBA; both sides)',
         'recording': str(KICKING.name), 'threads': args.threads,
         'machine': {'python': platform.python_version(), 'cpu_count': os.cpu_count(),
                     'load_average_1min': round(os.getloadavg()[0], 2)},
         'runs': runs,
-        'mvnx_parser_frames_per_s': round(parse_rate(largest)),
+        'mvnx_parser_frames_per_s': {parser: round(parse_rate(largest, parser))
+                                     for parser in ('scan', 'xml')},
         'pipeline_from_memory': pipeline,
         'peak_rss_mb_by_length': dict(zip([f'x{s}' for s in sizes], peaks)),
         'peak_rss_growth_largest_vs_smallest': round(peaks[-1] / peaks[0], 3),
-        'goal_frames_per_s': GOAL_FRAMES_PER_S,
         'pipeline_meets_goal': pipeline['frames_per_s'] >= GOAL_FRAMES_PER_S,
     }
     print(json.dumps(result, indent=2))
