@@ -23,6 +23,7 @@ median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kiloher
 [--assessment-only]``.
 """
 import argparse
+import gc
 import json
 import os
 import pathlib
@@ -109,6 +110,10 @@ class Driver:
         self.postures = [p.tolist() for p in postures]
         self.sent = 0
         self.batches, self.processing_ms = [], []
+        # The peer's own garbage collections are not the monitor's latency (the nodes do the
+        # same after start-up, nodes/runner.py).
+        gc.collect()
+        gc.freeze()
 
     def _counter(self, topic):
         def count(_):

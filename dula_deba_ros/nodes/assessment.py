@@ -255,21 +255,32 @@ class Assessment:
         Each is ``(side, worse, score, band, extra)``: indices into :data:`SIDES`, the
         reported score, its band, and per posture the part scores (RULA/REBA, ints in
         :data:`_PART_KEYS` order) or ``(right, left, rounded, gradient norm)`` (DULA/DEBA).
+        The same values as :meth:`reported_side`, :meth:`score` and :meth:`band`, computed
+        in Python: a status is usually one posture, where numpy's per-call cost dominates.
         """
         rows = {}
+        fixed = None if self.side == 'worse' else SIDES.index(self.side)
         for m, result in self.results.items():
-            score = self.score(m)
-            if m in SURROGATES:
-                rounded = np.clip(np.rint(score), 1, _TOP[m]).astype(int)
-                extra = list(zip(np.asarray(result.right, dtype=float).tolist(),
-                                 np.asarray(result.left, dtype=float).tolist(),
-                                 rounded.tolist(),
-                                 np.linalg.norm(self.gradient(m), axis=-1).tolist()))
+            surrogate = m in SURROGATES
+            if surrogate:
+                right = np.asarray(result.right, dtype=float).tolist()
+                left = np.asarray(result.left, dtype=float).tolist()
             else:
-                extra = np.stack([getattr(result.side(side), part) for side in SIDES
+                right, left = result.right.score.tolist(), result.left.score.tolist()
+            worse = [int(b > a) for a, b in zip(right, left)]
+            sides = worse if fixed is None else [fixed] * len(worse)
+            scores = [float(b if s else a) for s, a, b in zip(sides, right, left)]
+            # round() of a float rounds half to even, as np.rint.
+            rounded = np.array([min(max(round(x), 1), _TOP[m]) for x in scores])
+            band = (rula_action_level(rounded) if m in ('rula', 'dula')
+                    else reba_risk_level(rounded)).tolist()
+            if surrogate:
+                norms = np.linalg.norm(self.gradient(m), axis=-1).tolist()
+                extra = list(zip(right, left, rounded.tolist(), norms))
+            else:
+                extra = np.stack([getattr(of_side, part) for of_side in (result.right, result.left)
                                   for part in _PARTS[m]], axis=-1).tolist()
-            rows[m] = (self.reported_side(m).tolist(), self.worse_side(m).tolist(),
-                       score.tolist(), self.band(m).tolist(), extra)
+            rows[m] = (sides, worse, scores, band, extra)
         return rows
 
     def statuses(self, index: int) -> list:

@@ -18,8 +18,10 @@ from typing import Sequence
 _HEADER = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
 _PACK_UINT32 = struct.Struct('<I').pack
 _PACK_STAMP = struct.Struct('<iI').pack
-# Strings cached at most; a stream's distinct strings (keys, names, scores) stay far below.
-_MAX_CACHED = 20000
+# Strings (and key-value pairs) cached at most. Keys, names, messages and part scores repeat
+# and fill the first entries; continuous scores ('5.123') rarely repeat and are written anew
+# once the cache is full, so that its memory stays bounded (about 0.5 MB).
+_MAX_CACHED = 2048
 
 
 _PADS = (b'', b'\x00', b'\x00' * 2, b'\x00' * 3)
@@ -41,6 +43,7 @@ class DiagnosticSerializer:
     def __init__(self, hardware_id: str = ''):
         """Start with an empty string cache."""
         self._blocks = {}
+        self._pairs = {}
         self.hardware_id = hardware_id
         self._hardware_id = _block(hardware_id)
 
@@ -50,6 +53,15 @@ class DiagnosticSerializer:
             block = _block(text)
             if len(self._blocks) < _MAX_CACHED:
                 self._blocks[text] = block
+        return block
+
+    def _pair(self, pair: tuple) -> tuple:
+        """A key-value as one block (the key's padding inside) and the value's padding."""
+        key, key_pad = self._string(pair[0])
+        value, value_pad = self._string(pair[1])
+        block = (key + key_pad + value, value_pad)
+        if len(self._pairs) < _MAX_CACHED:
+            self._pairs[pair] = block
         return block
 
     def serialize(self, statuses: Sequence, sec: int, nanosec: int,
@@ -81,11 +93,11 @@ class DiagnosticSerializer:
                       message, message_pad, hardware, hardware_pad,
                       _PACK_UINT32(len(status.values)))
             pad = b''
-            for key, value in status.values:
-                key, key_pad = string(key)
-                value, value_pad = string(value)
-                parts += (pad, key, key_pad, value)
-                pad = value_pad
+            pairs = self._pairs
+            for pair in status.values:
+                block = pairs.get(pair) or self._pair(pair)
+                parts += (pad, block[0])
+                pad = block[1]
         return b''.join(parts)
 
 

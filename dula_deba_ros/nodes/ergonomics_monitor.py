@@ -169,14 +169,15 @@ class ErgonomicsMonitor(Node):
         """Score batches of every size class once; return the statuses of one posture.
 
         The first batch through each path (one posture, small batches, the vectorized and the
-        torch steering-gradient paths) allocates its buffers and caches; done here, memory
-        does not grow when the first burst of messages arrives, nor does that burst wait.
+        torch steering-gradient paths, the CDR string cache) allocates its buffers and caches;
+        done here, memory does not grow when the first burst of messages arrives, nor does
+        that burst wait.
         """
         rng = np.random.default_rng(0)
         for n in (1, 3, 9, 17, MAX_BATCH):
             assessment = self._assessor.assess(rng.normal(0.0, 0.3, (n, NUM_JOINTS)))
             for index in range(n):
-                assessment.statuses(index)
+                self._cdr.serialize(assessment.statuses(index), 0, 0)
                 for method in self._gradient_pubs:
                     assessment.gradient(method)
         return self._assessor.assess(np.zeros((1, NUM_JOINTS))).statuses(0)
@@ -298,10 +299,10 @@ class ErgonomicsMonitor(Node):
             return
         self._last_markers_s = now
         angles = assessment.angles_rad[-1]
-        arrows = {m: self._arrow_model.arrows(
-            angles, assessment.gradient(m)[-1], scale_m=self._values['arrow_scale_m'],
+        arrows = self._arrow_model.arrows_of(
+            angles, {m: assessment.gradient(m)[-1] for m in self._gradient_pubs},
+            scale_m=self._values['arrow_scale_m'],
             max_length_m=self._values['arrow_max_length_m'])
-            for m in self._gradient_pubs}
         self._marker_pub.publish(self._markers.build(arrows, stamp, self._values['frame_id']))
 
 

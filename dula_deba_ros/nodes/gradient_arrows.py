@@ -82,26 +82,46 @@ class ArrowModel:
         Returns:
             The arrows, in the order of :data:`GROUP_NAMES`.
         """
+        return self.arrows_of(angles_rad, {'': gradient}, scale_m=scale_m,
+                              max_length_m=max_length_m, min_norm=min_norm)['']
+
+    def arrows_of(self, angles_rad: np.ndarray, gradients: dict, *, scale_m: float = 0.05,
+                  max_length_m: float = 0.3, min_norm: float = 1e-3) -> dict:
+        """The arrows of several gradients of one posture (kinematics computed once).
+
+        Args:
+            angles_rad: Canonical posture, shape (22,), radians.
+            gradients: Name (e.g. ``'dula'``) to d(score)/d(angles), (22,), score per radian.
+            scale_m, max_length_m, min_norm: As in :meth:`arrows`.
+
+        Returns:
+            Name to its :class:`Arrows`.
+        """
         human = self.human
         q = human.q_from_canonical(np.asarray(angles_rad, dtype=float))
         pin.computeJointJacobians(human.model, human.data, q)  # also forward kinematics
-        gradient = np.asarray(gradient, dtype=float)
-        starts, ends, norms = [], [], []
+        points = []
         for fid, columns in zip(self._frames, self._columns):
             start = pin.updateFramePlacement(human.model, human.data, fid).translation.copy()
             linear = pin.getFrameJacobian(human.model, human.data, fid,
                                           pin.LOCAL_WORLD_ALIGNED)[:3, self._v_index]
             # d(point)/d(canonical angles) by the chain rule through the affine joint map.
-            jacobian = linear @ HUMAN_FROM_CANONICAL_MATRIX[:, columns]
-            velocity = -jacobian @ gradient[columns]
-            norm = float(np.linalg.norm(gradient[columns]))
-            speed = float(np.linalg.norm(velocity))
-            end = start
-            if norm >= min_norm and speed > 1e-9:
-                end = start + velocity / speed * min(max_length_m, scale_m * norm)
-            starts.append(start)
-            ends.append(end)
-            norms.append(norm)
-        start_m, end_m = np.array(starts), np.array(ends)
-        return Arrows(start_m=start_m, end_m=end_m, norm=np.array(norms),
-                      visible=np.linalg.norm(end_m - start_m, axis=1) > 0)
+            points.append((start, linear @ HUMAN_FROM_CANONICAL_MATRIX[:, columns], columns))
+        out = {}
+        for name, gradient in gradients.items():
+            gradient = np.asarray(gradient, dtype=float)
+            starts, ends, norms = [], [], []
+            for start, jacobian, columns in points:
+                velocity = -jacobian @ gradient[columns]
+                norm = float(np.linalg.norm(gradient[columns]))
+                speed = float(np.linalg.norm(velocity))
+                end = start
+                if norm >= min_norm and speed > 1e-9:
+                    end = start + velocity / speed * min(max_length_m, scale_m * norm)
+                starts.append(start)
+                ends.append(end)
+                norms.append(norm)
+            start_m, end_m = np.array(starts), np.array(ends)
+            out[name] = Arrows(start_m=start_m, end_m=end_m, norm=np.array(norms),
+                               visible=np.linalg.norm(end_m - start_m, axis=1) > 0)
+        return out

@@ -10,6 +10,7 @@ attribute, if any, becomes the process's. A node's ``close()`` (stop and join it
 called before it is destroyed.
 """
 from dataclasses import dataclass
+import gc
 from typing import Callable, Optional, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -99,6 +100,11 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        # Everything built so far (models, tables, the human model: about 180,000 objects)
+        # lives as long as the process: out of the collector's sight, a full collection takes
+        # microseconds instead of about 100 ms in the middle of a message.
+        gc.collect()
+        gc.freeze()
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
             executor.spin_once(timeout_sec=0.1)
         status = max([getattr(n, 'exit_status', EXIT_OK) for n in nodes], default=EXIT_OK)
