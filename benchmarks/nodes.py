@@ -9,7 +9,8 @@ all of them, as when a lab plots the scores and shows the arrows (``--assessment
 assessment alone); at 1 kHz it listens to the assessment only. Measured:
 
 * ``latency_100hz``: publish of a ``human/joint_states`` message (header stamp = send time) to
-  arrival of its ``ergonomics/assessment`` (same stamp) at 100 Hz: median, p99, max, ms.
+  arrival of its ``ergonomics/assessment`` (same stamp; taken on the raw bytes, before the peer
+  decodes them) at 100 Hz: median, p99, max, ms.
 * ``drops_1khz``: messages published at 1 kHz for ``--kilohertz-s`` seconds (30 by default)
   against the assessments that came back (counted as serialized bytes, so the peer does not
   become the bottleneck), and the monitor's batch sizes.
@@ -28,6 +29,7 @@ import json
 import os
 import pathlib
 import platform
+import struct
 import subprocess
 import sys
 import tempfile
@@ -54,6 +56,7 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion  # noqa: E402
 from dula_deba_ros.simulation.cell import default_start_rad  # noqa: E402
 
+STAMP = struct.Struct('<iI')
 OTHER_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 'deba')]
                 + [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')]
                 + [('ergonomics/markers', MarkerArray)])
@@ -93,8 +96,10 @@ class Driver:
             JointState, 'human/joint_states',
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         self.latencies_ms, self.batches = {}, []
+        # Raw: the arrival time is taken before the peer decodes the message (a hundred
+        # key-values, ~0.2 ms in rclpy), which is the peer's cost, not the monitor's.
         self.decoding = self.node.create_subscription(
-            DiagnosticArray, 'ergonomics/assessment', self._on_assessment, 1000)
+            DiagnosticArray, 'ergonomics/assessment', self._on_assessment, 1000, raw=True)
         # Every other output has a listener too (counted, not decoded), as when a lab plots
         # the scores and shows the arrows: the monitor publishes all of them.
         self.other_counts = {topic: 0 for topic, _ in OTHER_TOPICS}
@@ -120,11 +125,13 @@ class Driver:
             self.other_counts[topic] += 1
         return count
 
-    def _on_assessment(self, msg):
+    def _on_assessment(self, data: bytes):
         now_ns = time.time_ns()
-        sent_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        # CDR: 4-byte encapsulation header, then header.stamp (int32 sec, uint32 nanosec).
+        sec, nanosec = STAMP.unpack_from(data, 4)
+        sent_ns = sec * 1_000_000_000 + nanosec
         self.latencies_ms[sent_ns] = (now_ns - sent_ns) * 1e-6
-        self.note_batch(msg)
+        self.note_batch(deserialize_message(data, DiagnosticArray))
 
     def note_batch(self, msg):
         """Keep the batch size the monitor reports in its input status."""
