@@ -9,6 +9,7 @@ microseconds. The gradient is the chain rule written out: each part score is a s
 steps of one to three joints, each table lookup a multilinear interpolation with its partial
 derivatives, and the grand score a lookup of the two group scores.
 """
+import itertools
 import math
 from typing import Sequence
 
@@ -76,17 +77,16 @@ def _interpolate(table, scores: Sequence[float]) -> tuple[float, list]:
     """Multilinear interpolation at continuous 1-based scores, as ``smooth.interpolate``.
 
     Args:
-        table: ``(flat values, dimensions)`` of :func:`_table`.
+        table: ``(cells, dimensions)`` of :func:`_table`.
         scores: One score per table dimension (2 to 4 of them).
 
     Returns:
         ``(value, partials)``: the interpolated value and its derivative by each score (0
         where the score is clamped to the table).
     """
-    flat, dimensions = table
-    offsets = [0]
-    fracs, slopes = [], []
-    for score, (top, top_low, stride) in zip(scores, dimensions):
+    cells, dimensions = table
+    lows, fracs, slopes = [], [], []
+    for score, (top, top_low) in zip(scores, dimensions):
         index = score - 1.0
         slope = True
         if index < 0.0:
@@ -94,27 +94,32 @@ def _interpolate(table, scores: Sequence[float]) -> tuple[float, list]:
         elif index > top:
             index, slope = float(top), False
         low = min(int(index), top_low)
+        lows.append(low)
         fracs.append(index - low)
         slopes.append(slope)
-        base = low * stride
-        step = base + stride if low < top else base
-        offsets = [o + base for o in offsets] + [o + step for o in offsets]
-    value, *partials = _GRADIENTS[len(scores)]([flat[o] for o in offsets], *fracs)
+    value, *partials = _GRADIENTS[len(scores)](cells[tuple(lows)], *fracs)
     return value, [p if slope else 0.0 for p, slope in zip(partials, slopes)]
 
 
 def _table(array) -> tuple:
-    """``(flat values, dimensions)`` of a numpy table, as Python floats and ints.
+    """``(cells, dimensions)`` of a numpy table, as Python floats and ints.
 
-    Each dimension is ``(last index, last lower corner of a cell, stride)``.
+    ``cells`` maps the lower corner of each cell (one index per dimension) to the values at
+    its 2^d corners, dimension 0 in the lowest bit of the corner's position (the order the
+    ``_grad`` functions read). Each dimension is ``(last index, last lower corner of a cell)``.
     """
     shape = array.shape
-    strides = [1] * len(shape)
-    for dim in range(len(shape) - 2, -1, -1):
-        strides[dim] = strides[dim + 1] * shape[dim + 1]
-    dimensions = tuple((size - 1, max(size - 2, 0), stride)
-                       for size, stride in zip(shape, strides))
-    return [float(v) for v in array.ravel()], dimensions
+    tops = [size - 1 for size in shape]
+    top_lows = [max(size - 2, 0) for size in shape]
+    cells = {}
+    for low in itertools.product(*(range(top_low + 1) for top_low in top_lows)):
+        corners = []
+        for corner in range(2 ** len(shape)):
+            index = tuple(l + ((corner >> d) & 1 if l < tops[d] else 0)
+                          for d, l in enumerate(low))
+            corners.append(float(array[index]))
+        cells[low] = corners
+    return cells, tuple(zip(tops, top_lows))
 
 
 _TABLES = {name: _table(getattr(tables, name)) for name in (
