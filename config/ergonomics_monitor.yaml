@@ -48,3 +48,4 @@ ergonomics_monitor:
     arrow_max_length_m: 0.3
     error_throttle_s: 1.0
     lazy_publishing: true          # skip topics without subscribers (checked 5 times a second)
+    assessment_as_cdr: true        # the assessment as CDR bytes written directly (checked at start)

@@ -61,9 +61,12 @@ def test_replay_and_record_round_trip_at_twice_the_rate(ros_env, tmp_path):
     np.testing.assert_allclose(got_time_s, time_s, atol=1e-9)
     np.testing.assert_array_equal(got_positions, positions)
     received_ns = [t for _, t, _, _ in read_messages(tmp_path / 'recorded')]
-    # Recorded every 10 ms, played at rate 2: 5 ms apart. Messages sent before the recorder
-    # matched arrive in a burst, so only the last 20 are timed.
-    assert 0.004 < np.median(np.diff(received_ns[-20:])) * 1e-9 < 0.0075
+    # Recorded every 10 ms, played at rate 2: 5 ms apart, so the last 30 arrive over about
+    # 145 ms (at rate 1: 290 ms; unpaced: a few ms). Messages sent before the recorder matched
+    # arrive in a burst, so only the last 30 are timed, over their whole span (robust to the
+    # jitter of single arrivals on a loaded machine).
+    span_s = (received_ns[-1] - received_ns[-30]) * 1e-9
+    assert 0.100 < span_s < 0.220, span_s
     assert 'played 60 messages' in replay.output()
     # Any message type plays: a PoseStamped bag, recorded into sqlite3, stopped with SIGINT.
     recorder = NodeProcess(RECORD, ros_env, tmp_path / 'record2', {

@@ -140,6 +140,8 @@ def monitor(tmp_path_factory):
 
 def test_scores_gradients_and_markers_match_the_core(monitor):
     process, peer = monitor
+    # The assessment goes out as direct CDR bytes on this middleware (no fallback).
+    assert 'do not read back' not in process.output()
     postures = random_postures(12, seed=1)
     for index, posture in enumerate(postures):
         peer.send(index, CANONICAL_JOINTS, posture)
@@ -247,7 +249,9 @@ def test_bad_messages_publish_errors_and_no_scores(monitor):
 def test_parameters_side_task_neutral_joints_and_runtime_changes(ros_env, tmp_path):
     process = NodeProcess(MODULE, ros_env, tmp_path, {
         'side': 'left', 'task.load_kg': 12.0, 'methods': ['rula', 'dula'],
-        'neutral_joints': ['neck_rotation', 'trunk_rotation'], 'markers': False},
+        'neutral_joints': ['neck_rotation', 'trunk_rotation'], 'markers': False,
+        # The assessment as a message here (the other tests get it as direct CDR bytes).
+        'assessment_as_cdr': False},
         namespace='/parameter_test')
     peer = MonitorPeer('monitor_parameter_peer', '/parameter_test')
     try:

@@ -78,6 +78,9 @@ def parameter_specs() -> list:
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
                       'up five times a second)'),
+        ParameterSpec('assessment_as_cdr', True, 'publish the assessment as CDR bytes written '
+                      'directly (checked against the middleware at start-up; false: as a '
+                      'message, which rclpy converts in about 0.2 ms more)', read_only=True),
     ]
     return specs
 
@@ -134,8 +137,10 @@ class ErgonomicsMonitor(Node):
         # conversion time), where they read back exactly on this RMW; else as a message.
         self._cdr = DiagnosticSerializer(messages.HARDWARE_ID)
         sample = self._warm_up()
-        if not serializer_matches(self._cdr, sample + error_statuses(config.methods, 'check'),
-                                  DiagnosticArray, serialize_message, deserialize_message):
+        if not self._values['assessment_as_cdr']:
+            self._cdr = None
+        elif not serializer_matches(self._cdr, sample + error_statuses(config.methods, 'check'),
+                                    DiagnosticArray, serialize_message, deserialize_message):
             self.get_logger().info('publishing the assessment as messages (the direct CDR '
                                    'bytes do not read back on this middleware)')
             self._cdr = None
