@@ -33,12 +33,23 @@ def test_one_posture_equals_evaluate_exactly(kind, temperature):
         for angles in postures(60, 5):
             x = angles[None]
             assert one.applies(x, task)
-            expected = surrogate.evaluate(x, task)
-            got = one(x, task)
+            expected = surrogate._evaluate_batch(x, task, True)
+            for got in (one(x, task), surrogate.evaluate(x, task)):
+                for name in FIELDS:
+                    e, g = getattr(expected, name), getattr(got, name)
+                    assert g.shape == e.shape and g.dtype == e.dtype, name
+                    np.testing.assert_array_equal(g, e, err_msg=name)
+            # One posture of shape (22,) gives shape () (and (22,) gradients), as the batch
+            # path does; without gradients, the same values.
+            single = surrogate.evaluate(angles, task)
+            flat = surrogate._evaluate_batch(angles, task, True)
             for name in FIELDS:
-                e, g = getattr(expected, name), getattr(got, name)
+                e, g = getattr(flat, name), getattr(single, name)
                 assert g.shape == e.shape and g.dtype == e.dtype, name
                 np.testing.assert_array_equal(g, e, err_msg=name)
+            values = surrogate.evaluate(x, task, gradient=False)
+            assert values.gradient is None and values.gradient_left is None
+            np.testing.assert_array_equal(values.value, expected.value)
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])

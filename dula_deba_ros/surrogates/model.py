@@ -12,6 +12,7 @@ lower bands from inside a band, beside the network's value. ``gradient_temperatu
 gives the model's own gradient, the derivative of the reported value.
 """
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Optional
 
 import numpy as np
@@ -59,6 +60,17 @@ class SurrogateResult:
     gradient_left: Optional[np.ndarray]
     gradient: Optional[np.ndarray]
     rounded: np.ndarray
+
+
+def _squeeze(result: SurrogateResult) -> SurrogateResult:
+    """A result over a batch of one, (1,), as the result of a single posture, shape ()."""
+    def one(array):
+        return None if array is None else array[0]
+    return SurrogateResult(
+        right=result.right.reshape(()), left=result.left.reshape(()),
+        value=result.value.reshape(()), gradient_right=one(result.gradient_right),
+        gradient_left=one(result.gradient_left), gradient=one(result.gradient),
+        rounded=result.rounded.reshape(()))
 
 
 class Surrogate:
@@ -142,6 +154,22 @@ class Surrogate:
         Returns:
             The scores and gradients; DEBA's include the activity score.
         """
+        one = self._one_posture
+        if one is not None and one.applies(angles_rad, task):
+            # One posture, scalar task: the same arithmetic without the batch machinery.
+            result = one(angles_rad, task, gradient='both' if gradient else 'none')
+            return result if np.ndim(angles_rad) == 2 else _squeeze(result)
+        return self._evaluate_batch(angles_rad, task, gradient)
+
+    @cached_property
+    def _one_posture(self):
+        """The one-posture path of a trained network (None for other modules)."""
+        from dula_deba_ros.surrogates.one_posture import one_posture
+        return one_posture(self)
+
+    def _evaluate_batch(self, angles_rad, task: TaskParameters, gradient: bool
+                        ) -> SurrogateResult:
+        """:meth:`evaluate` for any batch shape and per-posture task parameters."""
         angles_rad = np.asarray(angles_rad, dtype=np.float32)
         if angles_rad.shape[-1:] != (NUM_JOINTS,):
             raise ConfigError(f'postures must have shape (..., {NUM_JOINTS}), '

@@ -5,8 +5,9 @@ shape and per-posture task parameters; for one posture its broadcasting, encodin
 assembly cost more than the network. :class:`OnePosture` does the same float32 arithmetic for
 one posture with scalar task parameters (task features cached per task), and can skip the
 gradient of the side that is not reported: the ``ergonomics_monitor`` publishes the worse side's
-gradient, and the steering gradient is most of the cost. Values and gradients equal
-``Surrogate.evaluate``'s (``test_surrogates`` checks it).
+gradient, and the steering gradient is most of the cost. Values and gradients equal those of
+the batch path (``test_surrogates_one_posture`` checks it); ``Surrogate.evaluate`` itself takes
+this path for one posture.
 """
 from typing import Optional
 
@@ -140,7 +141,7 @@ class OnePosture:
             right=np.array([right]), left=np.array([left]), value=np.array([value]),
             gradient_right=grads['right'], gradient_left=grads['left'],
             gradient=None if gradient == 'none' else grads[worse],
-            rounded=np.array([int(np.clip(np.rint(value), low, high))]))
+            rounded=np.clip(np.rint(np.array([value])), low, high).astype(int))
 
 
 def one_posture(surrogate) -> Optional[OnePosture]:
