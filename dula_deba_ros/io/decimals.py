@@ -76,3 +76,57 @@ def parse_decimals(text: bytes) -> Optional[np.ndarray]:
     fraction = _swar_digits(after).astype(np.int64) // (10 ** (_WORD - fraction_digits))
     values = (whole * (10 ** fraction_digits) + fraction) / _POWERS[fraction_digits]
     return np.where(negative, -values, values)
+
+
+def _unaligned_words(padded: np.ndarray) -> np.ndarray:
+    """Every 8-byte window of ``padded`` as a little-endian uint64 (a view, no copy)."""
+    return np.ndarray((len(padded) - _WORD + 1,), dtype='<u8', buffer=padded, strides=(1,))
+
+
+def _masked_digits(words: np.ndarray, digits: np.ndarray) -> np.ndarray:
+    """The value of the last ``digits`` (0-8) ASCII digits of each word (string order)."""
+    drop = np.uint64(8) * (np.uint64(_WORD) - np.minimum(digits, _WORD).astype(np.uint64))
+    fill = np.where(drop < 64, ~(~np.uint64(0) << drop), ~np.uint64(0)) & _ZEROS
+    words = np.where(drop < 64, (words >> drop) << drop, np.uint64(0)) | fill
+    return _swar_digits(words).astype(np.int64)
+
+
+def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
+    """Parse ``text`` of tokens ``-?d.dddddd`` (``%f``: 1-8 digits, point, 6 digits), fast.
+
+    The points are removed, so each token is the integer ``M = value * 10**6`` (at most 14
+    digits, below 2**53); two right-aligned 8-byte loads and SWAR give ``M`` and the one
+    correctly rounded division ``M / 10**6`` gives what ``float`` gives.
+
+    Args:
+        text: The tokens, ASCII, single spaces between; no leading or trailing space.
+
+    Returns:
+        The values, float64; None if any token is in another form (then
+        :func:`parse_decimals` may still read it).
+    """
+    if not text or text.translate(None, _ALLOWED):
+        return None
+    digits = text.replace(b'.', b'')
+    raw = np.frombuffer(digits, dtype=np.uint8)
+    ends = np.flatnonzero(raw == 32)
+    n = len(ends) + 1
+    ends = np.append(ends, len(raw))
+    starts = np.empty_like(ends)
+    starts[0], starts[1:] = 0, ends[:-1] + 1
+    negative = raw[starts] == 45
+    length = ends - starts - negative
+    if np.any(length < 7) or length.max() > 14 or (
+            digits.count(b'-') != np.count_nonzero(negative)):
+        return None  # a digit before the point; 14 digits at most; '-' only in front
+    # One point per token (the count), each six digits before the token's end.
+    original = np.frombuffer(text, dtype=np.uint8)
+    if len(text) - len(digits) != n or np.any(
+            original[ends + np.arange(1, n + 1) - 7] != 46):
+        return None
+    padded = np.concatenate([np.full(2 * _WORD, 48, np.uint8), raw])
+    words = _unaligned_words(padded)
+    low = _masked_digits(words[ends + _WORD], length)
+    high = _masked_digits(words[ends], length - _WORD)
+    values = (high * 10 ** _WORD + low) / 1e6
+    return np.where(negative, -values, values)

@@ -56,7 +56,7 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io import mvnx_scan, mvnx_xml
+from dula_deba_ros.io import mvnx_rotations, mvnx_scan, mvnx_xml
 
 _LOG = logging.getLogger(__name__)
 
@@ -153,20 +153,16 @@ def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> 
     return RomReport(mask=mask, frames=np.flatnonzero(mask.any(axis=1)), counts=counts)
 
 
-def _euler_to_rotation(angles_deg: np.ndarray, signs: np.ndarray):
-    """Xsens (x, y, z) angles, shape (m, 3), to scipy rotations (raw ISB, Z-X-Y intrinsic)."""
-    from scipy.spatial.transform import Rotation
-    raw = angles_deg * signs
-    return Rotation.from_euler('ZXY', raw[:, [2, 0, 1]], degrees=True)
-
-
 def _compose(angles: list, signs: np.ndarray) -> np.ndarray:
-    """Compose joint rotations, parent first; return the (m, 3) angles in Xsens' convention."""
-    rotation = _euler_to_rotation(angles[0], signs)
+    """Compose joint rotations, parent first; return the (m, 3) angles in Xsens' convention.
+
+    Each joint's Xsens (x, y, z), shape (m, 3), is the raw ISB intrinsic Z-X-Y rotation times
+    ``signs``; the product is read back the same way (:mod:`~dula_deba_ros.io.mvnx_rotations`).
+    """
+    rotation = mvnx_rotations.zxy_matrices((angles[0] * signs)[:, [2, 0, 1]])
     for joint in angles[1:]:
-        rotation = rotation * _euler_to_rotation(joint, signs)
-    zxy = rotation.as_euler('ZXY', degrees=True)
-    return zxy[:, [1, 2, 0]] * signs
+        rotation = rotation @ mvnx_rotations.zxy_matrices((joint * signs)[:, [2, 0, 1]])
+    return mvnx_rotations.zxy_angles_deg(rotation)[:, [1, 2, 0]] * signs
 
 
 def _vertical_tilt_deg(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -179,9 +175,7 @@ def _vertical_tilt_deg(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         Pitch and roll, each shape (m,), degrees.
     """
-    from scipy.spatial.transform import Rotation
-    zyx = Rotation.from_quat(quat_wxyz, scalar_first=True).as_euler('ZYX', degrees=True)
-    return zyx[:, 1], zyx[:, 2]
+    return mvnx_rotations.tilt_deg(quat_wxyz)
 
 
 def canonical_angles(header: mvnx_xml.MvnxHeader, raw_deg: np.ndarray,

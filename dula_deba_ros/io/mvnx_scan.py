@@ -26,15 +26,21 @@ from xml.etree import ElementTree
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io import mvnx_xml
-from dula_deba_ros.io.decimals import parse_decimals
+from dula_deba_ros.io import mvnx_bulk, mvnx_xml
+from dula_deba_ros.io.decimals import parse_decimals, parse_micro_decimals
 
 _LOG = logging.getLogger(__name__)
 
-READ_BYTES = 256 << 10  # a few dozen frames; memory stays flat
+# Bytes read at a time: a 16th of the file, from 64 kB up to 4 MB (a few hundred frames, so
+# the array pass of mvnx_bulk has enough frames to work on); memory stays flat.
+READ_BYTES = (64 << 10, 4 << 20)
 _START_TAG = re.compile(rb'(?:\s+[A-Za-z_:][\w.:-]*="[^"<&]*")*\s*')
 _ATTRIBUTE = re.compile(rb'([A-Za-z_:][\w.:-]*)="([^"<&]*)"')
-_SPACE = re.compile(rb'\s*')
+# Frames read one by one after the array pass (mvnx_bulk) missed, doubling at each miss.
+_SLOW_FRAMES = 4
+# The start tag's inside as Xsens writes it for data frames (others: :func:`_attributes`).
+_XSENS_FRAME = re.compile(
+    rb' time="(\d+)" index="(\d*)" tc="[^"<&]*" ms="[^"<&]*" type="normal"')
 _FRAME, _FRAME_END = b'<frame', b'</frame>'
 _ORIENTATION, _ORIENTATION_END = b'<orientation>', b'</orientation>'
 _JOINT_ANGLE, _JOINT_ANGLE_END = b'<jointAngle>', b'</jointAngle>'
@@ -65,19 +71,27 @@ class _Scanner:
         self.header = None
         self.count = self.start = 0
         self.t0_ms = None
-        self.times, self.indices, self.texts = [], [], []
+        self.times, self.indices, self.texts, self.quats = [], [], [], []
+        import os
+        size = os.fstat(handle.fileno()).st_size
+        self.slow = _SLOW_FRAMES
+        self.read_bytes = min(max(size // 16, READ_BYTES[0]), READ_BYTES[1])
 
     def more(self) -> bool:
         """Append the next bytes of the file to the buffer (dropping what was read)."""
         if self.eof:
             return False
-        block = self.handle.read(READ_BYTES)
+        # One copy, from the file into the buffer behind the unread tail.
+        tail = len(self.data) - self.pos
+        data = bytearray(tail + self.read_bytes)
+        data[:tail] = memoryview(self.data)[self.pos:]
+        read = self.handle.readinto(memoryview(data)[tail:])
+        del data[tail + read:]
         if self.bar is not None:
-            self.bar.update(len(block))
-        self.eof = not block
-        self.data = self.data[self.pos:] + block
-        self.pos = 0
-        return bool(block)
+            self.bar.update(read)
+        self.eof = not read
+        self.data, self.pos = data, 0
+        return bool(read)
 
     def read_header(self):
         """Parse everything before the first ``<frame`` with the XML reader's handler."""
@@ -89,7 +103,7 @@ class _Scanner:
             if not self.more():
                 raise _Unusual('no data frames')
         self.pull = ElementTree.XMLPullParser(events=('start', 'end'))
-        self.feed(self.data[:first], self.parser.handle)
+        self.feed(bytes(self.data[:first]), self.parser.handle)
         if self.parser.frames_elem is None:
             raise _Unusual('no <frames> before the first frame')
         self.pos = first
@@ -107,99 +121,143 @@ class _Scanner:
         except (ElementTree.ParseError, InputFileError) as error:
             raise _Unusual(f'outside the frames: {error}') from None
 
-    def next_frame(self) -> bool:
-        """Read the frame at ``pos``; return False after the document's end."""
-        self.pos = _SPACE.match(self.data, self.pos).end()
-        if self.pos == len(self.data):
-            if self.more():
-                return True
-            raise _Unusual('end of file inside <frames>')
+    def next_frames(self, room: int) -> bool:
+        """Read up to ``room`` frames from ``pos``; return False after the document's end.
+
+        One loop over the buffer with local names: per frame a dozen ``bytes`` calls, the
+        scanning itself (``find`` of the end tag) in C.
+        """
         data, pos = self.data, self.pos
-        if data.startswith(b'</frames>', pos):
-            while self.more():
-                pass
-            self.feed(self.data[self.pos:])
-            self.feed(None)
-            return False
-        if not data.startswith(_FRAME, pos):
-            if len(data) - pos < 16 and self.more():
-                return True
-            raise _Unusual(f'frame {self.count}: not a <frame>')
-        end = data.find(_FRAME_END[:-1], pos)
-        if end < 0 or end + len(_FRAME_END) > len(data):
-            if self.more():
-                return True
-            raise _Unusual('truncated frame')
-        if data[end + len(_FRAME_END) - 1] != ord('>'):
-            raise _Unusual(f'frame {self.count}: end tag')
-        close = data.find(b'>', pos, end)
-        if close < 0:
-            raise _Unusual(f'frame {self.count}: start tag')
-        attributes = _attributes(data[pos + len(_FRAME):close])
-        self.pos = end + len(_FRAME_END)
-        if attributes.get('type', 'normal') == 'normal':
-            self.add(data, close + 1, end, attributes)
+        find, size = data.find, len(data)
+        texts, quats, times, indices = self.texts, self.quats, self.times, self.indices
+        if self.header is None:
+            self._first_header()
+        n_values = 3 * len(self.header.joint_names) - 1
+        n_orientation = 4 * len(self.header.segment_names) - 1
+        t8 = 4 * self.header.segment_names.index('T8') if self.needs.t8 else -1
+        count = self.count
+        found = mvnx_bulk.scan_frames(data, pos, room, n_values, n_orientation, t8)
+        if found is not None:
+            texts += found.joint_angles
+            quats += found.t8
+            if self.t0_ms is None:
+                self.t0_ms = float(found.stamps_ms[0])
+            t0_ms = self.t0_ms
+            times += [(float(stamp) - t0_ms) / 1000.0 for stamp in found.stamps_ms]
+            indices += [int(index) if index else number
+                        for number, index in enumerate(found.indices, start=count)]
+            self.count += len(found.joint_angles)
+            self.pos = found.end
+            self.slow = _SLOW_FRAMES
+            return True
+        # Frame by frame up to the next try of the array pass; longer after each miss.
+        room, self.slow = min(room, self.slow), min(2 * self.slow, 1 << 16)
+        try:
+            while room > 0:
+                tag = find(b'<', pos)
+                if tag < 0 or size - tag < 16:
+                    break  # more bytes needed
+                if tag > pos and data[pos:tag].strip():
+                    raise _Unusual(f'frame {count}: text between frames')
+                pos = tag
+                if not data.startswith(_FRAME, tag):
+                    if data.startswith(b'</frames>', tag):
+                        self.pos = tag
+                        return self._finish()
+                    raise _Unusual(f'frame {count}: not a <frame>')
+                end = find(b'</frame', tag)
+                if end < 0 or end + 8 > size:
+                    break  # more bytes needed
+                if data[end + 7] != 62:  # '>'
+                    raise _Unusual(f'frame {count}: end tag')
+                close = find(b'>', tag, end)
+                if close < 0:
+                    raise _Unusual(f'frame {count}: start tag')
+                pos = end + 8
+                fast = _XSENS_FRAME.fullmatch(data, tag + 6, close)
+                if fast is not None:
+                    stamp, index = fast.group(1, 2)
+                    index = int(index) if index else count
+                else:
+                    attributes = _attributes(data[tag + 6:close])
+                    if attributes.get('type', 'normal') != 'normal':
+                        continue
+                    stamp = attributes.get('time', attributes.get('ms'))
+                    index = attributes.get('index', '')
+                    index = int(index) if index.lstrip('-').isdigit() else count
+                angles = data.rfind(_JOINT_ANGLE, close, end) + 12
+                angles_end = find(_JOINT_ANGLE_END, angles, end)
+                if angles < 12 or angles_end < 0:
+                    raise _Unusual(f'frame {count}: <jointAngle>')
+                text = data[angles:angles_end]
+                if text.count(b' ') != n_values or b'<' in text:
+                    raise _Unusual(f'frame {count}: <jointAngle> values')
+                texts.append(text)
+                if t8 >= 0:
+                    first = find(_ORIENTATION, close, end)
+                    if first < 0 or data[close + 1:first].strip():
+                        raise _Unusual(f'frame {count}: <orientation> is not the first child')
+                    first += 13
+                    last = find(_ORIENTATION_END, first, end)
+                    orientation = data[first:last]
+                    if last < 0 or orientation.count(b' ') != n_orientation or (
+                            b'<' in orientation):
+                        raise _Unusual(f'frame {count}: <orientation> values')
+                    quats.append(b' '.join(orientation.split(b' ', t8 + 4)[t8:t8 + 4]))
+                try:
+                    stamp_ms = float(stamp)
+                except (TypeError, ValueError):
+                    raise _Unusual(f'frame {count}: time {stamp!r}') from None
+                if self.t0_ms is None:
+                    self.t0_ms = stamp_ms
+                times.append((stamp_ms - self.t0_ms) / 1000.0)
+                indices.append(index)
+                count += 1
+                room -= 1
+        finally:
+            self.count, self.pos = count, pos
+        if room > 0 and not self.more():  # stopped for more bytes, and there are none
+            raise _Unusual('end of file inside <frames>')
         return True
 
-    def add(self, data: bytes, inside: int, end: int, attributes: dict):
-        """Keep one data frame's texts and attributes (parsed per block)."""
-        if self.header is None:
-            try:
-                self.header = self.parser._make_header()
-            except InputFileError as error:
-                raise _Unusual(f'header: {error}') from None
-        n_joints = len(self.header.joint_names)
-        angles = data.rfind(_JOINT_ANGLE, inside, end)
-        angles_end = data.find(_JOINT_ANGLE_END, angles, end)
-        if angles < 0 or angles_end < 0:
-            raise _Unusual(f'frame {self.count}: <jointAngle>')
-        text = data[angles + len(_JOINT_ANGLE):angles_end]
-        if text.count(b' ') != 3 * n_joints - 1 or b'<' in text:
-            raise _Unusual(f'frame {self.count}: <jointAngle> values')
-        self.texts.append(text)
-        if self.needs.t8:
-            segments = self.header.segment_names
-            first = data.find(_ORIENTATION, inside, end)
-            if first < 0 or data[inside:first].strip():
-                raise _Unusual(f'frame {self.count}: <orientation> is not the first child')
-            first += len(_ORIENTATION)
-            last = data.find(_ORIENTATION_END, first, end)
-            orientation = data[first:last]
-            if last < 0 or orientation.count(b' ') != 4 * len(segments) - 1 or (
-                    b'<' in orientation):
-                raise _Unusual(f'frame {self.count}: <orientation> values')
-            t8 = segments.index('T8')
-            self.texts.append(b' '.join(orientation.split(b' ', 4 * t8 + 4)[4 * t8:4 * t8 + 4]))
-        stamp = attributes.get('time', attributes.get('ms'))
+    def _first_header(self):
+        """Build the header (everything before the first frame has been parsed)."""
         try:
-            stamp_ms = float(stamp)
-        except (TypeError, ValueError):
-            raise _Unusual(f'frame {self.count}: time {stamp!r}') from None
-        if self.t0_ms is None:
-            self.t0_ms = stamp_ms
-        index = attributes.get('index', '')
-        self.times.append((stamp_ms - self.t0_ms) / 1000.0)
-        self.indices.append(int(index) if index.lstrip('-').isdigit() else self.count)
-        self.count += 1
+            self.header = self.parser._make_header()
+        except InputFileError as error:
+            raise _Unusual(f'header: {error}') from None
+
+    def _finish(self) -> bool:
+        """Feed the rest of the document (from ``</frames>``) to the XML parser; False."""
+        while self.more():
+            pass
+        self.feed(bytes(self.data[self.pos:]))
+        self.feed(None)
+        return False
 
     def flush(self) -> mvnx_xml.FrameBlock:
         """The open block's frames, their numbers parsed."""
-        n_joints = len(self.header.joint_names)
-        width = 3 * n_joints + (4 if self.needs.t8 else 0)
-        values = parse_decimals(b' '.join(self.texts))
-        if values is None or len(values) != width * len(self.times):
+        n_joints, m = len(self.header.joint_names), len(self.times)
+        angles = _parse(self.texts)
+        quats = _parse(self.quats) if self.needs.t8 else None
+        if (angles is None or len(angles) != 3 * n_joints * m) or (
+                self.needs.t8 and (quats is None or len(quats) != 4 * m)):
             raise _Unusual(f'frames {self.start}..{self.count - 1}: values')
-        values = values.reshape(len(self.times), width)
         block = mvnx_xml.FrameBlock(
             header=self.header, start=self.start, time_s=np.array(self.times),
             frame_index=np.array(self.indices, dtype=int),
-            raw_joint_angles_deg=np.ascontiguousarray(values[:, :3 * n_joints]).reshape(
-                -1, n_joints, 3),
-            t8_quat_wxyz=np.ascontiguousarray(values[:, 3 * n_joints:]) if self.needs.t8
-            else None)
+            raw_joint_angles_deg=angles.reshape(m, n_joints, 3),
+            t8_quat_wxyz=quats.reshape(m, 4) if self.needs.t8 else None)
         self.start = self.count
-        self.times, self.indices, self.texts = [], [], []
+        self.times, self.indices, self.texts, self.quats = [], [], [], []
         return block
+
+
+def _parse(texts: list):
+    """All values of the texts (space-separated decimals), exact; None if unreadable."""
+    text = b' '.join(texts)
+    values = parse_micro_decimals(text)
+    return parse_decimals(text) if values is None else values
 
 
 def _scan(path: str, chunk_size: int, needs: mvnx_xml.Needs,
@@ -219,7 +277,7 @@ def _scan(path: str, chunk_size: int, needs: mvnx_xml.Needs,
         try:
             scanner = _Scanner(path, needs, handle, bar)
             scanner.read_header()
-            while scanner.next_frame():
+            while scanner.next_frames(chunk_size - len(scanner.times)):
                 if len(scanner.times) >= chunk_size:
                     yield scanner.flush()
             if scanner.times:

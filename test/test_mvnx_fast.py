@@ -1,0 +1,111 @@
+"""The fast MVNX path: array rotations equal scipy's, array tag scan equals the frame loop."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from test_mvnx import KICKING
+from test_mvnx_scan import assert_same, read_both
+
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX
+from dula_deba_ros.io import mvnx, mvnx_bulk, mvnx_xml
+from dula_deba_ros.io.decimals import parse_micro_decimals
+from dula_deba_ros.io.mvnx_rotations import tilt_deg, zxy_angles_deg, zxy_matrices
+from dula_deba_ros.report.synthetic import repeat_mvnx
+
+NEEDS = mvnx_xml.Needs(joints=mvnx.SPINE + mvnx.NECK)
+
+
+@pytest.fixture(scope='module')
+def block():
+    return next(mvnx_xml.iter_frame_blocks(KICKING, 4096, NEEDS))
+
+
+def scipy_compose(angles, signs):
+    """The mapping's composition as scipy computes it (the reference of the array maths)."""
+    rotation = None
+    for joint in angles:
+        r = Rotation.from_euler('ZXY', (joint * signs)[:, [2, 0, 1]], degrees=True)
+        rotation = r if rotation is None else rotation * r
+    return rotation.as_euler('ZXY', degrees=True)[:, [1, 2, 0]] * signs
+
+
+@pytest.mark.parametrize('names, signs', [
+    (mvnx.SPINE, mvnx._SPINE_SIGNS), (mvnx.NECK, mvnx._SPINE_SIGNS),
+    (('jRightT4Shoulder', 'jRightShoulder'), mvnx._LIMB_SIGNS),
+    (('jLeftT4Shoulder', 'jLeftShoulder'), mvnx._LIMB_SIGNS)])
+def test_composed_angles_equal_scipy_on_the_recording(block, names, signs):
+    angles = [block.raw_joint_angles_deg[:, block.header.joint(n)] for n in names]
+    np.testing.assert_allclose(mvnx._compose(angles, signs), scipy_compose(angles, signs),
+                               rtol=0, atol=1e-9)
+
+
+def test_trunk_tilt_equals_scipy_on_the_recording(block):
+    zyx = Rotation.from_quat(block.t8_quat_wxyz, scalar_first=True).as_euler('ZYX',
+                                                                               degrees=True)
+    pitch, roll = tilt_deg(block.t8_quat_wxyz)
+    np.testing.assert_allclose(pitch, zyx[:, 1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(roll, zyx[:, 2], rtol=0, atol=1e-9)
+    # Unnormalized quaternions are normalized first, as scipy does.
+    np.testing.assert_allclose(tilt_deg(3 * block.t8_quat_wxyz)[0], pitch, rtol=0, atol=1e-9)
+
+
+def test_euler_round_trip_and_scipy_matrices():
+    rng = np.random.default_rng(0)
+    zxy = rng.uniform([-180, -89, -180], [180, 89, 180], (2000, 3))
+    matrices = zxy_matrices(zxy)
+    expected = Rotation.from_euler('ZXY', zxy, degrees=True).as_matrix()
+    np.testing.assert_allclose(matrices, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(zxy_angles_deg(matrices), zxy, rtol=0, atol=1e-9)
+
+
+def test_canonical_trunk_and_shoulder_angles_equal_scipy(block):
+    angles = mvnx.canonical_angles(block.header, block.raw_joint_angles_deg,
+                                   block.t8_quat_wxyz)
+    raw = block.raw_joint_angles_deg
+    shoulder = scipy_compose([raw[:, block.header.joint(n)]
+                              for n in ('jRightT4Shoulder', 'jRightShoulder')], mvnx._LIMB_SIGNS)
+    np.testing.assert_allclose(angles[:, JOINT_INDEX['right_shoulder_flexion']], shoulder[:, 2],
+                               rtol=0, atol=1e-9)
+    spine = scipy_compose([raw[:, block.header.joint(n)] for n in mvnx.SPINE],
+                          mvnx._SPINE_SIGNS)
+    np.testing.assert_allclose(angles[:, JOINT_INDEX['trunk_rotation']], spine[:, 1], rtol=0,
+                               atol=1e-9)
+
+
+def test_micro_decimals_equal_float_or_refuse():
+    rng = np.random.default_rng(4)
+    tokens = [f'{v:f}' for v in rng.normal(0, 200, 5000)]
+    tokens += ['-0.000000', '0.000001', '12345678.123456', '-99999999.999999']
+    values = parse_micro_decimals(' '.join(tokens).encode())
+    expected = np.array([float(t) for t in tokens])
+    np.testing.assert_array_equal(values, expected)
+    np.testing.assert_array_equal(np.signbit(values), np.signbit(expected))
+    for bad in (b'1.5', b'1.1234567', b'.123456', b'1-.000000', b'1.000000  2.000000',
+                b'123456789.000000', b'1.000000 2', b'1.000000.000000', b'', b'-1.00000x',
+                b'1.000000 -.000000', b'1.000000 2.0000000'):
+        assert parse_micro_decimals(bad) is None, bad
+
+
+def test_calibration_frames_between_copies_read_alike(tmp_path):
+    """Calibration frames amid the data frames: the array pass stops and goes on after them.
+
+    A repeated recording has them between the copies; the frame loop reads them.
+    """
+    path = tmp_path / 'x3.mvnx'
+    repeat_mvnx(KICKING, path, 3)
+    both = read_both(path, chunk_size=700)
+    assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 1620
+    assert_same(both)
+
+
+def test_array_pass_reads_the_real_frames():
+    data = KICKING.read_bytes()
+    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
+    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, 16)
+    assert len(found.joint_angles) == 540
+    assert found.end == data.rindex(b'</frame>') + len(b'</frame>')
+    assert found.stamps_ms[:2] == [b'0', b'4'] and found.indices[:2] == [b'0', b'1']
+    assert mvnx_bulk.scan_frames(data, first, 7, 65, 91, 16).joint_angles == (
+        found.joint_angles[:7])
+    # A different value count, or a calibration frame first: the frame loop's job.
+    assert mvnx_bulk.scan_frames(data, first, 10, 64, 91, 16) is None
+    assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 65, 91, 16) is None
