@@ -6,7 +6,7 @@ report is drawn from: min/max envelopes of the score series, level and deviation
 worst moments, the gradient ranking over the worst frames and the range-of-motion counts. None
 of them grows with the recording's length, so neither does memory.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
 import logging
 import pathlib
@@ -25,6 +25,7 @@ from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.io.score_table import PART_COLUMNS
 from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns, FramesCsvWriter
 from dula_deba_ros.report.moments import WorstMoments
+from dula_deba_ros.report.prefetch import prefetched, use_worker
 from dula_deba_ros.report.ranking import GradientRanking
 from dula_deba_ros.report.series import DEVIATION_OFFSET, Envelope, Tally
 from dula_deba_ros.report.sources import iter_recording, recording_kind, SourceOptions
@@ -199,7 +200,8 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
     Args:
         path: An MVNX file, a bag, or a posture CSV file.
         out_dir: Folder for the outputs (created if missing).
-        source: How to read the recording (chunk size, topic, neutral joints, progress, ...).
+        source: How to read the recording (chunk size, topic, neutral joints, progress, in a
+            worker process or not, ...).
         options: What to compute and write.
         surrogates: ``'dula'`` and ``'deba'`` to a Surrogate; default the shipped models.
         kind: The recording kind; default from the path.
@@ -212,7 +214,11 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
             left behind.
     """
     kind = kind or recording_kind(path)
-    return report_chunks(iter_recording(path, source, kind=kind), out_dir, name=str(path),
+    if use_worker(path, source.worker):
+        chunks = prefetched(path, replace(source, worker=False), kind)
+    else:
+        chunks = iter_recording(path, source, kind=kind)
+    return report_chunks(chunks, out_dir, name=str(path),
                          kind=kind, neutral=source.neutral, options=options,
                          surrogates=surrogates)
 

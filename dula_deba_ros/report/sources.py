@@ -51,6 +51,8 @@ class SourceOptions:
         trunk_reference: MVNX: ``'vertical'`` or ``'pelvis'``.
         shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
         progress: Show a tqdm bar on stderr.
+        worker: Read in a worker process while the chunks read are scored
+            (:mod:`~dula_deba_ros.report.prefetch`); None: for files of at least 32 MB.
     """
 
     chunk_size: int = 4096
@@ -61,6 +63,7 @@ class SourceOptions:
     trunk_reference: str = 'vertical'
     shoulder_reference: str = 'trunk'
     progress: bool = False
+    worker: Optional[bool] = None
 
     def __post_init__(self):
         """Validate the chunk size and rate; map neutral joints to canonical names."""

@@ -1,0 +1,129 @@
+"""Read a recording in a worker process while the report scores the chunks already read.
+
+Parsing (the MVNX byte scanner, bag decoding, CSV cells) is Python work that holds the GIL, so
+a thread would not overlap it with the scoring. :func:`prefetched` runs
+:func:`~dula_deba_ros.report.sources.iter_recording` in a child process (``spawn``: the
+parent has torch loaded, which must not be forked) that puts each chunk on a queue of at most
+``depth`` chunks, so memory stays bounded by a few chunks, and yields them in the parent.
+
+The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
+(or a group of them) is rebuilt in the parent with the same message, after the chunks read
+before it, as the in-process reader raises it; a :class:`~dula_deba_ros.exceptions.ConfigError`
+likewise; anything else becomes a ``RuntimeError`` with the child's traceback. The child
+ignores SIGINT (Ctrl-C reaches the whole process group): the parent stops it when the
+consumer stops early, fails or is interrupted.
+"""
+import logging
+import multiprocessing
+import queue
+import signal
+import traceback
+from typing import Iterator, Optional
+
+from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
+
+_LOG = logging.getLogger(__name__)
+
+# Chunks read ahead at most (each 4096 frames of 22 angles: about 0.7 MB).
+DEPTH = 3
+# Recordings at least this large (bytes) are read in a worker by default (about 4,000 MVNX
+# frames; below it starting the worker, about half a second, costs more than it saves).
+WORKER_MIN_BYTES = 32 << 20
+_DONE, _CHUNK, _ERROR = 'done', 'chunk', 'error'
+# How long the parent waits between checks that the child is still alive, seconds.
+_POLL_S = 1.0
+
+
+def _pack(error: BaseException) -> tuple:
+    """An exception as plain data the queue can carry (InputFileError does not pickle)."""
+    if isinstance(error, InputFileErrorGroup):
+        return ('group', [_pack(e) for e in error.errors], error.total)
+    if isinstance(error, InputFileError):
+        return ('input', error.path, error.reason, error.row, error.column)
+    if isinstance(error, ConfigError):
+        return ('config', str(error))
+    return ('other', ''.join(traceback.format_exception(error)))
+
+
+def _unpack(packed: tuple) -> BaseException:
+    """The exception :func:`_pack` describes."""
+    kind = packed[0]
+    if kind == 'group':
+        return InputFileErrorGroup([_unpack(p) for p in packed[1]], total=packed[2])
+    if kind == 'input':
+        return InputFileError(packed[1], packed[2], row=packed[3], column=packed[4])
+    if kind == 'config':
+        return ConfigError(packed[1])
+    return RuntimeError(f'the recording reader failed:\n{packed[1]}')
+
+
+def _work(path: str, options, kind: str, chunks: multiprocessing.Queue):
+    """The child: read the recording onto ``chunks``, then ``_DONE`` or ``_ERROR``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from dula_deba_ros.report.sources import iter_recording
+    try:
+        for chunk in iter_recording(path, options, kind=kind):
+            chunks.put((_CHUNK, chunk))
+        chunks.put((_DONE, None))
+    except BaseException as error:  # noqa: B902  (every failure goes to the parent)
+        chunks.put((_ERROR, _pack(error)))
+    chunks.close()
+    chunks.join_thread()
+
+
+def use_worker(path, worker: Optional[bool]) -> bool:
+    """Whether to read ``path`` in a worker: ``worker``, or by default for large files."""
+    if worker is not None:
+        return bool(worker)
+    import os
+    try:
+        return os.path.isfile(path) and os.path.getsize(path) >= WORKER_MIN_BYTES
+    except OSError:
+        return False
+
+
+def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
+    """Yield the chunks of :func:`~dula_deba_ros.report.sources.iter_recording`, read ahead.
+
+    Args:
+        path: The recording.
+        options: Its :class:`~dula_deba_ros.report.sources.SourceOptions`.
+        kind: ``'mvnx'``, ``'bag'`` or ``'csv'``.
+        depth: Most chunks waiting in the queue.
+
+    Yields:
+        The same chunks, in the same order, as the in-process reader.
+
+    Raises:
+        InputFileError: As the in-process reader, after the chunks read before it.
+        ConfigError: As the in-process reader.
+        RuntimeError: The worker failed otherwise, or died.
+    """
+    context = multiprocessing.get_context('spawn')
+    chunks = context.Queue(maxsize=max(1, int(depth)))
+    child = context.Process(target=_work, args=(str(path), options, kind, chunks),
+                            name='dula-deba-reader', daemon=True)
+    child.start()
+    try:
+        while True:
+            try:
+                tag, payload = chunks.get(timeout=_POLL_S)
+            except queue.Empty:
+                if not child.is_alive():
+                    raise RuntimeError(f'the recording reader died (exit code '
+                                       f'{child.exitcode})') from None
+                continue
+            if tag == _CHUNK:
+                yield payload
+            elif tag == _DONE:
+                break
+            else:
+                raise _unpack(payload)
+        child.join()
+    finally:
+        if child.is_alive():
+            child.terminate()
+            child.join()
+        chunks.close()
+        chunks.cancel_join_thread()
+        _LOG.debug('reader process %s ended (exit code %s)', child.pid, child.exitcode)
