@@ -275,6 +275,7 @@ def main() -> int:
                         'its other topics)')
     args = parser.parse_args()
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
+    load_before = os.getloadavg()[0]
     monitor = start('ergonomics_monitor', log_dir)
     optimizer = start('posture_optimizer', log_dir, 'model:=dula')
     driver = Driver(args.assessment_only)
@@ -307,8 +308,12 @@ def main() -> int:
         'memory': result['memory_1khz']['growth_mb'] < GOALS['memory_growth_mb'],
         'service': result['service']['median_ms'] <= GOALS['service_median_ms']}
     result['exit_status'] = statuses
+    # The tail latency needs a free core: a load above the cores' count (other jobs) shows
+    # in the p99 first. Before: the machine without this benchmark; after: with it.
     result['machine'] = {'python': platform.python_version(), 'cpus': os.cpu_count(),
-                         'platform': platform.platform()}
+                         'platform': platform.platform(),
+                         'load_average_1min': [round(load_before, 2),
+                                               round(os.getloadavg()[0], 2)]}
     print(json.dumps(result, indent=2))
     return 0
 
