@@ -83,12 +83,18 @@ def _unaligned_words(padded: np.ndarray) -> np.ndarray:
     return np.ndarray((len(padded) - _WORD + 1,), dtype='<u8', buffer=padded, strides=(1,))
 
 
-def _masked_digits(words: np.ndarray, digits: np.ndarray) -> np.ndarray:
-    """The value of the last ``digits`` (0-8) ASCII digits of each word (string order)."""
-    drop = np.uint64(8) * (np.uint64(_WORD) - np.minimum(digits, _WORD).astype(np.uint64))
-    fill = np.where(drop < 64, ~(~np.uint64(0) << drop), ~np.uint64(0)) & _ZEROS
-    words = np.where(drop < 64, (words >> drop) << drop, np.uint64(0)) | fill
-    return _swar_digits(words).astype(np.int64)
+def _keep_tables(keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per token length, (mask, fill): keep the last ``keep`` bytes of a word, '0' before."""
+    shift = (np.uint64(8) * (np.uint64(_WORD) - keep.astype(np.uint64)))
+    mask = np.where(keep > 0, ~np.uint64(0) << np.minimum(shift, np.uint64(63)),
+                    np.uint64(0))
+    return mask, _ZEROS & ~mask
+
+
+# Indexed by a token's digit count (at most 14): the low word holds its last 8 digits, the
+# high word the ones before them.
+_LOW = _keep_tables(np.minimum(np.arange(15), _WORD))
+_HIGH = _keep_tables(np.maximum(np.arange(15) - _WORD, 0))
 
 
 def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
@@ -126,7 +132,7 @@ def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
         return None
     padded = np.concatenate([np.full(2 * _WORD, 48, np.uint8), raw])
     words = _unaligned_words(padded)
-    low = _masked_digits(words[ends + _WORD], length)
-    high = _masked_digits(words[ends], length - _WORD)
-    values = (high * 10 ** _WORD + low) / 1e6
-    return np.where(negative, -values, values)
+    low = _swar_digits((words[ends + _WORD] & _LOW[0][length]) | _LOW[1][length])
+    high = _swar_digits((words[ends] & _HIGH[0][length]) | _HIGH[1][length])
+    values = (high * np.uint64(10 ** _WORD) + low).astype(np.float64) / 1e6
+    return values * (1.0 - 2.0 * negative)
