@@ -71,7 +71,14 @@ def test_worker_stops_when_the_consumer_stops():
     chunks = prefetched(KICKING, SourceOptions(chunk_size=10), 'mvnx', depth=1)
     first = next(chunks)
     assert first.start == 0 and len(first.time_s) == 10
-    chunks.close()  # the generator's finally: the child is terminated and joined
+    chunks.close()
+    assert not chunks.child.is_alive()
+
+
+def test_worker_stops_when_never_read():
+    chunks = prefetched(KICKING, SourceOptions(chunk_size=10), 'mvnx', depth=1)
+    chunks.close()
+    assert not chunks.child.is_alive()
 
 
 def test_worker_is_the_default_for_large_files_only(tmp_path):

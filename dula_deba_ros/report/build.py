@@ -215,12 +215,15 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
     """
     kind = kind or recording_kind(path)
     if use_worker(path, source.worker):
+        # Started now: the worker starts up while the surrogates load.
         chunks = prefetched(path, replace(source, worker=False), kind)
     else:
         chunks = iter_recording(path, source, kind=kind)
-    return report_chunks(chunks, out_dir, name=str(path),
-                         kind=kind, neutral=source.neutral, options=options,
-                         surrogates=surrogates)
+    try:
+        return report_chunks(chunks, out_dir, name=str(path), kind=kind,
+                             neutral=source.neutral, options=options, surrogates=surrogates)
+    finally:
+        chunks.close()
 
 
 def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=(),

@@ -83,7 +83,10 @@ def use_worker(path, worker: Optional[bool]) -> bool:
 
 
 def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
-    """Yield the chunks of :func:`~dula_deba_ros.report.sources.iter_recording`, read ahead.
+    """The chunks of :func:`~dula_deba_ros.report.sources.iter_recording`, read ahead.
+
+    The worker starts at once (its start-up overlaps the caller's, e.g. loading the
+    surrogates); the chunks come from the returned iterator.
 
     Args:
         path: The recording.
@@ -91,19 +94,43 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
         kind: ``'mvnx'``, ``'bag'`` or ``'csv'``.
         depth: Most chunks waiting in the queue.
 
-    Yields:
-        The same chunks, in the same order, as the in-process reader.
-
-    Raises:
-        InputFileError: As the in-process reader, after the chunks read before it.
-        ConfigError: As the in-process reader.
-        RuntimeError: The worker failed otherwise, or died.
+    Returns:
+        An iterator of the same chunks, in the same order, as the in-process reader. It
+        raises as that reader (InputFileError after the chunks read before it, ConfigError),
+        or RuntimeError where the worker failed otherwise or died. Its ``close()`` stops the
+        worker, whether iterated or not.
     """
     context = multiprocessing.get_context('spawn')
     chunks = context.Queue(maxsize=max(1, int(depth)))
     child = context.Process(target=_work, args=(str(path), options, kind, chunks),
                             name='dula-deba-reader', daemon=True)
     child.start()
+    return _Prefetched(child, chunks)
+
+
+class _Prefetched:
+    """Iterator over the child's chunks; :meth:`close` stops the child, iterated or not."""
+
+    def __init__(self, child, chunks):
+        self.child = child
+        self.chunks = _received(child, chunks)
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        return next(self.chunks)
+
+    def close(self):
+        """Stop reading: end the iteration and the child."""
+        self.chunks.close()
+        if self.child.is_alive():
+            self.child.terminate()
+            self.child.join()
+
+
+def _received(child, chunks) -> Iterator:
+    """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
     try:
         while True:
             try:
