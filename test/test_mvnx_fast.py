@@ -6,6 +6,7 @@ from test_mvnx import KICKING
 from test_mvnx_scan import assert_same, read_both
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX
+from dula_deba_ros.exceptions import InputFileError
 from dula_deba_ros.io import mvnx, mvnx_bulk, mvnx_xml
 from dula_deba_ros.io.decimals import parse_micro_decimals
 from dula_deba_ros.io.mvnx_rotations import tilt_deg, zxy_angles_deg, zxy_matrices
@@ -109,3 +110,31 @@ def test_array_pass_reads_the_real_frames():
     # A different value count, or a calibration frame first: the frame loop's job.
     assert mvnx_bulk.scan_frames(data, first, 10, 64, 91, 16) is None
     assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 65, 91, 16) is None
+
+
+@pytest.mark.parametrize('spoil', [None, 'truncate', 'values'])
+def test_scanning_in_a_child_process_reads_alike(tmp_path, spoil):
+    """Scanner in a child, numbers parsed here: the same chunks and errors as in one process."""
+    data = KICKING.read_bytes()
+    if spoil == 'truncate':
+        data = data[:len(data) // 2]
+    elif spoil == 'values':  # scanned, refused by the array parser, read by the XML reader
+        at = data.index(b'<jointAngle>', len(data) // 3) + len(b'<jointAngle>')
+        data = data[:at] + b'1e+03' + data[data.index(b' ', at):]
+    path = tmp_path / 'rec.mvnx'
+    path.write_bytes(data)
+    both = {}
+    for child in (False, True):
+        chunks, message = [], None
+        try:
+            chunks.extend(mvnx.iter_mvnx_frames(path, 64, scan_process=child))
+        except InputFileError as error:
+            message = str(error)
+        both[child] = chunks, message
+    assert both[True][1] == both[False][1]
+    assert (both[True][1] is None) == (spoil != 'truncate')
+    assert len(both[True][0]) == len(both[False][0]) > 0
+    for a, b in zip(both[True][0], both[False][0]):
+        assert a.start == b.start
+        np.testing.assert_array_equal(a.angles_deg, b.angles_deg)
+        np.testing.assert_array_equal(a.frame_index, b.frame_index)

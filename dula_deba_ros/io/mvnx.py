@@ -247,7 +247,7 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan') -> Iterator[MvnxChunk]:
+                     parser: str = 'scan', scan_process: bool = False) -> Iterator[MvnxChunk]:
     """Stream an MVNX file in chunks of data frames; memory stays flat with its length.
 
     Args:
@@ -259,6 +259,8 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.io.mvnx_scan`, the same frames and
             errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
             element).
+        scan_process: ``'scan'``: find the frames in a child process while this one parses
+            their numbers (:mod:`~dula_deba_ros.io.mvnx_scan_process`); same chunks, errors.
 
     Yields:
         :class:`MvnxChunk` in file order. On a bad frame or truncated XML, the frames read
@@ -275,8 +277,12 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
                           joints=SPINE + NECK + tuple(
                               f'j{s}{j}' for s in ('Right', 'Left')
                               for j in ('Shoulder', 'Elbow', 'Wrist', 'Knee')))
-    reader = mvnx_scan if parser == 'scan' else mvnx_xml
-    for block in reader.iter_frame_blocks(path, int(chunk_size), need, progress=progress):
+    if parser == 'scan':
+        blocks = mvnx_scan.iter_frame_blocks(path, int(chunk_size), need, progress=progress,
+                                             scan_process=scan_process)
+    else:
+        blocks = mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress)
+    for block in blocks:
         angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
                                   trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference)

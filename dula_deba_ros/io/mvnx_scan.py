@@ -20,7 +20,7 @@ its end tag altogether (the next one's ends both); ``parser='xml'`` of
 """
 import logging
 import re
-from typing import Iterator
+from typing import Iterator, NamedTuple, Optional
 from xml.etree import ElementTree
 
 import numpy as np
@@ -235,33 +235,67 @@ class _Scanner:
         self.feed(None)
         return False
 
-    def flush(self) -> mvnx_xml.FrameBlock:
-        """The open block's frames, their numbers parsed."""
-        n_joints, m = len(self.header.joint_names), len(self.times)
-        angles = _parse(self.texts)
-        quats = _parse(self.quats) if self.needs.t8 else None
-        if (angles is None or len(angles) != 3 * n_joints * m) or (
-                self.needs.t8 and (quats is None or len(quats) != 4 * m)):
-            raise _Unusual(f'frames {self.start}..{self.count - 1}: values')
-        block = mvnx_xml.FrameBlock(
-            header=self.header, start=self.start, time_s=np.array(self.times),
-            frame_index=np.array(self.indices, dtype=int),
-            raw_joint_angles_deg=angles.reshape(m, n_joints, 3),
-            t8_quat_wxyz=quats.reshape(m, 4) if self.needs.t8 else None)
+    def flush(self) -> 'Texts':
+        """The open block's frames, their numbers still text."""
+        texts = Texts(self.header, self.start, self.times, self.indices,
+                      b' '.join(self.texts), b' '.join(self.quats) if self.needs.t8 else None)
         self.start = self.count
         self.times, self.indices, self.texts, self.quats = [], [], [], []
-        return block
+        return texts
 
 
-def _parse(texts: list):
-    """All values of the texts (space-separated decimals), exact; None if unreadable."""
-    text = b' '.join(texts)
+class Texts(NamedTuple):
+    """A block of data frames as scanned: times and indices, the numbers as text.
+
+    Attributes:
+        header: The file's header.
+        start: 0-based data-frame number of the first frame.
+        times: Seconds from the first data frame, per frame.
+        indices: Xsens ``index`` of each frame.
+        joint_angles: The frames' ``<jointAngle>`` texts, space-separated.
+        t8: The frames' T8 quaternion texts, space-separated, or None when not needed.
+    """
+
+    header: mvnx_xml.MvnxHeader
+    start: int
+    times: list
+    indices: list
+    joint_angles: bytes
+    t8: Optional[bytes]
+
+
+def _values(text: bytes):
+    """All values of a text of space-separated decimals, exact; None if unreadable."""
     values = parse_micro_decimals(text)
     return parse_decimals(text) if values is None else values
 
 
-def _scan(path: str, chunk_size: int, needs: mvnx_xml.Needs,
-          progress: bool) -> Iterator[mvnx_xml.FrameBlock]:
+def parsed(texts: Texts) -> mvnx_xml.FrameBlock:
+    """A scanned block with its numbers parsed.
+
+    Raises:
+        _Unusual: A value is not a plain decimal, or a count is off.
+    """
+    n_joints, m = len(texts.header.joint_names), len(texts.times)
+    angles = _values(texts.joint_angles)
+    quats = None if texts.t8 is None else _values(texts.t8)
+    if (angles is None or len(angles) != 3 * n_joints * m) or (
+            texts.t8 is not None and (quats is None or len(quats) != 4 * m)):
+        raise _Unusual(f'frames {texts.start}..{texts.start + m - 1}: values')
+    return mvnx_xml.FrameBlock(
+        header=texts.header, start=texts.start, time_s=np.array(texts.times),
+        frame_index=np.array(texts.indices, dtype=int),
+        raw_joint_angles_deg=angles.reshape(m, n_joints, 3),
+        t8_quat_wxyz=None if quats is None else quats.reshape(m, 4))
+
+
+def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
+               progress: bool) -> Iterator[Texts]:
+    """Scan blocks of at most ``chunk_size`` data frames, numbers unparsed.
+
+    Raises:
+        _Unusual: The file departs from the layout the scanner reads.
+    """
     try:
         handle = open(path, 'rb')
     except OSError:
@@ -290,20 +324,32 @@ def _scan(path: str, chunk_size: int, needs: mvnx_xml.Needs,
 
 
 def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
-                      progress: bool = False) -> Iterator[mvnx_xml.FrameBlock]:
+                      progress: bool = False,
+                      scan_process: bool = False) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
     Same arguments, blocks and errors as :func:`~dula_deba_ros.io.mvnx_xml.iter_frame_blocks`
     (which reads the file where this scanner stops; see the module docstring).
+    ``scan_process``: scan in a child process (:mod:`~dula_deba_ros.io.mvnx_scan_process`)
+    while this one parses the numbers of the blocks already scanned.
     """
     path = str(path)
     yielded = 0
+    if scan_process:
+        from dula_deba_ros.io.mvnx_scan_process import scanned_in_child
+        scanned = scanned_in_child(path, chunk_size, needs, progress)
+    else:
+        scanned = scan_texts(path, chunk_size, needs, progress)
     try:
-        for block in _scan(path, chunk_size, needs, progress):
+        for texts in scanned:
+            block = parsed(texts)
             yield block
             yielded = block.start + len(block.time_s)
     except _Unusual as why:
+        scanned.close()  # the child, if any, stops before the XML reader starts
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
         for block in mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress):
             if block.start >= yielded:
                 yield block
+    finally:
+        scanned.close()

@@ -6,7 +6,9 @@ a thread would not overlap it with the scoring. :func:`prefetched` runs
 parent has torch loaded, which must not be forked) that puts each chunk on a queue of at most
 ``depth`` chunks, so memory stays bounded by a few chunks, and yields them in the parent.
 
-The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
+MVNX files are scanned in a further process of the worker's
+(:mod:`~dula_deba_ros.io.mvnx_scan_process`), so that finding the frames, parsing their
+numbers and scoring them run at once. The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
 (or a group of them) is rebuilt in the parent with the same message, after the chunks read
 before it, as the in-process reader raises it; a :class:`~dula_deba_ros.exceptions.ConfigError`
 likewise; anything else becomes a ``RuntimeError`` with the child's traceback. The child
@@ -15,6 +17,7 @@ consumer stops early, fails or is interrupted.
 """
 import logging
 import multiprocessing
+import os
 import queue
 import signal
 import traceback
@@ -57,16 +60,29 @@ def _unpack(packed: tuple) -> BaseException:
     return RuntimeError(f'the recording reader failed:\n{packed[1]}')
 
 
-def _work(path: str, options, kind: str, chunks: multiprocessing.Queue):
+def _put(chunks, item, parent: int) -> bool:
+    """Put ``item`` on the queue; False when the parent has gone meanwhile."""
+    while True:
+        try:
+            chunks.put(item, timeout=_POLL_S)
+            return True
+        except queue.Full:
+            if os.getppid() != parent:
+                return False
+
+
+def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: int):
     """The child: read the recording onto ``chunks``, then ``_DONE`` or ``_ERROR``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     from dula_deba_ros.report.sources import iter_recording
     try:
-        for chunk in iter_recording(path, options, kind=kind):
-            chunks.put((_CHUNK, chunk))
-        chunks.put((_DONE, None))
+        for chunk in iter_recording(path, options, kind=kind, scan_process=True):
+            if not _put(chunks, (_CHUNK, chunk), parent):
+                return
+        item = (_DONE, None)
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        chunks.put((_ERROR, _pack(error)))
+        item = (_ERROR, _pack(error))
+    _put(chunks, item, parent)
     chunks.close()
     chunks.join_thread()
 
@@ -75,7 +91,6 @@ def use_worker(path, worker: Optional[bool]) -> bool:
     """Whether to read ``path`` in a worker: ``worker``, or by default for large files."""
     if worker is not None:
         return bool(worker)
-    import os
     try:
         return os.path.isfile(path) and os.path.getsize(path) >= WORKER_MIN_BYTES
     except OSError:
@@ -102,8 +117,10 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
     """
     context = multiprocessing.get_context('spawn')
     chunks = context.Queue(maxsize=max(1, int(depth)))
-    child = context.Process(target=_work, args=(str(path), options, kind, chunks),
-                            name='dula-deba-reader', daemon=True)
+    # Not a daemon: it may start the MVNX scanner's process. It stops when told to or when
+    # this process is gone.
+    child = context.Process(target=_work, args=(str(path), options, kind, chunks, os.getpid()),
+                            name='dula-deba-reader')
     child.start()
     return _Prefetched(child, chunks)
 

@@ -121,13 +121,16 @@ def _neutralized(angles_deg: np.ndarray, neutral: tuple) -> np.ndarray:
 
 
 def iter_recording(path, options: SourceOptions = SourceOptions(), *,
-                   kind: Optional[str] = None) -> Iterator[RecordingChunk]:
+                   kind: Optional[str] = None,
+                   scan_process: bool = False) -> Iterator[RecordingChunk]:
     """Stream a recording in chunks of frames.
 
     Args:
         path: The recording.
         options: How to read it.
         kind: ``'mvnx'``, ``'bag'`` or ``'csv'``; by default from the path.
+        scan_process: MVNX: scan the file in a further process while this one parses the
+            numbers (:mod:`~dula_deba_ros.io.mvnx_scan_process`).
 
     Yields:
         :class:`RecordingChunk` in recording order.
@@ -144,7 +147,8 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
         for chunk in iter_mvnx_frames(path, options.chunk_size,
                                       trunk_reference=options.trunk_reference,
                                       shoulder_reference=options.shoulder_reference,
-                                      progress=options.progress):
+                                      progress=options.progress,
+                                      scan_process=scan_process):
             yield RecordingChunk(chunk.start, chunk.time_s,
                                  _neutralized(chunk.angles_deg, options.neutral))
     elif kind == 'bag':

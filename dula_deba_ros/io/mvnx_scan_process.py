@@ -1,0 +1,99 @@
+"""The MVNX byte scanner in a child process, so that scanning and parsing numbers overlap.
+
+Scanning a frame (finding its tags, slicing its texts) and parsing its numbers (array maths)
+take about the same time. :func:`scanned_in_child` runs
+:func:`~dula_deba_ros.io.mvnx_scan.scan_texts` in a child process that sends each block of
+texts (a few hundred kB) over a queue of at most ``depth`` blocks; the caller parses them
+(:func:`~dula_deba_ros.io.mvnx_scan.parsed`). Where the scanner stops (the file departs from
+the layout), the child sends why and the caller's ``_Unusual`` hands the file to the XML
+reader as without the child. The child is forked where the platform allows (it uses no BLAS
+and no torch, so fork's lost threads do not matter; it starts in milliseconds), and it stops
+when its parent is gone or it is told to.
+"""
+import multiprocessing
+import os
+import queue
+import signal
+import sys
+import traceback
+from typing import Iterator
+
+from dula_deba_ros.io import mvnx_scan, mvnx_xml
+
+DEPTH = 2
+_POLL_S = 1.0
+
+
+def _context():
+    """The fork start method on Linux (fast; the child needs no threads), else spawn."""
+    if sys.platform.startswith('linux'):
+        return multiprocessing.get_context('fork')
+    return multiprocessing.get_context('spawn')
+
+
+def _put(blocks, item, parent: int) -> bool:
+    """Put ``item`` on the queue; False when the parent has gone meanwhile."""
+    while True:
+        try:
+            blocks.put(item, timeout=_POLL_S)
+            return True
+        except queue.Full:
+            if os.getppid() != parent:
+                return False
+
+
+def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, blocks,
+           parent: int):
+    """Scan ``path`` onto ``blocks``; then ``('done',)``, ``('unusual', why)`` or an error."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        for texts in mvnx_scan.scan_texts(path, chunk_size, needs, progress):
+            if not _put(blocks, ('texts', texts), parent):
+                return
+        item = ('done',)
+    except mvnx_scan._Unusual as why:
+        item = ('unusual', str(why))
+    except BaseException as error:  # noqa: B902  (every failure goes to the parent)
+        item = ('error', ''.join(traceback.format_exception(error)))
+    _put(blocks, item, parent)
+    blocks.close()
+    blocks.join_thread()
+
+
+def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, *,
+                     depth: int = DEPTH) -> Iterator[mvnx_scan.Texts]:
+    """The blocks of :func:`~dula_deba_ros.io.mvnx_scan.scan_texts`, scanned in a child.
+
+    Raises:
+        _Unusual: Where the scanner stopped, after the blocks before it.
+        RuntimeError: The child failed otherwise or died.
+    """
+    context = _context()
+    blocks = context.Queue(maxsize=max(1, int(depth)))
+    child = context.Process(target=_child, name='dula-deba-mvnx-scan', daemon=True,
+                            args=(path, chunk_size, needs, progress, blocks, os.getpid()))
+    child.start()
+    try:
+        while True:
+            try:
+                item = blocks.get(timeout=_POLL_S)
+            except queue.Empty:
+                if not child.is_alive():
+                    raise RuntimeError(f'the MVNX scanner died (exit code {child.exitcode})'
+                                       ) from None
+                continue
+            if item[0] == 'texts':
+                yield item[1]
+            elif item[0] == 'done':
+                break
+            elif item[0] == 'unusual':
+                raise mvnx_scan._Unusual(item[1])
+            else:
+                raise RuntimeError(f'the MVNX scanner failed:\n{item[1]}')
+        child.join()
+    finally:
+        if child.is_alive():
+            child.terminate()
+            child.join()
+        blocks.close()
+        blocks.cancel_join_thread()
