@@ -81,10 +81,15 @@ def test_worker_stops_when_never_read():
     assert not chunks.child.is_alive()
 
 
-def test_worker_is_the_default_for_large_files_only(tmp_path):
-    assert not use_worker(KICKING, None) and use_worker(KICKING, True)
+def test_worker_is_the_default_for_large_recordings_only(tmp_path):
+    assert not use_worker(KICKING, None, 'mvnx') and use_worker(KICKING, True, 'mvnx')
     big = tmp_path / 'big.mvnx'
     with open(big, 'wb') as stream:
-        stream.truncate(WORKER_MIN_BYTES)
-    assert use_worker(big, None) and not use_worker(big, False)
-    assert not use_worker(tmp_path, None)  # a bag directory
+        stream.truncate(WORKER_MIN_BYTES['mvnx'])
+    assert use_worker(big, None, 'mvnx') and not use_worker(big, False, 'mvnx')
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    assert not use_worker(bag, None, 'bag')
+    with open(bag / 'bag_0.mcap', 'wb') as stream:
+        stream.truncate(WORKER_MIN_BYTES['bag'])
+    assert use_worker(bag, None, 'bag')

@@ -24,8 +24,9 @@ Recordings: Xsens MVNX files (.mvnx), ROS 2 bags of sensor_msgs/JointState (a ba
 .mcap or .db3; canonical or human model joint names, radians) and posture CSV files (as
 'dula-deba assess' reads them, plus an optional time_s column). The recording is streamed in
 chunks: memory stays flat with its length. Angles are scored as recorded; frames outside the
-range of motion are counted in the report. Files of 32 MB or more are read in a worker
-process while the chunks already read are scored (--worker/--no-worker to choose)."""
+range of motion are counted in the report. Recordings of some 4,000 frames or more (MVNX
+32 MB, bags 4 MB, CSV 1 MB) are read in a worker process while the chunks already read are
+scored (--worker/--no-worker to choose)."""
 
 EPILOG = f"""\
 exit status: 0 written; 2 bad input (the message names the file and the frame, message or
@@ -89,7 +90,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='torch and OpenBLAS threads for DULA and DEBA (default: 1)')
     parser.add_argument('--worker', action=argparse.BooleanOptionalAction, default=None,
                         help='read the recording in a worker process, overlapping parsing '
-                             'and scoring (default: for files of 32 MB or more)')
+                             'and scoring (default: for recordings of some 4,000 frames or '
+                             'more)')
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                         help='progress bar on stderr (default: when stderr is a terminal)')
     parser.add_argument('--title', default='', help='report title')

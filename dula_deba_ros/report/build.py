@@ -214,7 +214,7 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
             left behind.
     """
     kind = kind or recording_kind(path)
-    if use_worker(path, source.worker):
+    if use_worker(path, source.worker, kind):
         # Started now: the worker starts up while the surrogates load.
         chunks = prefetched(path, replace(source, worker=False), kind)
     else:

@@ -29,9 +29,9 @@ _LOG = logging.getLogger(__name__)
 
 # Chunks read ahead at most (each 4096 frames of 22 angles: about 0.7 MB).
 DEPTH = 3
-# Recordings at least this large (bytes) are read in a worker by default (about 4,000 MVNX
-# frames; below it starting the worker, about half a second, costs more than it saves).
-WORKER_MIN_BYTES = 32 << 20
+# Recordings at least this large (bytes; about 4,000 frames: below it starting the worker, about
+# half a second, may cost more than it saves) are read in a worker by default.
+WORKER_MIN_BYTES = {'mvnx': 32 << 20, 'bag': 4 << 20, 'csv': 1 << 20}
 _DONE, _CHUNK, _ERROR = 'done', 'chunk', 'error'
 # How long the parent waits between checks that the child is still alive, seconds.
 _POLL_S = 1.0
@@ -87,14 +87,24 @@ def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: 
     chunks.join_thread()
 
 
-def use_worker(path, worker: Optional[bool]) -> bool:
-    """Whether to read ``path`` in a worker: ``worker``, or by default for large files."""
+def use_worker(path, worker: Optional[bool], kind: str) -> bool:
+    """Whether to read ``path`` in a worker: ``worker``, or by default for large recordings.
+
+    Args:
+        path: The recording (a file, or a bag directory: its files' sizes add up).
+        worker: True or False to choose; None: when it has ``WORKER_MIN_BYTES[kind]``.
+        kind: ``'mvnx'``, ``'bag'`` or ``'csv'``.
+    """
     if worker is not None:
         return bool(worker)
     try:
-        return os.path.isfile(path) and os.path.getsize(path) >= WORKER_MIN_BYTES
+        if os.path.isdir(path):
+            size = sum(entry.stat().st_size for entry in os.scandir(path) if entry.is_file())
+        else:
+            size = os.path.getsize(path)
     except OSError:
         return False
+    return size >= WORKER_MIN_BYTES.get(kind, WORKER_MIN_BYTES['mvnx'])
 
 
 def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:

@@ -52,7 +52,8 @@ class SourceOptions:
         shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
         progress: Show a tqdm bar on stderr.
         worker: Read in a worker process while the chunks read are scored
-            (:mod:`~dula_deba_ros.report.prefetch`); None: for files of at least 32 MB.
+            (:mod:`~dula_deba_ros.report.prefetch`); None: for recordings of some 4,000
+            frames or more (MVNX files of 32 MB, bags of 4 MB, CSV files of 1 MB).
     """
 
     chunk_size: int = 4096
