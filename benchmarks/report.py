@@ -9,9 +9,10 @@ it), frames per second of both, and the process's peak resident size (``wait4`` 
 longest also runs as a bag (``dula-deba convert``) and as a CSV file. The 50,000 frames/s
 goal is held against ``goal.frames_per_s``: the streaming rate of ``dula-deba report`` on the
 longest MVNX recording, parsing included (the command's end-to-end rate, interpreter start,
-imports and HTML included, stands beside it). In this process, two stages are timed apart:
-the MVNX readers alone (byte scanner and XML reader), and the report pipeline fed from memory
-(no parsing), per stage.
+imports and HTML included, stands beside it); the longest also runs with ``--no-worker``
+(reading and scoring in one process). In this process, two stages are timed apart: the MVNX
+readers alone (byte scanner, byte scanner in a child process with the numbers parsed here, XML
+reader), and the report pipeline fed from memory (no parsing), per stage.
 
 Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]``
 """
@@ -66,11 +67,11 @@ def run_measured(args, env) -> dict:
     return measured
 
 
-def parse_rate(path, parser: str = 'scan') -> float:
+def parse_rate(path, parser: str = 'scan', scan_process: bool = False) -> float:
     """Frames per second of the MVNX reader alone (canonical angles included)."""
     from dula_deba_ros.io.mvnx import iter_mvnx_frames
     started, frames = time.perf_counter(), 0
-    for chunk in iter_mvnx_frames(path, 4096, parser=parser):
+    for chunk in iter_mvnx_frames(path, 4096, parser=parser, scan_process=scan_process):
         frames += len(chunk.time_s)
     return frames / (time.perf_counter() - started)
 
@@ -128,6 +129,10 @@ def main() -> int:
             ['report', str(path), '-o', str(folder / f'report_x{size}'), '--no-progress',
              '--threads', str(args.threads)], env)
         runs[f'mvnx_x{size}']['file_mb'] = round(path.stat().st_size / 2**20, 1)
+    longest = folder / f'kicking_x{max(sizes)}.mvnx'
+    runs[f'mvnx_x{max(sizes)}_no_worker'] = run_measured(
+        ['report', str(longest), '-o', str(folder / f'report_x{max(sizes)}_no_worker'),
+         '--no-progress', '--no-worker', '--threads', str(args.threads)], env)
     middle = folder / f'kicking_x{max(sizes)}.mvnx'
     bag = folder / 'kicking_bag'
     shutil.rmtree(bag, ignore_errors=True)
@@ -157,8 +162,10 @@ def main() -> int:
         'machine': {'python': platform.python_version(), 'cpu_count': os.cpu_count(),
                     'load_average_1min': round(os.getloadavg()[0], 2)},
         'runs': runs,
-        'mvnx_parser_frames_per_s': {parser: round(parse_rate(largest, parser))
-                                     for parser in ('scan', 'xml')},
+        'mvnx_parser_frames_per_s': {
+            'scan': round(parse_rate(largest, 'scan')),
+            'scan_in_child_process': round(parse_rate(largest, 'scan', scan_process=True)),
+            'xml': round(parse_rate(largest, 'xml'))},
         'pipeline_from_memory': pipeline,
         'peak_rss_mb_by_length': dict(zip([f'x{s}' for s in sizes], peaks)),
         'peak_rss_growth_largest_vs_smallest': round(peaks[-1] / peaks[0], 3),
