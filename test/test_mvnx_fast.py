@@ -40,8 +40,8 @@ def test_composed_angles_equal_scipy_on_the_recording(block, names, signs):
 
 
 def test_trunk_tilt_equals_scipy_on_the_recording(block):
-    zyx = Rotation.from_quat(block.t8_quat_wxyz, scalar_first=True).as_euler('ZYX',
-                                                                               degrees=True)
+    rotation = Rotation.from_quat(block.t8_quat_wxyz, scalar_first=True)
+    zyx = rotation.as_euler('ZYX', degrees=True)
     pitch, roll = tilt_deg(block.t8_quat_wxyz)
     np.testing.assert_allclose(pitch, zyx[:, 1], rtol=0, atol=1e-9)
     np.testing.assert_allclose(roll, zyx[:, 2], rtol=0, atol=1e-9)

@@ -40,8 +40,8 @@ def test_worker_report_equals_the_in_process_report(tmp_path):
         out = tmp_path / str(worker)
         build_report(KICKING, out, source=SourceOptions(chunk_size=100, worker=worker),
                      options=ReportOptions(html=False))
-        outputs[worker] = [(out / name).read_bytes() for name in ('frames.csv',
-                                                                   'summary.json')]
+        names = ('frames.csv', 'summary.json')
+        outputs[worker] = [(out / name).read_bytes() for name in names]
     assert outputs[True][0] == outputs[False][0]
     # summary.json names nothing of how it was read; it is the same byte for byte.
     assert outputs[True][1] == outputs[False][1]
@@ -59,8 +59,8 @@ def test_worker_raises_the_readers_error_after_the_frames_before_it(tmp_path, fr
 def test_worker_raises_csv_row_errors_with_the_row(tmp_path):
     path = tmp_path / 'bad.csv'
     rest = ',0' * (len(CANONICAL_JOINTS) - 1)
-    rows = [','.join(('time_s',) + CANONICAL_JOINTS)] + [f'{i / 10},{i}{rest}'
-                                                          for i in range(30)]
+    rows = [','.join(('time_s',) + CANONICAL_JOINTS)]
+    rows += [f'{i / 10},{i}{rest}' for i in range(30)]
     rows[21] = f'2.0,abc{rest}'
     path.write_text('\n'.join(rows) + '\n')
     chunks, message = assert_same_reading(path, 'csv', SourceOptions(chunk_size=8))

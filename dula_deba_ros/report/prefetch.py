@@ -8,7 +8,9 @@ parent has torch loaded, which must not be forked) that puts each chunk on a que
 
 MVNX files are scanned in a further process of the worker's
 (:mod:`~dula_deba_ros.io.mvnx_scan_process`), so that finding the frames, parsing their
-numbers and scoring them run at once. The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
+numbers and scoring them run at once.
+
+The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
 (or a group of them) is rebuilt in the parent with the same message, after the chunks read
 before it, as the in-process reader raises it; a :class:`~dula_deba_ros.exceptions.ConfigError`
 likewise; anything else becomes a ``RuntimeError`` with the child's traceback. The child
