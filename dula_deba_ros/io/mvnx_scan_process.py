@@ -46,18 +46,22 @@ def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, bl
            parent: int):
     """Scan ``path`` onto ``blocks``; then ``('done',)``, ``('unusual', why)`` or an error."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked parent's handler is not ours
     try:
         for texts in mvnx_scan.scan_texts(path, chunk_size, needs, progress):
             if not _put(blocks, ('texts', texts), parent):
-                return
-        item = ('done',)
+                break
+        else:
+            _put(blocks, ('done',), parent)
     except mvnx_scan._Unusual as why:
-        item = ('unusual', str(why))
+        _put(blocks, ('unusual', str(why)), parent)
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        item = ('error', ''.join(traceback.format_exception(error)))
-    _put(blocks, item, parent)
+        _put(blocks, ('error', ''.join(traceback.format_exception(error))), parent)
     blocks.close()
-    blocks.join_thread()
+    if os.getppid() == parent:
+        blocks.join_thread()  # the last items reach the parent
+    else:
+        blocks.cancel_join_thread()  # nobody reads them: exit without flushing
 
 
 def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, *,
@@ -72,8 +76,8 @@ def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress
     blocks = context.Queue(maxsize=max(1, int(depth)))
     child = context.Process(target=_child, name='dula-deba-mvnx-scan', daemon=True,
                             args=(path, chunk_size, needs, progress, blocks, os.getpid()))
-    child.start()
     try:
+        child.start()
         while True:
             try:
                 item = blocks.get(timeout=_POLL_S)

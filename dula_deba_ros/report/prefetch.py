@@ -22,6 +22,7 @@ import multiprocessing
 import os
 import queue
 import signal
+import threading
 import traceback
 from typing import Iterator, Optional
 
@@ -73,20 +74,32 @@ def _put(chunks, item, parent: int) -> bool:
                 return False
 
 
+def _terminated(signum, frame):
+    """SIGTERM in the child: unwind, so that the readers' own children are stopped too."""
+    raise SystemExit(128 + signum)
+
+
 def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: int):
     """The child: read the recording onto ``chunks``, then ``_DONE`` or ``_ERROR``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _terminated)
     from dula_deba_ros.report.sources import iter_recording
     try:
         for chunk in iter_recording(path, options, kind=kind, scan_process=True):
             if not _put(chunks, (_CHUNK, chunk), parent):
-                return
-        item = (_DONE, None)
+                break
+        else:
+            _put(chunks, (_DONE, None), parent)
+    except SystemExit:
+        chunks.cancel_join_thread()  # told to stop: nobody reads the rest
+        raise
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        item = (_ERROR, _pack(error))
-    _put(chunks, item, parent)
+        _put(chunks, (_ERROR, _pack(error)), parent)
     chunks.close()
-    chunks.join_thread()
+    if os.getppid() == parent:
+        chunks.join_thread()  # the last items reach the parent
+    else:
+        chunks.cancel_join_thread()  # nobody reads them: exit without flushing
 
 
 def use_worker(path, worker: Optional[bool], kind: str) -> bool:
@@ -133,7 +146,20 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
     # this process is gone.
     child = context.Process(target=_work, args=(str(path), options, kind, chunks, os.getpid()),
                             name='dula-deba-reader')
-    child.start()
+    # The child starts with SIGINT ignored (inherited through exec), so that a Ctrl-C while it
+    # imports does not print its traceback; this process stops it.
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    try:
+        child.start()
+    except BaseException:  # noqa: B902  (interrupted while starting: no orphan left)
+        if child.pid is not None:
+            child.terminate()
+            child.join()
+        raise
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
     return _Prefetched(child, chunks)
 
 
