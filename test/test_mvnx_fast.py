@@ -7,7 +7,7 @@ from test_mvnx_scan import assert_same, read_both
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io import mvnx, mvnx_bulk, mvnx_xml
+from dula_deba_ros.io import mvnx, mvnx_bulk, mvnx_scan, mvnx_xml
 from dula_deba_ros.io.decimals import parse_micro_decimals
 from dula_deba_ros.io.mvnx_rotations import tilt_deg, zxy_angles_deg, zxy_matrices
 from dula_deba_ros.report.synthetic import repeat_mvnx
@@ -102,14 +102,45 @@ def test_array_pass_reads_the_real_frames():
     data = KICKING.read_bytes()
     first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
     found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, 16)
-    assert len(found.joint_angles) == 540
+    assert found.count == 540 and found.joint_angles.count(b' ') == 540 * 66 - 1
     assert found.end == data.rindex(b'</frame>') + len(b'</frame>')
     assert found.stamps_ms[:2] == [b'0', b'4'] and found.indices[:2] == [b'0', b'1']
-    assert mvnx_bulk.scan_frames(data, first, 7, 65, 91, 16).joint_angles == (
-        found.joint_angles[:7])
+    seven = mvnx_bulk.scan_frames(data, first, 7, 65, 91, 16)
+    assert seven.count == 7 and found.joint_angles.startswith(seven.joint_angles + b' ')
+    assert found.t8.startswith(seven.t8 + b' ') and seven.t8.count(b' ') == 7 * 4 - 1
     # A different value count, or a calibration frame first: the frame loop's job.
     assert mvnx_bulk.scan_frames(data, first, 10, 64, 91, 16) is None
     assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 65, 91, 16) is None
+
+
+@pytest.mark.parametrize('t8', [0, 16, 88])
+def test_array_pass_finds_any_segment_quaternion(t8):
+    """The quaternion taken from ``<orientation>`` is the frame loop's split, first to last."""
+    data = KICKING.read_bytes()
+    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
+    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, t8)
+    texts, at = [], first
+    for _ in range(found.count):
+        at = data.index(b'<orientation>', at) + len(b'<orientation>')
+        values = data[at:data.index(b'</orientation>', at)].split(b' ')
+        texts.append(b' '.join(values[t8:t8 + 4]))
+    assert found.count == 540 and found.t8 == b' '.join(texts)
+
+
+@pytest.mark.parametrize('extra', [b' ', b' 1.000000'])
+def test_array_pass_refuses_a_frame_with_another_orientation_count(extra):
+    data = KICKING.read_bytes()
+    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
+    at = first
+    for _ in range(5):
+        at = data.index(b'</orientation>', at + 1)
+    spoilt = data[:at] + extra + data[at:]
+    assert mvnx_bulk.scan_frames(spoilt, first, 10_000, 65, 91, 16).count == 4
+
+
+def test_numbers_parsed_in_small_pieces_read_alike(monkeypatch):
+    monkeypatch.setattr(mvnx_scan, 'PARSE_BYTES', 1000)
+    assert_same(read_both(KICKING, chunk_size=300))
 
 
 @pytest.mark.parametrize('spoil', [None, 'truncate', 'values'])

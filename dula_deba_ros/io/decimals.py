@@ -95,6 +95,7 @@ def _keep_tables(keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # high word the ones before them.
 _LOW = _keep_tables(np.minimum(np.arange(15), _WORD))
 _HIGH = _keep_tables(np.maximum(np.arange(15) - _WORD, 0))
+_SIGNS_AS_ZEROS = bytes.maketrans(b' -', b'00')
 
 
 def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
@@ -130,9 +131,16 @@ def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
     if len(text) - len(digits) != n or np.any(
             original[ends + np.arange(1, n + 1) - 7] != 46):
         return None
-    padded = np.concatenate([np.full(2 * _WORD, 48, np.uint8), raw])
-    words = _unaligned_words(padded)
-    low = _swar_digits((words[ends + _WORD] & _LOW[0][length]) | _LOW[1][length])
-    high = _swar_digits((words[ends] & _HIGH[0][length]) | _HIGH[1][length])
-    values = (high * np.uint64(10 ** _WORD) + low).astype(np.float64) / 1e6
+    # Signs and spaces read as '0': every token has 7 digits or more, so the 8 bytes before its
+    # end hold its last digits and at most its sign or the space before it.
+    zeroed = np.frombuffer(digits.translate(_SIGNS_AS_ZEROS), dtype=np.uint8)
+    words = _unaligned_words(np.concatenate([np.full(2 * _WORD, 48, np.uint8), zeroed]))
+    values = _swar_digits(words[ends + _WORD])
+    # The digits before the last eight, of the tokens that have them.
+    long = np.flatnonzero(length > _WORD)
+    if len(long):
+        at, keep = ends[long], length[long]
+        values[long] += np.uint64(10 ** _WORD) * _swar_digits(
+            (words[at] & _HIGH[0][keep]) | _HIGH[1][keep])
+    values = values.astype(np.float64) / 1e6
     return values * (1.0 - 2.0 * negative)

@@ -6,8 +6,10 @@ frame. Here one comparison over the buffer gives the offset of every ``<`` (abou
 ``<orientation>``, ``</orientation>``, ``<jointAngle>``, ``</jointAngle>``), and array
 comparisons check the layout of all frames at once: frames one after another with only white
 space between them, the start tag as Xsens writes it for data frames, ``<orientation>`` the
-first child and exactly one ``<jointAngle>`` in each. Only slicing the texts out and counting
-their values stays per frame. Where anything departs (calibration frames, other attributes, a
+first child and exactly one ``<jointAngle>`` in each. The texts are copied out as rows of a
+2-D array (one fancy index over a strided view), which gives their value counts, T8's place in
+``<orientation>`` and the texts joined for the parser, and the start tags are read with one
+``findall`` over their copies. Where anything departs (calibration frames, other attributes, a
 comment, a missing element), :func:`scan_frames` returns None and
 :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch frame by frame, with its own checks.
 """
@@ -22,8 +24,13 @@ FRAME_TAG = re.compile(
 _WHITE = np.zeros(256, dtype=bool)
 _WHITE[[9, 10, 13, 32]] = True
 _GAP = 16  # most white space between two tags checked with arrays
-_TOKEN_BYTES = 16  # bytes read per orientation value before T8's (more: the whole text)
 _FRAME_BYTES = 16 << 10  # most bytes a frame is expected to take (longer: fewer per pass)
+_SPAN_BYTES = 8 << 10  # longest text copied out with arrays (longer: the frame loop's job)
+_TAG_BYTES = 512  # longest start tag (with the white space after it) read from the copies
+# A frame's start tag, the white space after it and the NUL the copies are joined with.
+_TAG_PIECE = re.compile(
+    rb'<frame time="(\d+)" index="(\d*)" tc="[^"<&\0]*" ms="[^"<&\0]*" type="normal">'
+    rb'[ \t\r\n]*\0')
 
 
 def _word(text: bytes) -> tuple[np.uint64, np.uint64]:
@@ -45,15 +52,18 @@ class Frames(NamedTuple):
 
     Attributes:
         end: Offset just after the last frame's end tag.
-        joint_angles: Each frame's ``<jointAngle>`` text.
-        t8: Each frame's T8 quaternion text (4 values), or empty when not needed.
+        count: Frames found.
+        joint_angles: The frames' ``<jointAngle>`` texts, joined by single spaces.
+        t8: The frames' T8 quaternion texts (4 values each), joined by single spaces, or
+            empty when not needed.
         stamps_ms: Each frame's ``time`` attribute, as text.
         indices: Each frame's ``index`` attribute, as text (may be empty).
     """
 
     end: int
-    joint_angles: list
-    t8: list
+    count: int
+    joint_angles: bytes
+    t8: bytes
     stamps_ms: list
     indices: list
 
@@ -76,6 +86,78 @@ def _prefix(good: np.ndarray) -> int:
     """Length of the leading run of True."""
     bad = np.flatnonzero(~good)
     return int(bad[0]) if len(bad) else len(good)
+
+
+def _fits(size: int, starts: np.ndarray, stops: np.ndarray) -> int:
+    """Leading spans that :func:`_rows` can copy: at most _SPAN_BYTES, rows inside the buffer."""
+    n = _prefix(stops - starts <= _SPAN_BYTES)
+    if n == 0:
+        return 0
+    return _prefix(starts[:n] + int((stops[:n] - starts[:n]).max()) <= size)
+
+
+def _rows(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray):
+    """Each span ``raw[starts[i]:stops[i]]`` as a row of the longest's width; and lengths."""
+    lengths = stops - starts
+    width = max(int(lengths.max()), 1) if len(lengths) else 1
+    windows = np.lib.stride_tricks.as_strided(raw, (len(raw) - width + 1, width), (1, 1))
+    return windows[starts], lengths
+
+
+def _space_columns(rows: np.ndarray, lengths: np.ndarray):
+    """Columns of the spaces in the rows' spans, row by row, and the spaces of each row."""
+    at = np.flatnonzero(rows == 32)
+    row, column = np.divmod(at, rows.shape[1])
+    inside = column < lengths[row]
+    return column[inside], np.bincount(row[inside], minlength=len(rows))
+
+
+def _joined(rows: np.ndarray, lengths: np.ndarray, separator: int) -> bytes:
+    """The rows' spans, one ``separator`` byte between each two."""
+    n, width = rows.shape
+    if n == 0:
+        return b''
+    out = np.empty((n, width + 1), dtype=np.uint8)
+    out[:, :width] = rows
+    out[np.arange(n), lengths] = separator
+    return out[np.arange(width + 1) <= lengths[:, None]].tobytes()[:-1]
+
+
+def _frame_tags(data, raw: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> list:
+    """(time, index) of the leading frames whose start tag Xsens wrote, white space after it.
+
+    ``starts``, ``stops``: each frame's ``<`` and its first child's. All tags are copied
+    out and read with one ``findall``; where one departs, tag by tag up to it.
+    """
+    if len(starts) == 0:
+        return []
+    if int((stops - starts).max()) <= _TAG_BYTES:
+        found = _TAG_PIECE.findall(_joined(*_rows(raw, starts, stops), 0) + b'\0')
+        if len(found) == len(starts):  # each match is one whole copy (only they hold NUL)
+            return found
+    found = []
+    for at, stop in zip(starts.tolist(), stops.tolist()):
+        tag = FRAME_TAG.match(data, at)
+        if tag is None or data[tag.end():stop].translate(None, b' \t\r\n'):
+            break
+        found.append(tag.groups())
+    return found
+
+
+def _t8_spans(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray, t8: int):
+    """Per ``<orientation>`` text: its spaces, and where its values ``t8..t8+3`` start and end.
+
+    The starts and ends hold for the texts whose spaces are at least ``t8 + 3``.
+    """
+    rows, lengths = _rows(raw, starts, stops)
+    columns, counts = _space_columns(rows, lengths)
+    before = np.cumsum(counts) - counts  # spaces in the rows before each
+    top = max(len(columns) - 1, 0)
+    columns = np.append(columns, 0)
+    first = (columns[np.minimum(before + t8 - 1, top)] + 1 if t8 > 0
+             else np.zeros(len(rows), dtype=int))
+    last = np.where(counts >= t8 + 4, columns[np.minimum(before + t8 + 3, top)], lengths)
+    return counts, starts + first, starts + last
 
 
 def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
@@ -135,35 +217,30 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
         good &= tag_at(starts[:n] + 1, 'orientation') & tag_at(starts[:n] + 2,
                                                                'orientation_end')
     n = _prefix(good)
-    tags = []
-    for at in lt[starts[:n]].tolist():
-        tag = FRAME_TAG.match(data, at)
-        if tag is None:
-            break
-        tags.append(tag)
-    n = len(tags)
     if n == 0:
         return None
-    at = lt[angles[:n]]
-    texts = [data[a:b] for a, b in zip((at + 12).tolist(), lt[angles[:n] + 1].tolist())]
-    counts = np.array([text.count(b' ') for text in texts])
-    good = (counts == n_values) & tag_at(angles[:n] + 1, 'joint_angle_end')
-    quats = []
+    # The spans copied out (rows as long as the longest) must lie inside the buffer.
+    spans = [(lt[starts[:n]], lt[starts[:n] + 1]), (lt[angles[:n]] + 12, lt[angles[:n] + 1])]
     if t8 >= 0:
-        child = starts[:n] + 1
-        good &= _white(raw, np.array([tag.end() for tag in tags]), lt[child])
-        spans = list(zip((lt[child] + 13).tolist(), lt[child + 1].tolist()))
-        good &= np.array([data.count(b' ', a, b) for a, b in spans]) == n_orientation
+        spans.append((lt[starts[:n] + 1] + 13, lt[starts[:n] + 2]))
+    n = min(_fits(len(raw), a, b) for a, b in spans)
+    stamps = _frame_tags(data, raw, spans[0][0][:n], spans[0][1][:n])
+    n = len(stamps)
+    if n == 0:
+        return None
+    rows, lengths = _rows(raw, spans[1][0][:n], spans[1][1][:n])
+    good = _space_columns(rows, lengths)[1] == n_values
+    good &= tag_at(angles[:n] + 1, 'joint_angle_end')
+    quats = b''
+    if t8 >= 0:
+        counts, quat_at, quat_end = _t8_spans(raw, spans[2][0][:n], spans[2][1][:n], t8)
+        good &= counts == n_orientation
         n = _prefix(good)
-        # T8's values from the text's head (``_TOKEN_BYTES`` a value at most), else all of it.
-        head = _TOKEN_BYTES * (t8 + 4)
-        for a, b in spans[:n]:
-            values = data[a:min(a + head, b)].split(b' ', t8 + 4)
-            if len(values) <= t8 + 4:
-                values = data[a:b].split(b' ', t8 + 4)
-            quats.append(b' '.join(values[t8:t8 + 4]))
+        if n == 0:
+            return None
+        quats = _joined(*_rows(raw, quat_at[:n], quat_end[:n]), 32)
     n = _prefix(good)
     if n == 0:
         return None
-    return Frames(int(lt[ends[n - 1]]) + 8, texts[:n], quats,
-                  [tag.group(1) for tag in tags[:n]], [tag.group(2) for tag in tags[:n]])
+    return Frames(int(lt[ends[n - 1]]) + 8, n, _joined(rows[:n], lengths[:n], 32), quats,
+                  [stamp for stamp, _ in stamps[:n]], [index for _, index in stamps[:n]])

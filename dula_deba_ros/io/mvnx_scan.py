@@ -36,6 +36,8 @@ _LOG = logging.getLogger(__name__)
 READ_BYTES = (64 << 10, 4 << 20)
 _START_TAG = re.compile(rb'(?:\s+[A-Za-z_:][\w.:-]*="[^"<&]*")*\s*')
 _ATTRIBUTE = re.compile(rb'([A-Za-z_:][\w.:-]*)="([^"<&]*)"')
+# Bytes of text parsed at a time (a few hundred frames): the parser's arrays stay in the cache.
+PARSE_BYTES = 256 << 10
 # Frames read one by one after the array pass (mvnx_bulk) missed, doubling at each miss.
 _SLOW_FRAMES = 4
 # The start tag's inside as Xsens writes it for data frames (others: :func:`_attributes`).
@@ -81,12 +83,18 @@ class _Scanner:
         """Append the next bytes of the file to the buffer (dropping what was read)."""
         if self.eof:
             return False
-        # One copy, from the file into the buffer behind the unread tail.
+        # One copy, from the file into the buffer behind the unread tail. The buffer is reused
+        # while the tail leaves room for ``read_bytes`` (a new one costs zeroing it and
+        # faulting its pages in); it is filled as far as it goes.
         tail = len(self.data) - self.pos
-        data = bytearray(tail + self.read_bytes)
-        data[:tail] = memoryview(self.data)[self.pos:]
-        read = self.handle.readinto(memoryview(data)[tail:])
-        del data[tail + read:]
+        data = self.data
+        if not isinstance(data, bytearray) or len(data) < tail + self.read_bytes:
+            data = bytearray(tail + self.read_bytes)
+        with memoryview(data) as view, memoryview(self.data) as old:
+            view[:tail] = old[self.pos:]
+            read = self.handle.readinto(view[tail:])
+        if tail + read < len(data):
+            del data[tail + read:]
         if self.bar is not None:
             self.bar.update(read)
         self.eof = not read
@@ -138,15 +146,15 @@ class _Scanner:
         count = self.count
         found = mvnx_bulk.scan_frames(data, pos, room, n_values, n_orientation, t8)
         if found is not None:
-            texts += found.joint_angles
-            quats += found.t8
+            texts.append(found.joint_angles)
+            quats.append(found.t8)
             if self.t0_ms is None:
                 self.t0_ms = float(found.stamps_ms[0])
             t0_ms = self.t0_ms
             times += [(float(stamp) - t0_ms) / 1000.0 for stamp in found.stamps_ms]
             indices += [int(index) if index else number
                         for number, index in enumerate(found.indices, start=count)]
-            self.count += len(found.joint_angles)
+            self.count += found.count
             self.pos = found.end
             self.slow = _SLOW_FRAMES
             return True
@@ -237,11 +245,25 @@ class _Scanner:
 
     def flush(self) -> 'Texts':
         """The open block's frames, their numbers still text."""
-        texts = Texts(self.header, self.start, self.times, self.indices,
-                      b' '.join(self.texts), b' '.join(self.quats) if self.needs.t8 else None)
+        texts = Texts(self.header, self.start, self.times, self.indices, _grouped(self.texts),
+                      _grouped(self.quats) if self.needs.t8 else None)
         self.start = self.count
         self.times, self.indices, self.texts, self.quats = [], [], [], []
         return texts
+
+
+def _grouped(texts: list) -> list:
+    """Texts joined by single spaces into pieces of about ``PARSE_BYTES`` (the last shorter)."""
+    pieces, run, size = [], [], 0
+    for text in texts:
+        run.append(text)
+        size += len(text)
+        if size >= PARSE_BYTES:
+            pieces.append(run[0] if len(run) == 1 else b' '.join(run))
+            run, size = [], 0
+    if run:
+        pieces.append(b' '.join(run))
+    return pieces
 
 
 class Texts(NamedTuple):
@@ -252,22 +274,29 @@ class Texts(NamedTuple):
         start: 0-based data-frame number of the first frame.
         times: Seconds from the first data frame, per frame.
         indices: Xsens ``index`` of each frame.
-        joint_angles: The frames' ``<jointAngle>`` texts, space-separated.
-        t8: The frames' T8 quaternion texts, space-separated, or None when not needed.
+        joint_angles: The frames' ``<jointAngle>`` texts, space-separated, in pieces (their
+            values in turn are the frames' values in turn).
+        t8: The frames' T8 quaternion texts likewise, or None when not needed.
     """
 
     header: mvnx_xml.MvnxHeader
     start: int
     times: list
     indices: list
-    joint_angles: bytes
-    t8: Optional[bytes]
+    joint_angles: list
+    t8: Optional[list]
 
 
-def _values(text: bytes):
-    """All values of a text of space-separated decimals, exact; None if unreadable."""
-    values = parse_micro_decimals(text)
-    return parse_decimals(text) if values is None else values
+def _values(pieces: list):
+    """All values of texts of space-separated decimals, exact; None if one is unreadable."""
+    parts = []
+    for text in pieces:
+        values = parse_micro_decimals(text)
+        values = parse_decimals(text) if values is None else values
+        if values is None:
+            return None
+        parts.append(values)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts or [np.empty(0)])
 
 
 def parsed(texts: Texts) -> mvnx_xml.FrameBlock:
