@@ -6,10 +6,11 @@ frame. Here one comparison over the buffer gives the offset of every ``<`` (abou
 ``<orientation>``, ``</orientation>``, ``<jointAngle>``, ``</jointAngle>``), and array
 comparisons check the layout of all frames at once: frames one after another with only white
 space between them, the start tag as Xsens writes it for data frames, ``<orientation>`` the
-first child and exactly one ``<jointAngle>`` in each. The texts are copied out as rows of a
-2-D array (one fancy index over a strided view), which gives their value counts, T8's place in
-``<orientation>`` and the texts joined for the parser, and the start tags are read with one
-``findall`` over their copies. Where anything departs (calibration frames, other attributes, a
+first child and exactly one ``<jointAngle>`` in each. The ``<jointAngle>`` and
+``<orientation>`` texts are joined (one ``join`` of slices each) and the spaces of the joined
+text found in one pass: where each separator is the space after the expected count, every
+frame holds its count, and the spaces give T8's values. The start tags are copied out as rows
+of a 2-D array (one fancy index over a strided view) and read with one ``findall``. Where anything departs (calibration frames, other attributes, a
 comment, a missing element), :func:`scan_frames` returns None and
 :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch frame by frame, with its own checks.
 """
@@ -144,6 +145,31 @@ def _frame_tags(data, raw: np.ndarray, starts: np.ndarray, stops: np.ndarray) ->
     return found
 
 
+def _joined_texts(data, starts: np.ndarray, stops: np.ndarray):
+    """The spans of ``data`` joined by single spaces; each one's offset in it; its spaces."""
+    text = b' '.join([data[a:b] for a, b in zip(starts.tolist(), stops.tolist())])
+    lengths = stops - starts + 1
+    spaces = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == 32)
+    return text, np.cumsum(lengths) - lengths, spaces
+
+
+def _counts(spaces: np.ndarray, offsets: np.ndarray, each: int, check_only: bool = False):
+    """Spaces in each joined span (separators not counted), from :func:`_joined_texts`.
+
+    Where every span has ``each``, one comparison shows it (each separator is the space after
+    ``each`` more). Otherwise ``check_only``: None; else each span's count.
+    """
+    n = len(offsets)
+    if len(spaces) == n * (each + 1) - 1 and np.array_equal(spaces[each::each + 1],
+                                                            offsets[1:] - 1):
+        return np.ones(n, dtype=bool) if check_only else np.full(n, each)
+    if check_only:
+        return None
+    counts = np.bincount(np.searchsorted(offsets, spaces, 'right') - 1, minlength=n)
+    counts[:-1] -= 1  # the separator after each span but the last
+    return counts
+
+
 def _t8_spans(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray, t8: int):
     """Per ``<orientation>`` text: its spaces, and where its values ``t8..t8+3`` start and end.
 
@@ -228,19 +254,29 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
     n = len(stamps)
     if n == 0:
         return None
-    rows, lengths = _rows(raw, spans[1][0][:n], spans[1][1][:n])
-    good = _space_columns(rows, lengths)[1] == n_values
+    angle_text, angle_at, spaces = _joined_texts(data, spans[1][0][:n], spans[1][1][:n])
+    good = _counts(spaces, angle_at, n_values) == n_values
     good &= tag_at(angles[:n] + 1, 'joint_angle_end')
     quats = b''
     if t8 >= 0:
-        counts, quat_at, quat_end = _t8_spans(raw, spans[2][0][:n], spans[2][1][:n], t8)
-        good &= counts == n_orientation
+        text, at, spaces = _joined_texts(data, spans[2][0][:n], spans[2][1][:n])
+        regular = _counts(spaces, at, n_orientation, check_only=True)
+        if regular is not None:
+            good &= regular
+            # Per text: its spaces, then the separator (or the end of the last).
+            spaces = np.append(spaces, len(text)).reshape(n, n_orientation + 1)
+            first = spaces[:, t8 - 1] + 1 if t8 > 0 else at
+            last = spaces[:, t8 + 3]
+        else:
+            counts, first, last = _t8_spans(raw, spans[2][0][:n], spans[2][1][:n], t8)
+            good &= counts == n_orientation
+            text = data
         n = _prefix(good)
-        if n == 0:
-            return None
-        quats = _joined(*_rows(raw, quat_at[:n], quat_end[:n]), 32)
+        quats = b' '.join([text[a:b] for a, b in zip(first[:n].tolist(), last[:n].tolist())])
     n = _prefix(good)
     if n == 0:
         return None
-    return Frames(int(lt[ends[n - 1]]) + 8, n, _joined(rows[:n], lengths[:n], 32), quats,
+    if n < len(angle_at):
+        angle_text = angle_text[:int(angle_at[n]) - 1]
+    return Frames(int(lt[ends[n - 1]]) + 8, n, angle_text, quats,
                   [stamp for stamp, _ in stamps[:n]], [index for _, index in stamps[:n]])
