@@ -10,9 +10,10 @@ first child and exactly one ``<jointAngle>`` in each. The ``<jointAngle>`` and
 ``<orientation>`` texts are joined (one ``join`` of slices each) and the spaces of the joined
 text found in one pass: where each separator is the space after the expected count, every
 frame holds its count, and the spaces give T8's values. The start tags are copied out as rows
-of a 2-D array (one fancy index over a strided view) and read with one ``findall``. Where anything departs (calibration frames, other attributes, a
-comment, a missing element), :func:`scan_frames` returns None and
-:mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch frame by frame, with its own checks.
+of a 2-D array (one fancy index over a strided view) and read with one ``findall``. Where
+anything departs (calibration frames, other attributes, a comment, a missing element),
+:func:`scan_frames` returns None and :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch
+frame by frame, with its own checks.
 """
 import re
 from typing import NamedTuple, Optional
