@@ -76,7 +76,7 @@ def table_lookup(table, *scores):
         every score is a Python int.
     """
     if all(type(score) is int for score in scores):
-        return _table_list(table)[_flat_index(table.shape, scores)]
+        return table.item(_flat_index(table.shape, scores))
     index = np.asarray(scores[0], dtype=np.int16)
     offset = 1  # The same Horner sum of the scores (1, 1, ...), which must land on 0.
     for size, score in zip(table.shape[1:], scores[1:]):
@@ -93,18 +93,6 @@ def _flat_index(shape, scores) -> int:
             raise IndexError(f'score {score} outside the table axis 1..{size}')
         index = index * size + score - 1
     return index
-
-
-_TABLE_LISTS = {}
-
-
-def _table_list(table) -> list:
-    """The flattened table as a list of Python ints, made once per table."""
-    key = id(table)
-    if key not in _TABLE_LISTS:
-        # Keep the table itself alive with its list, so that its id is never reused.
-        _TABLE_LISTS[key] = (table, table.reshape(-1).tolist())
-    return _TABLE_LISTS[key][1]
 
 
 def side_scores(cls, parts, shape):

@@ -1,8 +1,8 @@
 """Ergonomic inputs: the worksheet's angles and flags (spec section 2), one side or a batch.
 
 :class:`ErgonomicInputs` holds one side's inputs. :class:`PostureBatch` derives both sides'
-inputs of a batch of postures chunk by chunk, for the batch scorers :func:`rula` and
-:func:`reba`.
+inputs of a batch of postures chunk by chunk, and :func:`score_postures` scores them, for the
+batch scorers :func:`rula` and :func:`reba`.
 """
 from dataclasses import dataclass, fields
 import math
@@ -292,3 +292,29 @@ class PostureBatch:
         for array in arrays.values():
             array.flags.writeable = False
         return {name: array.reshape(self.shape) for name, array in arrays.items()}
+
+
+def score_postures(angles_deg, task, thresholds: Thresholds, method: str, task_scores,
+                   posture_task: tuple, shared_scores, side_scores) -> dict:
+    """Score a batch of postures with one method's rules (the body of ``rula`` and ``reba``).
+
+    Args:
+        angles_deg: Postures, shape (..., 22), degrees, canonical order.
+        task: :class:`~dula_deba_ros.ergonomics.task.TaskParameters`.
+        thresholds: Thresholds of spec section 2.
+        method: ``'rula'`` or ``'reba'``: the key of the task-only scores in ``task.memo``.
+        task_scores: ``f(task.encoded) -> {part: array}``, the scores of the task alone,
+            computed once per task.
+        posture_task: Names of the encoded task values the chunk scorers read.
+        shared_scores, side_scores: As in :meth:`PostureBatch.score`.
+
+    Returns:
+        ``{side: {part: array}}`` of the batch shape, the task-only parts broadcast to it.
+    """
+    fixed = task.memo((method, 'task_scores'), lambda: task_scores(task.encoded))
+    batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
+                                                  for name in posture_task}}, thresholds)
+    sides = batch.score(shared_scores, side_scores)
+    broadcast = task.memo((method, 'task_scores', batch.shape), lambda: {
+        name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
+    return {side: {**broadcast, **sides[side]} for side in SIDES}

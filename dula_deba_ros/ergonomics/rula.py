@@ -5,7 +5,7 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.bands import (
     as_int8, lower_arm_band, maximum, rula_action_level, side_scores, table_lookup, upper_arm_band)
-from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, PostureBatch
+from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, score_postures
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.tables import RULA_TABLE_A, RULA_TABLE_B, RULA_TABLE_C
 from dula_deba_ros.ergonomics.task import TaskParameters
@@ -201,13 +201,9 @@ def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    fixed = task.memo('rula_task_scores', lambda: _task_scores(task.encoded))
-    batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
-                                                  for name in _POSTURE_TASK}}, thresholds)
-    sides = batch.score(_neck_trunk_legs, _arm_and_wrist)
-    fixed = task.memo(('rula_task_scores', batch.shape), lambda: {
-        name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
-    right, left = (RulaSideScores(**fixed, **sides[side]) for side in SIDES)
+    sides = score_postures(angles_deg, task, thresholds, 'rula', _task_scores, _POSTURE_TASK,
+                           _neck_trunk_legs, _arm_and_wrist)
+    right, left = (RulaSideScores(**sides[side]) for side in SIDES)
     worse_side = as_int8(left.score > right.score)
     score = np.maximum(right.score, left.score)
     return RulaResult(right=right, left=left, score=score, worse_side=worse_side,

@@ -135,11 +135,7 @@ class Assessor:
 
     def __init__(self, config: MonitorConfig, surrogates: Optional[dict] = None):
         """Load (or take) the surrogates and apply ``config``."""
-        from dula_deba_ros.surrogates.one_posture import one_posture
         self.surrogates = load_surrogates(config) if surrogates is None else dict(surrogates)
-        # One posture (a live stream's usual batch) goes through the one-posture path, which
-        # computes only the published side's gradient.
-        self._one = {kind: one_posture(s) for kind, s in self.surrogates.items()}
         self.configure(config)
 
     def configure(self, config: MonitorConfig) -> None:
@@ -164,7 +160,9 @@ class Assessor:
             results['reba'] = reba(angles_deg, c.task, c.thresholds)
         for kind in SURROGATES:
             if kind in c.methods:
-                one = self._one.get(kind)
+                # One posture (a live stream's usual batch): the one-posture path, with only
+                # the published side's gradient.
+                one = self.surrogates[kind].one_posture
                 if len(angles_rad) == 1 and one is not None and one.applies(angles_rad, c.task):
                     results[kind] = one(angles_rad, c.task, gradient=c.side)
                 else:

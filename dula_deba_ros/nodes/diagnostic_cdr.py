@@ -117,8 +117,7 @@ def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence,
         msg = deserialize(data, message_type)
     except Exception:  # noqa: B902 - any failure means: do not publish raw
         return False
-    expected = deserialize(serialize(msg), message_type)
-    return (len(serialize(msg)) == len(data) and msg == expected
+    return (len(serialize(msg)) == len(data)
             and [(s.name, s.level[0], s.message, [(kv.key, kv.value) for kv in s.values])
                  for s in msg.status]
             == [(s.name, s.level, s.message, list(s.values)) for s in statuses])

@@ -154,7 +154,7 @@ class Surrogate:
         Returns:
             The scores and gradients; DEBA's include the activity score.
         """
-        one = self._one_posture
+        one = self.one_posture
         if one is not None and one.applies(angles_rad, task):
             # One posture, scalar task: the same arithmetic without the batch machinery.
             result = one(angles_rad, task, gradient='both' if gradient else 'none')
@@ -162,8 +162,8 @@ class Surrogate:
         return self._evaluate_batch(angles_rad, task, gradient)
 
     @cached_property
-    def _one_posture(self):
-        """The one-posture path of a trained network (None for other modules)."""
+    def one_posture(self):
+        """The :class:`~.one_posture.OnePosture` path of a trained network (None for others)."""
         from dula_deba_ros.surrogates.one_posture import one_posture
         return one_posture(self)
 
