@@ -1,5 +1,6 @@
 """The report streams: bounded summaries, and peak memory that does not grow with length."""
 import json
+import pathlib
 import subprocess
 import sys
 import textwrap
@@ -117,3 +118,97 @@ def test_envelope_keeps_min_max_and_mean_of_buckets():
         np.testing.assert_allclose(series['a_mean'][k], values[rows, 0].mean())
         np.testing.assert_allclose(series['time_s'][k], (np.arange(1000)[rows] / 10).mean())
     assert series['a_max'].max() == 50.0
+
+
+class Recorder:
+    """A surrogate stand-in that records the postures it is asked to differentiate."""
+
+    def __init__(self):
+        """Start with no calls."""
+        self.rows = []
+
+    def evaluate(self, angles_rad, task=None, *, gradient=True):
+        """Record ``angles_rad``; a made-up value and gradient."""
+        from dula_deba_ros.surrogates.model import SurrogateResult
+        self.rows.append(np.array(angles_rad))
+        value = np.abs(angles_rad).sum(axis=-1)
+        g = np.cos(angles_rad)
+        return SurrogateResult(value, value, value, g, g, g, np.rint(value).astype(int))
+
+
+def ranked(scores, angles, chunk, **kwargs):
+    from dula_deba_ros.ergonomics.task import TaskParameters
+    from dula_deba_ros.report.ranking import GradientRanking
+    surrogate = Recorder()
+    ranking = GradientRanking(surrogate, **kwargs)
+    for start in range(0, len(scores), chunk):
+        ranking.add(angles[start:start + chunk], TaskParameters(), scores[start:start + chunk])
+    ranking.finish()
+    return ranking, surrogate
+
+
+def test_gradient_ranking_does_not_depend_on_the_chunks():
+    """Blocks of frame numbers, not chunks, decide which frames are differentiated."""
+    rng = np.random.default_rng(3)
+    n, block, max_rows = 1000, 64, 8
+    scores = np.minimum(1 + np.arange(n) // 150 + rng.integers(0, 3, n), 15)
+    angles = rng.uniform(-90, 90, (n, 22))
+    reference, surrogate = ranked(scores, angles, n, block=block, max_rows=max_rows,
+                                  batch_rows=40)
+    # By hand: each block's frames within one point of the highest score up to its end,
+    # evenly spaced down to max_rows.
+    expected, highest = [], 0
+    for start in range(0, n, block):
+        part = scores[start:start + block]
+        highest = max(highest, part.max())
+        rows = np.flatnonzero(part >= highest - 1)
+        if len(rows) > max_rows:
+            rows = rows[np.linspace(0, len(rows) - 1, max_rows).round().astype(int)]
+        expected.append(start + rows)
+    expected = np.concatenate(expected)
+    np.testing.assert_array_equal(np.concatenate(surrogate.rows), np.deg2rad(angles[expected]))
+    assert reference.evaluated == len(expected)
+    # Batches of at least batch_rows frames, each closed at a block's end.
+    assert all(len(rows) >= 40 for rows in surrogate.rows[:-1])
+    for chunk in (1, 7, 64, 100, 333):
+        other, other_surrogate = ranked(scores, angles, chunk, block=block,
+                                        max_rows=max_rows, batch_rows=40)
+        assert [len(r) for r in other_surrogate.rows] == [len(r) for r in surrogate.rows]
+        assert other.ranking() == reference.ranking() and other.frames() == reference.frames()
+        np.testing.assert_array_equal(other.count, reference.count)
+
+
+def test_report_does_not_depend_on_the_chunk_size(tmp_path):
+    """Chunks of 540, 135 and 77 of the 540 frames: the same exact scores, levels and ranking.
+
+    The continuous surrogates agree to float32 rounding only: BLAS takes other kernels for
+    the last rows of a matrix product, so a row's value may move in its 7th digit.
+    """
+    import csv
+    from dula_deba_ros.report.build import build_report, ReportOptions
+    from dula_deba_ros.report.sources import SourceOptions
+    kicking = (pathlib.Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data' / 'xsens'
+               / 'kicking-003.mvnx')
+    outputs = []
+    for size in (4096, 135, 77):
+        out = tmp_path / str(size)
+        build_report(kicking, out, source=SourceOptions(chunk_size=size, worker=False),
+                     options=ReportOptions(html=False))
+        with open(out / 'frames.csv', newline='') as stream:
+            rows = list(csv.reader(stream))
+        outputs.append((rows, json.loads((out / 'summary.json').read_text())))
+    (rows, summary) = outputs[0]
+    assert len(rows) == 541
+    exact = [i for i, name in enumerate(rows[0]) if not name.startswith(('dula', 'deba'))
+             or name.endswith('rounded')]
+    for other_rows, other in outputs[1:]:
+        assert [[r[i] for i in exact] for r in other_rows] == [[r[i] for i in exact]
+                                                               for r in rows]
+        np.testing.assert_allclose(np.array(other_rows[1:], dtype=float),
+                                   np.array(rows[1:], dtype=float), rtol=0, atol=1.5e-4)
+        assert other['joints_to_change'] == summary['joints_to_change']
+        for name in ('rula', 'reba', 'dula', 'deba'):
+            mean = other['methods'][name].pop('mean')
+            assert abs(mean - summary['methods'][name]['mean']) < 1e-6
+            assert other['methods'][name] == {k: v for k, v in summary['methods'][name].items()
+                                              if k != 'mean'}

@@ -157,16 +157,22 @@ class Accumulators:
         self.outside_frames += int(outside.any(axis=1).sum())
         for name, values in (('rula', r.score), ('reba', b.score), ('dula', d.value),
                              ('deba', e.value)):
-            self.sums[name] += float(np.sum(values))
+            # In float64: exact for these values, so the mean does not depend on the chunks.
+            self.sums[name] += float(np.sum(values, dtype=np.float64))
         self.frames += len(time_s)
         if self.first_time_s is None:
             self.first_time_s = float(time_s[0])
         self.last_time_s = float(time_s[-1])
 
     def add_gradients(self, angles_deg, task, results: Mapping):
-        """Differentiate the chunk's high-scoring frames for the gradient rankings."""
+        """Give the chunk's frames to the gradient rankings (they choose what to differentiate)."""
         for kind, ranking in self.ranking.items():
             ranking.add(angles_deg, task, results[EXACT_OF[kind]].score)
+
+    def finish(self):
+        """Differentiate the frames the rankings still hold (after the last chunk)."""
+        for ranking in self.ranking.values():
+            ranking.finish()
 
 
 class StageClock:
@@ -278,6 +284,8 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
             clock.lap('gradients')
         if acc.frames == 0:
             raise InputFileError(name, 'no frames')
+        acc.finish()
+        clock.lap('gradients')
         frames_csv = writer.commit()
     clock.lap('frames_csv')
     from dula_deba_ros.report.summary import summary_dict

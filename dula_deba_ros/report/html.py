@@ -18,7 +18,7 @@ from dula_deba_ros.ergonomics.reba import REBA_PARTS
 from dula_deba_ros.ergonomics.rula import RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.report import figures
-from dula_deba_ros.report.ranking import MAX_ROWS
+from dula_deba_ros.report.ranking import BLOCK, MAX_ROWS
 
 STYLE = """
 body{font-family:sans-serif;margin:2em auto;max-width:1100px;color:#222}
@@ -128,7 +128,7 @@ def _ranking_table(summary: Mapping, kind: str) -> str:
     exact = 'RULA' if kind == 'dula' else 'REBA'
     intro = (f"<p>{NAMES[kind]} gradient averaged over {entry['frames']} frames with {exact} "
              f"{', '.join(map(str, entry['high_scores']))} (the two highest scores; at most "
-             f'{MAX_ROWS} evenly spaced frames of each chunk are differentiated).</p>')
+             f'{MAX_ROWS} evenly spaced frames of each {BLOCK:,} are differentiated).</p>')
     return intro + _table(('joint', 'to lower the score', 'score change per 10 % of range',
                            'frames agreeing', 'mean angle (deg)', 'range (deg)'), rows)
 
