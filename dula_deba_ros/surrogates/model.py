@@ -224,16 +224,22 @@ class Surrogate:
         """Encoded inputs of both sides, (2 N, n_features), and the two side views (N, 22)."""
         flat = angles_deg.reshape(-1, NUM_JOINTS)
         flat_tasks = tasks.reshape(-1, tasks.shape[-1])
-        views = {'right': flat, 'left': flat[:, MIRROR_ORDER] * MIRROR_SIGN}
+        n = len(flat)
+        # The mirror's signs are +-1: in the angles' own precision the products are exact.
+        views = {'right': flat,
+                 'left': flat[:, MIRROR_ORDER] * MIRROR_SIGN.astype(flat.dtype, copy=False)}
         columns = self._columns.numpy()
-        inputs = []
-        for side in ('right', 'left'):
-            joints = views[side][:, columns]
+        n_joints = len(columns)
+        # Written straight into one float32 array (each value rounded once, as astype would).
+        x = np.empty((2 * n, n_joints + flat_tasks.shape[1]), dtype=np.float32)
+        for i, side in enumerate(('right', 'left')):
+            rows = x[i * n:(i + 1) * n]
+            rows[:, :n_joints] = views[side][:, columns]
             if self._knee is not None:
-                joints[:, self._knee] = np.maximum(views[side][:, _RIGHT_KNEE],
-                                                   views[side][:, _LEFT_KNEE])
-            inputs.append(np.concatenate([joints, flat_tasks], axis=1))
-        return np.concatenate(inputs).astype(np.float32), views
+                rows[:, self._knee] = np.maximum(views[side][:, _RIGHT_KNEE],
+                                                 views[side][:, _LEFT_KNEE])
+            rows[:, n_joints:] = flat_tasks
+        return x, views
 
     def _joint_gradients(self, grad_x, views, shape):
         """Map input gradients (2 N, >= n_joint_features), per degree, to the 22 joints."""
