@@ -4,6 +4,7 @@ import pytest
 from test_mvnx import frame_xml, KICKING, write_mvnx
 
 from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.io import mvnx_bulk
 from dula_deba_ros.io.decimals import parse_decimals
 from dula_deba_ros.io.mvnx import iter_mvnx_frames
 
@@ -102,3 +103,56 @@ def test_parse_decimals_equals_float_or_refuses():
     for bad in (b'1.0  2.0', b'1.0 2', b'1e3', b'1.0 2-.0', b'nan', b'', b' 1.0', b'-.5', b'5.',
                 b'1.0\t2.0', b'123456789.0', b'1.123456789', b'1.0 2.0.0'):
         assert parse_decimals(bad) is None, bad
+
+
+def spoil(old, new, frame):
+    """The real file with ``old`` replaced by ``new`` once, in data frame ``frame``."""
+    data = KICKING.read_bytes()
+    at = 0
+    for _ in range(frame + 3):  # two calibration frames come first
+        at = data.index(b'<frame ', at + 1)
+    at = data.index(old, at)
+    return data[:at] + new + data[at + len(old):]
+
+
+def test_a_nul_after_a_frame_start_tag_fails_alike(tmp_path):
+    """The array pass joins the start tags with NUL: a NUL of the file's own is not its case."""
+    path = tmp_path / 'nul.mvnx'
+    path.write_bytes(spoil(b'<orientation>', b'\0<orientation>', 10))
+    both = read_both(path, chunk_size=64)
+    assert both['xml'][1] is not None
+    assert_same(both)
+
+
+def test_long_orientation_values_before_t8_read_alike(tmp_path):
+    """T8's values past the prefix of ``<orientation>`` searched first: found in the whole text."""
+    data = spoil(b'<orientation>-0.', b'<orientation>-0.' + b'0' * 400, 20)
+    path = tmp_path / 'long.mvnx'
+    path.write_bytes(data)
+    both = read_both(path, chunk_size=64)
+    assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 540
+    assert_same(both)
+    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
+    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, 16)
+    texts, at = [], first
+    for _ in range(found.count):
+        at = data.index(b'<orientation>', at) + len(b'<orientation>')
+        texts.append(b' '.join(data[at:data.index(b'</orientation>', at)].split(b' ')[16:20]))
+    assert found.count == 540 and found.t8 == b' '.join(texts)
+
+
+@pytest.mark.parametrize('density', [0.0, 0.001, 0.05, 0.3])
+def test_lt_offsets_are_every_lt(density):
+    """Read 8 flags a word, with two or more in a word too: every ``<``, in order."""
+    rng = np.random.default_rng(7)
+    raw = np.where(rng.random(5000) < density, 60, 32).astype(np.uint8)
+    raw[[100, 101, 107]] = 60  # one word with three
+    offsets = mvnx_bulk.Offsets()
+    for start, stop in [(0, 5000), (3, 4999), (1, 3), (2000, 2000), (9, 4000), (0, 5000)]:
+        expected = np.flatnonzero(raw[start:stop] == 60) + start
+        np.testing.assert_array_equal(mvnx_bulk._lt_offsets(raw, start, stop), expected)
+        np.testing.assert_array_equal(offsets.find(raw, raw, start, stop), expected)
+    raw[4000] = 60  # other bytes: found anew once cleared
+    offsets.clear()
+    np.testing.assert_array_equal(offsets.find(raw, raw, 9, 4001),
+                                  np.flatnonzero(raw[9:4001] == 60) + 9)

@@ -1,16 +1,19 @@
 """The MVNX byte scanner's fast path: every tag of a buffer of frames found in one array pass.
 
 ``bytes.find`` over a frame's 7-8 kB and a dozen calls per frame cost about 20 microseconds a
-frame. Here one comparison over the buffer gives the offset of every ``<`` (about 26 a frame);
-8-byte loads at those offsets name the tags the scanner needs (``<frame ``, ``</frame>``,
-``<orientation>``, ``</orientation>``, ``<jointAngle>``, ``</jointAngle>``), and array
-comparisons check the layout of all frames at once: frames one after another with only white
-space between them, the start tag as Xsens writes it for data frames, ``<orientation>`` the
-first child and exactly one ``<jointAngle>`` in each. The ``<jointAngle>`` and
-``<orientation>`` texts are joined (one ``join`` of slices each) and the spaces of the joined
-text found in one pass: where each separator is the space after the expected count, every
-frame holds its count, and the spaces give T8's values. The start tags are copied out as rows
-of a 2-D array (one fancy index over a strided view) and read with one ``findall``. Where
+frame. Here one comparison over the buffer flags every ``<`` (about 26 a frame), read 8 flags a
+word so that the search for them runs over an eighth of the bytes; the offsets are kept
+(:class:`Offsets`) for the next pass over the same buffer. 8-byte loads at those offsets name
+the tags the scanner needs (``<frame ``, ``</frame>``, ``<orientation>``, ``</orientation>``,
+``<jointAngle>``, ``</jointAngle>``), and array comparisons check the layout of all frames at
+once: frames one after another with only white space between them, the start tag as Xsens
+writes it for data frames, ``<orientation>`` the first child and exactly one ``<jointAngle>``
+in each. The ``<jointAngle>`` texts are joined (one ``join`` of memoryview slices) and each
+one's spaces counted by one ``reduceat`` over the joined text. The ``<orientation>`` texts are
+copied out as rows of a 2-D array (one fancy index over a strided view), their spaces counted
+by one ``reduceat`` over the rows, and T8's values placed from the spaces of a prefix of each
+row (values of Xsens files are short; where a row's prefix lacks them, from the whole rows).
+The start tags are joined, each followed by a NUL, and read with one ``findall``. Where
 anything departs (calibration frames, other attributes, a comment, a missing element),
 :func:`scan_frames` returns None and :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch
 frame by frame, with its own checks.
@@ -28,11 +31,58 @@ _WHITE[[9, 10, 13, 32]] = True
 _GAP = 16  # most white space between two tags checked with arrays
 _FRAME_BYTES = 16 << 10  # most bytes a frame is expected to take (longer: fewer per pass)
 _SPAN_BYTES = 8 << 10  # longest text copied out with arrays (longer: the frame loop's job)
-_TAG_BYTES = 512  # longest start tag (with the white space after it) read from the copies
 # A frame's start tag, the white space after it and the NUL the copies are joined with.
 _TAG_PIECE = re.compile(
     rb'<frame time="(\d+)" index="(\d*)" tc="[^"<&\0]*" ms="[^"<&\0]*" type="normal">'
     rb'[ \t\r\n]*\0')
+
+
+# A word of 8 flags (0 or 1 each, little-endian) with only flag k set is 1 << 8k; times this
+# (byte j holds 7 - j), its top byte is k.
+_FLAG_INDEX = np.uint64(0x0001020304050607)
+
+
+def _lt_offsets(raw: np.ndarray, start: int, stop: int) -> np.ndarray:
+    """Offsets of every ``<`` of ``raw[start:stop]``, in order.
+
+    One comparison gives a flag per byte; the flags are read 8 at a time as words (few words
+    hold a ``<``, so the nonzero search runs over an eighth of the bytes), and a word's one
+    set flag names its byte. Where a word holds two or more, every flag is searched.
+    """
+    whole = start + (stop - start) // 8 * 8
+    flags = raw[start:whole] == 60
+    words = flags.view('<u8')
+    hits = np.flatnonzero(words != 0)
+    found = words[hits]
+    if np.any(found & (found - np.uint64(1))):
+        at = np.flatnonzero(flags)
+    else:
+        at = (hits << 3) | ((found * _FLAG_INDEX) >> np.uint64(56)).astype(np.intp)
+    tail = np.flatnonzero(raw[whole:stop] == 60)
+    return np.concatenate([at + start, tail + whole]) if len(tail) else at + start
+
+
+class Offsets:
+    """The ``<`` offsets of a stretch of a buffer, kept for the next pass over the buffer.
+
+    Whoever owns the buffer calls :meth:`clear` whenever its bytes change (a reused
+    bytearray is the same object with other bytes).
+    """
+
+    def __init__(self):
+        """Nothing found yet."""
+        self.clear()
+
+    def clear(self):
+        """Forget the offsets found."""
+        self.data, self.start, self.stop, self.lt = None, 0, 0, None
+
+    def find(self, data, raw: np.ndarray, start: int, stop: int) -> np.ndarray:
+        """Offsets of every ``<`` of ``raw[start:stop]`` (``raw``: ``data``'s bytes)."""
+        if self.data is not data or start < self.start or stop > self.stop:
+            self.data, self.start, self.stop = data, start, stop
+            self.lt = _lt_offsets(raw, start, stop)
+        return self.lt[np.searchsorted(self.lt, start):np.searchsorted(self.lt, stop)]
 
 
 def _word(text: bytes) -> tuple[np.uint64, np.uint64]:
@@ -114,28 +164,21 @@ def _space_columns(rows: np.ndarray, lengths: np.ndarray):
     return column[inside], np.bincount(row[inside], minlength=len(rows))
 
 
-def _joined(rows: np.ndarray, lengths: np.ndarray, separator: int) -> bytes:
-    """The rows' spans, one ``separator`` byte between each two."""
-    n, width = rows.shape
-    if n == 0:
-        return b''
-    out = np.empty((n, width + 1), dtype=np.uint8)
-    out[:, :width] = rows
-    out[np.arange(n), lengths] = separator
-    return out[np.arange(width + 1) <= lengths[:, None]].tobytes()[:-1]
-
-
-def _frame_tags(data, raw: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> list:
+def _frame_tags(data, view, starts: np.ndarray, stops: np.ndarray) -> list:
     """(time, index) of the leading frames whose start tag Xsens wrote, white space after it.
 
-    ``starts``, ``stops``: each frame's ``<`` and its first child's. All tags are copied
-    out and read with one ``findall``; where one departs, tag by tag up to it.
+    ``starts``, ``stops``: each frame's ``<`` and its first child's. All tags are joined
+    (each followed by a NUL) and read with one ``findall``; where one departs, or the tags
+    themselves hold a NUL, tag by tag up to the first that departs.
     """
     if len(starts) == 0:
         return []
-    if int((stops - starts).max()) <= _TAG_BYTES:
-        found = _TAG_PIECE.findall(_joined(*_rows(raw, starts, stops), 0) + b'\0')
-        if len(found) == len(starts):  # each match is one whole copy (only they hold NUL)
+    pieces = [view[a:b] for a, b in zip(starts.tolist(), stops.tolist())]
+    pieces.append(b'')
+    text = b'\0'.join(pieces)
+    if text.count(0) == len(starts):  # only the joins hold NUL: each match one whole tag
+        found = _TAG_PIECE.findall(text)
+        if len(found) == len(starts):
             return found
     found = []
     for at, stop in zip(starts.tolist(), stops.tolist()):
@@ -146,29 +189,54 @@ def _frame_tags(data, raw: np.ndarray, starts: np.ndarray, stops: np.ndarray) ->
     return found
 
 
-def _joined_texts(data, starts: np.ndarray, stops: np.ndarray):
-    """The spans of ``data`` joined by single spaces; each one's offset in it; its spaces."""
-    text = b' '.join([data[a:b] for a, b in zip(starts.tolist(), stops.tolist())])
-    lengths = stops - starts + 1
-    spaces = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == 32)
-    return text, np.cumsum(lengths) - lengths, spaces
+def _joined_counts(view, starts: np.ndarray, stops: np.ndarray):
+    """The spans of ``view`` joined by single spaces; each one's offset in it; its spaces.
 
-
-def _counts(spaces: np.ndarray, offsets: np.ndarray, each: int, check_only: bool = False):
-    """Spaces in each joined span (separators not counted), from :func:`_joined_texts`.
-
-    Where every span has ``each``, one comparison shows it (each separator is the space after
-    ``each`` more). Otherwise ``check_only``: None; else each span's count.
+    One ``join`` of memoryview slices (no copy but the join's); the spaces of each span are
+    counted by one ``reduceat`` over the joined text (exact: a span is at most _SPAN_BYTES).
     """
-    n = len(offsets)
-    if len(spaces) == n * (each + 1) - 1 and np.array_equal(spaces[each::each + 1],
-                                                            offsets[1:] - 1):
-        return np.ones(n, dtype=bool) if check_only else np.full(n, each)
-    if check_only:
+    text = b' '.join([view[a:b] for a, b in zip(starts.tolist(), stops.tolist())])
+    lengths = stops - starts + 1
+    at = np.cumsum(lengths) - lengths
+    spaces = np.ones(len(text) + 1, dtype=np.uint8)  # each span and the space after it
+    np.equal(np.frombuffer(text, dtype=np.uint8), 32, out=spaces[:-1].view(bool))
+    return text, at, np.add.reduceat(spaces, at, dtype=np.uint16) - 1
+
+
+def _row_spaces(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray):
+    """Spans copied out as rows (:func:`_rows`): which bytes are spaces, and each span's count.
+
+    One ``reduceat`` over the flat rows sums each span and, apart, the rest of its row.
+    """
+    rows, lengths = _rows(raw, starts, stops)
+    n, width = rows.shape
+    flat = np.zeros(n * width + 1, dtype=np.uint8)
+    spaces = flat[:-1].view(bool).reshape(n, width)
+    np.equal(rows, 32, out=spaces)
+    at = np.empty(2 * n, dtype=np.intp)
+    at[0::2] = np.arange(0, n * width, width)
+    at[1::2] = at[0::2] + lengths
+    counts = np.add.reduceat(flat, at, dtype=np.uint16)[0::2]
+    return spaces, lengths, np.where(lengths > 0, counts, 0)
+
+
+def _t8_columns(spaces: np.ndarray, lengths: np.ndarray, n_orientation: int, t8: int):
+    """Where values ``t8..t8+3`` start and end in rows of ``n_orientation`` spaces, or None.
+
+    Only a prefix of the rows is searched (values of Xsens files are under 16 bytes); None
+    where a row's prefix lacks the spaces needed (the caller then uses :func:`_t8_spans`).
+    """
+    n, width = spaces.shape
+    need = t8 + 4 if t8 + 4 <= n_orientation else t8
+    prefix = min(width, 16 * (need + 1))
+    at = np.flatnonzero(spaces[:, :prefix])
+    begin = np.searchsorted(at, np.arange(n + 1) * prefix)
+    if n == 0 or np.any(np.diff(begin) < need):
         return None
-    counts = np.bincount(np.searchsorted(offsets, spaces, 'right') - 1, minlength=n)
-    counts[:-1] -= 1  # the separator after each span but the last
-    return counts
+    base = np.arange(n) * prefix
+    first = at[begin[:-1] + t8 - 1] + 1 - base if t8 > 0 else np.zeros(n, dtype=np.intp)
+    last = at[begin[:-1] + t8 + 3] - base if t8 + 4 <= n_orientation else lengths
+    return first, last
 
 
 def _t8_spans(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray, t8: int):
@@ -187,8 +255,8 @@ def _t8_spans(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray, t8: int):
     return counts, starts + first, starts + last
 
 
-def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
-                t8: int) -> Optional[Frames]:
+def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int, t8: int,
+                offsets: Optional[Offsets] = None) -> Optional[Frames]:
     """Find up to ``room`` complete data frames from ``pos`` (white space, then ``<frame``).
 
     Args:
@@ -198,6 +266,8 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
         n_values: Values each ``<jointAngle>`` must hold.
         n_orientation: Values each ``<orientation>`` must hold (when ``t8 >= 0``).
         t8: Index of T8's first value in ``<orientation>``, or -1 when not needed.
+        offsets: The ``<`` offsets found by an earlier call over the same bytes, used and
+            kept up to date (None: found anew).
 
     Returns:
         The leading frames in the expected layout (at least one), or None where the buffer
@@ -211,7 +281,10 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
     if last < 0:
         return None
     raw = np.frombuffer(data, dtype=np.uint8)
-    lt = np.flatnonzero(raw[pos:last + 8] == 60) + pos
+    if offsets is None:
+        lt = _lt_offsets(raw, pos, last + 8)
+    else:
+        lt = offsets.find(data, raw, pos, last + 8)
     if len(lt) < 2 or not _white(raw, np.array([pos]), lt[:1])[0]:
         return None
     words = np.ndarray((len(raw) - 7,), dtype='<u8', buffer=raw, strides=(1,))
@@ -251,33 +324,31 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int,
     if t8 >= 0:
         spans.append((lt[starts[:n] + 1] + 13, lt[starts[:n] + 2]))
     n = min(_fits(len(raw), a, b) for a, b in spans)
-    stamps = _frame_tags(data, raw, spans[0][0][:n], spans[0][1][:n])
-    n = len(stamps)
-    if n == 0:
-        return None
-    angle_text, angle_at, spaces = _joined_texts(data, spans[1][0][:n], spans[1][1][:n])
-    good = _counts(spaces, angle_at, n_values) == n_values
-    good &= tag_at(angles[:n] + 1, 'joint_angle_end')
-    quats = b''
-    if t8 >= 0:
-        text, at, spaces = _joined_texts(data, spans[2][0][:n], spans[2][1][:n])
-        regular = _counts(spaces, at, n_orientation, check_only=True)
-        if regular is not None:
-            good &= regular
-            # Per text: its spaces, then the separator (or the end of the last).
-            spaces = np.append(spaces, len(text)).reshape(n, n_orientation + 1)
-            first = spaces[:, t8 - 1] + 1 if t8 > 0 else at
-            last = spaces[:, t8 + 3]
-        else:
-            counts, first, last = _t8_spans(raw, spans[2][0][:n], spans[2][1][:n], t8)
+    with memoryview(data) as view:
+        stamps = _frame_tags(data, view, spans[0][0][:n], spans[0][1][:n])
+        n = len(stamps)
+        if n == 0:
+            return None
+        angle_text, angle_at, counts = _joined_counts(view, spans[1][0][:n], spans[1][1][:n])
+        good = counts == n_values
+        good &= tag_at(angles[:n] + 1, 'joint_angle_end')
+        quats = b''
+        if t8 >= 0:
+            starts, stops = spans[2][0][:n], spans[2][1][:n]
+            spaces, lengths, counts = _row_spaces(raw, starts, stops)
             good &= counts == n_orientation
-            text = data
-        n = _prefix(good)
-        quats = b' '.join([text[a:b] for a, b in zip(first[:n].tolist(), last[:n].tolist())])
+            columns = _t8_columns(spaces, lengths, n_orientation, t8)
+            if columns is not None:
+                first, last = starts + columns[0], starts + columns[1]
+            else:
+                _, first, last = _t8_spans(raw, starts, stops, t8)
+            n = _prefix(good)
+            cuts = zip(first[:n].tolist(), last[:n].tolist())
+            quats = b' '.join([view[a:b] for a, b in cuts])
     n = _prefix(good)
     if n == 0:
         return None
     if n < len(angle_at):
         angle_text = angle_text[:int(angle_at[n]) - 1]
-    return Frames(int(lt[ends[n - 1]]) + 8, n, angle_text, quats,
-                  [stamp for stamp, _ in stamps[:n]], [index for _, index in stamps[:n]])
+    stamps_ms, indices = map(list, zip(*stamps[:n]))
+    return Frames(int(lt[ends[n - 1]]) + 8, n, angle_text, quats, stamps_ms, indices)

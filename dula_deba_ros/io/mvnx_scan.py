@@ -77,6 +77,7 @@ class _Scanner:
         import os
         size = os.fstat(handle.fileno()).st_size
         self.slow = _SLOW_FRAMES
+        self.offsets = mvnx_bulk.Offsets()  # the buffer's '<' offsets, for mvnx_bulk
         self.read_bytes = min(max(size // 16, READ_BYTES[0]), READ_BYTES[1])
 
     def more(self) -> bool:
@@ -99,6 +100,7 @@ class _Scanner:
             self.bar.update(read)
         self.eof = not read
         self.data, self.pos = data, 0
+        self.offsets.clear()
         return bool(read)
 
     def read_header(self):
@@ -144,16 +146,20 @@ class _Scanner:
         n_orientation = 4 * len(self.header.segment_names) - 1
         t8 = 4 * self.header.segment_names.index('T8') if self.needs.t8 else -1
         count = self.count
-        found = mvnx_bulk.scan_frames(data, pos, room, n_values, n_orientation, t8)
+        found = mvnx_bulk.scan_frames(data, pos, room, n_values, n_orientation, t8,
+                                      self.offsets)
         if found is not None:
             texts.append(found.joint_angles)
             quats.append(found.t8)
+            stamps_ms = np.fromiter(map(float, found.stamps_ms), dtype=float, count=found.count)
             if self.t0_ms is None:
-                self.t0_ms = float(found.stamps_ms[0])
-            t0_ms = self.t0_ms
-            times += [(float(stamp) - t0_ms) / 1000.0 for stamp in found.stamps_ms]
-            indices += [int(index) if index else number
-                        for number, index in enumerate(found.indices, start=count)]
+                self.t0_ms = float(stamps_ms[0])
+            times += ((stamps_ms - self.t0_ms) / 1000.0).tolist()  # as float() - t0, / 1000
+            if all(found.indices):
+                indices += map(int, found.indices)
+            else:
+                indices += [int(index) if index else number
+                            for number, index in enumerate(found.indices, start=count)]
             self.count += found.count
             self.pos = found.end
             self.slow = _SLOW_FRAMES
