@@ -128,16 +128,24 @@ def _is(words: np.ndarray, word: tuple) -> np.ndarray:
 def _white(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """Per i, whether ``raw[starts[i]:stops[i]]`` is white space (at most _GAP bytes)."""
     gaps = stops - starts
-    at = starts[:, None] + np.arange(_GAP)
-    inside = np.arange(_GAP) < gaps[:, None]
-    white = np.all(_WHITE[raw[np.minimum(at, len(raw) - 1)]] | ~inside, axis=1)
+    width = min(max(int(gaps.max()), 0), _GAP) if len(gaps) else 0  # longer: not white
+    columns = np.arange(width)
+    at = np.minimum(starts[:, None] + columns, len(raw) - 1)
+    white = (_WHITE[raw[at]] | (columns >= gaps[:, None])).all(axis=1)
     return white & (gaps >= 0) & (gaps <= _GAP)
+
+
+def _white_text(data, start: int, stop: int) -> bool:
+    """Whether ``data[start:stop]`` is white space (at most _GAP bytes), as :func:`_white`."""
+    return 0 <= stop - start <= _GAP and not data[start:stop].translate(None, b' \t\r\n')
 
 
 def _prefix(good: np.ndarray) -> int:
     """Length of the leading run of True."""
-    bad = np.flatnonzero(~good)
-    return int(bad[0]) if len(bad) else len(good)
+    if len(good) == 0:
+        return 0
+    bad = int(good.argmin())  # the first False, or 0 where all are True
+    return bad if not good[bad] else len(good)
 
 
 def _fits(size: int, starts: np.ndarray, stops: np.ndarray) -> int:
@@ -152,7 +160,8 @@ def _rows(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray):
     """Each span ``raw[starts[i]:stops[i]]`` as a row of the longest's width; and lengths."""
     lengths = stops - starts
     width = max(int(lengths.max()), 1) if len(lengths) else 1
-    windows = np.lib.stride_tricks.as_strided(raw, (len(raw) - width + 1, width), (1, 1))
+    windows = np.ndarray((len(raw) - width + 1, width), dtype=np.uint8, buffer=raw,
+                         strides=(1, 1))
     return windows[starts], lengths
 
 
@@ -197,7 +206,7 @@ def _joined_counts(view, starts: np.ndarray, stops: np.ndarray):
     """
     text = b' '.join([view[a:b] for a, b in zip(starts.tolist(), stops.tolist())])
     lengths = stops - starts + 1
-    at = np.cumsum(lengths) - lengths
+    at = lengths.cumsum() - lengths
     spaces = np.ones(len(text) + 1, dtype=np.uint8)  # each span and the space after it
     np.equal(np.frombuffer(text, dtype=np.uint8), 32, out=spaces[:-1].view(bool))
     return text, at, np.add.reduceat(spaces, at, dtype=np.uint16) - 1
@@ -229,9 +238,9 @@ def _t8_columns(spaces: np.ndarray, lengths: np.ndarray, n_orientation: int, t8:
     n, width = spaces.shape
     need = t8 + 4 if t8 + 4 <= n_orientation else t8
     prefix = min(width, 16 * (need + 1))
-    at = np.flatnonzero(spaces[:, :prefix])
-    begin = np.searchsorted(at, np.arange(n + 1) * prefix)
-    if n == 0 or np.any(np.diff(begin) < need):
+    at = spaces[:, :prefix].ravel().nonzero()[0]
+    begin = at.searchsorted(np.arange(0, (n + 1) * prefix, prefix))
+    if (begin[1:] - begin[:-1] < need).any():
         return None
     base = np.arange(n) * prefix
     first = at[begin[:-1] + t8 - 1] + 1 - base if t8 > 0 else np.zeros(n, dtype=np.intp)
@@ -285,7 +294,7 @@ def scan_frames(data, pos: int, room: int, n_values: int, n_orientation: int, t8
         lt = _lt_offsets(raw, pos, last + 8)
     else:
         lt = offsets.find(data, raw, pos, last + 8)
-    if len(lt) < 2 or not _white(raw, np.array([pos]), lt[:1])[0]:
+    if len(lt) < 2 or not _white_text(data, pos, int(lt[0])):
         return None
     words = np.ndarray((len(raw) - 7,), dtype='<u8', buffer=raw, strides=(1,))
     first = words[lt]
