@@ -125,7 +125,7 @@ def test_a_nul_after_a_frame_start_tag_fails_alike(tmp_path):
 
 
 def test_long_orientation_values_before_t8_read_alike(tmp_path):
-    """T8's values past the prefix of ``<orientation>`` searched first: found in the whole text."""
+    """T8's values far from the first frame's place: found in the whole ``<orientation>``."""
     data = spoil(b'<orientation>-0.', b'<orientation>-0.' + b'0' * 400, 20)
     path = tmp_path / 'long.mvnx'
     path.write_bytes(data)
@@ -156,3 +156,26 @@ def test_lt_offsets_are_every_lt(density):
     offsets.clear()
     np.testing.assert_array_equal(offsets.find(raw, raw, 9, 4001),
                                   np.flatnonzero(raw[9:4001] == 60) + 9)
+
+
+@pytest.mark.parametrize('t8, n_segments', [(0, 23), (16, 23), (88, 23), (0, 1), (4, 2)])
+def test_t8_columns_are_the_split_or_none(t8, n_segments):
+    """T8's values found in a window of the ``<orientation>`` rows: the split's, or None."""
+    rng = np.random.default_rng(t8 + n_segments)
+    for trial in range(300):
+        n = int(rng.integers(1, 6))
+        spread = int(rng.choice([0, 1, 3, 30]))
+        texts = [b' '.join(b'7' * int(rng.integers(1, 2 + spread))
+                           for _ in range(4 * n_segments)) for _ in range(n)]
+        data = b'<'.join(texts) + b'<' * 2000  # rows as wide as the widest fit
+        starts = np.cumsum([0] + [len(t) + 1 for t in texts[:-1]])
+        stops = starts + [len(t) for t in texts]
+        raw = np.frombuffer(data, dtype=np.uint8)
+        spaces, lengths, counts = mvnx_bulk._row_spaces(raw, starts, stops)
+        assert counts.tolist() == [4 * n_segments - 1] * n
+        columns = mvnx_bulk._t8_columns(spaces, lengths, 4 * n_segments - 1, t8)
+        if columns is None:
+            assert spread > 0
+            continue
+        for text, first, last in zip(texts, *columns):
+            assert text[first:last] == b' '.join(text.split(b' ')[t8:t8 + 4])

@@ -11,8 +11,8 @@ writes it for data frames, ``<orientation>`` the first child and exactly one ``<
 in each. The ``<jointAngle>`` texts are joined (one ``join`` of memoryview slices) and each
 one's spaces counted by one ``reduceat`` over the joined text. The ``<orientation>`` texts are
 copied out as rows of a 2-D array (one fancy index over a strided view), their spaces counted
-by one ``reduceat`` over the rows, and T8's values placed from the spaces of a prefix of each
-row (values of Xsens files are short; where a row's prefix lacks them, from the whole rows).
+by one ``reduceat`` over the rows, and T8's values placed from the spaces of a window of the
+rows around where the first row holds them (where a row's lie outside, from the whole rows).
 The start tags are joined, each followed by a NUL, and read with one ``findall``. Where
 anything departs (calibration frames, other attributes, a comment, a missing element),
 :func:`scan_frames` returns None and :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch
@@ -232,19 +232,31 @@ def _row_spaces(raw: np.ndarray, starts: np.ndarray, stops: np.ndarray):
 def _t8_columns(spaces: np.ndarray, lengths: np.ndarray, n_orientation: int, t8: int):
     """Where values ``t8..t8+3`` start and end in rows of ``n_orientation`` spaces, or None.
 
-    Only a prefix of the rows is searched (values of Xsens files are under 16 bytes); None
-    where a row's prefix lacks the spaces needed (the caller then uses :func:`_t8_spans`).
+    The spaces are searched in a window of the rows around where the first row holds those
+    values (those of the other rows, a few bytes longer or shorter, lie nearby); those before
+    the window are only counted. None where a row's values lie outside the window (the caller
+    then uses :func:`_t8_spans`).
     """
     n, width = spaces.shape
-    need = t8 + 4 if t8 + 4 <= n_orientation else t8
-    prefix = min(width, 16 * (need + 1))
-    at = spaces[:, :prefix].ravel().nonzero()[0]
-    begin = at.searchsorted(np.arange(0, (n + 1) * prefix, prefix))
-    if (begin[1:] - begin[:-1] < need).any():
+    end = t8 + 4 <= n_orientation  # a space after the values (else: the text's end)
+    columns = spaces[0, :lengths[0]].nonzero()[0].tolist()
+    if len(columns) < t8 + 4 * end:
         return None
-    base = np.arange(n) * prefix
-    first = at[begin[:-1] + t8 - 1] + 1 - base if t8 > 0 else np.zeros(n, dtype=np.intp)
-    last = at[begin[:-1] + t8 + 3] - base if t8 + 4 <= n_orientation else lengths
+    slack = 2 * (t8 + 4) + 16  # values of a column each, 2 bytes longer or shorter each
+    low = max(columns[t8 - 1] + 1 - slack, 0) if t8 > 0 else 0
+    high = min((columns[t8 + 3] if end else int(lengths[0])) + slack, width)
+    before = spaces[:, :low].sum(axis=1, dtype=np.uint16).astype(np.intp)
+    wide = high - low
+    at = spaces[:, low:high].ravel().nonzero()[0]
+    begin = at.searchsorted(np.arange(0, (n + 1) * wide, wide))
+    # The row's space number t8 (1-based) is its space k = t8 - before in the window.
+    k = t8 - before
+    inside = (k >= 1) if t8 > 0 else (before == 0)
+    if not (inside & (begin[1:] - begin[:-1] >= k + 4 * end)).all():
+        return None
+    base = np.arange(n) * wide - low
+    first = at[begin[:-1] + k - 1] + 1 - base if t8 > 0 else np.zeros(n, dtype=np.intp)
+    last = at[begin[:-1] + k + 3] - base if end else lengths
     return first, last
 
 
