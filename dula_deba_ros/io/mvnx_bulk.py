@@ -242,7 +242,7 @@ def _t8_columns(spaces: np.ndarray, lengths: np.ndarray, n_orientation: int, t8:
     columns = spaces[0, :lengths[0]].nonzero()[0].tolist()
     if len(columns) < t8 + 4 * end:
         return None
-    slack = 2 * (t8 + 4) + 16  # values of a column each, 2 bytes longer or shorter each
+    slack = 2 * (t8 + 4) + 16  # each value up to T8's last 2 bytes longer or shorter
     low = max(columns[t8 - 1] + 1 - slack, 0) if t8 > 0 else 0
     high = min((columns[t8 + 3] if end else int(lengths[0])) + slack, width)
     before = spaces[:, :low].sum(axis=1, dtype=np.uint16).astype(np.intp)
