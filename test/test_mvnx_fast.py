@@ -1,4 +1,6 @@
 """The fast MVNX path: array rotations equal scipy's, array tag scan equals the frame loop."""
+import re
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -83,6 +85,79 @@ def test_micro_decimals_equal_float_or_refuse():
     for bad in (b'1.5', b'1.1234567', b'.123456', b'1-.000000', b'1.000000  2.000000',
                 b'123456789.000000', b'1.000000 2', b'1.000000.000000', b'', b'-1.00000x',
                 b'1.000000 -.000000', b'1.000000 2.0000000'):
+        assert parse_micro_decimals(bad) is None, bad
+
+
+# What parse_micro_decimals reads: '%f' tokens of 1-8 integer digits, single spaces between.
+MICRO_TEXT = re.compile(rb'-?[0-9]{1,8}\.[0-9]{6}(?: -?[0-9]{1,8}\.[0-9]{6})*')
+# Replacement bytes: the ones a token has, and ones a check could let pass (near '.', '0'-'9',
+# ' ' or '-' in value, or those with the highest bit set).
+SPOILERS = b'0123456789.- +,/:;e\t\x00\x10\x1e\x7f\x80\xae\xb0\xb9\xff'
+
+
+def expected_micro(text):
+    """The rule: float of each token if every token is in the form, else None."""
+    if not MICRO_TEXT.fullmatch(text):
+        return None
+    return np.array([float(t) for t in text.split(b' ')])
+
+
+def assert_micro_as_rule(text):
+    values, expected = parse_micro_decimals(text), expected_micro(text)
+    if expected is None:
+        assert values is None, text
+    else:
+        assert values is not None, text
+        assert values.dtype == np.float64 and values.tobytes() == expected.tobytes(), text
+
+
+def random_micro_tokens(rng, count):
+    """Tokens of 1-8 integer digits (some with leading zeros), either sign, 6 fraction digits."""
+    digits = rng.integers(1, 9, count)
+    tokens = []
+    for k, negative in zip(digits, rng.random(count) < 0.5):
+        whole = ''.join(map(str, rng.integers(0, 10, k)))
+        if rng.random() < 0.8:
+            whole = str(int(whole))  # as %f writes it
+        fraction = ''.join(map(str, rng.integers(0, 10, 6)))
+        tokens.append(f"{'-' if negative else ''}{whole}.{fraction}".encode())
+    return tokens
+
+
+def test_micro_decimals_every_digit_count_and_single_byte_spoils():
+    rng = np.random.default_rng(11)
+    tokens = random_micro_tokens(rng, 30_000) + [
+        b'-0.000000', b'0.000000', b'-99999999.999999', b'99999999.999999', b'00000000.000000',
+        b'-12345678.000001', b'1.000000', b'-9.999999']
+    tokens = [tokens[i] for i in rng.permutation(len(tokens))]
+    text = b' '.join(tokens)
+    values = parse_micro_decimals(text)
+    expected = np.array([float(t) for t in tokens])
+    assert values.tobytes() == expected.tobytes()  # bit for bit: -0.0 too
+    assert {len(t.lstrip(b'-')) - 7 for t in tokens} == set(range(1, 9))
+    # Every single-byte replacement, deletion and insertion in a short text.
+    short = b'7.000000 -12345678.123456 0.000001 -1.500000 12.345678 -0.000000'
+    for at in range(len(short) + 1):
+        assert_micro_as_rule(short[:at] + short[at + 1:])
+        for byte in SPOILERS:
+            assert_micro_as_rule(short[:at] + bytes([byte]) + short[at:])
+            assert_micro_as_rule(short[:at] + bytes([byte]) + short[at + 1:])
+    # Random ones anywhere in longer texts, the long text's start and end among them.
+    for trial in range(3000):
+        start = 0 if trial % 10 == 0 else int(rng.integers(0, len(tokens) - 40))
+        piece = bytearray(b' '.join(tokens[start:start + int(rng.integers(1, 40))]))
+        at = int(rng.integers(0, len(piece)))
+        byte = SPOILERS[int(rng.integers(0, len(SPOILERS)))]
+        kind = trial % 3
+        if kind == 0:
+            piece[at] = byte
+        elif kind == 1:
+            piece.insert(at, byte)
+        else:
+            del piece[at]
+        assert_micro_as_rule(bytes(piece))
+    for bad in (b'', b' ', b'.', b'...', b'1.000000 ', b' 1.000000', b'1.000000 .', b'.123456',
+                b'-.123456', b'.123456 1.000000', b'1.000000 -'):
         assert parse_micro_decimals(bad) is None, bad
 
 

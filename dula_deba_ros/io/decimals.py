@@ -8,6 +8,12 @@ value: for ``M < 2**53`` and ``F <= 22`` both are exact doubles, so the one corr
 division is the correctly rounded decimal, the value ``float`` returns. Text in any other form
 (other whitespace, an exponent, no point, more than 8 digits on a side) is refused, and the
 caller parses it another way.
+
+:func:`parse_micro_decimals`, for ``%f`` text (6 fraction digits) and about twice as fast,
+rewrites nothing: each 8-byte word of the text holds at most one space (a token is 8-16 bytes),
+so the words with one give the token ends; one 16-byte load per token holds the 8 bytes ending
+at its point and the 8 from it, which are checked and converted there (SWAR), and the sign is
+read from the token's first byte.
 """
 from typing import Optional
 
@@ -78,32 +84,56 @@ def parse_decimals(text: bytes) -> Optional[np.ndarray]:
     return np.where(negative, -values, values)
 
 
-def _unaligned_words(padded: np.ndarray) -> np.ndarray:
-    """Every 8-byte window of ``padded`` as a little-endian uint64 (a view, no copy)."""
-    return np.ndarray((len(padded) - _WORD + 1,), dtype='<u8', buffer=padded, strides=(1,))
+def _unaligned_pairs(padded: np.ndarray) -> np.ndarray:
+    """Every 16-byte window of ``padded`` as a raw item (a view, no copy; gathered fastest)."""
+    return np.ndarray((len(padded) - 2 * _WORD + 1,), dtype='V16', buffer=padded, strides=(1,))
 
 
-def _keep_tables(keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per token length, (mask, fill): keep the last ``keep`` bytes of a word, '0' before."""
-    shift = (np.uint64(8) * (np.uint64(_WORD) - keep.astype(np.uint64)))
-    mask = np.where(keep > 0, ~np.uint64(0) << np.minimum(shift, np.uint64(63)),
-                    np.uint64(0))
-    return mask, _ZEROS & ~mask
+def _swar_in_place(v: np.ndarray) -> np.ndarray:
+    """Eight digit values per uint64 (first digit in the lowest byte) to their value, in place.
+
+    :func:`_swar_digits` on values, not ASCII, one multiplication a step: it adds ten (a hundred,
+    ten thousand) times each lane to the next, and the shift keeps those sums.
+    """
+    for scale, shift, mask in _SWAR_STEPS:
+        v *= scale
+        v >>= shift
+        if mask is not None:
+            v &= mask
+    return v
 
 
-# Indexed by a token's digit count (at most 14): the low word holds its last 8 digits, the
-# high word the ones before them.
-_LOW = _keep_tables(np.minimum(np.arange(15), _WORD))
-_HIGH = _keep_tables(np.maximum(np.arange(15) - _WORD, 0))
-_SIGNS_AS_ZEROS = bytes.maketrans(b' -', b'00')
+# (multiplier, shift, mask) per step; after the last shift there is nothing to mask.
+_SWAR_STEPS = ((np.uint64(10 << 8 | 1), np.uint64(8), np.uint64(0x00FF00FF00FF00FF)),
+               (np.uint64(100 << 16 | 1), np.uint64(16), np.uint64(0x0000FFFF0000FFFF)),
+               (np.uint64(10000 << 32 | 1), np.uint64(32), None))
+_PAD = np.full(2 * _WORD, 48, np.uint8)
+# Times ``1 << 8 * j`` (a word with one space, in byte j): j + 1 in the highest byte.
+_SPACE_AFTER = np.uint64(0x0102030405060708)
+# Per integer digit count less one (0-7): those highest bytes of the 8 before the point.
+_INTEGER = np.array([(1 << 64) - (1 << 8 * (_WORD - j)) for j in range(1, _WORD + 1)], np.uint64)
+# The lowest byte read against '.' instead of '0' (in the fraction word, the point).
+_POINT = np.uint64(0x2E ^ 0x30)
+_POINT_ZEROS = _ZEROS ^ _POINT
+_FRACTION = np.uint64(0x00FFFFFFFFFFFFFF)  # the point and the 6 digits, not the byte after
+# Added to each byte value: 10 or more (or a byte that is no digit) sets its highest bit.
+_CARRIES = np.uint64(0x7676767676767676)
+_HIGH_BITS = np.uint64(0x8080808080808080)
 
 
 def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
     """Parse ``text`` of tokens ``-?d.dddddd`` (``%f``: 1-8 digits, point, 6 digits), fast.
 
-    The points are removed, so each token is the integer ``M = value * 10**6`` (at most 14
-    digits, below 2**53); two right-aligned 8-byte loads and SWAR give ``M`` and the one
-    correctly rounded division ``M / 10**6`` gives what ``float`` gives.
+    The text is copied once, padded, and read where its tokens end. A valid token is 8-16
+    bytes, so an aligned 8-byte word holds at most one space: the words with one give the ends
+    (the space's byte by a multiplication). A token's length less its sign gives its integer
+    digit count ``k``; one 16-byte load per token holds the 8 bytes ending at its point (the
+    ``k`` digits in the highest) and the 8 from its point (the point, the 6 digits, the byte
+    after). Read against '0' (the point against '.'), every byte of every token but the sign
+    must be a value below 10 (SWAR), and the point's 0; SWAR gives the integer ``I`` and ten
+    times the fraction ``10 * F``, and the one correctly rounded division
+    ``(I * 10**7 + 10 * F) / 10**7`` (below 2**53, both exact; the quotient ``M / 10**6`` of
+    the ``%f`` digits) is what ``float`` gives.
 
     Args:
         text: The tokens, ASCII, single spaces between; no leading or trailing space.
@@ -112,35 +142,50 @@ def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
         The values, float64; None if any token is in another form (then
         :func:`parse_decimals` may still read it).
     """
-    if not text or text.translate(None, _ALLOWED):
+    if not text:
         return None
-    digits = text.replace(b'.', b'')
-    raw = np.frombuffer(digits, dtype=np.uint8)
-    ends = np.flatnonzero(raw == 32)
-    n = len(ends) + 1
-    ends = np.append(ends, len(raw))
-    starts = np.empty_like(ends)
-    starts[0], starts[1:] = 0, ends[:-1] + 1
-    negative = raw[starts] == 45
-    length = ends - starts - negative
-    if np.any(length < 7) or length.max() > 14 or (
-            digits.count(b'-') != np.count_nonzero(negative)):
-        return None  # a digit before the point; 14 digits at most; '-' only in front
-    # One point per token (the count), each six digits before the token's end.
-    original = np.frombuffer(text, dtype=np.uint8)
-    if len(text) - len(digits) != n or np.any(
-            original[ends + np.arange(1, n + 1) - 7] != 46):
-        return None
-    # Signs and spaces read as '0': every token has 7 digits or more, so the 8 bytes before its
-    # end hold its last digits and at most its sign or the space before it.
-    zeroed = np.frombuffer(digits.translate(_SIGNS_AS_ZEROS), dtype=np.uint8)
-    words = _unaligned_words(np.concatenate([np.full(2 * _WORD, 48, np.uint8), zeroed]))
-    values = _swar_digits(words[ends + _WORD])
-    # The digits before the last eight, of the tokens that have them.
-    long = np.flatnonzero(length > _WORD)
-    if len(long):
-        at, keep = ends[long], length[long]
-        values[long] += np.uint64(10 ** _WORD) * _swar_digits(
-            (words[at] & _HIGH[0][keep]) | _HIGH[1][keep])
-    values = values.astype(np.float64) / 1e6
-    return values * (1.0 - 2.0 * negative)
+    raw = np.frombuffer(text, dtype=np.uint8)
+    padded = np.concatenate([_PAD, raw, _PAD[len(raw) % _WORD:]])  # a whole number of words
+    blocks = (padded == 32).view(np.uint64)[2:]  # from the text's first byte
+    with_space = np.flatnonzero(blocks != 0)
+    # Each token's end (the space after it, or the end of the text) less 15, in ``padded``:
+    # where its 16 bytes start; and 0 before the first token. A word with two spaces gives one
+    # end, wrong, and leaves a space inside a token: the text is refused below (an end out of
+    # the text too, as the take of first bytes clips it).
+    bounds = np.empty(len(with_space) + 2, np.intp)
+    bounds[0], bounds[-1] = 0, len(raw) + 1
+    starts = bounds[1:-1]
+    np.left_shift(with_space, 3, out=starts)
+    starts += ((blocks.take(with_space) * _SPACE_AFTER) >> np.uint64(56)).view(np.intp)
+    first = padded[2 * _WORD:].take(bounds[:-1], mode='clip')  # each token's first byte
+    negative = first == 45
+    # Integer digits less one: the token's length (0 for an empty token) less 8, less the sign.
+    digits = np.diff(bounds)
+    digits -= 9
+    digits -= negative
+    most = digits.view(np.uintp).max()
+    if most > _WORD - 1:
+        return None  # 1-8 integer digits (an empty token, a sign only, 17 bytes or more fail)
+    ends = bounds[1:]
+    words = _unaligned_pairs(padded)[ends].view(np.uint64).reshape(-1, 2)
+    words ^= _POINT_ZEROS  # digits to their values, and the point (the fraction's first byte)
+    integer, fraction = words[:, 0], words[:, 1]
+    if most == _WORD - 1:
+        integer ^= _POINT  # a first byte of 8 integer digits, a digit too
+    integer &= _INTEGER.take(digits)
+    fraction &= _FRACTION
+    check = words + _CARRIES
+    check |= words
+    if np.bitwise_or.reduce(check, axis=None) & _HIGH_BITS:
+        return None  # a byte other than a digit, or than one of 10 in the point's place
+    _swar_in_place(words)
+    if fraction.max() >= 10 ** 7:
+        return None  # the point 7 bytes before a token's end: it read as 0, not 1-9
+    integer *= np.uint64(10 ** 7)
+    integer += fraction
+    values = integer.view(np.int64).astype(np.float64)  # below 2**53: exact
+    values /= 1e7
+    # Negated where negative (-0.0 for '-0.000000'): the sign of '-' less 46.5, of a digit's not.
+    signs = first.astype(np.float64)
+    signs -= 46.5
+    return np.copysign(values, signs, out=values)
