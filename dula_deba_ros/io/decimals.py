@@ -9,8 +9,8 @@ division is the correctly rounded decimal, the value ``float`` returns. Text in 
 (other whitespace, an exponent, no point, more than 8 digits on a side) is refused, and the
 caller parses it another way.
 
-:func:`parse_micro_decimals`, for ``%f`` text (6 fraction digits) and about twice as fast,
-rewrites nothing: each 8-byte word of the text holds at most one space (a token is 8-16 bytes),
+:func:`parse_micro_decimals`, the fast path for ``%f`` text (6 fraction digits), rewrites
+nothing: each 8-byte word of the text holds at most one space (a token is 8-16 bytes),
 so the words with one give the token ends; one 16-byte load per token holds the 8 bytes ending
 at its point and the 8 from it, which are checked and converted there (SWAR), and the sign is
 read from the token's first byte.
