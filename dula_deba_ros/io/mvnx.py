@@ -247,7 +247,8 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan', scan_process: bool = False) -> Iterator[MvnxChunk]:
+                     parser: str = 'scan', scan_process: bool = False,
+                     first_chunk_size: Optional[int] = None) -> Iterator[MvnxChunk]:
     """Stream an MVNX file in chunks of data frames; memory stays flat with its length.
 
     Args:
@@ -261,6 +262,9 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             element).
         scan_process: ``'scan'``: find the frames in a child process while this one parses
             their numbers (:mod:`~dula_deba_ros.io.mvnx_scan_process`); same chunks, errors.
+        first_chunk_size: Make the first chunks smaller: from this many frames, doubling up
+            to ``chunk_size`` (:func:`~dula_deba_ros.io.mvnx_scan.block_sizes`), so that the
+            first frames come sooner; from frame ``chunk_size`` on the chunks are as without.
 
     Yields:
         :class:`MvnxChunk` in file order. On a bad frame or truncated XML, the frames read
@@ -272,6 +276,8 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         ConfigError: An option is invalid.
     """
     _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
+    if first_chunk_size is not None and int(first_chunk_size) < 1:
+        raise ConfigError(f'first_chunk_size must be at least 1, got {first_chunk_size}')
     need = mvnx_xml.Needs(t8=trunk_reference == 'vertical',
                           t4_shoulders=shoulder_reference == 'trunk',
                           joints=SPINE + NECK + tuple(
@@ -279,9 +285,12 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
                               for j in ('Shoulder', 'Elbow', 'Wrist', 'Knee')))
     if parser == 'scan':
         blocks = mvnx_scan.iter_frame_blocks(path, int(chunk_size), need, progress=progress,
-                                             scan_process=scan_process)
+                                             scan_process=scan_process,
+                                             first_chunk_size=first_chunk_size)
     else:
-        blocks = mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress)
+        blocks = mvnx_scan.on_schedule(
+            mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress),
+            int(chunk_size), first_chunk_size)
     for block in blocks:
         angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
                                   trunk_reference=trunk_reference,

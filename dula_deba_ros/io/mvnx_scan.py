@@ -18,9 +18,11 @@ name the frame or element) and its blocks are what the caller gets. Elements the
 its end tag altogether (the next one's ends both); ``parser='xml'`` of
 :func:`~dula_deba_ros.io.mvnx.iter_mvnx_frames` reads a file strictly.
 """
+import dataclasses
+import itertools
 import logging
 import re
-from typing import Iterator, NamedTuple, Optional
+from typing import Iterable, Iterator, NamedTuple, Optional
 from xml.etree import ElementTree
 
 import numpy as np
@@ -324,9 +326,51 @@ def parsed(texts: Texts) -> mvnx_xml.FrameBlock:
         t8_quat_wxyz=None if quats is None else quats.reshape(m, 4))
 
 
+def block_sizes(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
+    """Frames per block: ``chunk_size``; or from ``first_chunk_size``, doubling up to it.
+
+    The blocks before the first ``chunk_size`` frames double (``256, 256, 512, 1024, 2048``
+    for 4096), so that the first frames are ready sooner; after them every block ends at a
+    multiple of ``chunk_size``, as without the ramp.
+    """
+    done = 0
+    while done < chunk_size:
+        size = min(max(int(first_chunk_size or chunk_size), done, 1), chunk_size - done)
+        yield size
+        done += size
+    while True:
+        yield chunk_size
+
+
+def on_schedule(blocks: Iterable[mvnx_xml.FrameBlock], chunk_size: int,
+                first_chunk_size: Optional[int] = None,
+                skip: int = 0) -> Iterator[mvnx_xml.FrameBlock]:
+    """Blocks of ``chunk_size`` frames from frame ``skip`` on, cut as :func:`block_sizes` cuts."""
+    bounds = itertools.accumulate(block_sizes(chunk_size, first_chunk_size))
+    bound = next(bounds)
+    for block in blocks:
+        end = block.start + len(block.time_s)
+        at = max(block.start, skip)
+        while at < end:
+            while bound <= at:
+                bound = next(bounds)
+            stop = min(end, bound)
+            if at == block.start and stop == end:
+                yield block
+            else:
+                rows = slice(at - block.start, stop - block.start)
+                yield dataclasses.replace(
+                    block, start=at, time_s=block.time_s[rows],
+                    frame_index=block.frame_index[rows],
+                    raw_joint_angles_deg=block.raw_joint_angles_deg[rows],
+                    t8_quat_wxyz=None if block.t8_quat_wxyz is None else
+                    block.t8_quat_wxyz[rows])
+            at = stop
+
+
 def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
-               progress: bool) -> Iterator[Texts]:
-    """Scan blocks of at most ``chunk_size`` data frames, numbers unparsed.
+               progress: bool, first_chunk_size: Optional[int] = None) -> Iterator[Texts]:
+    """Scan blocks of data frames (sizes of :func:`block_sizes`), numbers unparsed.
 
     Raises:
         _Unusual: The file departs from the layout the scanner reads.
@@ -346,9 +390,12 @@ def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
         try:
             scanner = _Scanner(path, needs, handle, bar)
             scanner.read_header()
-            while scanner.next_frames(chunk_size - len(scanner.times)):
-                if len(scanner.times) >= chunk_size:
+            sizes = block_sizes(chunk_size, first_chunk_size)
+            size = next(sizes)
+            while scanner.next_frames(size - len(scanner.times)):
+                if len(scanner.times) >= size:
                     yield scanner.flush()
+                    size = next(sizes)
             if scanner.times:
                 yield scanner.flush()
             elif scanner.count == 0:
@@ -360,21 +407,24 @@ def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
 
 def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
                       progress: bool = False,
-                      scan_process: bool = False) -> Iterator[mvnx_xml.FrameBlock]:
+                      scan_process: bool = False,
+                      first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
     Same arguments, blocks and errors as :func:`~dula_deba_ros.io.mvnx_xml.iter_frame_blocks`
     (which reads the file where this scanner stops; see the module docstring).
     ``scan_process``: scan in a child process (:mod:`~dula_deba_ros.io.mvnx_scan_process`)
-    while this one parses the numbers of the blocks already scanned.
+    while this one parses the numbers of the blocks already scanned. ``first_chunk_size``:
+    the first blocks smaller (:func:`block_sizes`), the XML reader's cut alike.
     """
     path = str(path)
     yielded = 0
     if scan_process:
         from dula_deba_ros.io.mvnx_scan_process import scanned_in_child
-        scanned = scanned_in_child(path, chunk_size, needs, progress)
+        scanned = scanned_in_child(path, chunk_size, needs, progress,
+                                   first_chunk_size=first_chunk_size)
     else:
-        scanned = scan_texts(path, chunk_size, needs, progress)
+        scanned = scan_texts(path, chunk_size, needs, progress, first_chunk_size)
     try:
         for texts in scanned:
             block = parsed(texts)
@@ -383,8 +433,8 @@ def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
     except _Unusual as why:
         scanned.close()  # the child, if any, stops before the XML reader starts
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
-        for block in mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress):
-            if block.start >= yielded:
-                yield block
+        yield from on_schedule(
+            mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress),
+            chunk_size, first_chunk_size, skip=yielded)
     finally:
         scanned.close()

@@ -16,7 +16,7 @@ import queue
 import signal
 import sys
 import traceback
-from typing import Iterator
+from typing import Iterator, Optional
 
 from dula_deba_ros.io import mvnx_scan, mvnx_xml
 
@@ -43,12 +43,12 @@ def _put(blocks, item, parent: int) -> bool:
 
 
 def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, blocks,
-           parent: int):
+           parent: int, first_chunk_size=None):
     """Scan ``path`` onto ``blocks``; then ``('done',)``, ``('unusual', why)`` or an error."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked parent's handler is not ours
     try:
-        for texts in mvnx_scan.scan_texts(path, chunk_size, needs, progress):
+        for texts in mvnx_scan.scan_texts(path, chunk_size, needs, progress, first_chunk_size):
             if not _put(blocks, ('texts', texts), parent):
                 break
         else:
@@ -65,7 +65,8 @@ def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, bl
 
 
 def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, *,
-                     depth: int = DEPTH) -> Iterator[mvnx_scan.Texts]:
+                     depth: int = DEPTH,
+                     first_chunk_size: Optional[int] = None) -> Iterator[mvnx_scan.Texts]:
     """The blocks of :func:`~dula_deba_ros.io.mvnx_scan.scan_texts`, scanned in a child.
 
     Raises:
@@ -75,7 +76,8 @@ def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress
     context = _context()
     blocks = context.Queue(maxsize=max(1, int(depth)))
     child = context.Process(target=_child, name='dula-deba-mvnx-scan', daemon=True,
-                            args=(path, chunk_size, needs, progress, blocks, os.getpid()))
+                            args=(path, chunk_size, needs, progress, blocks, os.getpid(),
+                                  first_chunk_size))
     try:
         child.start()
         while True:

@@ -54,6 +54,8 @@ class SourceOptions:
         worker: Read in a worker process while the chunks read are scored
             (:mod:`~dula_deba_ros.report.prefetch`); None: for recordings of some 4,000
             frames or more (MVNX files of 32 MB, bags of 4 MB, CSV files of 1 MB).
+        first_chunk_size: MVNX: the first chunks are smaller, from this many frames doubling
+            up to ``chunk_size`` (so that scoring starts sooner); None: all ``chunk_size``.
     """
 
     chunk_size: int = 4096
@@ -65,11 +67,14 @@ class SourceOptions:
     shoulder_reference: str = 'trunk'
     progress: bool = False
     worker: Optional[bool] = None
+    first_chunk_size: Optional[int] = 256
 
     def __post_init__(self):
-        """Validate the chunk size and rate; map neutral joints to canonical names."""
+        """Validate the chunk sizes and rate; map neutral joints to canonical names."""
         if int(self.chunk_size) < 1:
             raise ConfigError(f'chunk_size must be at least 1, got {self.chunk_size}')
+        if self.first_chunk_size is not None and int(self.first_chunk_size) < 1:
+            raise ConfigError(f'first_chunk_size must be at least 1, got {self.first_chunk_size}')
         if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ConfigError(f'rate_hz must be a positive number, got {self.rate_hz}')
         object.__setattr__(self, 'neutral', check_neutral(tuple(self.neutral)))
@@ -149,7 +154,8 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
                                       trunk_reference=options.trunk_reference,
                                       shoulder_reference=options.shoulder_reference,
                                       progress=options.progress,
-                                      scan_process=scan_process):
+                                      scan_process=scan_process,
+                                      first_chunk_size=options.first_chunk_size):
             yield RecordingChunk(chunk.start, chunk.time_s,
                                  _neutralized(chunk.angles_deg, options.neutral))
     elif kind == 'bag':
