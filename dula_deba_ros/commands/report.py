@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         result = build_report(recording, output, source=source, options=options)
     streaming_s = max(result.streaming_s, 1e-9)
     print(f'{PROG}: {result.frames} frames in {result.wall_s:.2f} s: streamed in '
-          f'{streaming_s:.2f} s ({result.frames / streaming_s:,.0f} frames/s), report '
+          f'{streaming_s:.3f} s ({result.frames / streaming_s:,.0f} frames/s), report '
           f"{result.stage_s.get('html', 0.0):.2f} s", file=sys.stderr)
     for path in (result.frames_csv, result.html, result.summary_json, *result.figures):
         if path is not None:

@@ -220,15 +220,15 @@ class TaskParameters:
                 scalars and other shapes kept.
 
         Returns:
-            New, validated task parameters.
+            New, validated task parameters; these ones where none is per posture.
         """
-        values = {}
+        values, indexed = {}, False
         for f in fields(self):
             value = getattr(self, f.name)
             if value is not None and np.ndim(value) and np.shape(value)[0] == n:
-                value = np.asarray(value)[index]
+                value, indexed = np.asarray(value)[index], True
             values[f.name] = value
-        return TaskParameters(**values)
+        return TaskParameters(**values) if indexed else self
 
     def as_dict(self) -> dict:
         """Return the parameters as plain Python values (lists for arrays), for reports."""

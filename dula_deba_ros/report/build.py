@@ -254,7 +254,8 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
         from dula_deba_ros.surrogates.model import Surrogate
         surrogates = {k: Surrogate.shipped(k) for k in ('dula', 'deba')}
     started = time.perf_counter()
-    chunk_task(options.task, {}, options.task_source)
+    # One object for the chunks without task columns: the scorers' task-only memo carries over.
+    common_task = chunk_task(options.task, {}, options.task_source)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     columns = FRAME_COLUMNS + (PART_COLUMNS if options.parts else ())
@@ -266,7 +267,8 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
             if acc.start_time_s is None:
                 acc.start_time_s = float(chunk.time_s[0])
             time_s = chunk.time_s - acc.start_time_s
-            task = chunk_task(options.task, chunk.task_columns, name)
+            task = (chunk_task(options.task, chunk.task_columns, name) if chunk.task_columns
+                    else common_task)
             acc.task_columns.update(chunk.task_columns)
             results = {'rula': rula(chunk.angles_deg, task, options.thresholds),
                        'reba': reba(chunk.angles_deg, task, options.thresholds)}
