@@ -255,3 +255,21 @@ def test_steering_gradient_is_the_relaxation_gradient_for_one_or_many_postures(k
     np.testing.assert_allclose(few.gradient_left, reference.gradient_left[:3], atol=1e-3)
     own = Surrogate.shipped(kind, gradient_temperature_deg=None).evaluate(angles)
     np.testing.assert_allclose(many.value, own.value)
+
+
+@pytest.mark.parametrize('kind', ['dula', 'deba'])
+@pytest.mark.parametrize('count', [3, 40])
+def test_worse_side_gradient_is_the_both_sides_gradient_of_the_worse_side(kind, count):
+    """gradient='worse' differentiates each posture on its worse side only: the same numbers."""
+    surrogate = Surrogate.shipped(kind, gradient_temperature_deg=3.0)
+    # Moderate postures (not all at the top score, whose gradient is 0).
+    angles = 0.4 * posture_rad(np.random.default_rng(56), count)
+    task = TaskParameters(load_kg=np.linspace(0, 12, count))
+    both = surrogate.evaluate(angles, task)
+    worse = surrogate.evaluate(angles, task, gradient='worse')
+    np.testing.assert_array_equal(worse.value, both.value)
+    np.testing.assert_array_equal(worse.rounded, both.rounded)
+    assert worse.gradient_right is None and worse.gradient_left is None
+    # Torch's kernels round the last bit by a row's place in the batch (vector body, tail).
+    np.testing.assert_allclose(worse.gradient, both.gradient, rtol=1e-6, atol=1e-7)
+    assert (np.abs(worse.gradient).max(axis=1) > 0).mean() > 0.5

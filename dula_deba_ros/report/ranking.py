@@ -192,14 +192,15 @@ class GradientRanking:
         """Differentiate the chosen frames and accumulate their scaled gradients."""
         chosen = self._chosen.take()
         for angles_deg, exact_score, task in zip(chosen.angles, chosen.scores, chosen.tasks):
-            result = self.surrogate.evaluate(np.deg2rad(angles_deg), task)
+            result = self.surrogate.evaluate(np.deg2rad(angles_deg), task, gradient='worse')
             scaled = result.gradient * TYPICAL_RANGE_RAD
             score = np.minimum(exact_score, MAX_SCORE - 1)
             np.add.at(self.count, score, 1)
             np.add.at(self.abs_sum, score, np.abs(scaled))
             np.add.at(self.signed_sum, score, scaled)
-            np.add.at(self.positive, score, scaled > 0)
-            np.add.at(self.negative, score, scaled < 0)
+            # As int64: numpy's fast path of add.at wants the operand in the target's type.
+            np.add.at(self.positive, score, (scaled > 0).astype(np.int64))
+            np.add.at(self.negative, score, (scaled < 0).astype(np.int64))
             np.add.at(self.angle_sum, score, angles_deg)
             self.evaluated += len(exact_score)
 

@@ -149,11 +149,15 @@ class Surrogate:
         Args:
             angles_rad: Postures, shape (..., 22), radians, canonical order.
             task: Task parameters, broadcasting against shape (...).
-            gradient: Also compute gradients (one backward pass for both sides).
+            gradient: Also compute gradients (one backward pass for both sides); ``'worse'``:
+                only ``gradient``, the worse side's (the sides' own are None), each posture
+                differentiated on that side only; the values are those of ``True``.
 
         Returns:
             The scores and gradients; DEBA's include the activity score.
         """
+        if gradient == 'worse':
+            return self._evaluate_batch(angles_rad, task, gradient)
         one = self.one_posture
         if one is not None and one.applies(angles_rad, task):
             # One posture, scalar task: the same arithmetic without the batch machinery.
@@ -183,15 +187,17 @@ class Surrogate:
         if self.kind == 'deba':
             activity = (np.asarray(task.activity_static, dtype=np.float32)
                         + np.asarray(task.activity_repeated) + np.asarray(task.activity_rapid))
-        own_gradient = gradient and self._steer is None
+        worse_only = gradient == 'worse' and self._steer is not None
+        own_gradient = bool(gradient) and self._steer is None
         if self._numpy is not None:
             values, grads = self._evaluate_numpy(angles.numpy(), tasks.numpy(), own_gradient)
         else:
             values, grads = self._evaluate_torch(angles, tasks, own_gradient)
-        if gradient and self._steer is not None:
-            grads = self._steering_gradient(angles.numpy(), tasks.numpy())
         values = {side: value + activity for side, value in values.items()}
         worse_left = values['left'] > values['right']
+        if gradient and self._steer is not None:
+            grads = self._steering_gradient(angles.numpy(), tasks.numpy(),
+                                            worse_left if worse_only else None)
         value = np.where(worse_left, values['left'], values['right'])
         low, high = SCORE_RANGE[self.kind]
         if self.kind == 'deba':
@@ -199,6 +205,8 @@ class Surrogate:
         grad = None
         if gradient:
             grad = np.where(worse_left[..., None], grads['left'], grads['right'])
+        if gradient == 'worse':
+            grads = {}
         return SurrogateResult(
             right=values['right'], left=values['left'], value=value,
             gradient_right=grads.get('right'), gradient_left=grads.get('left'),
@@ -276,21 +284,31 @@ class Surrogate:
         values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
         return values, (self._joint_gradients(grad_x, views, shape) if gradient else {})
 
-    def _steering_gradient(self, angles_deg, tasks):
-        """Gradient of the smooth relaxation at the steering temperature, both sides."""
+    def _steering_gradient(self, angles_deg, tasks, worse_left=None):
+        """Gradient of the smooth relaxation at the steering temperature, both sides.
+
+        ``worse_left`` (shape of the postures): differentiate each posture on its worse side
+        only (the other side's gradient is left 0); the same values where computed.
+        """
         shape = angles_deg.shape[:-1]
         x, views = self._encode_both(angles_deg, tasks)
         n_joints = len(self._columns)
-        if len(x) <= SCALAR_STEERING_ROWS:
-            grad_x = np.zeros((len(x), n_joints), dtype=np.float32)
-            for row, inputs in enumerate(x.tolist()):
+        # The path (plain floats or torch) is chosen by the rows of both sides either way.
+        scalar = len(x) <= SCALAR_STEERING_ROWS
+        rows = np.arange(len(x))
+        if worse_left is not None:
+            n = len(x) // 2
+            rows = np.where(np.reshape(worse_left, -1), n + np.arange(n), np.arange(n))
+        grad_x = np.zeros((len(x), n_joints), dtype=np.float32)
+        if scalar:
+            for row, inputs in zip(rows.tolist(), x[rows].tolist()):
                 _, partial = self._steer_scalar.value_and_gradient(inputs, n_joints)
                 for index, value in partial.items():
                     grad_x[row, index] = value
         else:
-            xt = torch.from_numpy(x).requires_grad_(True)
+            xt = torch.from_numpy(x[rows]).requires_grad_(True)
             (grad,) = torch.autograd.grad(self._steer(xt).sum(), xt)
-            grad_x = grad.numpy()[:, :n_joints]
+            grad_x[rows] = grad.numpy()[:, :n_joints]
         return self._joint_gradients(grad_x, views, shape)
 
     @property
