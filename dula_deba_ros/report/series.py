@@ -59,26 +59,27 @@ class Envelope:
             self._ids //= 2
             self._regroup()
 
+    _FIELDS = ('_ids', '_count', '_time_sum', '_min', '_max', '_sum')
+
     def _append(self, ids, count, time_sum, low, high, total):
-        self._ids = np.concatenate([self._ids, ids])
-        self._count = np.concatenate([self._count, count])
-        self._time_sum = np.concatenate([self._time_sum, time_sum])
-        self._min = np.concatenate([self._min, low])
-        self._max = np.concatenate([self._max, high])
-        self._sum = np.concatenate([self._sum, total])
-        self._regroup()
+        """Add entries (ids non-decreasing, from the last kept bucket's on) and merge them.
+
+        Only the last kept bucket can share an id with the new entries, so it and they are
+        merged apart from the rest (the same sums, in the same order, as merging all).
+        """
+        kept = len(self._ids)
+        keep = kept - 1 if kept and ids[0] == self._ids[-1] else kept
+        merged = _merged(*(np.concatenate([getattr(self, name)[keep:], new])
+                           for name, new in zip(self._FIELDS,
+                                                (ids, count, time_sum, low, high, total))))
+        for name, part in zip(self._FIELDS, merged):
+            setattr(self, name, np.concatenate([getattr(self, name)[:keep], part]))
 
     def _regroup(self):
         """Merge neighbouring entries of one bucket id (ids are non-decreasing)."""
-        if len(self._ids) < 2 or np.all(np.diff(self._ids) > 0):
-            return
-        starts = np.flatnonzero(np.r_[True, np.diff(self._ids) != 0])
-        self._ids = self._ids[starts]
-        self._count = np.add.reduceat(self._count, starts)
-        self._time_sum = np.add.reduceat(self._time_sum, starts)
-        self._min = np.minimum.reduceat(self._min, starts, axis=0)
-        self._max = np.maximum.reduceat(self._max, starts, axis=0)
-        self._sum = np.add.reduceat(self._sum, starts, axis=0)
+        merged = _merged(*(getattr(self, name) for name in self._FIELDS))
+        for name, part in zip(self._FIELDS, merged):
+            setattr(self, name, part)
 
     def __len__(self) -> int:
         """Return the number of buckets."""
@@ -93,6 +94,16 @@ class Envelope:
             out[f'{name}_max'] = self._max[:, j]
             out[f'{name}_mean'] = mean[:, j]
         return out
+
+
+def _merged(ids, count, time_sum, low, high, total) -> tuple:
+    """Entries of one bucket id (ids non-decreasing) merged: counts and sums added in order."""
+    if len(ids) < 2 or np.all(np.diff(ids) > 0):
+        return ids, count, time_sum, low, high, total
+    starts = np.flatnonzero(np.r_[True, np.diff(ids) != 0])
+    return (ids[starts], np.add.reduceat(count, starts), np.add.reduceat(time_sum, starts),
+            np.minimum.reduceat(low, starts, axis=0), np.maximum.reduceat(high, starts, axis=0),
+            np.add.reduceat(total, starts, axis=0))
 
 
 class Tally:
