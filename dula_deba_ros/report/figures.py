@@ -142,6 +142,6 @@ def ranking_figure(rankings: Mapping, count: int = 8) -> Figure:
         scores = ', '.join(map(str, entry.get('high_scores', [])))
         ax.set_title(f"{name.upper()} gradient over {entry.get('frames', 0)} frames with "
                      f"{'RULA' if name == 'dula' else 'REBA'} {scores}", fontsize=9)
-        ax.set_xlabel('score change per 10 % of the range (↓ decrease, ↑ increase the angle)',
-                      fontsize=8)
+        ax.set_xlabel('score change per 10 % of the range', fontsize=8)
+    figure.supxlabel('↓ decrease, ↑ increase the angle to lower the score', fontsize=8)
     return figure
