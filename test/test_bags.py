@@ -185,3 +185,49 @@ def test_damaged_chunk_yields_the_messages_before_it(tmp_path):
     assert 0 < len(read) < 3500 and f'after {len(read)} messages' in str(err.value)
     np.testing.assert_array_equal(np.stack([m[3].position for m in read]),
                                   positions[:len(read)])
+
+
+def varied_joint_states(n, seed=5):
+    """Messages of JointState whose layout changes: frame ids, names, velocities, efforts."""
+    rng = np.random.default_rng(seed)
+    layouts = [('', list(CANONICAL_JOINTS), 0, 0), ('base', ['a', 'bb', 'ccc'], 3, 0),
+               ('x' * 7, ['joint_1'], 1, 1), ('', [], 0, 0), ('é', ['ü', 'ab'], 0, 2)]
+    messages = []
+    for i in range(n):
+        frame_id, names, velocities, efforts = layouts[(i // 7) % len(layouts)]
+        if i % 11 == 10 and names:  # the same length, another name
+            names = names[:-1] + [names[-1][:-1] + 'Z']
+        stamp = TYPES['builtin_interfaces/msg/Time'](sec=int(rng.integers(0, 2**31)),
+                                                     nanosec=int(rng.integers(0, 10**9)))
+        messages.append(('/js', 1000 + i, 'sensor_msgs/msg/JointState',
+                         TYPES['sensor_msgs/msg/JointState'](
+                             header=TYPES['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
+                             name=names, position=rng.normal(0, 1, len(names)),
+                             velocity=rng.normal(0, 1, velocities),
+                             effort=rng.normal(0, 1, efforts))))
+    return messages
+
+
+def test_joint_state_decoder_decodes_as_rosbags(tmp_path):
+    """Repeated layouts are sliced, the rest decoded by rosbags: the same messages either way."""
+    from rosbags.highlevel import AnyReader
+
+    from dula_deba_ros.io.bags import JointStateDecoder
+    bag = write_messages(tmp_path / 'varied', varied_joint_states(300))
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        decode = JointStateDecoder(reader.deserialize)
+        count = 0
+        for connection, _, raw in reader.messages():
+            fast, slow = decode(raw), reader.deserialize(raw, connection.msgtype)
+            assert type(fast) is type(slow) and fast.header == slow.header
+            assert fast.name == slow.name
+            for field in ('position', 'velocity', 'effort'):
+                a, b = getattr(fast, field), getattr(slow, field)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            count += 1
+    assert count == 300 and decode.sliced > 150 and len(decode.layouts) >= 4
+    # read_messages decodes with it: the same messages as written.
+    written = varied_joint_states(300)
+    for (topic, _, _, msg), (_, _, _, expected) in zip(read_messages(bag), written):
+        assert msg.name == expected.name and np.array_equal(msg.position, expected.position)
+        assert msg.header.stamp.sec == expected.header.stamp.sec

@@ -180,10 +180,14 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
     connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
     count = 0
     stream = reader.messages(connections=connections)
+    joint_states = JointStateDecoder(reader.deserialize)
     while True:
         try:
             connection, timestamp_ns, raw = next(stream)
-            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.msgtype == JOINT_STATE:
+                msg = joint_states(raw)
+            else:
+                msg = reader.deserialize(raw, connection.msgtype)
         except StopIteration:
             return
         except Exception as err:  # any failure of the storage or decoder
@@ -191,6 +195,136 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
                                  f'{err}') from err
         yield connection.topic, timestamp_ns, connection.msgtype, msg
         count += 1
+
+
+_CDR_LE = b'\x00\x01\x00\x00'  # encapsulation header: CDR, little endian
+_ARRAYS = ('position', 'velocity', 'effort')
+
+
+class _Layout:
+    """Where the fields of JointState CDR bytes of one layout lie, checked against rosbags.
+
+    ``fixed``: (start, bytes) of everything but the stamp and the float arrays (lengths,
+    names, padding); a message with the same length and these bytes has the same names,
+    frame id and array lengths, and its floats at ``arrays`` (offset, count each).
+    """
+
+    def __init__(self, raw: bytes, frame_id: str, names: list, arrays: list, end: int):
+        self.frame_id, self.names, self.arrays = frame_id, names, arrays
+        cuts = [(0, 4), (12, arrays[0][0])]
+        for (offset, count), (following, _) in zip(arrays, arrays[1:] + [(end, 0)]):
+            cuts.append((offset + 8 * count, following))
+        cuts.append((end, len(raw)))
+        self.fixed = [(a, raw[a:b]) for a, b in cuts if b > a]
+
+    @classmethod
+    def of(cls, raw: bytes, msg) -> Optional['_Layout']:
+        """The layout of ``raw`` if parsing it gives exactly ``msg`` (rosbags' decoding)."""
+        if raw[:4] != _CDR_LE:
+            return None
+        for pad_empty in (True, False):
+            try:
+                layout = cls._parse(raw, pad_empty)
+            except (struct.error, UnicodeDecodeError, ValueError):
+                continue
+            if layout is not None and layout._decodes_as(raw, msg):
+                # rosbags' classes for this reader (it may build its own from the bag).
+                layout.types = type(msg), type(msg.header), type(msg.header.stamp)
+                return layout
+        return None
+
+    @classmethod
+    def _parse(cls, raw: bytes, pad_empty: bool) -> Optional['_Layout']:
+        """Parse by the CDR rules (alignment from the byte after the encapsulation header)."""
+        def align(at, size):
+            return 4 + -(-(at - 4) // size) * size
+
+        def string(at):
+            at = align(at, 4)
+            (length,) = struct.unpack_from('<I', raw, at)
+            if length < 1 or raw[at + 3 + length] != 0:
+                raise ValueError('not a CDR string')
+            return raw[at + 4:at + 3 + length].decode('utf-8'), at + 4 + length
+
+        frame_id, at = string(12)
+        at = align(at, 4)
+        (count,) = struct.unpack_from('<I', raw, at)
+        at += 4
+        names = []
+        for _ in range(count):
+            name, at = string(at)
+            names.append(name)
+        arrays = []
+        for _ in _ARRAYS:
+            at = align(at, 4)
+            (count,) = struct.unpack_from('<I', raw, at)
+            at += 4
+            if count or pad_empty:
+                at = align(at, 8)
+            arrays.append((at, count))
+            at += 8 * count
+        return cls(raw, frame_id, names, arrays, at) if at <= len(raw) else None
+
+    def _decodes_as(self, raw: bytes, msg) -> bool:
+        stamp = struct.unpack_from('<iI', raw, 4)
+        if (stamp != (msg.header.stamp.sec, msg.header.stamp.nanosec)
+                or self.frame_id != msg.header.frame_id or self.names != list(msg.name)):
+            return False
+        return all(
+            np.asarray(getattr(msg, field)).dtype == np.float64
+            and np.asarray(getattr(msg, field)).tobytes() == raw[at:at + 8 * count]
+            for field, (at, count) in zip(_ARRAYS, self.arrays))
+
+    def matches(self, raw: bytes) -> bool:
+        """Whether ``raw`` (of this layout's length) has this layout."""
+        return all(raw.startswith(part, at) for at, part in self.fixed)
+
+    def decode(self, raw: bytes):
+        """The message, as rosbags decodes it (arrays as read-only views of ``raw``)."""
+        joint_state, header, time = self.types
+        sec, nanosec = struct.unpack_from('<iI', raw, 4)
+        arrays = [np.frombuffer(raw, dtype=np.float64, count=count, offset=at)
+                  for at, count in self.arrays]
+        return joint_state(header=header(stamp=time(sec=sec, nanosec=nanosec),
+                                         frame_id=self.frame_id),
+                           name=list(self.names), position=arrays[0], velocity=arrays[1],
+                           effort=arrays[2])
+
+
+class JointStateDecoder:
+    """Decodes ``sensor_msgs/msg/JointState`` CDR bytes as rosbags does, fast when they repeat.
+
+    rosbags' generated decoder takes some 35 microseconds a message. A recording's messages
+    mostly share one layout (the same frame id and joint names): the first message of each
+    length is decoded by rosbags and parsed here; where the two agree, later messages of that
+    length whose every byte but the stamp and the float values is the same are decoded by
+    slicing (the same values and types). Anything else goes to rosbags.
+
+    Args:
+        deserialize: rosbags' ``deserialize(raw, msgtype)``.
+        most: Most layouts kept.
+    """
+
+    def __init__(self, deserialize, most: int = 16):
+        """Start with no layouts."""
+        self.deserialize, self.most = deserialize, most
+        self.layouts = {}
+        self.sliced = 0  # messages decoded by slicing
+
+    def __call__(self, raw: bytes):
+        """Decode one message."""
+        if not isinstance(raw, bytes):
+            raw = bytes(raw)
+        layout = self.layouts.get(len(raw))
+        if layout is not None and layout.matches(raw):
+            self.sliced += 1
+            return layout.decode(raw)
+        msg = self.deserialize(raw, JOINT_STATE)
+        if layout is None and len(self.layouts) < self.most:
+            layout = _Layout.of(raw, msg)
+            if layout is not None:
+                self.layouts[len(raw)] = layout
+        return msg
 
 
 def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
