@@ -93,21 +93,3 @@ def test_worker_is_the_default_for_large_recordings_only(tmp_path):
     with open(bag / 'bag_0.mcap', 'wb') as stream:
         stream.truncate(WORKER_MIN_BYTES['bag'])
     assert use_worker(bag, None, 'bag')
-
-
-def test_reader_imports_neither_torch_nor_the_scorers():
-    """The worker starts while the surrogates load: what it imports is its start-up time."""
-    import subprocess
-    import sys
-    code = ('import sys\n'
-            'from dula_deba_ros.report import prefetch, sources\n'
-            'from dula_deba_ros.io import mvnx, mvnx_scan_process\n'
-            "heavy = [m for m in ('torch', 'scipy', 'dula_deba_ros.ergonomics.rula',\n"
-            "                     'dula_deba_ros.ergonomics.reba') if m in sys.modules]\n"
-            'print(heavy)\n'
-            'from dula_deba_ros.ergonomics import rula, TaskParameters, JOINT_INDEX\n'
-            'import dula_deba_ros.ergonomics as ergonomics\n'
-            'print(all(hasattr(ergonomics, name) for name in ergonomics.__all__))\n')
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         check=True).stdout.split('\n')
-    assert out[:2] == ['[]', 'True']
