@@ -7,14 +7,17 @@ included). Per run: the command's wall time (interpreter start and imports inclu
 time it streamed the frames (parsing, scoring, ``frames.csv``, summaries; the command prints
 it), frames per second of both, and the process's peak resident size (``wait4`` rusage). The
 longest also runs as a bag (``dula-deba convert``) and as a CSV file. The 50,000 frames/s
-goal is held against ``goal.frames_per_s``: the streaming rate of ``dula-deba report`` on the
-longest MVNX recording, parsing included (the command's end-to-end rate, interpreter start,
-imports and HTML included, stands beside it); the longest also runs with ``--no-worker``
+goal is held against ``goal.frames_per_s``: the median streaming rate of ``--repeats`` runs of
+``dula-deba report`` on the longest MVNX recording, parsing included (each streams for about a
+second, so one run moves with a passing hiccup of a shared machine; the command's end-to-end
+rate, interpreter start, imports and HTML included, stands beside it); the longest also runs
+with ``--no-worker``
 (reading and scoring in one process). In this process, two stages are timed apart: the MVNX
 readers alone (byte scanner, byte scanner in a child process with the numbers parsed here, XML
 reader), and the report pipeline fed from memory (no parsing), per stage.
 
-Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]``
+Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]
+[--repeats 3]``
 """
 import argparse
 import csv
@@ -115,6 +118,9 @@ def main() -> int:
                         help='repeats of the recording (default: 1,10,100)')
     parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
     parser.add_argument('--keep', metavar='DIR', help='write the long recordings here')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='runs of the longest MVNX report; the goal is held against their '
+                             'median (default 3)')
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(',')]
     folder = pathlib.Path(args.keep or tempfile.mkdtemp(prefix='dula_deba_report_bench_'))
@@ -130,6 +136,13 @@ def main() -> int:
              '--threads', str(args.threads)], env)
         runs[f'mvnx_x{size}']['file_mb'] = round(path.stat().st_size / 2**20, 1)
     longest = folder / f'kicking_x{max(sizes)}.mvnx'
+    # One run streams for about a second: a passing hiccup of a shared machine moves it.
+    command = runs[f'mvnx_x{max(sizes)}']
+    rates = [command['streaming_frames_per_s']] + [
+        run_measured(['report', str(longest), '-o', str(folder / f'report_x{max(sizes)}'),
+                      '--no-progress', '--threads', str(args.threads)],
+                     env)['streaming_frames_per_s'] for _ in range(max(args.repeats, 1) - 1)]
+    command['streaming_frames_per_s_of_repeats'] = rates
     runs[f'mvnx_x{max(sizes)}_no_worker'] = run_measured(
         ['report', str(longest), '-o', str(folder / f'report_x{max(sizes)}_no_worker'),
          '--no-progress', '--no-worker', '--threads', str(args.threads)], env)
@@ -148,14 +161,16 @@ def main() -> int:
     largest = folder / f'kicking_x{max(sizes)}.mvnx'
     peaks = [runs[f'mvnx_x{s}']['peak_rss_mb'] for s in sizes]
     pipeline = pipeline_rate(largest, args.threads, folder / 'pipeline')
-    command = runs[f'mvnx_x{max(sizes)}']
+    median = int(np.median(rates))
     result = {
         'goal': {
-            'held_against': f'streaming frames/s of dula-deba report on mvnx_x{max(sizes)} '
-                            '(parsing, scoring, frames.csv, summaries; the command prints it)',
-            'frames_per_s': command['streaming_frames_per_s'],
+            'held_against': f'median streaming frames/s of {len(rates)} runs of dula-deba '
+                            f'report on mvnx_x{max(sizes)} (parsing, scoring, frames.csv, '
+                            'summaries; the command prints it)',
+            'frames_per_s': median,
+            'runs_frames_per_s': rates,
             'goal_frames_per_s': GOAL_FRAMES_PER_S,
-            'met': command['streaming_frames_per_s'] >= GOAL_FRAMES_PER_S,
+            'met': median >= GOAL_FRAMES_PER_S,
             'command_end_to_end_frames_per_s': command['command_frames_per_s']},
         'benchmark': 'dula-deba report (RULA, REBA, DULA, DEBA; both sides)',
         'recording': str(KICKING.name), 'threads': args.threads,
