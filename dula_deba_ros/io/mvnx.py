@@ -275,6 +275,23 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             data frame (0-based) or element.
         ConfigError: An option is invalid.
     """
+    for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
+                                  shoulder_reference=shoulder_reference, progress=progress,
+                                  parser=parser, scan_process=scan_process,
+                                  first_chunk_size=first_chunk_size):
+        yield mvnx_chunk(block, trunk_reference=trunk_reference,
+                         shoulder_reference=shoulder_reference)
+
+
+def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
+                     shoulder_reference: str = 'trunk', progress: bool = False,
+                     parser: str = 'scan', scan_process: bool = False,
+                     first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
+    """The frame blocks of :func:`iter_mvnx_frames` as read, before :func:`mvnx_chunk`.
+
+    Same arguments, blocks of the same frames and errors; the references only choose what is
+    read (the T8 orientation for ``'vertical'``, the T4 shoulders for ``'trunk'``).
+    """
     _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
     if first_chunk_size is not None and int(first_chunk_size) < 1:
         raise ConfigError(f'first_chunk_size must be at least 1, got {first_chunk_size}')
@@ -284,20 +301,24 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
                               f'j{s}{j}' for s in ('Right', 'Left')
                               for j in ('Shoulder', 'Elbow', 'Wrist', 'Knee')))
     if parser == 'scan':
-        blocks = mvnx_scan.iter_frame_blocks(path, int(chunk_size), need, progress=progress,
-                                             scan_process=scan_process,
-                                             first_chunk_size=first_chunk_size)
+        yield from mvnx_scan.iter_frame_blocks(path, int(chunk_size), need, progress=progress,
+                                               scan_process=scan_process,
+                                               first_chunk_size=first_chunk_size)
     else:
-        blocks = mvnx_scan.on_schedule(
+        yield from mvnx_scan.on_schedule(
             mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress),
             int(chunk_size), first_chunk_size)
-    for block in blocks:
-        angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
-                                  trunk_reference=trunk_reference,
-                                  shoulder_reference=shoulder_reference)
-        yield MvnxChunk(header=block.header, start=block.start, time_s=block.time_s,
-                        frame_index=block.frame_index,
-                        raw_joint_angles_deg=block.raw_joint_angles_deg, angles_deg=angles)
+
+
+def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
+               shoulder_reference: str = 'trunk') -> MvnxChunk:
+    """A block of :func:`iter_mvnx_blocks` with its canonical postures."""
+    angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
+                              trunk_reference=trunk_reference,
+                              shoulder_reference=shoulder_reference)
+    return MvnxChunk(header=block.header, start=block.start, time_s=block.time_s,
+                     frame_index=block.frame_index,
+                     raw_joint_angles_deg=block.raw_joint_angles_deg, angles_deg=angles)
 
 
 def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical',

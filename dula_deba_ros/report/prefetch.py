@@ -6,9 +6,12 @@ a thread would not overlap it with the scoring. :func:`prefetched` runs
 parent has torch loaded, which must not be forked) that puts each chunk on a queue of at most
 ``depth`` chunks, so memory stays bounded by a few chunks, and yields them in the parent.
 
-MVNX files are scanned in a further process of the worker's
-(:mod:`~dula_deba_ros.io.mvnx_scan_process`), so that finding the frames, parsing their
-numbers and scoring them run at once.
+For MVNX files the worker finds the frames and parses their numbers
+(:func:`~dula_deba_ros.report.sources.mvnx_blocks`) and sends the blocks as read; the
+mapping to canonical joints (:func:`~dula_deba_ros.report.sources.mvnx_recording_chunk`,
+rotation maths) is done in the consumer's process, beside the scoring, which splits the work
+about evenly between the two processes (a third, scanning apart, made three share two cores,
+and was slower).
 
 The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
 (or a group of them) is rebuilt in the parent with the same message, after the chunks read
@@ -35,7 +38,7 @@ DEPTH = 3
 # Recordings at least this large (bytes; about 4,000 frames: below it starting the worker, about
 # half a second, may cost more than it saves) are read in a worker by default.
 WORKER_MIN_BYTES = {'mvnx': 32 << 20, 'bag': 4 << 20, 'csv': 1 << 20}
-_DONE, _CHUNK, _ERROR = 'done', 'chunk', 'error'
+_DONE, _CHUNK, _BLOCK, _ERROR = 'done', 'chunk', 'block', 'error'
 # How long the parent waits between checks that the child is still alive, seconds.
 _POLL_S = 1.0
 
@@ -83,10 +86,13 @@ def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: 
     """The child: read the recording onto ``chunks``, then ``_DONE`` or ``_ERROR``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminated)
-    from dula_deba_ros.report.sources import iter_recording
+    from dula_deba_ros.report.sources import iter_recording, mvnx_blocks
     try:
-        for chunk in iter_recording(path, options, kind=kind, scan_process=True):
-            if not _put(chunks, (_CHUNK, chunk), parent):
+        # MVNX: the blocks as read; the consumer maps them (see the module docstring).
+        items = ((_BLOCK, block) for block in mvnx_blocks(path, options)) if kind == 'mvnx' \
+            else ((_CHUNK, chunk) for chunk in iter_recording(path, options, kind=kind))
+        for item in items:
+            if not _put(chunks, item, parent):
                 break
         else:
             _put(chunks, (_DONE, None), parent)
@@ -160,15 +166,15 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
-    return _Prefetched(child, chunks)
+    return _Prefetched(child, chunks, options)
 
 
 class _Prefetched:
     """Iterator over the child's chunks; :meth:`close` stops the child, iterated or not."""
 
-    def __init__(self, child, chunks):
+    def __init__(self, child, chunks, options):
         self.child = child
-        self.chunks = _received(child, chunks)
+        self.chunks = _received(child, chunks, options)
 
     def __iter__(self):
         return self
@@ -184,8 +190,9 @@ class _Prefetched:
             self.child.join()
 
 
-def _received(child, chunks) -> Iterator:
+def _received(child, chunks, options) -> Iterator:
     """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
+    from dula_deba_ros.report.sources import mvnx_recording_chunk
     try:
         while True:
             try:
@@ -197,6 +204,8 @@ def _received(child, chunks) -> Iterator:
                 continue
             if tag == _CHUNK:
                 yield payload
+            elif tag == _BLOCK:
+                yield mvnx_recording_chunk(payload, options)
             elif tag == _DONE:
                 break
             else:

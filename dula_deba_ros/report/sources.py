@@ -149,21 +149,36 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
     if kind not in KINDS:
         raise ConfigError(f'recording kind {kind!r} is not one of {KINDS}')
     if kind == 'mvnx':
-        from dula_deba_ros.io.mvnx import iter_mvnx_frames
-        for chunk in iter_mvnx_frames(path, options.chunk_size,
-                                      trunk_reference=options.trunk_reference,
-                                      shoulder_reference=options.shoulder_reference,
-                                      progress=options.progress,
-                                      scan_process=scan_process,
-                                      first_chunk_size=options.first_chunk_size):
-            yield RecordingChunk(chunk.start, chunk.time_s,
-                                 _neutralized(chunk.angles_deg, options.neutral))
+        for block in mvnx_blocks(path, options, scan_process=scan_process):
+            yield mvnx_recording_chunk(block, options)
     elif kind == 'bag':
         from dula_deba_ros.report.bag_source import iter_bag_chunks
         for start, time_s, angles_deg in iter_bag_chunks(path, options):
             yield RecordingChunk(start, time_s, _neutralized(angles_deg, options.neutral))
     else:
         yield from _csv_chunks(pathlib.Path(path), options)
+
+
+def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> Iterator:
+    """An MVNX file's frame blocks as read (:func:`~dula_deba_ros.io.mvnx.iter_mvnx_blocks`).
+
+    :func:`mvnx_recording_chunk` makes each the chunk :func:`iter_recording` yields; the
+    report's reader worker sends the blocks, and the report maps them.
+    """
+    from dula_deba_ros.io.mvnx import iter_mvnx_blocks
+    return iter_mvnx_blocks(path, options.chunk_size, trunk_reference=options.trunk_reference,
+                            shoulder_reference=options.shoulder_reference,
+                            progress=options.progress, scan_process=scan_process,
+                            first_chunk_size=options.first_chunk_size)
+
+
+def mvnx_recording_chunk(block, options: SourceOptions) -> RecordingChunk:
+    """The chunk of a block of :func:`mvnx_blocks`: canonical postures, neutral joints at 0."""
+    from dula_deba_ros.io.mvnx import mvnx_chunk
+    chunk = mvnx_chunk(block, trunk_reference=options.trunk_reference,
+                       shoulder_reference=options.shoulder_reference)
+    return RecordingChunk(chunk.start, chunk.time_s,
+                          _neutralized(chunk.angles_deg, options.neutral))
 
 
 def _progress_bar(total: Optional[int], unit: str, path, enabled: bool):
