@@ -12,16 +12,14 @@ when its parent is gone or it is told to.
 """
 import multiprocessing
 import os
-import queue
 import signal
 import sys
 import traceback
 from typing import Iterator, Optional
 
-from dula_deba_ros.io import mvnx_scan, mvnx_xml
+from dula_deba_ros.io import child_queue, mvnx_scan, mvnx_xml
 
 DEPTH = 2
-_POLL_S = 1.0
 
 
 def _context():
@@ -31,17 +29,6 @@ def _context():
     return multiprocessing.get_context('spawn')
 
 
-def _put(blocks, item, parent: int) -> bool:
-    """Put ``item`` on the queue; False when the parent has gone meanwhile."""
-    while True:
-        try:
-            blocks.put(item, timeout=_POLL_S)
-            return True
-        except queue.Full:
-            if os.getppid() != parent:
-                return False
-
-
 def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, blocks,
            parent: int, first_chunk_size=None):
     """Scan ``path`` onto ``blocks``; then ``('done',)``, ``('unusual', why)`` or an error."""
@@ -49,19 +36,15 @@ def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, bl
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked parent's handler is not ours
     try:
         for texts in mvnx_scan.scan_texts(path, chunk_size, needs, progress, first_chunk_size):
-            if not _put(blocks, ('texts', texts), parent):
+            if not child_queue.put(blocks, ('texts', texts), parent):
                 break
         else:
-            _put(blocks, ('done',), parent)
+            child_queue.put(blocks, ('done',), parent)
     except mvnx_scan._Unusual as why:
-        _put(blocks, ('unusual', str(why)), parent)
+        child_queue.put(blocks, ('unusual', str(why)), parent)
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        _put(blocks, ('error', ''.join(traceback.format_exception(error))), parent)
-    blocks.close()
-    if os.getppid() == parent:
-        blocks.join_thread()  # the last items reach the parent
-    else:
-        blocks.cancel_join_thread()  # nobody reads them: exit without flushing
+        child_queue.put(blocks, ('error', ''.join(traceback.format_exception(error))), parent)
+    child_queue.close(blocks, parent)
 
 
 def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, *,
@@ -80,14 +63,7 @@ def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress
                                   first_chunk_size))
     try:
         child.start()
-        while True:
-            try:
-                item = blocks.get(timeout=_POLL_S)
-            except queue.Empty:
-                if not child.is_alive():
-                    raise RuntimeError(f'the MVNX scanner died (exit code {child.exitcode})'
-                                       ) from None
-                continue
+        for item in child_queue.received(blocks, child, 'the MVNX scanner'):
             if item[0] == 'texts':
                 yield item[1]
             elif item[0] == 'done':
@@ -98,8 +74,4 @@ def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress
                 raise RuntimeError(f'the MVNX scanner failed:\n{item[1]}')
         child.join()
     finally:
-        if child.is_alive():
-            child.terminate()
-            child.join()
-        blocks.close()
-        blocks.cancel_join_thread()
+        child_queue.stop(blocks, child)

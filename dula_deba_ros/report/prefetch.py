@@ -23,13 +23,13 @@ consumer stops early, fails or is interrupted.
 import logging
 import multiprocessing
 import os
-import queue
 import signal
 import threading
 import traceback
 from typing import Iterator, Optional
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
+from dula_deba_ros.io import child_queue
 
 _LOG = logging.getLogger(__name__)
 
@@ -39,8 +39,6 @@ DEPTH = 3
 # half a second, may cost more than it saves) are read in a worker by default.
 WORKER_MIN_BYTES = {'mvnx': 32 << 20, 'bag': 4 << 20, 'csv': 1 << 20}
 _DONE, _CHUNK, _BLOCK, _ERROR = 'done', 'chunk', 'block', 'error'
-# How long the parent waits between checks that the child is still alive, seconds.
-_POLL_S = 1.0
 
 
 def _pack(error: BaseException) -> tuple:
@@ -66,17 +64,6 @@ def _unpack(packed: tuple) -> BaseException:
     return RuntimeError(f'the recording reader failed:\n{packed[1]}')
 
 
-def _put(chunks, item, parent: int) -> bool:
-    """Put ``item`` on the queue; False when the parent has gone meanwhile."""
-    while True:
-        try:
-            chunks.put(item, timeout=_POLL_S)
-            return True
-        except queue.Full:
-            if os.getppid() != parent:
-                return False
-
-
 def _terminated(signum, frame):
     """SIGTERM in the child: unwind, so that the readers' own children are stopped too."""
     raise SystemExit(128 + signum)
@@ -88,24 +75,21 @@ def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: 
     signal.signal(signal.SIGTERM, _terminated)
     from dula_deba_ros.report.sources import iter_recording, mvnx_blocks
     try:
-        # MVNX: the blocks as read; the consumer maps them (see the module docstring).
-        items = ((_BLOCK, block) for block in mvnx_blocks(path, options)) if kind == 'mvnx' \
-            else ((_CHUNK, chunk) for chunk in iter_recording(path, options, kind=kind))
+        if kind == 'mvnx':  # the blocks as read; the consumer maps them (module docstring)
+            items = ((_BLOCK, block) for block in mvnx_blocks(path, options))
+        else:
+            items = ((_CHUNK, chunk) for chunk in iter_recording(path, options, kind=kind))
         for item in items:
-            if not _put(chunks, item, parent):
+            if not child_queue.put(chunks, item, parent):
                 break
         else:
-            _put(chunks, (_DONE, None), parent)
+            child_queue.put(chunks, (_DONE, None), parent)
     except SystemExit:
         chunks.cancel_join_thread()  # told to stop: nobody reads the rest
         raise
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        _put(chunks, (_ERROR, _pack(error)), parent)
-    chunks.close()
-    if os.getppid() == parent:
-        chunks.join_thread()  # the last items reach the parent
-    else:
-        chunks.cancel_join_thread()  # nobody reads them: exit without flushing
+        child_queue.put(chunks, (_ERROR, _pack(error)), parent)
+    child_queue.close(chunks, parent)
 
 
 def use_worker(path, worker: Optional[bool], kind: str) -> bool:
@@ -194,14 +178,7 @@ def _received(child, chunks, options) -> Iterator:
     """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
     from dula_deba_ros.report.sources import mvnx_recording_chunk
     try:
-        while True:
-            try:
-                tag, payload = chunks.get(timeout=_POLL_S)
-            except queue.Empty:
-                if not child.is_alive():
-                    raise RuntimeError(f'the recording reader died (exit code '
-                                       f'{child.exitcode})') from None
-                continue
+        for tag, payload in child_queue.received(chunks, child, 'the recording reader'):
             if tag == _CHUNK:
                 yield payload
             elif tag == _BLOCK:
@@ -212,9 +189,5 @@ def _received(child, chunks, options) -> Iterator:
                 raise _unpack(payload)
         child.join()
     finally:
-        if child.is_alive():
-            child.terminate()
-            child.join()
-        chunks.close()
-        chunks.cancel_join_thread()
+        child_queue.stop(chunks, child)
         _LOG.debug('reader process %s ended (exit code %s)', child.pid, child.exitcode)
