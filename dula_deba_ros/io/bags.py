@@ -320,10 +320,9 @@ class JointStateDecoder:
             self.sliced += 1
             return layout.decode(raw)
         msg = self.deserialize(raw, JOINT_STATE)
-        if layout is None and len(self.layouts) < self.most:
-            layout = _Layout.of(raw, msg)
-            if layout is not None:
-                self.layouts[len(raw)] = layout
+        if len(raw) not in self.layouts and len(self.layouts) < self.most:
+            # Learnt once per length; None: messages of this length all go to rosbags.
+            self.layouts[len(raw)] = _Layout.of(raw, msg)
         return msg
 
 
