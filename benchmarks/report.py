@@ -72,7 +72,7 @@ def run_measured(args, env) -> dict:
 
 def parse_rate(path, parser: str = 'scan', scan_process: bool = False) -> float:
     """Frames per second of the MVNX reader alone (canonical angles included)."""
-    from dula_deba_ros.io.mvnx import iter_mvnx_frames
+    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     started, frames = time.perf_counter(), 0
     for chunk in iter_mvnx_frames(path, 4096, parser=parser, scan_process=scan_process):
         frames += len(chunk.time_s)
@@ -81,9 +81,9 @@ def parse_rate(path, parser: str = 'scan', scan_process: bool = False) -> float:
 
 def pipeline_rate(path, threads: int, out_dir) -> dict:
     """Frames per second of the report pipeline fed from memory (no parsing), per stage."""
-    from dula_deba_ros.io.mvnx import read_mvnx
+    from dula_deba_ros.inputs.mvnx.reader import read_mvnx
     from dula_deba_ros.report.build import report_chunks, ReportOptions
-    from dula_deba_ros.report.sources import RecordingChunk
+    from dula_deba_ros.inputs.sources import RecordingChunk
     from dula_deba_ros.report.threads import limited_threads
     recording = read_mvnx(path)
     chunks = [RecordingChunk(s, recording.time_s[s:s + 4096], recording.angles_deg[s:s + 4096])
@@ -102,7 +102,7 @@ def pipeline_rate(path, threads: int, out_dir) -> dict:
 
 def write_csv(path, mvnx):
     """The recording as a posture CSV file with a time_s column."""
-    from dula_deba_ros.io.mvnx import iter_mvnx_frames
+    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     with open(path, 'w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(['time_s', *CANONICAL_JOINTS])

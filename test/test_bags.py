@@ -5,7 +5,7 @@ from rosbags.rosbag2 import Reader
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io.bags import (
+from dula_deba_ros.inputs.bags.files import (
     read_joint_states, read_messages, TYPESTORE, write_joint_states, write_messages)
 
 TYPES = TYPESTORE.types
@@ -212,7 +212,7 @@ def test_joint_state_decoder_decodes_as_rosbags(tmp_path):
     """Repeated layouts are sliced, the rest decoded by rosbags: the same messages either way."""
     from rosbags.highlevel import AnyReader
 
-    from dula_deba_ros.io.bags import JointStateDecoder
+    from dula_deba_ros.inputs.bags.files import JointStateDecoder
     bag = write_messages(tmp_path / 'varied', varied_joint_states(300))
     with AnyReader([bag], default_typestore=TYPESTORE) as reader:
         decode = JointStateDecoder(reader.deserialize)

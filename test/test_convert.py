@@ -10,8 +10,8 @@ from dula_deba_ros.cli import main
 from dula_deba_ros.commands.convert import convert_mvnx
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io.bags import read_joint_states, read_messages
-from dula_deba_ros.io.mvnx import read_mvnx
+from dula_deba_ros.inputs.bags.files import read_joint_states, read_messages
+from dula_deba_ros.inputs.mvnx.reader import read_mvnx
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 KICKING = REPO_ROOT / '..' / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from dula_deba_ros.ergonomics.joints import DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io.mvnx import iter_mvnx_frames, outside_range_of_motion, read_mvnx
+from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames, outside_range_of_motion, read_mvnx
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 KICKING = REPO_ROOT / '..' / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'

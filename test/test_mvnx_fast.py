@@ -9,9 +9,12 @@ from test_mvnx_scan import assert_same, read_both
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io import mvnx, mvnx_bulk, mvnx_scan, mvnx_xml
-from dula_deba_ros.io.decimals import parse_micro_decimals
-from dula_deba_ros.io.mvnx_rotations import tilt_deg, zxy_angles_deg, zxy_matrices
+from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
+from dula_deba_ros.inputs.mvnx import reader as mvnx
+from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
+from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
+from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
+from dula_deba_ros.inputs.rotations import tilt_deg, zxy_angles_deg, zxy_matrices
 from dula_deba_ros.report.synthetic import repeat_mvnx
 
 NEEDS = mvnx_xml.Needs(joints=mvnx.SPINE + mvnx.NECK)

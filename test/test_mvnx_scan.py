@@ -4,9 +4,9 @@ import pytest
 from test_mvnx import frame_xml, KICKING, write_mvnx
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io import mvnx_bulk
-from dula_deba_ros.io.decimals import parse_decimals
-from dula_deba_ros.io.mvnx import iter_mvnx_frames
+from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
+from dula_deba_ros.inputs.mvnx.decimals import parse_decimals
+from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
 
 FIELDS = ('start', 'time_s', 'frame_index', 'raw_joint_angles_deg', 'angles_deg')
 

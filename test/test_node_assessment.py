@@ -7,7 +7,7 @@ import pytest
 from dula_deba_ros.ergonomics import (
     CANONICAL_JOINTS, JOINT_INDEX, reba, REBA_PARTS, rula, TaskParameters)
 from dula_deba_ros.exceptions import ConfigError, JointError
-from dula_deba_ros.io.joint_state import canonical_posture
+from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, ERROR, error_statuses, MonitorConfig, OK, WARN)

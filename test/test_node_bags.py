@@ -6,7 +6,7 @@ import numpy as np
 from ros_harness import NodeProcess
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-from dula_deba_ros.io.bags import (
+from dula_deba_ros.inputs.bags.files import (
     read_joint_states, read_messages, TYPESTORE, write_joint_states, write_messages)
 
 REPLAY = 'dula_deba_ros.nodes.bag_replay'

@@ -12,11 +12,11 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
 from dula_deba_ros.ergonomics.reba import reba
 from dula_deba_ros.ergonomics.rula import rula
 from dula_deba_ros.ergonomics.task import TaskParameters
-from dula_deba_ros.io.bags import write_joint_states
-from dula_deba_ros.io.mvnx import read_mvnx
-from dula_deba_ros.io.score_table import PART_COLUMNS
+from dula_deba_ros.inputs.bags.files import write_joint_states
+from dula_deba_ros.inputs.mvnx.reader import read_mvnx
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.report.frames_csv import FRAME_COLUMNS
+from dula_deba_ros.report.score_table import PART_COLUMNS
 from dula_deba_ros.surrogates.model import Surrogate
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -8,9 +8,9 @@ import pytest
 from dula_deba_ros.cli import main
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io.bags import TYPESTORE, write_joint_states, write_messages
+from dula_deba_ros.inputs.bags.files import TYPESTORE, write_joint_states, write_messages
+from dula_deba_ros.inputs.sources import iter_recording, SourceOptions
 from dula_deba_ros.report.build import build_report, ReportOptions
-from dula_deba_ros.report.sources import iter_recording, SourceOptions
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 KICKING = REPO_ROOT / '..' / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'

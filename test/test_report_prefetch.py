@@ -5,9 +5,9 @@ from test_mvnx import KICKING
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.inputs.prefetch import prefetched, use_worker, WORKER_MIN_BYTES
+from dula_deba_ros.inputs.sources import iter_recording, SourceOptions
 from dula_deba_ros.report.build import build_report, ReportOptions
-from dula_deba_ros.report.prefetch import prefetched, use_worker, WORKER_MIN_BYTES
-from dula_deba_ros.report.sources import iter_recording, SourceOptions
 
 
 def read_all(chunks):

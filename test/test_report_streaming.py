@@ -22,7 +22,7 @@ MEMORY_SCRIPT = textwrap.dedent("""
     from dula_deba_ros.ergonomics.joints import RangeOfMotion
     from dula_deba_ros.ergonomics.thresholds import Thresholds
     from dula_deba_ros.report.build import report_chunks, ReportOptions
-    from dula_deba_ros.report.sources import RecordingChunk
+    from dula_deba_ros.inputs.sources import RecordingChunk
     from dula_deba_ros.surrogates.model import SurrogateResult
 
     ROM = RangeOfMotion.default()
@@ -186,7 +186,7 @@ def test_report_does_not_depend_on_the_chunk_size(tmp_path):
     """
     import csv
     from dula_deba_ros.report.build import build_report, ReportOptions
-    from dula_deba_ros.report.sources import SourceOptions
+    from dula_deba_ros.inputs.sources import SourceOptions
     kicking = (pathlib.Path(__file__).resolve().parents[1] / '..' / 'shared' / 'data' / 'xsens'
                / 'kicking-003.mvnx')
     outputs = []

@@ -10,8 +10,8 @@ from dula_deba_ros.ergonomics.rula import rula, RulaResult
 from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io.posture_csv import PostureTable, read_posture_csv
-from dula_deba_ros.io.score_table import (
+from dula_deba_ros.inputs.csv.postures import PostureTable, read_posture_csv
+from dula_deba_ros.report.score_table import (
     format_csv, format_json, format_text, output_table, score_columns, write_text_atomic)
 
 PROG = 'dula-deba'

@@ -2,7 +2,8 @@
 
 Each data frame becomes one ``sensor_msgs/msg/JointState`` on ``human/joint_states``: the 22
 canonical joint names, positions in radians (the MVNX reader's mapping,
-:mod:`dula_deba_ros.io.mvnx`), header stamp and bag time equal. Stamps are the recording's:
+:mod:`dula_deba_ros.inputs.mvnx.reader`), header stamp and bag time equal. Stamps are the
+recording's:
 its start (MVNX 4 ``recDateMSecsSinceEpoch``, else the first data frame's ``ms`` when that is
 a Unix time) plus each frame's ``time``; ``--stamps zero`` starts at 0 instead. The recording
 is streamed; a failed conversion leaves no bag behind.
@@ -78,7 +79,7 @@ def _messages(chunks: Iterator, start_ns: int, topic: str, frame_id: str, counte
     import numpy as np
 
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-    from dula_deba_ros.io.bags import JOINT_STATE, TYPESTORE
+    from dula_deba_ros.inputs.bags.files import JOINT_STATE, TYPESTORE
     types = TYPESTORE.types
     names = list(CANONICAL_JOINTS)
     empty = np.zeros(0)
@@ -121,8 +122,8 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
         FileExistsError: The bag folder exists.
     """
     from dula_deba_ros.exceptions import ConfigError, InputFileError
-    from dula_deba_ros.io.bags import write_messages
-    from dula_deba_ros.io.mvnx import iter_mvnx_frames
+    from dula_deba_ros.inputs.bags.files import write_messages
+    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     if stamps not in STAMPS:
         raise ConfigError(f'stamps {stamps!r} is not one of {STAMPS}')
     bag, storage = bag_path(output, storage)

@@ -6,8 +6,8 @@ import io
 from dula_deba_ros.commands.assess import (
     add_output_options, add_surrogate_options, load_thresholds, report)
 from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
-from dula_deba_ros.io.posture_csv import parse_posture_csv
-from dula_deba_ros.io.score_table import write_text_atomic
+from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+from dula_deba_ros.report.score_table import write_text_atomic
 
 SOURCE = 'the built-in sample'
 

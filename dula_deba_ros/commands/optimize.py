@@ -165,8 +165,8 @@ def run(args: argparse.Namespace) -> int:
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
     from dula_deba_ros.ergonomics.task import TaskParameters
     from dula_deba_ros.exceptions import ConfigError, InputFileError
-    from dula_deba_ros.io.posture_csv import parse_posture_csv
-    from dula_deba_ros.io.score_table import format_csv, write_text_atomic
+    from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+    from dula_deba_ros.report.score_table import format_csv, write_text_atomic
     from dula_deba_ros.kinematics.human import HumanModel
     from dula_deba_ros.kinematics.joint_names import canonical_to_human
     from dula_deba_ros.optimization.cem import CemSolver

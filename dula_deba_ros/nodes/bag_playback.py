@@ -1,6 +1,7 @@
 """The timing and byte handling of bag replay and recording, without ROS.
 
-:func:`schedule` turns a bag (through :mod:`dula_deba_ros.io.bags`) into serialized messages
+:func:`schedule` turns a bag (through :mod:`dula_deba_ros.inputs.bags.files`) into serialized
+messages
 with their play-back times: the recorded spacing divided by the rate. Messages travel as CDR
 bytes (rosbags' serialization is the middleware's), so the replay publishes any message type
 without converting it, and the recorder writes what it receives. :func:`message_class` finds the
@@ -15,7 +16,7 @@ from typing import Iterable, Iterator, Optional
 from rosbags.highlevel import AnyReader
 
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.io.bags import read_messages, TYPESTORE
+from dula_deba_ros.inputs.bags.files import read_messages, TYPESTORE
 
 
 @dataclass(frozen=True)

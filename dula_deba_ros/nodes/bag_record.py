@@ -3,7 +3,8 @@
 Each topic is subscribed to as soon as it appears in the ROS graph, with its publishers' type
 and a QoS they are all compatible with (reliable when every publisher is, else best effort);
 messages arrive as CDR bytes and are stamped with the receive time, as ``ros2 bag record``
-does. A writer thread feeds :func:`dula_deba_ros.io.bags.write_messages`; Ctrl-C, shutdown or
+does. A writer thread feeds :func:`dula_deba_ros.inputs.bags.files.write_messages`; Ctrl-C,
+shutdown or
 ``max_messages`` closes the bag properly (``metadata.yaml`` and the MCAP footer written).
 """
 import pathlib
@@ -14,7 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.io.bags import qualified_topic, STORAGES, write_messages
+from dula_deba_ros.inputs.bags.files import qualified_topic, STORAGES, write_messages
 from dula_deba_ros.nodes.bag_playback import deserialize, message_class
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
 

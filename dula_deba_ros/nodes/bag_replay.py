@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io.bags import read_messages
+from dula_deba_ros.inputs.bags.files import read_messages
 from dula_deba_ros.nodes.bag_playback import bag_topics, check_rate, message_class, schedule
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
 

@@ -29,7 +29,7 @@ from visualization_msgs.msg import MarkerArray
 
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
-from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
+from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, ERROR, error_statuses, METHODS, OK, SIDE_CHOICES,

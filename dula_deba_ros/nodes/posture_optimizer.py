@@ -20,7 +20,7 @@ import torch
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import ConfigError, JointError
-from dula_deba_ros.io.joint_state import canonical_posture, check_neutral
+from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes.optimizer_core import build_solver, failure, MODELS, SOLVERS, summary
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)

@@ -29,7 +29,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError
-from dula_deba_ros.io.joint_state import canonical_posture
+from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes

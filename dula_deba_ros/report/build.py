@@ -1,6 +1,6 @@
 """The report pipeline: stream a recording, score every frame four ways, keep bounded summaries.
 
-For each chunk of frames (:mod:`~dula_deba_ros.report.sources`): exact RULA and REBA, DULA and
+For each chunk of frames (:mod:`~dula_deba_ros.inputs.sources`): exact RULA and REBA, DULA and
 DEBA (values only, both sides), one ``frames.csv`` row per frame, then the summaries the HTML
 report is drawn from: min/max envelopes of the score series, level and deviation tallies, the
 worst moments, the gradient ranking over the worst frames and the range-of-motion counts. None
@@ -22,13 +22,13 @@ from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io.score_table import PART_COLUMNS
+from dula_deba_ros.inputs.prefetch import prefetched, use_worker
+from dula_deba_ros.inputs.sources import iter_recording, recording_kind, SourceOptions
 from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns, FramesCsvWriter
 from dula_deba_ros.report.moments import WorstMoments
-from dula_deba_ros.report.prefetch import prefetched, use_worker
 from dula_deba_ros.report.ranking import GradientRanking
+from dula_deba_ros.report.score_table import PART_COLUMNS
 from dula_deba_ros.report.series import DEVIATION_OFFSET, Envelope, Tally
-from dula_deba_ros.report.sources import iter_recording, recording_kind, SourceOptions
 
 _LOG = logging.getLogger(__name__)
 
@@ -235,11 +235,11 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
 def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=(),
                   options: ReportOptions = ReportOptions(),
                   surrogates: Optional[Mapping] = None) -> ReportResult:
-    """Score a stream of :class:`~dula_deba_ros.report.sources.RecordingChunk` and write the report.
+    """Score a stream of :class:`~dula_deba_ros.inputs.sources.RecordingChunk` and write the report.
 
     Args:
         chunks: The recording's chunks, in order (e.g. from
-            :func:`~dula_deba_ros.report.sources.iter_recording`).
+            :func:`~dula_deba_ros.inputs.sources.iter_recording`).
         out_dir: Folder for the outputs (created if missing).
         name: The recording's name, for the report and errors.
         kind: Its kind, for the report.

@@ -19,8 +19,8 @@ from typing import Mapping
 
 import numpy as np
 
-from dula_deba_ros.io.score_table import PART_COLUMNS
 from dula_deba_ros.report.csv_text import csv_rows
+from dula_deba_ros.report.score_table import PART_COLUMNS
 
 FRAME_COLUMNS = (
     'frame', 'time_s', 'rula', 'rula_right', 'rula_left', 'rula_action_level', 'reba',

@@ -2,13 +2,13 @@
 
 Parsing (the MVNX byte scanner, bag decoding, CSV cells) is Python work that holds the GIL, so
 a thread would not overlap it with the scoring. :func:`prefetched` runs
-:func:`~dula_deba_ros.report.sources.iter_recording` in a child process (``spawn``: the
+:func:`~dula_deba_ros.inputs.sources.iter_recording` in a child process (``spawn``: the
 parent has torch loaded, which must not be forked) that puts each chunk on a queue of at most
 ``depth`` chunks, so memory stays bounded by a few chunks, and yields them in the parent.
 
 For MVNX files the worker finds the frames and parses their numbers
-(:func:`~dula_deba_ros.report.sources.mvnx_blocks`) and sends the blocks as read; the
-mapping to canonical joints (:func:`~dula_deba_ros.report.sources.mvnx_recording_chunk`,
+(:func:`~dula_deba_ros.inputs.sources.mvnx_blocks`) and sends the blocks as read; the
+mapping to canonical joints (:func:`~dula_deba_ros.inputs.sources.mvnx_recording_chunk`,
 rotation maths) is done in the consumer's process, beside the scoring, which splits the work
 about evenly between the two processes (a third, scanning apart, made three share two cores,
 and was slower).
@@ -29,7 +29,7 @@ import traceback
 from typing import Iterator, Optional
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
-from dula_deba_ros.io import child_queue
+from dula_deba_ros.inputs import child_queue
 
 _LOG = logging.getLogger(__name__)
 
@@ -73,7 +73,7 @@ def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: 
     """The child: read the recording onto ``chunks``, then ``_DONE`` or ``_ERROR``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminated)
-    from dula_deba_ros.report.sources import iter_recording, mvnx_blocks
+    from dula_deba_ros.inputs.sources import iter_recording, mvnx_blocks
     try:
         if kind == 'mvnx':  # the blocks as read; the consumer maps them (module docstring)
             items = ((_BLOCK, block) for block in mvnx_blocks(path, options))
@@ -113,14 +113,14 @@ def use_worker(path, worker: Optional[bool], kind: str) -> bool:
 
 
 def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
-    """The chunks of :func:`~dula_deba_ros.report.sources.iter_recording`, read ahead.
+    """The chunks of :func:`~dula_deba_ros.inputs.sources.iter_recording`, read ahead.
 
     The worker starts at once (its start-up overlaps the caller's, e.g. loading the
     surrogates); the chunks come from the returned iterator.
 
     Args:
         path: The recording.
-        options: Its :class:`~dula_deba_ros.report.sources.SourceOptions`.
+        options: Its :class:`~dula_deba_ros.inputs.sources.SourceOptions`.
         kind: ``'mvnx'``, ``'bag'`` or ``'csv'``.
         depth: Most chunks waiting in the queue.
 
@@ -176,7 +176,7 @@ class _Prefetched:
 
 def _received(child, chunks, options) -> Iterator:
     """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
-    from dula_deba_ros.report.sources import mvnx_recording_chunk
+    from dula_deba_ros.inputs.sources import mvnx_recording_chunk
     try:
         for tag, payload in child_queue.received(chunks, child, 'the recording reader'):
             if tag == _CHUNK:

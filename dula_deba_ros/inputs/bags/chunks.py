@@ -1,7 +1,7 @@
 """JointState messages of a ROS 2 bag as chunks of canonical postures, streamed (rosbags, no ROS).
 
 Each distinct joint-name list is checked once, by
-:func:`~dula_deba_ros.io.joint_state.canonical_posture` (the check the nodes make), and then
+:func:`~dula_deba_ros.inputs.joint_state.canonical_posture` (the check the nodes make), and then
 mapped for a whole chunk at once: canonical names by indexing, human model names by
 :func:`~dula_deba_ros.kinematics.joint_names.human_to_canonical`.
 """
@@ -14,8 +14,8 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import InputFileError, JointError
-from dula_deba_ros.io.bags import JOINT_STATE, qualified_topic, read_messages
-from dula_deba_ros.io.joint_state import canonical_posture
+from dula_deba_ros.inputs.bags.files import JOINT_STATE, qualified_topic, read_messages
+from dula_deba_ros.inputs.joint_state import canonical_posture
 
 
 def message_count(path, topic: str) -> Optional[int]:
@@ -95,7 +95,7 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
 
     Args:
         path: A bag directory or storage file.
-        options: A :class:`~dula_deba_ros.report.sources.SourceOptions` (chunk size, topic,
+        options: A :class:`~dula_deba_ros.inputs.sources.SourceOptions` (chunk size, topic,
             neutral joints, progress).
 
     Yields:

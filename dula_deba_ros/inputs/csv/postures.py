@@ -13,8 +13,8 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion
 from dula_deba_ros.exceptions import InputFileError, InputFileErrorGroup
-from dula_deba_ros.io.cells import parse_numbers, TASK_COLUMNS, TaskColumnParser
-from dula_deba_ros.io.joint_columns import JointColumns
+from dula_deba_ros.inputs.csv.cells import parse_numbers, TASK_COLUMNS, TaskColumnParser
+from dula_deba_ros.inputs.joint_columns import JointColumns
 
 # Errors listed in one report; the count of the rest is given.
 MAX_ERRORS = 20

@@ -2,9 +2,9 @@
 
 Scanning a frame (finding its tags, slicing its texts) and parsing its numbers (array maths)
 take about the same time. :func:`scanned_in_child` runs
-:func:`~dula_deba_ros.io.mvnx_scan.scan_texts` in a child process that sends each block of
+:func:`~dula_deba_ros.inputs.mvnx.scan.scan_texts` in a child process that sends each block of
 texts (a few hundred kB) over a queue of at most ``depth`` blocks; the caller parses them
-(:func:`~dula_deba_ros.io.mvnx_scan.parsed`). Where the scanner stops (the file departs from
+(:func:`~dula_deba_ros.inputs.mvnx.scan.parsed`). Where the scanner stops (the file departs from
 the layout), the child sends why and the caller's ``_Unusual`` hands the file to the XML
 reader as without the child. The child is forked where the platform allows (it uses no BLAS
 and no torch, so fork's lost threads do not matter; it starts in milliseconds), and it stops
@@ -17,7 +17,11 @@ import sys
 import traceback
 from typing import Iterator, Optional
 
-from dula_deba_ros.io import child_queue, mvnx_scan, mvnx_xml
+from dula_deba_ros.inputs import child_queue
+
+from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
+
+from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 
 DEPTH = 2
 
@@ -50,7 +54,7 @@ def _child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, bl
 def scanned_in_child(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool, *,
                      depth: int = DEPTH,
                      first_chunk_size: Optional[int] = None) -> Iterator[mvnx_scan.Texts]:
-    """The blocks of :func:`~dula_deba_ros.io.mvnx_scan.scan_texts`, scanned in a child.
+    """The blocks of :func:`~dula_deba_ros.inputs.mvnx.scan.scan_texts`, scanned in a child.
 
     Raises:
         _Unusual: Where the scanner stopped, after the blocks before it.

@@ -1,12 +1,13 @@
 """Fast MVNX reading: a byte scanner over the layout Xsens writes, the XML reader as fallback.
 
-:mod:`~dula_deba_ros.io.mvnx_xml` builds an element for each of a frame's dozen children, about
+:mod:`~dula_deba_ros.inputs.mvnx.xml_reader` builds an element for each of a frame's dozen
+children, about
 140 microseconds a frame. The data frames of an Xsens file are all alike: ``<frame ...>``
 with its children one after another, values ``%f`` separated by single spaces. This reader
 reads the header (everything before the first ``<frame``) with the XML parser, then finds each
 frame, its ``<orientation>`` (the first child) and its last ``<jointAngle>`` with
 ``bytes.find``, and parses the joint angles and the T8 quaternion of a whole block of frames at
-once (:func:`~dula_deba_ros.io.decimals.parse_decimals`, exact).
+once (:func:`~dula_deba_ros.inputs.mvnx.decimals.parse_decimals`, exact).
 
 It checks what it reads: the frame's start tag (attributes in double quotes, no entities),
 the end tags, the number of joint angle values (all parsed, so all must be numbers) and the
@@ -16,7 +17,7 @@ reader, which skips the frames already yielded and reads the rest itself: its me
 name the frame or element) and its blocks are what the caller gets. Elements the scanner skips
 (velocities, positions, ...) are not checked for well-formedness, nor is a frame that lacks
 its end tag altogether (the next one's ends both); ``parser='xml'`` of
-:func:`~dula_deba_ros.io.mvnx.iter_mvnx_frames` reads a file strictly.
+:func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames` reads a file strictly.
 """
 import dataclasses
 import itertools
@@ -28,8 +29,9 @@ from xml.etree import ElementTree
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.io import mvnx_bulk, mvnx_xml
-from dula_deba_ros.io.decimals import parse_decimals, parse_micro_decimals
+from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
+from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
+from dula_deba_ros.inputs.mvnx.decimals import parse_decimals, parse_micro_decimals
 
 _LOG = logging.getLogger(__name__)
 
@@ -411,16 +413,17 @@ def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
                       first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
-    Same arguments, blocks and errors as :func:`~dula_deba_ros.io.mvnx_xml.iter_frame_blocks`
+    Same arguments, blocks and errors as
+    :func:`~dula_deba_ros.inputs.mvnx.xml_reader.iter_frame_blocks`
     (which reads the file where this scanner stops; see the module docstring).
-    ``scan_process``: scan in a child process (:mod:`~dula_deba_ros.io.mvnx_scan_process`)
+    ``scan_process``: scan in a child process (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`)
     while this one parses the numbers of the blocks already scanned. ``first_chunk_size``:
     the first blocks smaller (:func:`block_sizes`), the XML reader's cut alike.
     """
     path = str(path)
     yielded = 0
     if scan_process:
-        from dula_deba_ros.io.mvnx_scan_process import scanned_in_child
+        from dula_deba_ros.inputs.mvnx.scan_process import scanned_in_child
         scanned = scanned_in_child(path, chunk_size, needs, progress,
                                    first_chunk_size=first_chunk_size)
     else:

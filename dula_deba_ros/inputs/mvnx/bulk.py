@@ -15,7 +15,7 @@ by one ``reduceat`` over the rows, and T8's values placed from the spaces of a w
 rows around where the first row holds them (where a row's lie outside, from the whole rows).
 The start tags are joined, each followed by a NUL, and read with one ``findall``. Where
 anything departs (calibration frames, other attributes, a comment, a missing element),
-:func:`scan_frames` returns None and :mod:`~dula_deba_ros.io.mvnx_scan` reads that stretch
+:func:`scan_frames` returns None and :mod:`~dula_deba_ros.inputs.mvnx.scan` reads that stretch
 frame by frame, with its own checks.
 """
 import re

@@ -3,7 +3,7 @@
 The child puts items while its parent lives (:func:`put`) and at its end flushes them to a
 living parent or drops them (:func:`close`); the parent takes them while the child lives
 (:func:`received`) and, however it leaves, stops the child (:func:`stop`).
-:mod:`~dula_deba_ros.io.mvnx_scan_process` and :mod:`~dula_deba_ros.report.prefetch` send
+:mod:`~dula_deba_ros.inputs.mvnx.scan_process` and :mod:`~dula_deba_ros.inputs.prefetch` send
 their own items over it.
 """
 import os

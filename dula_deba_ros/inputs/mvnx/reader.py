@@ -56,7 +56,9 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.io import mvnx_rotations, mvnx_scan, mvnx_xml
+from dula_deba_ros.inputs import rotations as mvnx_rotations
+from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
+from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 
 _LOG = logging.getLogger(__name__)
 
@@ -157,7 +159,7 @@ def _compose(angles: list, signs: np.ndarray) -> np.ndarray:
     """Compose joint rotations, parent first; return the (m, 3) angles in Xsens' convention.
 
     Each joint's Xsens (x, y, z), shape (m, 3), is the raw ISB intrinsic Z-X-Y rotation times
-    ``signs``; the product is read back the same way (:mod:`~dula_deba_ros.io.mvnx_rotations`).
+    ``signs``; the product is read back the same way (:mod:`~dula_deba_ros.inputs.rotations`).
     """
     rotation = mvnx_rotations.zxy_matrices((angles[0] * signs)[:, [2, 0, 1]])
     for joint in angles[1:]:
@@ -257,13 +259,13 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         trunk_reference: ``'vertical'`` (trunk vs gravity) or ``'pelvis'``.
         shoulder_reference: ``'trunk'`` (humerus vs T8) or ``'shoulder_segment'``.
         progress: Show a tqdm bar over the file's bytes.
-        parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.io.mvnx_scan`, the same frames and
+        parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.inputs.mvnx.scan`, the same frames and
             errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
             element).
         scan_process: ``'scan'``: find the frames in a child process while this one parses
-            their numbers (:mod:`~dula_deba_ros.io.mvnx_scan_process`); same chunks, errors.
+            their numbers (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`); same chunks, errors.
         first_chunk_size: Make the first chunks smaller: from this many frames, doubling up
-            to ``chunk_size`` (:func:`~dula_deba_ros.io.mvnx_scan.block_sizes`), so that the
+            to ``chunk_size`` (:func:`~dula_deba_ros.inputs.mvnx.scan.block_sizes`), so that the
             first frames come sooner; from frame ``chunk_size`` on the chunks are as without.
 
     Yields:

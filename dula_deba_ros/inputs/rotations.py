@@ -1,6 +1,7 @@
 """Rotations of the MVNX mapping as array maths over a whole chunk of frames.
 
-:func:`~dula_deba_ros.io.mvnx.canonical_angles` composes joint rotations and reads them back as
+:func:`~dula_deba_ros.inputs.mvnx.reader.canonical_angles` composes joint rotations and reads them
+back as
 Euler angles. scipy's ``Rotation`` does this in about 17 microseconds a frame (object set-up
 and quaternion round trips); written out as rotation matrices over a chunk it costs well under
 one. The convention is scipy's: intrinsic Z-X-Y for the joint angles, intrinsic Z-Y-X for the

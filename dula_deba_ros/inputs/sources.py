@@ -5,12 +5,13 @@ so memory stays flat with the recording's length. Angles are as recorded, never 
 range of motion (the report counts the frames outside). Joints named neutral are 0 in every
 frame and need not be in the input.
 
-* MVNX (``.mvnx``): :func:`~dula_deba_ros.io.mvnx.iter_mvnx_frames`; times from the first
+* MVNX (``.mvnx``): :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames`; times from the
+first
   data frame.
 * Bags (a directory with ``metadata.yaml``, or a ``.mcap``/``.db3`` file):
   ``sensor_msgs/msg/JointState`` on one topic, canonical or human model joint names, radians;
   times are the header stamps (the bag time where a stamp is zero).
-* CSV (``.csv``): posture rows as :mod:`~dula_deba_ros.io.posture_csv` reads them (canonical
+* CSV (``.csv``): posture rows as :mod:`~dula_deba_ros.inputs.csv.postures` reads them (canonical
   joints in degrees, or radians with ``radians``; human model joints; task parameter columns;
   ``id``), plus an optional ``time_s`` column; without it, times are ``frame / rate_hz``.
 """
@@ -26,9 +27,9 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
-from dula_deba_ros.io.cells import parse_numbers
-from dula_deba_ros.io.joint_columns import check_neutral
-from dula_deba_ros.io.posture_csv import parse_posture_csv
+from dula_deba_ros.inputs.csv.cells import parse_numbers
+from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+from dula_deba_ros.inputs.joint_columns import check_neutral
 
 KINDS = ('mvnx', 'bag', 'csv')
 TIME_COLUMN = 'time_s'
@@ -52,7 +53,7 @@ class SourceOptions:
         shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
         progress: Show a tqdm bar on stderr.
         worker: Read in a worker process while the chunks read are scored
-            (:mod:`~dula_deba_ros.report.prefetch`); None: for recordings of some 4,000
+            (:mod:`~dula_deba_ros.inputs.prefetch`); None: for recordings of some 4,000
             frames or more (MVNX files of 32 MB, bags of 4 MB, CSV files of 1 MB).
         first_chunk_size: MVNX: the first chunks are smaller, from this many frames doubling
             up to ``chunk_size`` (so that scoring starts sooner); None: all ``chunk_size``.
@@ -136,7 +137,7 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
         options: How to read it.
         kind: ``'mvnx'``, ``'bag'`` or ``'csv'``; by default from the path.
         scan_process: MVNX: scan the file in a further process while this one parses the
-            numbers (:mod:`~dula_deba_ros.io.mvnx_scan_process`).
+            numbers (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`).
 
     Yields:
         :class:`RecordingChunk` in recording order.
@@ -152,7 +153,7 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
         for block in mvnx_blocks(path, options, scan_process=scan_process):
             yield mvnx_recording_chunk(block, options)
     elif kind == 'bag':
-        from dula_deba_ros.report.bag_source import iter_bag_chunks
+        from dula_deba_ros.inputs.bags.chunks import iter_bag_chunks
         for start, time_s, angles_deg in iter_bag_chunks(path, options):
             yield RecordingChunk(start, time_s, _neutralized(angles_deg, options.neutral))
     else:
@@ -160,12 +161,14 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
 
 
 def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> Iterator:
-    """An MVNX file's frame blocks as read (:func:`~dula_deba_ros.io.mvnx.iter_mvnx_blocks`).
+    """An MVNX file's frame blocks as read.
+
+    The blocks are :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_blocks`'s.
 
     :func:`mvnx_recording_chunk` makes each the chunk :func:`iter_recording` yields; the
     report's reader worker sends the blocks, and the report maps them.
     """
-    from dula_deba_ros.io.mvnx import iter_mvnx_blocks
+    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_blocks
     return iter_mvnx_blocks(path, options.chunk_size, trunk_reference=options.trunk_reference,
                             shoulder_reference=options.shoulder_reference,
                             progress=options.progress, scan_process=scan_process,
@@ -174,7 +177,7 @@ def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> 
 
 def mvnx_recording_chunk(block, options: SourceOptions) -> RecordingChunk:
     """The chunk of a block of :func:`mvnx_blocks`: canonical postures, neutral joints at 0."""
-    from dula_deba_ros.io.mvnx import mvnx_chunk
+    from dula_deba_ros.inputs.mvnx.reader import mvnx_chunk
     chunk = mvnx_chunk(block, trunk_reference=options.trunk_reference,
                        shoulder_reference=options.shoulder_reference)
     return RecordingChunk(chunk.start, chunk.time_s,

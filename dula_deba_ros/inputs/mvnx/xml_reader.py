@@ -1,6 +1,7 @@
 """Streaming MVNX XML: header, then blocks of data frames, with errors that name the frame.
 
-The layer under :mod:`dula_deba_ros.io.mvnx`: ``xml.etree.ElementTree.iterparse`` over the file,
+The layer under :mod:`dula_deba_ros.inputs.mvnx.reader`: ``xml.etree.ElementTree.iterparse`` over
+the file,
 each ``<frame>`` cleared and dropped once read, so memory holds one block of frames whatever the
 recording's length. Tags are matched by local name, so MVNX 3 and 4 (namespace
 ``http://www.xsens.com/mvn/mvnx``) and namespace-less files read alike.

@@ -1,0 +1,1 @@
+"""Posture CSV files: cells, columns and rows of canonical postures."""

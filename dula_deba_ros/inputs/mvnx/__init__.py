@@ -1,0 +1,1 @@
+"""Xsens MVNX recordings: the XML reader, the byte scanner and the mapping."""
