@@ -65,3 +65,43 @@ class InputFileErrorGroup(InputFileError):
         super().__init__(first.path, first.reason, row=first.row, column=first.column)
         if self.total > 1:
             self.args = (f'{self.args[0]} (and {self.total - 1} more)',)
+
+
+class StreamError(DulaDebaError, ValueError):
+    """A datagram of a live stream (the Xsens MVN network protocol) is malformed.
+
+    Attributes:
+        reason: What was wrong (short datagram, wrong magic, payload size, segment id, ...).
+        message_type: The datagram's two-digit message type, or None where unknown.
+        sample_counter: The datagram's sample counter, or None where unknown.
+    """
+
+    def __init__(self, reason: str, *, message_type: Optional[str] = None,
+                 sample_counter: Optional[int] = None):
+        """Build the error; the message names the message type and sample where known."""
+        self.reason = reason
+        self.message_type = message_type
+        self.sample_counter = sample_counter
+        where = 'datagram'
+        if message_type is not None:
+            where += f' MXTP{message_type}'
+        if sample_counter is not None:
+            where += f', sample {sample_counter}'
+        super().__init__(f'{where}: {reason}')
+
+
+class KeypointError(DulaDebaError, ValueError):
+    """A set of 3D keypoints is bad: wrong count, NaN, coincident landmarks, a degenerate frame.
+
+    Attributes:
+        kind: ``'count'``, ``'nan'``, ``'coincident'`` or ``'degenerate'``.
+        reason: What was wrong, naming the landmarks or the segment frame.
+        frame: 0-based frame of the batch, or None for the whole batch.
+    """
+
+    def __init__(self, kind: str, reason: str, *, frame: Optional[int] = None):
+        """Build the error; the message names the frame (if any) and the reason."""
+        self.kind = kind
+        self.reason = reason
+        self.frame = frame
+        super().__init__(reason if frame is None else f'frame {frame}: {reason}')
