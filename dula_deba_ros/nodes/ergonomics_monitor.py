@@ -37,6 +37,7 @@ from dula_deba_ros.nodes.assessment import (
 from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)
+from dula_deba_ros.nodes.skeleton_markers import skeleton_parameter_specs, SkeletonPublisher
 
 NODE_NAME = 'ergonomics_monitor'
 INPUT_TOPIC = 'human/joint_states'
@@ -76,6 +77,7 @@ def parameter_specs() -> list:
                       '(score/rad)'),
         ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m'),
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+        *skeleton_parameter_specs(),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
                       'up five times a second)'),
         ParameterSpec('assessment_as_cdr', True, 'publish the assessment as CDR bytes written '
@@ -132,6 +134,8 @@ class ErgonomicsMonitor(Node):
                                                         MAX_BATCH)
                                for m in config.methods if m in SURROGATES}
         self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
+        self._skeleton = SkeletonPublisher(self, self._values, config.methods, getattr(
+            self._arrow_model, 'human', None))
         self._diagnostics = messages.DiagnosticBuilder()
         # The assessment goes out as CDR bytes written directly (a fifth of rclpy's message
         # conversion time), where they read back exactly on this RMW; else as a message.
@@ -259,6 +263,7 @@ class ErgonomicsMonitor(Node):
         if len(self.processing_s) > 10000:
             del self.processing_s[:5000]
         self._publish_markers(assessment, good[-1].header.stamp)
+        self._skeleton.publish(assessment, good[-1].header.stamp)
 
     def _reject(self, msg: JointState, problem: str) -> None:
         """Publish ERROR statuses (no scores) for a bad message and log it, throttled."""

@@ -24,6 +24,7 @@ from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes.optimizer_core import build_solver, failure, MODELS, SOLVERS, summary
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)
+from dula_deba_ros.nodes.skeleton_markers import GhostPublisher
 
 NODE_NAME = 'posture_optimizer'
 OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -72,7 +73,9 @@ class PostureOptimizer(Node):
         except JointError as error:
             raise ConfigError(f'parameter neutral_joints: {error}') from None
         torch.set_num_threads(1)
-        self._solver = build_solver(values, HumanModel(values['human_height_m']))
+        human = HumanModel(values['human_height_m'])
+        self._solver = build_solver(values, human)
+        self._ghost = GhostPublisher(self, human)
         self._latest = None
         self.create_subscription(
             JointState, 'human/joint_states', self._on_joint_state,
@@ -109,6 +112,7 @@ class PostureOptimizer(Node):
             msg = JointState(name=list(CANONICAL_JOINTS), position=result.posture_rad.tolist())
             msg.header.stamp = stamp
             self._publisher.publish(msg)
+            self._ghost.publish(result.posture_rad, stamp)
         else:
             self.get_logger().warning(f'optimize_posture: {result.status}: {result.message}')
         return response

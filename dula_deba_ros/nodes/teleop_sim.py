@@ -33,6 +33,7 @@ from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.skeleton_markers import teleop_marker_parameter_specs, TeleopMarkers
 from dula_deba_ros.simulation.cell import CellConfig
 from dula_deba_ros.simulation.human_motion import MotionConfig
 from dula_deba_ros.simulation.tasks import TASK_TYPES
@@ -109,8 +110,9 @@ class TeleopSim(Node):
     def __init__(self, **kwargs):
         """Build the cell and the interfaces; start ticking."""
         super().__init__(NODE_NAME, **kwargs)
-        self._values = values = declare(self, PARAMETERS)
+        self._values = values = declare(self, PARAMETERS + tuple(teleop_marker_parameter_specs()))
         self.cell = TeleopCell(cell_config(values))
+        self._markers = TeleopMarkers(self, self.cell, values)
         self._dt_s = values['time_scale'] / values['rate_hz']
         self._joints = {name: self.create_publisher(JointState, f'{name}/joint_states', 10)
                         for name in ('human', 'leader', 'follower')}
@@ -222,6 +224,7 @@ class TeleopSim(Node):
                                  ('follower/target_pose', target)):
             self._poses[topic].publish(pose_message(placement, stamp, frame))
         self._progress.publish(Float64(data=state.progress))
+        self._markers.publish(state, stamp)
         self._state.publish(String(data=json.dumps({
             'task': self._values['task'], 'time_s': round(state.time_s, 4),
             'phase': state.phase, 'progress': round(state.progress, 4),

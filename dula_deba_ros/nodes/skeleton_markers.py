@@ -1,0 +1,275 @@
+"""Risk-coloured skeletons, the suggested posture's ghost and the KUKA arms as markers.
+
+Every marker is in one frame, the ``frame_id`` parameter (default ``world``: the human model's
+world, x forward, y left, z up, floor at z = 0; :mod:`dula_deba_ros.kinematics.skeleton`), so
+RViz and Foxglove show them without TF. The geometry and the colours come from the ROS-free
+:mod:`dula_deba_ros.kinematics.skeleton`; this module copies them into messages and gives the
+monitor, the optimizer and the cell each a small publisher to hook in:
+
+* :class:`SkeletonPublisher` (``ergonomics_monitor``): ``ergonomics/skeleton``, namespace
+  ``skeleton``: id 0 a LINE_LIST of the segments (two points and two colours per segment, in
+  :data:`~dula_deba_ros.kinematics.skeleton.SEGMENTS` order), id 1 a SPHERE for the head, id
+  2 a TEXT_VIEW_FACING above the head (``RULA 5 (right): investigate and change soon``);
+  ``human/robot_description`` (std_msgs/String, transient local), the human model's URDF.
+* :class:`GhostPublisher` (``posture_optimizer``): ``ergonomics/suggested_skeleton``
+  (transient local), the latest ``optimal_posture`` as the same LINE_LIST in translucent blue.
+* :class:`TeleopMarkers` (``teleop_sim``): ``teleop/markers``, namespaces ``leader`` and
+  ``follower`` (LINE_STRIP base -> joints -> flange) and ``target`` (SPHERE);
+  ``leader/robot_description`` and ``follower/robot_description``, the KUKA URDF.
+
+Each publishes at most ``markers_max_rate_hz`` arrays per second (0: every update) and only
+while someone subscribes.
+"""
+import pathlib
+import time
+
+from geometry_msgs.msg import Point
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from dula_deba_ros.ergonomics.bands import REBA_RISK_LEVELS, RULA_ACTION_LEVELS
+from dula_deba_ros.ergonomics.joints import SIDES
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.kinematics.skeleton import (
+    kuka_chain_m, PARTS, RISK_COLORS, segment_parts, SEGMENTS, SkeletonModel)
+from dula_deba_ros.nodes.runner import ParameterSpec
+
+SKELETON_TOPIC = 'ergonomics/skeleton'
+GHOST_TOPIC = 'ergonomics/suggested_skeleton'
+TELEOP_TOPIC = 'teleop/markers'
+SKELETON_METHODS = ('rula', 'reba')
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+GHOST_COLOR = (0.3, 0.6, 1.0, 0.35)
+UNSCORED_COLOR = (0.6, 0.6, 0.6, 1.0)
+LEADER_COLOR = (0.25, 0.45, 0.85, 1.0)
+FOLLOWER_COLOR = (0.55, 0.55, 0.6, 1.0)
+TARGET_COLOR = (0.1, 0.8, 0.3, 0.8)
+LINE_WIDTH_M = 0.035
+
+
+def skeleton_parameter_specs() -> list:
+    """The monitor's parameters of the skeleton (beside its frame_id and markers_max_rate_hz)."""
+    return [
+        ParameterSpec('skeleton', True, f'publish the risk-coloured stick figure on '
+                      f'{SKELETON_TOPIC}'),
+        ParameterSpec('skeleton_method', 'rula', f'part scores that colour the skeleton, one '
+                      f'of {SKELETON_METHODS}', read_only=True),
+    ]
+
+
+def teleop_marker_parameter_specs() -> list:
+    """The cell's parameters of its markers."""
+    return [ParameterSpec('markers_max_rate_hz', 30.0, f'most arrays per second on '
+                          f'{TELEOP_TOPIC}; 0: every tick', read_only=True)]
+
+
+def _color(rgba) -> ColorRGBA:
+    r, g, b, a = (float(v) for v in rgba)
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _point(xyz) -> Point:
+    x, y, z = (float(v) for v in xyz)
+    return Point(x=x, y=y, z=z)
+
+
+class _RateGate:
+    """At most ``rate_hz`` passes per second (0: every call), while ``publisher`` is heard."""
+
+    def __init__(self, publisher, rate_hz: float):
+        if not rate_hz >= 0:
+            raise ConfigError(f'parameter markers_max_rate_hz must be >= 0, got {rate_hz}')
+        self._publisher, self._period_s, self._last_s = publisher, 0.0, -float('inf')
+        if rate_hz > 0:
+            self._period_s = 1.0 / rate_hz
+
+    def passes(self) -> bool:
+        now = time.monotonic()
+        if now - self._last_s < self._period_s or self._publisher.get_subscription_count() == 0:
+            return False
+        self._last_s = now
+        return True
+
+
+def figure_markers(figure, colors, stamp, frame_id: str, ns: str = 'skeleton',
+                   text: str = '') -> MarkerArray:
+    """The stick figure as markers.
+
+    Args:
+        figure: A :class:`~dula_deba_ros.kinematics.skeleton.Figure` (world frame, m).
+        colors: One RGBA (0..1) per segment of :data:`SEGMENTS`.
+        stamp: Header stamp.
+        frame_id: Header frame.
+        ns: Marker namespace.
+        text: Text above the head; empty: no text marker.
+
+    Returns:
+        id 0 the LINE_LIST (``points[2 i]``, ``points[2 i + 1]`` the start and end of segment
+        ``i``, ``colors`` alike), id 1 the head SPHERE, id 2 the TEXT_VIEW_FACING.
+    """
+    lines = Marker(ns=ns, id=0, type=Marker.LINE_LIST, action=Marker.ADD)
+    lines.scale.x = LINE_WIDTH_M
+    for start, end, rgba in zip(figure.start_m, figure.end_m, colors):
+        lines.points += [_point(start), _point(end)]
+        lines.colors += [_color(rgba), _color(rgba)]
+    lines.color = _color(colors[0])
+    head_index = [s[0] for s in SEGMENTS].index('head')
+    head = Marker(ns=ns, id=1, type=Marker.SPHERE, action=Marker.ADD)
+    head.pose.position = _point(figure.end_m[head_index])
+    head.scale.x = head.scale.y = head.scale.z = 0.2
+    head.color = _color(colors[head_index])
+    markers = [lines, head]
+    if text:
+        label = Marker(ns=ns, id=2, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, text=text)
+        label.pose.position = _point(figure.head_top_m)
+        label.scale.z = 0.08
+        label.color = _color((1.0, 1.0, 1.0, 1.0))
+        markers.append(label)
+    for marker in markers:
+        marker.header.stamp, marker.header.frame_id = stamp, frame_id
+        marker.pose.orientation.w = 1.0
+    return MarkerArray(markers=markers)
+
+
+def risk_colors(part_scores: dict, method: str) -> list:
+    """RGBA per segment from the part scores (``'<side>.<part>'`` keys); grey if missing."""
+    risk, _ = segment_parts(part_scores, method)
+    return [RISK_COLORS[r] if r >= 0 else UNSCORED_COLOR for r in risk]
+
+
+def level_text(method: str, score: float, band: int, side: str) -> str:
+    """``'RULA 5 (right): investigate and change soon'``."""
+    words = RULA_ACTION_LEVELS if method in ('rula', 'dula') else REBA_RISK_LEVELS
+    return f'{method.upper()} {score:g} ({side}): {words[int(band)]}'
+
+
+def human_urdf_text() -> str:
+    """The human model's URDF (example-robot-data's, at its nominal size)."""
+    from example_robot_data.robots_loader import HumanLoader
+    return pathlib.Path(HumanLoader().df_path).read_text()
+
+
+class SkeletonPublisher:
+    """The monitor's skeleton on ``ergonomics/skeleton`` and the human's description.
+
+    Args:
+        node: The monitor node.
+        values: Its parameter values (``skeleton``, ``skeleton_method``, ``frame_id``,
+            ``markers_max_rate_hz``, ``human_height_m``).
+        methods: The methods the monitor scores.
+        human: Its human model, if it has one; default a HumanModel of ``human_height_m``.
+
+    Raises:
+        ConfigError: ``skeleton_method`` is not one of :data:`SKELETON_METHODS`.
+    """
+
+    def __init__(self, node, values: dict, methods, human=None):
+        """Create the publishers; publish the description once (transient local)."""
+        method = values['skeleton_method']
+        if method not in SKELETON_METHODS:
+            raise ConfigError(f'parameter skeleton_method must be one of {SKELETON_METHODS}, '
+                              f'got {method!r}')
+        self._values, self._method = values, method
+        self._enabled = bool(values['skeleton']) and method in methods
+        if values['skeleton'] and not self._enabled:
+            node.get_logger().warning(f'no skeleton: skeleton_method {method} is not among '
+                                      f'the methods scored ({", ".join(methods)})')
+        if human is None:
+            from dula_deba_ros.kinematics.human import HumanModel
+            human = HumanModel(values['human_height_m'])
+        self._model = SkeletonModel(human)
+        self._publisher = node.create_publisher(MarkerArray, SKELETON_TOPIC, 10)
+        self._gate = _RateGate(self._publisher, values['markers_max_rate_hz'])
+        self._description = node.create_publisher(String, 'human/robot_description',
+                                                  LATCHED_QOS)
+        self._description.publish(String(data=human_urdf_text()))
+
+    def publish(self, assessment, stamp) -> None:
+        """Publish the skeleton of the batch's last posture, if due."""
+        if not self._enabled or not self._gate.passes():
+            return
+        method, result = self._method, assessment.results[self._method]
+        parts = {f'{side}.{part}': int(getattr(result.side(side), part)[-1])
+                 for side in SIDES for part in PARTS}
+        side = SIDES[int(assessment.reported_side(method)[-1])]
+        text = level_text(method, float(assessment.score(method)[-1]),
+                          int(assessment.band(method)[-1]), side)
+        figure = self._model.figure(assessment.angles_rad[-1])
+        self._publisher.publish(figure_markers(figure, risk_colors(parts, method), stamp,
+                                               self._values['frame_id'], text=text))
+
+
+class GhostPublisher:
+    """The optimizer's suggested posture as a translucent skeleton (transient local).
+
+    Args:
+        node: The optimizer node.
+        human: Its human model.
+        frame_id: Frame of the markers.
+    """
+
+    def __init__(self, node, human, frame_id: str = 'world'):
+        """Create the publisher."""
+        self._model = SkeletonModel(human)
+        self._frame_id = frame_id
+        self._publisher = node.create_publisher(MarkerArray, GHOST_TOPIC, LATCHED_QOS)
+
+    def publish(self, angles_rad, stamp) -> None:
+        """Publish the ghost of a canonical posture (22,), radians."""
+        figure = self._model.figure(angles_rad)
+        self._publisher.publish(figure_markers(figure, [GHOST_COLOR] * len(SEGMENTS), stamp,
+                                               self._frame_id, ns='suggested'))
+
+
+def arm_markers(points_m, ns: str, rgba, stamp, frame_id: str) -> list:
+    """A KUKA arm as a LINE_STRIP (id 0) and a SPHERE_LIST of its joints (id 1)."""
+    strip = Marker(ns=ns, id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+    strip.scale.x = 0.06
+    joints = Marker(ns=ns, id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
+    joints.scale.x = joints.scale.y = joints.scale.z = 0.09
+    for marker in (strip, joints):
+        marker.points = [_point(p) for p in points_m]
+        marker.color = _color(rgba)
+        marker.header.stamp, marker.header.frame_id = stamp, frame_id
+        marker.pose.orientation.w = 1.0
+    return [strip, joints]
+
+
+class TeleopMarkers:
+    """The cell's leader and follower arms and the follower's target on ``teleop/markers``.
+
+    Args:
+        node: The ``teleop_sim`` node.
+        cell: Its :class:`~dula_deba_ros.simulation.teleop_cell.TeleopCell` (``leader`` and
+            ``follower`` KukaModels, placed in the world).
+        values: Its parameter values (``frame_id``, ``markers_max_rate_hz``).
+    """
+
+    def __init__(self, node, cell, values: dict):
+        """Create the publishers; publish the KUKA descriptions once (transient local)."""
+        self._cell, self._frame_id = cell, values['frame_id']
+        self._publisher = node.create_publisher(MarkerArray, TELEOP_TOPIC, 10)
+        self._gate = _RateGate(self._publisher, values['markers_max_rate_hz'])
+        urdf = pathlib.Path(cell.leader.path).read_text()
+        self._descriptions = [node.create_publisher(String, f'{arm}/robot_description',
+                                                    LATCHED_QOS) for arm in ('leader', 'follower')]
+        for publisher in self._descriptions:
+            publisher.publish(String(data=urdf))
+
+    def publish(self, state, stamp) -> None:
+        """Publish the arms of a cell state (``leader_q``, ``follower_q``, target), if due."""
+        if not self._gate.passes():
+            return
+        markers = (arm_markers(kuka_chain_m(self._cell.leader, state.leader_q), 'leader',
+                               LEADER_COLOR, stamp, self._frame_id)
+                   + arm_markers(kuka_chain_m(self._cell.follower, state.follower_q),
+                                 'follower', FOLLOWER_COLOR, stamp, self._frame_id))
+        target = Marker(ns='target', id=0, type=Marker.SPHERE, action=Marker.ADD)
+        target.pose.position = _point(state.follower_target_m)
+        target.pose.orientation.w = 1.0
+        target.scale.x = target.scale.y = target.scale.z = 0.06
+        target.color = _color(TARGET_COLOR)
+        target.header.stamp, target.header.frame_id = stamp, self._frame_id
+        self._publisher.publish(MarkerArray(markers=markers + [target]))
