@@ -12,9 +12,16 @@ point from the proximal joint to the distal one (shoulder to elbow, elbow to wri
 knee to ankle), unit length.
 """
 from dataclasses import dataclass
+import math
+import numbers
 from typing import Optional
 
 import numpy as np
+
+from dula_deba_ros.ergonomics.joints import (AXIAL_JOINTS, JOINT_INDEX, NUM_JOINTS,
+                                             SIDE_JOINTS, SIDES)
+from dula_deba_ros.exceptions import ConfigError, JointError
+from dula_deba_ros.inputs import rotations
 
 
 @dataclass(frozen=True)
@@ -64,3 +71,274 @@ class BodyGeometry:
     pelvis_frame: Optional[np.ndarray] = None
     head_frame: Optional[np.ndarray] = None
     head_axis: Optional[np.ndarray] = None
+
+
+TRUNK_REFERENCES = ('vertical', 'pelvis')
+
+_AXIAL = {name: JOINT_INDEX[name] for name in AXIAL_JOINTS}
+# Column of each side joint in the (m, 2, 8) limb block: canonical order is the axial joints,
+# then the right side's SIDE_JOINTS, then the left's.
+_LIMB = {name: index for index, name in enumerate(SIDE_JOINTS)}
+_LIMB_START = len(AXIAL_JOINTS)
+# Body-axes y flips for the left side: its vectors are reflected through the trunk's sagittal
+# plane, so the right side's formulas give the left's angles with the same signs.
+_MIRROR = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0]])
+_SIDE_FIELDS = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
+# Where the forearm plane is this short (|sin| of the elbow angle), it gives no direction.
+_TINY = 1e-12
+
+
+@dataclass(frozen=True)
+class AnatomyOptions:
+    """How :func:`joint_angles` references the trunk and blends the humeral rotation.
+
+    Attributes:
+        trunk_reference: ``'vertical'`` (trunk flexion and lateral bend vs gravity, heading
+            removed: the spec's "trunk vs vertical") or ``'pelvis'`` (vs the pelvis frame;
+            undetermined without one).
+        hinge_full_deg: Elbow flexion at and above which humeral rotation (and the hinge frame
+            that pronation is read against) comes wholly from the plane of the upper-arm and
+            forearm axes, degrees.
+        hinge_none_deg: Elbow flexion at and below which it comes wholly from the upper-arm
+            frame's twist (or is 0 without one), degrees; ``0 <= none < full <= 90``. Between
+            them the weight of the plane is the smoothstep ``3t^2 - 2t^3`` of
+            ``t = (elbow - none) / (full - none)``, applied to unit vectors on the circle.
+
+    Raises:
+        ConfigError: A field is invalid; the message names it.
+    """
+
+    trunk_reference: str = 'vertical'
+    hinge_full_deg: float = 30.0
+    hinge_none_deg: float = 10.0
+
+    def __post_init__(self):
+        """Validate every field (ConfigError naming it)."""
+        if self.trunk_reference not in TRUNK_REFERENCES:
+            raise ConfigError(f'AnatomyOptions.trunk_reference {self.trunk_reference!r} is not '
+                              f'one of {TRUNK_REFERENCES}')
+        for name in ('hinge_none_deg', 'hinge_full_deg'):
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, numbers.Real)
+                    or not math.isfinite(value)):
+                raise ConfigError(f'AnatomyOptions.{name} must be a finite number of degrees, '
+                                  f'got {value!r}')
+        if not 0.0 <= self.hinge_none_deg < self.hinge_full_deg <= 90.0:
+            raise ConfigError(
+                'AnatomyOptions.hinge_none_deg and hinge_full_deg must satisfy 0 <= none < full '
+                f'<= 90, got none={self.hinge_none_deg!r}, full={self.hinge_full_deg!r}')
+
+
+@dataclass(frozen=True)
+class JointAngles:
+    """The canonical joint angles of m frames of body geometry.
+
+    Attributes:
+        angles_deg: Shape (m, 22), canonical order
+            (:data:`dula_deba_ros.ergonomics.joints.CANONICAL_JOINTS`), degrees; NaN
+            where the geometry of that frame is degenerate or NaN (zero-length axis).
+        determined: Shape (22,), bool: False for joints the geometry's fields cannot determine
+            (a frame it lacks); their angles are 0.
+    """
+
+    angles_deg: np.ndarray
+    determined: np.ndarray
+
+
+_DEFAULT_OPTIONS = AnatomyOptions()
+
+
+def joint_angles(geometry: BodyGeometry,
+                 options: AnatomyOptions = _DEFAULT_OPTIONS) -> JointAngles:
+    """The 22 canonical joint angles of body geometry (definitions in ``docs/anatomy.md``).
+
+    Vectorized over the m frames; the left side is mirrored into the right side's axes and both
+    are computed in one pass.
+
+    Args:
+        geometry: The segments, m frames.
+        options: Trunk reference and humeral-rotation blend.
+
+    Returns:
+        The angles and which joints are determined. Degenerate input (a zero-length axis, NaN)
+        gives NaN for the joints it feeds, in those frames only; it never raises.
+
+    Raises:
+        JointError: A field has the wrong shape; the message names it and the joints it feeds.
+    """
+    trunk = _array(geometry.trunk_frame, 'trunk_frame', None, (3, 3), 'every joint')
+    m = trunk.shape[0]
+    out = np.zeros((m, NUM_JOINTS))
+    determined = np.zeros(NUM_JOINTS, dtype=bool)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        _axial(geometry, trunk, options, out, determined)
+        _limbs(geometry, trunk, options, out, determined)
+    np.rad2deg(out, out=out)
+    out[:, ~determined] = 0.0
+    return JointAngles(angles_deg=out, determined=determined)
+
+
+def _array(value, name: str, m: Optional[int], shape: tuple, feeds: str) -> np.ndarray:
+    """``value`` as a float array of shape (m,) + shape, or JointError naming the field."""
+    array = np.asarray(value, dtype=float)
+    if array.ndim != len(shape) + 1 or array.shape[1:] != shape or (
+            m is not None and array.shape[0] != m):
+        want = ', '.join(str(n) for n in ((m if m is not None else 'm'),) + shape)
+        raise JointError(f'BodyGeometry.{name} (for {feeds}) has shape {array.shape}, '
+                         f'expected ({want})')
+    return array
+
+
+def _axial(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
+           out: np.ndarray, determined: np.ndarray):
+    """Trunk and neck angles, radians, into ``out`` (m, 22); flags into ``determined``."""
+    m = trunk.shape[0]
+    trunk_t = trunk.swapaxes(1, 2)
+    if geometry.pelvis_frame is not None:
+        pelvis = _array(geometry.pelvis_frame, 'pelvis_frame', m, (3, 3), 'the trunk')
+        # The trunk in the pelvis' axes; spine signs as in the MVNX mapping: flexion is -z.
+        z, x, y = rotations.frame_zxy_rad(np.matmul(pelvis.swapaxes(1, 2), trunk))
+        out[:, _AXIAL['trunk_rotation']] = y
+        determined[_AXIAL['trunk_rotation']] = True
+        if options.trunk_reference == 'pelvis':
+            out[:, _AXIAL['trunk_flexion']] = -z
+            out[:, _AXIAL['trunk_lateral_bend']] = x
+    if options.trunk_reference == 'vertical':
+        pitch, roll = rotations.tilt_rad(trunk)
+        out[:, _AXIAL['trunk_flexion']] = pitch
+        out[:, _AXIAL['trunk_lateral_bend']] = roll
+    if options.trunk_reference == 'vertical' or geometry.pelvis_frame is not None:
+        determined[[_AXIAL['trunk_flexion'], _AXIAL['trunk_lateral_bend']]] = True
+    if geometry.head_frame is not None:
+        head = _array(geometry.head_frame, 'head_frame', m, (3, 3), 'the neck')
+        z, x, y = rotations.frame_zxy_rad(np.matmul(trunk_t, head))
+        out[:, _AXIAL['neck_rotation']] = y
+        determined[_AXIAL['neck_rotation']] = True
+    elif geometry.head_axis is not None:
+        axis = _array(geometry.head_axis, 'head_axis', m, (3,), 'the neck')
+        axis = np.matmul(axis[:, None, :], trunk)[:, 0]
+        axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        z, x, _, _ = rotations.zxy_swing(axis)
+    else:
+        return
+    out[:, _AXIAL['neck_flexion']] = -z
+    out[:, _AXIAL['neck_lateral_bend']] = x
+    determined[[_AXIAL['neck_flexion'], _AXIAL['neck_lateral_bend']]] = True
+
+
+def _side_vectors(geometry: BodyGeometry, trunk: np.ndarray):
+    """The limb vectors in the trunk's axes, left mirrored: shape (m, 2, n, 3), and flags.
+
+    Vectors: the four long axes (unit), then the x columns of the upper-arm and forearm frames
+    where either side has them (NaN for a side without), then the hand frame's z column in the
+    forearm frame's axes where either side has both.
+    """
+    m = trunk.shape[0]
+    sides = (geometry.right, geometry.left)
+    vectors = [[_array(getattr(side, field), f'{name}.{field}', m, (3,), f'the {name} limbs')
+                for field in _SIDE_FIELDS] for name, side in zip(SIDES, sides)]
+    has = {}
+    for field, column in (('upper_arm_frame', 0), ('forearm_frame', 0)):
+        has[field] = tuple(getattr(side, field) is not None for side in sides)
+        if any(has[field]):
+            for name, side, side_vectors in zip(SIDES, sides, vectors):
+                frame = getattr(side, field)
+                side_vectors.append(
+                    np.full((m, 3), np.nan) if frame is None else
+                    _array(frame, f'{name}.{field}', m, (3, 3), f'the {name} arm')[:, :, column])
+    stacked = np.stack(vectors[0] + vectors[1], axis=1)
+    stacked = np.matmul(stacked, trunk).reshape(m, 2, -1, 3) * _MIRROR[:, None, :]
+    axes = stacked[:, :, :4]
+    axes /= np.sqrt((axes * axes).sum(axis=-1, keepdims=True))
+    has['hand_frame'] = tuple(side.hand_frame is not None and side.forearm_frame is not None
+                              for side in sides)
+    hand = None
+    if any(has['hand_frame']):
+        hand = np.full((m, 2, 3), np.nan)
+        for index, (name, side) in enumerate(zip(SIDES, sides)):
+            if has['hand_frame'][index]:
+                frame = _array(side.hand_frame, f'{name}.hand_frame', m, (3, 3),
+                               f'the {name} wrist')
+                forearm = _array(side.forearm_frame, f'{name}.forearm_frame', m, (3, 3),
+                                 f'the {name} arm')
+                # The hand's long axis in the forearm's own axes: the trunk cancels out.
+                hand[:, index] = np.matmul(frame[:, :, 2][:, None, :], forearm)[:, 0]
+        hand *= _MIRROR
+    return stacked, hand, has
+
+
+def _limbs(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
+           out: np.ndarray, determined: np.ndarray):
+    """Shoulder, elbow, forearm, wrist and knee angles of both sides, radians, into ``out``."""
+    m = trunk.shape[0]
+    vectors, hand, has = _side_vectors(geometry, trunk)
+    limbs = np.zeros((m, 2, len(SIDE_JOINTS)))
+    flags = np.zeros((2, len(SIDE_JOINTS)), dtype=bool)
+    upper, fore = vectors[:, :, 0], vectors[:, :, 1]
+    # Elbow and knee: included angles between unit long axes.
+    bend = np.arccos(np.clip(
+        (vectors[:, :, 0:4:2] * vectors[:, :, 1:4:2]).sum(axis=-1), -1.0, 1.0))
+    elbow = bend[:, :, 0]
+    limbs[:, :, _LIMB['elbow_flexion']] = elbow
+    limbs[:, :, _LIMB['knee_flexion']] = bend[:, :, 1]
+    # Shoulder: intrinsic Z-X-Y (ISB) of the humerus vs the trunk, whose ISB y axis points
+    # proximally; limb signs as in the MVNX mapping (abduction is -x).
+    flexion, x_angle, x0, z0 = rotations.zxy_swing(-upper)
+    limbs[:, :, _LIMB['shoulder_flexion']] = flexion
+    limbs[:, :, _LIMB['shoulder_abduction']] = -x_angle
+    flags[:, [_LIMB[name] for name in ('shoulder_flexion', 'shoulder_abduction',
+                                       'shoulder_rotation', 'elbow_flexion',
+                                       'knee_flexion')]] = True
+    # Humeral rotation: the arm plane's direction (the forearm across the humerus) and the
+    # upper-arm frame's anterior axis, each as a unit vector (cos c, sin c), blended on the
+    # circle by the elbow's smoothstep weight.
+    plane = _unit_circle((fore * x0).sum(axis=-1), -(fore * z0).sum(axis=-1))
+    if any(has['upper_arm_frame']):
+        sensor = vectors[:, :, 4]
+        sensor = _unit_circle((sensor * x0).sum(axis=-1), -(sensor * z0).sum(axis=-1))
+        for index, present in enumerate(has['upper_arm_frame']):
+            if not present:
+                sensor[0][:, index], sensor[1][:, index] = 1.0, 0.0
+    else:
+        sensor = (1.0, 0.0)
+    span = np.deg2rad(options.hinge_full_deg - options.hinge_none_deg)
+    t = np.clip((elbow - np.deg2rad(options.hinge_none_deg)) / span, 0.0, 1.0)
+    weight = t * t * (3.0 - 2.0 * t)
+    cos_c, sin_c = _unit_circle(weight * plane[0] + (1.0 - weight) * sensor[0],
+                                weight * plane[1] + (1.0 - weight) * sensor[1])
+    limbs[:, :, _LIMB['shoulder_rotation']] = np.arctan2(sin_c, cos_c)
+    if any(has['forearm_frame']):
+        # The hinge axis (the humerus' ISB z after its rotation), then the forearm frame the
+        # hinge predicts with zero pronation: y along -forearm, z the hinge axis made
+        # perpendicular to it, x = y cross z.
+        hinge = sin_c[..., None] * x0 + cos_c[..., None] * z0
+        z_pred = hinge - (hinge * fore).sum(axis=-1, keepdims=True) * fore
+        x_pred = _cross(hinge, fore)
+        anterior = vectors[:, :, 4 + any(has['upper_arm_frame'])]
+        limbs[:, :, _LIMB['forearm_pronation']] = np.arctan2(
+            -(anterior * z_pred).sum(axis=-1), (anterior * x_pred).sum(axis=-1))
+        flags[:, _LIMB['forearm_pronation']] = has['forearm_frame']
+    if hand is not None:
+        # Hand vs forearm: flexion about the forearm's x, then deviation about its new y.
+        limbs[:, :, _LIMB['wrist_flexion']] = np.arctan2(-hand[..., 1], hand[..., 2])
+        limbs[:, :, _LIMB['wrist_deviation']] = np.arctan2(
+            hand[..., 0], np.hypot(hand[..., 1], hand[..., 2]))
+        flags[:, [_LIMB['wrist_flexion'], _LIMB['wrist_deviation']]] = np.array(
+            has['hand_frame'])[:, None]
+    out[:, _LIMB_START:] = limbs.reshape(m, -1)
+    determined[_LIMB_START:] = flags.reshape(-1)
+
+
+def _unit_circle(cos_part: np.ndarray, sin_part: np.ndarray):
+    """``(cos, sin)`` scaled to unit length; a zero vector stays zero (no direction)."""
+    norm = np.maximum(np.hypot(cos_part, sin_part), _TINY)
+    return cos_part / norm, sin_part / norm
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products over the last axis, shape (..., 3) (np.cross costs more a call)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out

@@ -81,3 +81,89 @@ def tilt_deg(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pitch = np.arctan2(-r20, np.hypot(r00, r10))
     roll = np.arctan2(r21, r22)
     return np.rad2deg(pitch), np.rad2deg(roll)
+
+
+# Below this cos(x angle) an intrinsic Z-X-Y decomposition is in gimbal lock (its y axis lies on
+# the x axis): the z angle is then taken as 0 and the whole rotation about y goes to the twist.
+GIMBAL_COS = 1e-9
+
+
+def zxy_swing(y_axis: np.ndarray):
+    """The first two intrinsic Z-X-Y angles from the rotated y axis alone, and their frame.
+
+    The convention is the one above in ISB axes (x anterior, y superior, z right), evaluated
+    on vectors in body axes (x anterior, y left, z up: ISB ``(x, y, z) = (x, z, -y)``). For
+    ``R = Rz(a) Rx(b) Ry(c)`` the rotated y axis ``R e_y = (-sa cb, ca cb, sb)`` (ISB) depends
+    on ``a`` and ``b`` only; ``Rz(a) Rx(b)`` is the no-twist reference of that axis, and
+    :func:`twist_rad` reads ``c`` against it. In gimbal lock (``cb`` below
+    :data:`GIMBAL_COS`) ``a`` is 0.
+
+    Args:
+        y_axis: The rotated ISB y axis in body axes, shape (..., 3), unit.
+
+    Returns:
+        ``(a, b, x0, z0)``: the z and x angles, each shape (...), radians, ``b`` in
+        [-pi/2, pi/2]; the reference's ISB x and z axes in body axes, each shape (..., 3).
+    """
+    kx, ky, kz = y_axis[..., 0], y_axis[..., 1], y_axis[..., 2]
+    cb = np.hypot(kx, kz)
+    sb = -ky
+    locked = cb < GIMBAL_COS
+    safe = np.where(locked, 1.0, cb)
+    ca = np.where(locked, 1.0, kz / safe)
+    sa = np.where(locked, 0.0, -kx / safe)
+    x0 = np.stack((ca, np.zeros_like(ca), sa), axis=-1)
+    z0 = np.stack((sa * sb, -cb, -ca * sb), axis=-1)
+    return np.arctan2(sa, ca), np.arctan2(sb, cb), x0, z0
+
+
+def twist_rad(direction: np.ndarray, x0: np.ndarray, z0: np.ndarray) -> np.ndarray:
+    """The Z-X-Y third angle ``c`` that turns the reference's x axis towards ``direction``.
+
+    ``Ry(c)`` takes the reference x axis to ``cos(c) x0 - sin(c) z0``, so ``c`` is read as
+    ``atan2(-d.z0, d.x0)``; the part of ``d`` along the reference's y axis is ignored and its
+    length does not matter.
+
+    Args:
+        direction: Shape (..., 3), body axes.
+        x0: The reference's x axis (:func:`zxy_swing`), shape (..., 3).
+        z0: The reference's z axis, shape (..., 3).
+
+    Returns:
+        ``c``, shape (...), radians in [-pi, pi].
+    """
+    return np.arctan2(-(direction * z0).sum(axis=-1), (direction * x0).sum(axis=-1))
+
+
+def frame_zxy_rad(frames: np.ndarray):
+    """Intrinsic Z-X-Y angles (ISB axes) of rotation matrices given in body axes.
+
+    The ISB matrix is ``C R C^T`` with ``C`` the body-to-ISB axis change; its entries used by
+    :func:`zxy_angles_deg` are body entries: ``a = atan2(-R02, R22)``,
+    ``b = atan2(-R12, hypot(R02, R22))``, ``c = atan2(R10, R11)``.
+
+    Args:
+        frames: Rotations, shape (..., 3, 3), body axes (x anterior, y left, z up).
+
+    Returns:
+        ``(a, b, c)``, each shape (...), radians.
+    """
+    r02, r12, r22 = frames[..., 0, 2], frames[..., 1, 2], frames[..., 2, 2]
+    return (np.arctan2(-r02, r22), np.arctan2(-r12, np.hypot(r02, r22)),
+            np.arctan2(frames[..., 1, 0], frames[..., 1, 1]))
+
+
+def tilt_rad(frames: np.ndarray):
+    """Pitch and roll of intrinsic Z-Y-X angles of rotation matrices (heading dropped).
+
+    Same angles as :func:`tilt_deg`, from matrices: ``pitch = atan2(-R20, hypot(R00, R10))``,
+    ``roll = atan2(R21, R22)``; both depend only on where the global z axis lies in the frame.
+
+    Args:
+        frames: Rotations, shape (..., 3, 3).
+
+    Returns:
+        Pitch and roll, each shape (...), radians.
+    """
+    return (np.arctan2(-frames[..., 2, 0], np.hypot(frames[..., 0, 0], frames[..., 1, 0])),
+            np.arctan2(frames[..., 2, 1], frames[..., 2, 2]))
