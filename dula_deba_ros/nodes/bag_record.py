@@ -3,10 +3,19 @@
 Each topic is subscribed to as soon as it appears in the ROS graph, with its publishers' type
 and a QoS they are all compatible with (reliable when every publisher is, else best effort);
 messages arrive as CDR bytes and are stamped with the receive time, as ``ros2 bag record``
-does. A writer thread feeds :func:`dula_deba_ros.inputs.bags.files.write_messages`; Ctrl-C,
-shutdown or
-``max_messages`` closes the bag properly (``metadata.yaml`` and the MCAP footer written).
+does. A writer thread writes them as they come
+(:class:`dula_deba_ros.inputs.bags.recording.BagWriter`).
+
+Flush policy: every ``flush_period_s`` (0.5 s by default) what was written is made durable
+(MCAP: the chunk is closed and the file flushed; sqlite3: committed; ``metadata.yaml``
+rewritten), so a SIGKILL loses at most the messages of the last period: every message received
+more than 1 s before the kill is in the bag. An sqlite3 bag is then readable as it is; an MCAP
+bag lacks its footer, which ``dula-deba recover BAG`` adds (``dula-deba report`` and
+``bag_replay`` read it without). Ctrl-C (SIGINT), SIGTERM, shutdown or ``max_messages`` close
+the bag properly (``metadata.yaml`` and the MCAP footer written); the node logs the messages
+received per topic and the number written.
 """
+import json
 import pathlib
 import queue
 import threading
@@ -15,8 +24,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.inputs.bags.files import qualified_topic, STORAGES, write_messages
-from dula_deba_ros.nodes.bag_playback import deserialize, message_class
+from dula_deba_ros.inputs.bags.files import STORAGES
+from dula_deba_ros.inputs.bags.recording import BagWriter
+from dula_deba_ros.nodes.bag_playback import message_class
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
 
 NODE_NAME = 'bag_record'
@@ -32,6 +42,8 @@ PARAMETERS = (
     ParameterSpec('qos_depth', 1000, 'subscription queue depth', read_only=True),
     ParameterSpec('discovery_period_s', 0.2, 'how often to look for the topics, s',
                   read_only=True),
+    ParameterSpec('flush_period_s', 0.5, 'make the bag durable this often, s (a kill loses '
+                  'at most this much)', read_only=True),
     ParameterSpec('exit_when_done', True, 'stop the process after max_messages',
                   read_only=True),
 )
@@ -51,7 +63,7 @@ class BagRecord(Node):
         if values['storage'] not in STORAGES:
             raise ConfigError(f'parameter storage must be one of {sorted(STORAGES)}, '
                               f'got {values["storage"]!r}')
-        for name in ('max_messages', 'qos_depth', 'discovery_period_s'):
+        for name in ('max_messages', 'qos_depth', 'discovery_period_s', 'flush_period_s'):
             if values[name] < (0 if name == 'max_messages' else 1e-9):
                 raise ConfigError(f'parameter {name} is out of range: {values[name]}')
         if pathlib.Path(values['bag']).exists():
@@ -59,6 +71,8 @@ class BagRecord(Node):
                               'overwriting a bag')
         self._wanted = [self.resolve_topic_name(t) for t in values['topics']]
         self.recorded = 0
+        self.received = {topic: 0 for topic in self._wanted}
+        self.written = 0
         self.exit_status = 0
         self.finished = False
         self._queue = queue.Queue()
@@ -95,27 +109,43 @@ class BagRecord(Node):
             return
         self._queue.put((topic, self.get_clock().now().nanoseconds, msgtype, data))
         self.recorded += 1
+        self.received[topic] += 1
         if limit and self.recorded >= limit:
             self._finish()
 
-    def _messages(self):
-        """Messages for the bag writer, from the queue, until the end mark."""
-        while True:
-            item = self._queue.get()
-            if item is _END:
-                return
-            topic, stamp_ns, msgtype, data = item
-            yield qualified_topic(topic), stamp_ns, msgtype, deserialize(data, msgtype)
-
     def _write(self) -> None:
+        """The writer thread: write what comes, flush on the period, close at the end mark."""
+        period = self._values['flush_period_s']
         try:
-            write_messages(self._values['bag'], self._messages(),
-                           storage=self._values['storage'])
+            writer = BagWriter(self._values['bag'], storage=self._values['storage'],
+                               flush_period_s=period)
         except Exception as error:  # noqa: B902 - report, never die silently in a thread
-            self._error = error
-            self.exit_status = 1
-            self.get_logger().error(f'cannot write {self._values["bag"]}: {error}')
-            self.finished = True
+            self._fail(error)
+            return
+        try:
+            while True:
+                try:
+                    item = self._queue.get(timeout=period / 4)
+                except queue.Empty:
+                    writer.flush_if_due()
+                    continue
+                if item is _END:
+                    break
+                writer.write(*item)
+                self.written += 1
+        except Exception as error:  # noqa: B902
+            self._fail(error)
+        finally:
+            try:
+                writer.close()
+            except Exception as error:  # noqa: B902
+                self._fail(error)
+
+    def _fail(self, error: Exception) -> None:
+        self._error = error
+        self.exit_status = 1
+        self.get_logger().error(f'cannot write {self._values["bag"]}: {error}')
+        self.finished = True
 
     def _finish(self) -> None:
         """Stop taking messages and close the bag; mark the node finished if asked."""
@@ -123,7 +153,8 @@ class BagRecord(Node):
             self._closed = True
             self._queue.put(_END)
             self._writer.join(timeout=30.0)
-            self.get_logger().info(f'wrote {self.recorded} messages to {self._values["bag"]}')
+            self.get_logger().info(f'received {json.dumps(self.received)}; wrote '
+                                   f'{self.written} messages to {self._values["bag"]}')
         self.finished = self.finished or bool(self._values['exit_when_done'])
 
     def close(self) -> None:

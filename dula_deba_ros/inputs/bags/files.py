@@ -8,8 +8,12 @@ Joint positions are radians, as on every ROS interface; times are seconds in the
 nanoseconds in the bag (the header stamp and the bag timestamp are the same instant).
 
 A bag whose recorder died has no MCAP footer (and often no ``metadata.yaml``); rosbags will not
-open it. :func:`read_messages` then scans the ``.mcap`` file record by record, yields every
-message of the complete chunks, and raises :class:`InputFileError` saying how many it read.
+open it. :func:`read_messages` then scans the ``.mcap`` file record by record and yields every
+message of the complete chunks. A file that ends after a whole record is an unclosed bag (its
+recorder was killed between two flushes, :mod:`dula_deba_ros.inputs.bags.recording`): a
+warning, and ``dula-deba recover`` closes it in place. A file that ends inside a record is
+truncated: :class:`InputFileError` says how many messages were read. An sqlite3 bag without
+``metadata.yaml`` is read from its ``.db3`` file.
 """
 import logging
 import pathlib
@@ -160,6 +164,11 @@ def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tupl
         reader.open()
     except Exception as err:  # rosbags raises several types for a damaged bag
         mcaps = [path] if path.suffix == '.mcap' else sorted(path.glob('*.mcap'))
+        db3s = [] if mcaps or not path.is_dir() else sorted(path.glob('*.db3'))
+        if len(db3s) == 1 and not (path / 'metadata.yaml').exists():
+            _LOG.warning('%s: no metadata.yaml; reading %s', path, db3s[0].name)
+            yield from read_messages(db3s[0], topics)
+            return
         if not mcaps:
             raise InputFileError(str(path), f'unreadable bag (0 messages read): {err}') from err
         _LOG.warning('%s: rosbags cannot open it (%s); scanning %s', path, err, mcaps)
@@ -385,7 +394,11 @@ class _Cursor:
 
 
 def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
-    """Split bytes into MCAP records (opcode, content); stop at an incomplete one."""
+    """Split bytes into MCAP records (opcode, content); stop at an incomplete one.
+
+    Args:
+        data: The records' bytes (a file's after its magic, or a chunk's records).
+    """
     pos = 0
     while pos + 9 <= len(data):
         length = int.from_bytes(data[pos + 1:pos + 9], 'little')
@@ -452,6 +465,12 @@ def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
             yield message
             scan.count += 1
         if not scan.complete:
-            raise InputFileError(str(path), f'truncated bag: {scan.count} messages read from '
-                                 f'the complete MCAP chunks of {mcap.name}') from cause
-    _LOG.warning('%s: read %d messages by scanning; the MCAP data is whole', path, scan.count)
+            ends = len(_MCAP_MAGIC) + sum(9 + len(c) for _, c in _records(data[8:]))
+            if ends != len(data):
+                raise InputFileError(str(path), f'truncated bag: {scan.count} messages read '
+                                     f'from the complete MCAP chunks of {mcap.name}') from cause
+            _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read '
+                         'its %d messages; `dula-deba recover %s` closes it', path, mcap.name,
+                         scan.count, path)
+            continue
+    _LOG.warning('%s: read %d messages by scanning', path, scan.count)
