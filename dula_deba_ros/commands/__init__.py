@@ -6,4 +6,5 @@ module here and one name in :data:`COMMANDS`. Modules import heavy dependencies 
 pinocchio) inside ``run``, so that building the parser stays fast.
 """
 
-COMMANDS = ('assess', 'demo', 'dataset', 'train', 'convert', 'report', 'optimize', 'bringup')
+COMMANDS = ('assess', 'demo', 'dataset', 'train', 'convert', 'report', 'optimize', 'bringup',
+            'recover')
