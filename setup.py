@@ -21,6 +21,7 @@ NODE_MODULES = (
     'bag_record',
     'teleop_sim',
     'posture_optimizer',
+    'keypoints_to_joints',
 )
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.

@@ -60,6 +60,15 @@ def add_output_options(parser: argparse.ArgumentParser, *, default_format: str):
                              '(e.g. {"abduction_deg": 45})')
 
 
+def add_keypoint_options(parser: argparse.ArgumentParser):
+    """Add ``--keypoints``, which ``assess`` and ``report`` share."""
+    from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
+    parser.add_argument('--keypoints', metavar='LAYOUT', choices=sorted(LAYOUTS),
+                        help='the CSV file holds 3D keypoints of LAYOUT (one of '
+                             f'{", ".join(sorted(LAYOUTS))}): columns <landmark>_x, _y, _z in '
+                             'metres, z up, any heading; see docs/keypoints.md')
+
+
 def add_surrogate_options(parser: argparse.ArgumentParser):
     """Add the DULA/DEBA options ``assess`` and ``demo`` share."""
     parser.add_argument('--no-surrogates', dest='surrogates', action='store_false',
@@ -88,6 +97,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--lenient', action='store_true',
                         help='score the good rows and list the skipped rows on stderr '
                              'instead of failing')
+    add_keypoint_options(parser)
+    parser.add_argument('--angles', action='store_true',
+                        help='add the canonical joint angles (degrees) to the output')
     add_output_options(parser, default_format='csv')
     add_surrogate_options(parser)
     parser.set_defaults(run=run)
@@ -163,7 +175,7 @@ def score_postures(table: PostureTable, task: Mapping[str, object], thresholds: 
 
 def report(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds, *,
            output: Optional[str], output_format: str, task_source: str = 'task parameters',
-           surrogates: bool = False, gradient: bool = False) -> int:
+           surrogates: bool = False, gradient: bool = False, angles: bool = False) -> int:
     """Score ``table``, write the scores (stdout or ``output``) and the summary (stderr).
 
     Args:
@@ -175,6 +187,7 @@ def report(table: PostureTable, task: Mapping[str, object], thresholds: Threshol
         task_source: Where ``task`` came from, for errors.
         surrogates: Add the DULA/DEBA columns (shipped networks; needs torch).
         gradient: Add their gradient columns too.
+        angles: Add the canonical joint angles, degrees, as columns named by the joints.
 
     Returns:
         The exit status, 0.
@@ -187,6 +200,9 @@ def report(table: PostureTable, task: Mapping[str, object], thresholds: Threshol
         columns.update(surrogate_columns(table.angles_deg,
                                          task_parameters(table, task, task_source),
                                          gradient=gradient))
+    if angles:
+        from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+        columns.update((name, table.angles_deg[:, i]) for i, name in enumerate(CANONICAL_JOINTS))
     scores = output_table(columns, rows=table.rows, ids=table.ids)
     if output_format == 'json':
         text = format_json(scores, source=table.source, thresholds=thresholds.as_dict(),
@@ -217,8 +233,15 @@ def run(args: argparse.Namespace) -> int:
     """Run ``dula-deba assess``; return the exit status."""
     thresholds = load_thresholds(args.thresholds)
     task = load_task(args.task)
-    table = read_posture_csv(args.input, radians=args.radians, neutral=args.neutral,
-                             lenient=args.lenient)
+    if args.keypoints is not None:
+        from dula_deba_ros.inputs.keypoints.files import KeypointOptions, read_keypoint_file
+        if args.lenient or args.radians:
+            raise ConfigError('--lenient and --radians do not apply to --keypoints files')
+        table = read_keypoint_file(args.input, KeypointOptions(args.keypoints,
+                                                               neutral=args.neutral))
+    else:
+        table = read_posture_csv(args.input, radians=args.radians, neutral=args.neutral,
+                                 lenient=args.lenient)
     return report(table, task, thresholds, output=args.output, output_format=args.format,
                   task_source=args.task or 'task parameters', surrogates=args.surrogates,
-                  gradient=args.gradient)
+                  gradient=args.gradient, angles=args.angles)

@@ -2,7 +2,8 @@
 import argparse
 import sys
 
-from dula_deba_ros.commands.assess import joint_list, load_task, load_thresholds
+from dula_deba_ros.commands.assess import (
+    add_keypoint_options, joint_list, load_task, load_thresholds)
 
 PROG = 'dula-deba'
 
@@ -70,6 +71,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--shoulder-reference', choices=('trunk', 'shoulder_segment'),
                         default='trunk', help='MVNX: humerus vs the trunk (default) or vs the '
                                               'MVN shoulder segment')
+    add_keypoint_options(parser)
     parser.add_argument('--parts', action='store_true',
                         help='add every RULA and REBA part score of both sides to frames.csv')
     parser.add_argument('--figures', metavar='DIR',
@@ -119,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
                            radians=args.radians, rate_hz=args.rate_hz,
                            trunk_reference=args.trunk_reference,
                            shoulder_reference=args.shoulder_reference, progress=progress,
-                           worker=args.worker)
+                           worker=args.worker, keypoints_layout=args.keypoints)
     options = ReportOptions(task=task, task_source=args.task or 'task parameters',
                             thresholds=thresholds, parts=args.parts, max_points=args.max_points,
                             moments=args.moments, moment_window_s=args.moment_window,

@@ -57,6 +57,8 @@ class SourceOptions:
             frames or more (MVNX files of 32 MB, bags of 4 MB, CSV files of 1 MB).
         first_chunk_size: MVNX: the first chunks are smaller, from this many frames doubling
             up to ``chunk_size`` (so that scoring starts sooner); None: all ``chunk_size``.
+        keypoints_layout: CSV: the file holds 3D keypoints of this layout (``mediapipe33``,
+            ...; :mod:`~dula_deba_ros.inputs.keypoints.files`), not joint angles.
     """
 
     chunk_size: int = 4096
@@ -69,6 +71,7 @@ class SourceOptions:
     progress: bool = False
     worker: Optional[bool] = None
     first_chunk_size: Optional[int] = 256
+    keypoints_layout: Optional[str] = None
 
     def __post_init__(self):
         """Validate the chunk sizes and rate; map neutral joints to canonical names."""
@@ -156,8 +159,21 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
         from dula_deba_ros.inputs.bags.chunks import iter_bag_chunks
         for start, time_s, angles_deg in iter_bag_chunks(path, options):
             yield RecordingChunk(start, time_s, _neutralized(angles_deg, options.neutral))
+    elif options.keypoints_layout is not None:
+        yield from _keypoint_chunks(path, options)
     else:
         yield from _csv_chunks(pathlib.Path(path), options)
+
+
+def _keypoint_chunks(path, options: SourceOptions) -> Iterator[RecordingChunk]:
+    """Stream a keypoint CSV file as canonical chunks; times as for posture CSV files."""
+    from dula_deba_ros.inputs.keypoints.files import iter_keypoint_rows, KeypointOptions
+    keypoints = KeypointOptions(options.keypoints_layout, neutral=options.neutral)
+    for part in iter_keypoint_rows(path, keypoints, chunk_size=int(options.chunk_size)):
+        time_s = part.time_s
+        if time_s is None:
+            time_s = (part.start + np.arange(len(part.rows))) / (options.rate_hz or 1.0)
+        yield RecordingChunk(part.start, time_s, part.angles_deg)
 
 
 def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> Iterator:

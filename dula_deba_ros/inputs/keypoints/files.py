@@ -1,0 +1,175 @@
+"""Keypoint CSV files: one frame of 3D landmarks per row, read as canonical joint angles.
+
+Columns: ``<landmark>_x``, ``<landmark>_y``, ``<landmark>_z`` for the layout's landmarks (metres,
+z up unless the options say otherwise, any heading), an optional ``time_s`` (seconds) and an
+optional ``id`` (copied to ``dula-deba assess``'s output). Columns of landmarks the layout does
+not use may be left out or empty; any other column is an error. The file is read in chunks, so
+memory stays flat with its length; every error names the file, the row (the header is row 0)
+and, where one is to blame, the column.
+"""
+import csv
+from dataclasses import dataclass
+import pathlib
+from typing import Iterator, Optional
+
+import numpy as np
+
+from dula_deba_ros.exceptions import InputFileError, KeypointError
+from dula_deba_ros.inputs.csv.cells import parse_numbers
+from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
+
+TIME_COLUMN = 'time_s'
+ID_COLUMN = 'id'
+AXES = ('x', 'y', 'z')
+
+
+@dataclass(frozen=True)
+class KeypointRows:
+    """Consecutive rows of a keypoint file, as canonical angles.
+
+    Attributes:
+        start: 0-based frame number of the first row.
+        rows: 1-based file row of each frame, shape (m,), int.
+        time_s: ``time_s`` of each frame, shape (m,), or None without the column.
+        ids: The ``id`` cells, or None without the column.
+        angles_deg: Canonical postures, shape (m, 22), degrees.
+    """
+
+    start: int
+    rows: np.ndarray
+    time_s: Optional[np.ndarray]
+    ids: Optional[tuple]
+    angles_deg: np.ndarray
+
+
+class _Header:
+    """Where each landmark coordinate, the time and the id are in a file's rows."""
+
+    def __init__(self, source: str, names: list, options: KeypointOptions):
+        self.source, self.options = source, options
+        plan = options._plan
+        landmarks = plan.layout.landmarks
+        self.used = set(int(i) for i in plan.used)
+        wanted = {f'{name}_{axis}': (k, a) for k, name in enumerate(landmarks)
+                  for a, axis in enumerate(AXES)}
+        seen = {}
+        for position, name in enumerate(names):
+            if name in seen:
+                raise InputFileError(source, 'duplicate column', row=0, column=name)
+            if name not in wanted and name not in (TIME_COLUMN, ID_COLUMN):
+                raise InputFileError(source, f'unknown column for layout {options.layout} '
+                                     '(expected <landmark>_x, _y, _z, time_s, id)', row=0,
+                                     column=name)
+            seen[name] = position
+        for column, (k, _) in wanted.items():
+            if k in self.used and column not in seen:
+                raise InputFileError(source, f'missing column: layout {options.layout} uses '
+                                     f'landmark {landmarks[k]!r}', row=0, column=column)
+        self.coordinates = [(seen[c], k, a, c) for c, (k, a) in wanted.items() if c in seen]
+        self.time_index = seen.get(TIME_COLUMN)
+        self.id_index = seen.get(ID_COLUMN)
+        self.size = len(landmarks)
+        self.width = len(names)
+
+    def parse(self, start: int, records: list) -> KeypointRows:
+        """Parse ``(row, cells)`` records into canonical angles."""
+        rows = np.array([row for row, _ in records], dtype=int)
+        points = np.full((len(records), self.size, 3), np.nan)
+        for position, k, a, column in self.coordinates:
+            cells = [cells[position] for _, cells in records]
+            values = self._numbers(cells, rows, column, required=k in self.used)
+            points[:, k, a] = values
+        time_s = None
+        if self.time_index is not None:
+            time_s, problems = parse_numbers([cells[self.time_index] for _, cells in records])
+            if problems:
+                index, reason = problems[0]
+                raise InputFileError(self.source, reason, row=int(rows[index]),
+                                     column=TIME_COLUMN)
+        ids = (tuple(cells[self.id_index] for _, cells in records)
+               if self.id_index is not None else None)
+        try:
+            angles = keypoint_angles_deg(points, self.options)
+        except KeypointError as error:
+            raise InputFileError(self.source, error.reason,
+                                 row=int(rows[error.frame or 0])) from None
+        return KeypointRows(start, rows, time_s, ids, angles)
+
+    def _numbers(self, cells: list, rows: np.ndarray, column: str, required: bool):
+        """One coordinate column; empty cells are NaN, which a used landmark may not be."""
+        try:
+            values = np.array(cells, dtype=float)
+        except ValueError:
+            values = np.full(len(cells), np.nan)
+            for index, cell in enumerate(cells):
+                if cell.strip():
+                    try:
+                        values[index] = float(cell)
+                    except ValueError:
+                        raise InputFileError(self.source, f'not a number: {cell!r}',
+                                             row=int(rows[index]), column=column) from None
+        if required:
+            bad = ~np.isfinite(values)
+            if bad.any():
+                index = int(np.argmax(bad))
+                raise InputFileError(self.source, 'empty, NaN or infinite, and the layout uses '
+                                     'this landmark', row=int(rows[index]), column=column)
+        return values
+
+
+def iter_keypoint_rows(path, options: KeypointOptions, *,
+                       chunk_size: int = 4096) -> Iterator[KeypointRows]:
+    """Stream a keypoint CSV file (module docstring) in chunks of ``chunk_size`` frames.
+
+    Raises:
+        InputFileError: The file is missing, not CSV, has a bad header, a bad cell or a bad
+            frame (the message names file, row and column), or has no frames.
+        JointError: The layout cannot determine a joint that ``options`` does not name neutral.
+    """
+    options.check_determined()
+    source = str(path)
+    try:
+        stream = open(pathlib.Path(path), newline='', encoding='utf-8-sig')
+    except OSError as error:
+        raise InputFileError(source, f'cannot read the file: {error.strerror}') from None
+    with stream:
+        records = csv.reader(stream)
+        try:
+            header = next((r for r in records if any(c.strip() for c in r)), None)
+            if header is None:
+                raise InputFileError(source, 'empty file: no header row and no frames')
+            parser = _Header(source, [c.strip() for c in header], options)
+            start, pending = 0, []
+            for row, cells in enumerate(records, start=1):
+                if not any(c.strip() for c in cells):
+                    continue
+                if len(cells) != parser.width:
+                    raise InputFileError(source, f'has {len(cells)} cells, the header has '
+                                         f'{parser.width}', row=row)
+                pending.append((row, cells))
+                if len(pending) == chunk_size:
+                    yield parser.parse(start, pending)
+                    start, pending = start + len(pending), []
+        except csv.Error as error:
+            raise InputFileError(source, f'not a CSV file: {error}') from None
+        except UnicodeDecodeError as error:
+            raise InputFileError(source, f'not a UTF-8 text file ({error.reason})') from None
+    if pending:
+        yield parser.parse(start, pending)
+    elif start == 0:
+        raise InputFileError(source, 'no frames: the file has a header only')
+
+
+def read_keypoint_file(path, options: KeypointOptions):
+    """Read a whole keypoint file as a posture table (``dula-deba assess --keypoints``).
+
+    Returns:
+        A :class:`~dula_deba_ros.inputs.csv.postures.PostureTable` (no task columns).
+    """
+    from dula_deba_ros.inputs.csv.postures import PostureTable
+    parts = list(iter_keypoint_rows(path, options))
+    ids = parts[0].ids
+    return PostureTable(
+        source=str(path), rows=np.concatenate([p.rows for p in parts]),
+        ids=None if ids is None else tuple(i for p in parts for i in p.ids),
+        angles_deg=np.concatenate([p.angles_deg for p in parts]), task_columns={})
