@@ -4,3 +4,8 @@
 samples, counts lost, reordered and malformed ones and maps each pose sample to the canonical
 joints through the MVN body mapping that the MVNX reader uses.
 """
+
+# MVN's default streaming port (spec section 2.3: 9 = X, M = 6, E = 3, from the XME API).
+DEFAULT_PORT = 9763
+# Where `dula-deba stream` sends by default: this machine.
+DEFAULT_HOST = '127.0.0.1'

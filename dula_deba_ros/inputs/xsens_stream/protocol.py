@@ -32,6 +32,8 @@ import struct
 import numpy as np
 
 from dula_deba_ros.exceptions import StreamError
+from dula_deba_ros.inputs import mvn_body
+from dula_deba_ros.inputs.xsens_stream import DEFAULT_PORT  # noqa: F401 - re-exported
 
 MAGIC = b'MXTP'
 POSE_QUATERNION = '02'
@@ -39,18 +41,12 @@ JOINT_ANGLES = '20'
 HEADER = struct.Struct('>4s2sIBBIBBBB2xH')
 HEADER_SIZE = HEADER.size
 LAST_DATAGRAM = 0x80
-DEFAULT_PORT = 9763
 # Largest payload per datagram the encoder writes: a 1500-byte Ethernet MTU less the IP (20),
 # UDP (8) and MXTP (24) headers.
 MAX_PAYLOAD = 1448
 
 # The 23 body segments by id (section 3.1: id = index + 1), labelled as in MVNX files.
-SEGMENT_LABELS = (
-    'Pelvis', 'L5', 'L3', 'T12', 'T8', 'Neck', 'Head',
-    'RightShoulder', 'RightUpperArm', 'RightForearm', 'RightHand',
-    'LeftShoulder', 'LeftUpperArm', 'LeftForearm', 'LeftHand',
-    'RightUpperLeg', 'RightLowerLeg', 'RightFoot', 'RightToe',
-    'LeftUpperLeg', 'LeftLowerLeg', 'LeftFoot', 'LeftToe')
+SEGMENT_LABELS = mvn_body.SEGMENTS
 NUM_SEGMENTS = len(SEGMENT_LABELS)
 SEGMENT_ID = {label: index + 1 for index, label in enumerate(SEGMENT_LABELS)}
 # The 22 MVN joints by the (parent, child) segments they connect, as in MVNX <joints>.
@@ -59,11 +55,11 @@ JOINT_SEGMENTS = {
     'jT9T8': ('T12', 'T8'), 'jT1C7': ('T8', 'Neck'), 'jC1Head': ('Neck', 'Head'),
     'jRightT4Shoulder': ('T8', 'RightShoulder'), 'jRightShoulder': ('RightShoulder',
                                                                     'RightUpperArm'),
-    'jRightElbow': ('RightUpperArm', 'RightForearm'), 'jRightWrist': ('RightForearm',
+    'jRightElbow': ('RightUpperArm', 'RightForeArm'), 'jRightWrist': ('RightForeArm',
                                                                       'RightHand'),
     'jLeftT4Shoulder': ('T8', 'LeftShoulder'), 'jLeftShoulder': ('LeftShoulder',
                                                                  'LeftUpperArm'),
-    'jLeftElbow': ('LeftUpperArm', 'LeftForearm'), 'jLeftWrist': ('LeftForearm', 'LeftHand'),
+    'jLeftElbow': ('LeftUpperArm', 'LeftForeArm'), 'jLeftWrist': ('LeftForeArm', 'LeftHand'),
     'jRightHip': ('Pelvis', 'RightUpperLeg'), 'jRightKnee': ('RightUpperLeg', 'RightLowerLeg'),
     'jRightAnkle': ('RightLowerLeg', 'RightFoot'), 'jRightBallFoot': ('RightFoot', 'RightToe'),
     'jLeftHip': ('Pelvis', 'LeftUpperLeg'), 'jLeftKnee': ('LeftUpperLeg', 'LeftLowerLeg'),
@@ -78,6 +74,7 @@ JOINT_RECORD = np.dtype([('parent', '>u4'), ('child', '>u4'), ('angles', '>f4', 
 RECORD_SIZES = {POSE_QUATERNION: POSE_RECORD.itemsize, JOINT_ANGLES: JOINT_RECORD.itemsize}
 # A quaternion farther than this from unit norm is malformed (the spec: always normalized).
 QUAT_NORM_TOLERANCE = 1e-2
+_BODY_IDS = np.arange(1, NUM_SEGMENTS + 1)
 
 
 @dataclass(frozen=True)
@@ -177,40 +174,97 @@ def decode_pose(payload, header: Header) -> Pose:
     if len(payload) % POSE_RECORD.itemsize:
         raise StreamError(f'payload of {len(payload)} bytes is no whole number of '
                           f'{POSE_RECORD.itemsize}-byte segments', **context)
-    records = np.frombuffer(payload, dtype=POSE_RECORD)
-    ids = records['segment_id']
+    # One record is 8 big-endian words: the id (i32), then 7 floats (f32).
+    ids = np.frombuffer(payload, dtype='>i4')[::8]
+    floats = np.frombuffer(payload, dtype='>f4').reshape(-1, 8)
+    if len(ids) == NUM_SEGMENTS and np.array_equal(ids, _BODY_IDS):
+        values = floats[:, 1:].astype(np.float64)  # the usual case: the body, in id order
+    else:
+        values = floats[_body_rows(ids, header, context), 1:].astype(np.float64)
+    if not np.isfinite(values).all():
+        index, column = (int(k[0]) for k in np.nonzero(~np.isfinite(values)))
+        name = 'position' if column < 3 else 'quaternion'
+        part = values[index, :3] if column < 3 else values[index, 3:]
+        raise StreamError(f'{name} of segment {index + 1} ({SEGMENT_LABELS[index]}) is '
+                          f'not finite: {part.tolist()}', **context)
+    positions, quats = values[:, :3], values[:, 3:]
+    norm_sq = np.einsum('ij,ij->i', quats, quats)
+    off = np.abs(norm_sq - 1.0) > 2.0 * QUAT_NORM_TOLERANCE
+    if off.any():
+        index = int(np.flatnonzero(off)[0])
+        raise StreamError(f'quaternion of segment {index + 1} ({SEGMENT_LABELS[index]}) has '
+                          f'norm {np.sqrt(norm_sq[index]):.4g}, not 1', **context)
+    return Pose(positions, quats)
+
+
+def decode_pose_batch(datagrams) -> tuple:
+    """Decode many single-datagram type-02 samples of the 23 body segments at once.
+
+    The vectorized path for a backlog or a benchmark: the same checks as :func:`parse_header`
+    and :func:`decode_pose` on every datagram, in a few array operations.
+
+    Args:
+        datagrams: Sequence of datagrams, each the 24-byte header and 23 segments in id order
+            (the Network Streamer's usual datagram: no props or fingers, not split).
+
+    Returns:
+        ``(sample_counters (n,), time_codes_ms (n,), positions_m (n, 23, 3),
+        quats_wxyz (n, 23, 4))``.
+
+    Raises:
+        StreamError: A datagram is not of that form or is malformed; the message names the
+            first such datagram's index in ``datagrams`` (decode it alone for the details).
+    """
+    size = HEADER_SIZE + NUM_SEGMENTS * POSE_RECORD.itemsize
+    lengths = np.fromiter((len(d) for d in datagrams), dtype=np.int64, count=len(datagrams))
+    if np.any(lengths != size):
+        raise StreamError(f'datagram {int(np.flatnonzero(lengths != size)[0])} of the batch '
+                          f'is not a {size}-byte pose of {NUM_SEGMENTS} segments')
+    raw = np.frombuffer(b''.join(datagrams), dtype=np.uint8).reshape(-1, size)
+    expected = np.frombuffer(encode_header(POSE_QUATERNION, 0, 0, True, NUM_SEGMENTS,
+                                           size - HEADER_SIZE), dtype=np.uint8)
+    # Every byte of the header but the counters, time code, character and segment counts.
+    fixed = np.r_[0:6, 10:12, 20:24]
+    words = raw.view('>i4')
+    floats = raw[:, HEADER_SIZE:].view('>f4').reshape(-1, NUM_SEGMENTS, 8)[:, :, 1:]
+    values = floats.astype(np.float64)
+    norm_sq = np.einsum('nij,nij->ni', values[:, :, 3:], values[:, :, 3:])
+    bad = (np.any(raw[:, fixed] != expected[fixed], axis=1)
+           | np.any(words[:, 6::8] != _BODY_IDS, axis=1)
+           | ~np.isfinite(values).all(axis=(1, 2))
+           | np.any(np.abs(norm_sq - 1.0) > 2.0 * QUAT_NORM_TOLERANCE, axis=1))
+    if bad.any():
+        index = int(np.flatnonzero(bad)[0])
+        try:
+            decode_pose(datagrams[index][HEADER_SIZE:], parse_header(datagrams[index]))
+            reason = 'is not a single-datagram pose of the 23 body segments in id order'
+        except StreamError as error:
+            reason = str(error)
+        raise StreamError(f'datagram {index} of the batch: {reason}')
+    counters = raw[:, 6:10].copy().view('>u4')[:, 0].astype(np.int64)
+    time_codes = raw[:, 12:16].copy().view('>u4')[:, 0].astype(np.int64)
+    return counters, time_codes, values[:, :, :3], values[:, :, 3:]
+
+
+def _body_rows(ids: np.ndarray, header: Header, context: dict) -> np.ndarray:
+    """Rows of the 23 body segments in id order, from records in any order, props and fingers."""
     # Props (ids from 24) and finger segments follow the body (section 2.5.1, table 2).
     highest = NUM_SEGMENTS + 1 + header.props + header.finger_segments
     bad = (ids < 1) | (ids > highest)
     if bad.any():
         raise StreamError(f'unknown segment id {int(ids[bad][0])} (segments are 1..'
                           f'{NUM_SEGMENTS}, props and fingers up to {highest})', **context)
-    body = records[ids <= NUM_SEGMENTS]
-    order = np.argsort(body['segment_id'], kind='stable')
-    body = body[order]
-    if len(body) != NUM_SEGMENTS or np.any(body['segment_id'] != np.arange(1, NUM_SEGMENTS + 1)):
-        seen = body['segment_id']
+    rows = np.flatnonzero(ids <= NUM_SEGMENTS)
+    rows = rows[np.argsort(ids[rows], kind='stable')]
+    seen = ids[rows]
+    if len(rows) != NUM_SEGMENTS or not np.array_equal(seen, _BODY_IDS):
         twice = np.unique(seen[np.flatnonzero(np.diff(seen) == 0)])
-        missing = np.setdiff1d(np.arange(1, NUM_SEGMENTS + 1), seen)
+        missing = np.setdiff1d(_BODY_IDS, seen)
         what = (f'segment id {int(twice[0])} ({SEGMENT_LABELS[twice[0] - 1]}) appears twice'
                 if len(twice) else
                 f'body segments missing: ids {[int(i) for i in missing]}')
         raise StreamError(what, **context)
-    positions = body['position'].astype(np.float64)
-    quats = body['quat'].astype(np.float64)
-    for name, values in (('position', positions), ('quaternion', quats)):
-        finite = np.isfinite(values).all(axis=1)
-        if not finite.all():
-            index = int(np.flatnonzero(~finite)[0])
-            raise StreamError(f'{name} of segment {index + 1} ({SEGMENT_LABELS[index]}) is '
-                              f'not finite: {values[index].tolist()}', **context)
-    norm = np.linalg.norm(quats, axis=1)
-    off = np.abs(norm - 1.0) > QUAT_NORM_TOLERANCE
-    if off.any():
-        index = int(np.flatnonzero(off)[0])
-        raise StreamError(f'quaternion of segment {index + 1} ({SEGMENT_LABELS[index]}) has '
-                          f'norm {norm[index]:.4g}, not 1', **context)
-    return Pose(positions, quats)
+    return rows
 
 
 @dataclass(frozen=True)
