@@ -86,6 +86,14 @@ _MIRROR = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0]])
 _SIDE_FIELDS = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
 # Where the forearm plane is this short (|sin| of the elbow angle), it gives no direction.
 _TINY = 1e-12
+# (d.x0, d.z0) of a direction with no twist: the reference's own x axis.
+_NO_TWIST = np.array([1.0, 0.0])
+# (sin c, cos c) from the blend's (cos c, -sin c) reversed: the hinge is sin c x0 + cos c z0.
+_HINGE_SIGNS = np.array([-1.0, 1.0])
+# The directions read across the humerus: the forearm, and the upper-arm frame's x if any.
+_ACROSS = (slice(1, 2), [1, 4])
+_ALWAYS = [_LIMB[name] for name in ('shoulder_flexion', 'shoulder_abduction',
+                                    'shoulder_rotation', 'elbow_flexion', 'knee_flexion')]
 
 
 @dataclass(frozen=True)
@@ -174,7 +182,8 @@ def joint_angles(geometry: BodyGeometry,
         _axial(geometry, trunk, options, out, determined)
         _limbs(geometry, trunk, options, out, determined)
     np.rad2deg(out, out=out)
-    out[:, ~determined] = 0.0
+    if not determined.all():
+        out[:, ~determined] = 0.0
     return JointAngles(angles_deg=out, determined=determined)
 
 
@@ -193,76 +202,85 @@ def _axial(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
            out: np.ndarray, determined: np.ndarray):
     """Trunk and neck angles, radians, into ``out`` (m, 22); flags into ``determined``."""
     m = trunk.shape[0]
-    trunk_t = trunk.swapaxes(1, 2)
+    vertical = options.trunk_reference == 'vertical'
     if geometry.pelvis_frame is not None:
         pelvis = _array(geometry.pelvis_frame, 'pelvis_frame', m, (3, 3), 'the trunk')
         # The trunk in the pelvis' axes; spine signs as in the MVNX mapping: flexion is -z.
         z, x, y = rotations.frame_zxy_rad(np.matmul(pelvis.swapaxes(1, 2), trunk))
         out[:, _AXIAL['trunk_rotation']] = y
         determined[_AXIAL['trunk_rotation']] = True
-        if options.trunk_reference == 'pelvis':
+        if not vertical:
             out[:, _AXIAL['trunk_flexion']] = -z
             out[:, _AXIAL['trunk_lateral_bend']] = x
-    if options.trunk_reference == 'vertical':
+    if vertical:
         pitch, roll = rotations.tilt_rad(trunk)
         out[:, _AXIAL['trunk_flexion']] = pitch
         out[:, _AXIAL['trunk_lateral_bend']] = roll
-    if options.trunk_reference == 'vertical' or geometry.pelvis_frame is not None:
-        determined[[_AXIAL['trunk_flexion'], _AXIAL['trunk_lateral_bend']]] = True
+    if vertical or geometry.pelvis_frame is not None:
+        determined[_AXIAL['trunk_flexion']] = determined[_AXIAL['trunk_lateral_bend']] = True
     if geometry.head_frame is not None:
         head = _array(geometry.head_frame, 'head_frame', m, (3, 3), 'the neck')
-        z, x, y = rotations.frame_zxy_rad(np.matmul(trunk_t, head))
+        z, x, y = rotations.frame_zxy_rad(np.matmul(trunk.swapaxes(1, 2), head))
         out[:, _AXIAL['neck_rotation']] = y
         determined[_AXIAL['neck_rotation']] = True
     elif geometry.head_axis is not None:
         axis = _array(geometry.head_axis, 'head_axis', m, (3,), 'the neck')
         axis = np.matmul(axis[:, None, :], trunk)[:, 0]
-        axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
-        z, x, _, _ = rotations.zxy_swing(axis)
+        # The angles only need the direction; dividing by the squared length turns a zero
+        # axis into NaN.
+        axis /= np.vecdot(axis, axis)[:, None]
+        z = np.arctan2(-axis[:, 0], axis[:, 2])
+        x = np.arctan2(-axis[:, 1], np.hypot(axis[:, 0], axis[:, 2]))
     else:
         return
     out[:, _AXIAL['neck_flexion']] = -z
     out[:, _AXIAL['neck_lateral_bend']] = x
-    determined[[_AXIAL['neck_flexion'], _AXIAL['neck_lateral_bend']]] = True
+    determined[_AXIAL['neck_flexion']] = determined[_AXIAL['neck_lateral_bend']] = True
 
 
 def _side_vectors(geometry: BodyGeometry, trunk: np.ndarray):
-    """The limb vectors in the trunk's axes, left mirrored: shape (m, 2, n, 3), and flags.
+    """The limb vectors in the trunk's axes, left mirrored, and which frames each side has.
 
-    Vectors: the four long axes (unit), then the x columns of the upper-arm and forearm frames
-    where either side has them (NaN for a side without), then the hand frame's z column in the
-    forearm frame's axes where either side has both.
+    Returns:
+        ``(vectors, hand, has)``: ``vectors`` shape (m, 2, n, 3): the four long axes (unit),
+        then the x columns of the upper-arm and forearm frames where either side has them (NaN
+        for a side without); ``hand``, shape (m, 2, 3), the hand frame's z column in the
+        forearm frame's axes where either side has both (else None); ``has``, field name to a
+        bool per side.
     """
     m = trunk.shape[0]
     sides = (geometry.right, geometry.left)
-    vectors = [[_array(getattr(side, field), f'{name}.{field}', m, (3,), f'the {name} limbs')
-                for field in _SIDE_FIELDS] for name, side in zip(SIDES, sides)]
-    has = {}
-    for field, column in (('upper_arm_frame', 0), ('forearm_frame', 0)):
-        has[field] = tuple(getattr(side, field) is not None for side in sides)
-        if any(has[field]):
-            for name, side, side_vectors in zip(SIDES, sides, vectors):
-                frame = getattr(side, field)
-                side_vectors.append(
-                    np.full((m, 3), np.nan) if frame is None else
-                    _array(frame, f'{name}.{field}', m, (3, 3), f'the {name} arm')[:, :, column])
-    stacked = np.stack(vectors[0] + vectors[1], axis=1)
-    stacked = np.matmul(stacked, trunk).reshape(m, 2, -1, 3) * _MIRROR[:, None, :]
+    has = {field: (getattr(sides[0], field) is not None, getattr(sides[1], field) is not None)
+           for field in ('upper_arm_frame', 'forearm_frame', 'hand_frame')}
+    vectors, frames = [], {}
+    for index, (name, side) in enumerate(zip(SIDES, sides)):
+        vectors += [_array(getattr(side, field), f'{name}.{field}', m, (3,), f'the {name} limbs')
+                    for field in _SIDE_FIELDS]
+        for field in ('upper_arm_frame', 'forearm_frame'):
+            if has[field][index]:
+                frames[field, index] = _array(getattr(side, field), f'{name}.{field}', m,
+                                              (3, 3), f'the {name} arm')
+                vectors.append(frames[field, index][:, :, 0])
+            elif any(has[field]):
+                vectors.append(np.full((m, 3), np.nan))
+    # One matmul takes every vector into the trunk's axes: row v times T is (T^T v)^T.
+    count = len(vectors) // 2
+    stacked = np.matmul(np.concatenate(vectors, axis=1).reshape(m, 2 * count, 3), trunk)
+    stacked = stacked.reshape(m, 2, count, 3)
+    stacked *= _MIRROR[:, None, :]
     axes = stacked[:, :, :4]
-    axes /= np.sqrt((axes * axes).sum(axis=-1, keepdims=True))
-    has['hand_frame'] = tuple(side.hand_frame is not None and side.forearm_frame is not None
-                              for side in sides)
+    axes /= np.sqrt(np.vecdot(axes, axes))[:, :, :, None]
     hand = None
+    has['hand_frame'] = tuple(has['hand_frame'][i] and has['forearm_frame'][i] for i in (0, 1))
     if any(has['hand_frame']):
         hand = np.full((m, 2, 3), np.nan)
-        for index, (name, side) in enumerate(zip(SIDES, sides)):
+        for index, name in enumerate(SIDES):
             if has['hand_frame'][index]:
-                frame = _array(side.hand_frame, f'{name}.hand_frame', m, (3, 3),
+                frame = _array(sides[index].hand_frame, f'{name}.hand_frame', m, (3, 3),
                                f'the {name} wrist')
-                forearm = _array(side.forearm_frame, f'{name}.forearm_frame', m, (3, 3),
-                                 f'the {name} arm')
                 # The hand's long axis in the forearm's own axes: the trunk cancels out.
-                hand[:, index] = np.matmul(frame[:, :, 2][:, None, :], forearm)[:, 0]
+                hand[:, index] = np.matmul(frame[:, None, :, 2],
+                                           frames['forearm_frame', index])[:, 0]
         hand *= _MIRROR
     return stacked, hand, has
 
@@ -272,67 +290,58 @@ def _limbs(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
     """Shoulder, elbow, forearm, wrist and knee angles of both sides, radians, into ``out``."""
     m = trunk.shape[0]
     vectors, hand, has = _side_vectors(geometry, trunk)
-    limbs = np.zeros((m, 2, len(SIDE_JOINTS)))
-    flags = np.zeros((2, len(SIDE_JOINTS)), dtype=bool)
-    upper, fore = vectors[:, :, 0], vectors[:, :, 1]
+    limbs = out[:, _LIMB_START:].reshape(m, 2, len(SIDE_JOINTS))
+    flags = determined[_LIMB_START:].reshape(2, len(SIDE_JOINTS))
+    fore = vectors[:, :, 1]
     # Elbow and knee: included angles between unit long axes.
-    bend = np.arccos(np.clip(
-        (vectors[:, :, 0:4:2] * vectors[:, :, 1:4:2]).sum(axis=-1), -1.0, 1.0))
+    bend = np.arccos(np.maximum(np.minimum(
+        np.vecdot(vectors[:, :, 0:4:2], vectors[:, :, 1:4:2]), 1.0), -1.0))
     elbow = bend[:, :, 0]
     limbs[:, :, _LIMB['elbow_flexion']] = elbow
     limbs[:, :, _LIMB['knee_flexion']] = bend[:, :, 1]
     # Shoulder: intrinsic Z-X-Y (ISB) of the humerus vs the trunk, whose ISB y axis points
     # proximally; limb signs as in the MVNX mapping (abduction is -x).
-    flexion, x_angle, x0, z0 = rotations.zxy_swing(-upper)
+    flexion, x_angle, reference = rotations.zxy_swing(-vectors[:, :, 0])
     limbs[:, :, _LIMB['shoulder_flexion']] = flexion
     limbs[:, :, _LIMB['shoulder_abduction']] = -x_angle
-    flags[:, [_LIMB[name] for name in ('shoulder_flexion', 'shoulder_abduction',
-                                       'shoulder_rotation', 'elbow_flexion',
-                                       'knee_flexion')]] = True
-    # Humeral rotation: the arm plane's direction (the forearm across the humerus) and the
-    # upper-arm frame's anterior axis, each as a unit vector (cos c, sin c), blended on the
-    # circle by the elbow's smoothstep weight.
-    plane = _unit_circle((fore * x0).sum(axis=-1), -(fore * z0).sum(axis=-1))
-    if any(has['upper_arm_frame']):
-        sensor = vectors[:, :, 4]
-        sensor = _unit_circle((sensor * x0).sum(axis=-1), -(sensor * z0).sum(axis=-1))
+    flags[:, _ALWAYS] = True
+    # Humeral rotation c: the forearm's direction across the humerus (the arm's plane) and the
+    # upper-arm frame's anterior axis, each read against the reference as the unit vector
+    # (d.x0, d.z0) = (cos c, -sin c), blended on the circle by the elbow's smoothstep weight.
+    has_sensor = any(has['upper_arm_frame'])
+    across = np.matmul(vectors[:, :, _ACROSS[has_sensor]], reference.swapaxes(2, 3))
+    across /= np.maximum(np.hypot(across[..., 0], across[..., 1]), _TINY)[..., None]
+    if has_sensor:
+        sensor = across[:, :, 1]
         for index, present in enumerate(has['upper_arm_frame']):
             if not present:
-                sensor[0][:, index], sensor[1][:, index] = 1.0, 0.0
+                sensor[:, index] = (1.0, 0.0)
     else:
-        sensor = (1.0, 0.0)
-    span = np.deg2rad(options.hinge_full_deg - options.hinge_none_deg)
-    t = np.clip((elbow - np.deg2rad(options.hinge_none_deg)) / span, 0.0, 1.0)
+        sensor = _NO_TWIST
+    none_rad = math.radians(options.hinge_none_deg)
+    span_inv = 1.0 / math.radians(options.hinge_full_deg - options.hinge_none_deg)
+    t = np.maximum(np.minimum((elbow - none_rad) * span_inv, 1.0), 0.0)
     weight = t * t * (3.0 - 2.0 * t)
-    cos_c, sin_c = _unit_circle(weight * plane[0] + (1.0 - weight) * sensor[0],
-                                weight * plane[1] + (1.0 - weight) * sensor[1])
-    limbs[:, :, _LIMB['shoulder_rotation']] = np.arctan2(sin_c, cos_c)
+    blend = sensor + weight[:, :, None] * (across[:, :, 0] - sensor)
+    limbs[:, :, _LIMB['shoulder_rotation']] = np.arctan2(-blend[..., 1], blend[..., 0])
     if any(has['forearm_frame']):
-        # The hinge axis (the humerus' ISB z after its rotation), then the forearm frame the
-        # hinge predicts with zero pronation: y along -forearm, z the hinge axis made
-        # perpendicular to it, x = y cross z.
-        hinge = sin_c[..., None] * x0 + cos_c[..., None] * z0
-        z_pred = hinge - (hinge * fore).sum(axis=-1, keepdims=True) * fore
-        x_pred = _cross(hinge, fore)
-        anterior = vectors[:, :, 4 + any(has['upper_arm_frame'])]
+        # The hinge axis (the humerus' ISB z after its rotation c: sin(c) x0 + cos(c) z0),
+        # then the forearm frame the hinge predicts with zero pronation: y along -forearm,
+        # z the hinge axis made perpendicular to it, x = y cross z = hinge cross forearm.
+        blend /= np.maximum(np.hypot(blend[..., 0], blend[..., 1]), _TINY)[..., None]
+        hinge = np.matmul(blend[:, :, None, ::-1] * _HINGE_SIGNS, reference)[:, :, 0]
+        z_pred = hinge - np.vecdot(hinge, fore)[:, :, None] * fore
+        anterior = vectors[:, :, 4 + has_sensor]
         limbs[:, :, _LIMB['forearm_pronation']] = np.arctan2(
-            -(anterior * z_pred).sum(axis=-1), (anterior * x_pred).sum(axis=-1))
+            -np.vecdot(anterior, z_pred), np.vecdot(anterior, _cross(hinge, fore)))
         flags[:, _LIMB['forearm_pronation']] = has['forearm_frame']
     if hand is not None:
         # Hand vs forearm: flexion about the forearm's x, then deviation about its new y.
         limbs[:, :, _LIMB['wrist_flexion']] = np.arctan2(-hand[..., 1], hand[..., 2])
         limbs[:, :, _LIMB['wrist_deviation']] = np.arctan2(
             hand[..., 0], np.hypot(hand[..., 1], hand[..., 2]))
-        flags[:, [_LIMB['wrist_flexion'], _LIMB['wrist_deviation']]] = np.array(
-            has['hand_frame'])[:, None]
-    out[:, _LIMB_START:] = limbs.reshape(m, -1)
-    determined[_LIMB_START:] = flags.reshape(-1)
-
-
-def _unit_circle(cos_part: np.ndarray, sin_part: np.ndarray):
-    """``(cos, sin)`` scaled to unit length; a zero vector stays zero (no direction)."""
-    norm = np.maximum(np.hypot(cos_part, sin_part), _TINY)
-    return cos_part / norm, sin_part / norm
+        flags[:, _LIMB['wrist_flexion']] = flags[:, _LIMB['wrist_deviation']] = \
+            has['hand_frame']
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -94,45 +94,33 @@ def zxy_swing(y_axis: np.ndarray):
     The convention is the one above in ISB axes (x anterior, y superior, z right), evaluated
     on vectors in body axes (x anterior, y left, z up: ISB ``(x, y, z) = (x, z, -y)``). For
     ``R = Rz(a) Rx(b) Ry(c)`` the rotated y axis ``R e_y = (-sa cb, ca cb, sb)`` (ISB) depends
-    on ``a`` and ``b`` only; ``Rz(a) Rx(b)`` is the no-twist reference of that axis, and
-    :func:`twist_rad` reads ``c`` against it. In gimbal lock (``cb`` below
-    :data:`GIMBAL_COS`) ``a`` is 0.
+    on ``a`` and ``b`` only; ``Rz(a) Rx(b)`` is the no-twist reference of that axis, and the
+    third angle turns the reference's x axis ``x0`` to ``cos(c) x0 - sin(c) z0``, so a
+    direction ``d`` across the axis has ``c = atan2(-d.z0, d.x0)``. In gimbal lock (``cb``
+    below :data:`GIMBAL_COS`) ``a`` is 0.
 
     Args:
         y_axis: The rotated ISB y axis in body axes, shape (..., 3), unit.
 
     Returns:
-        ``(a, b, x0, z0)``: the z and x angles, each shape (...), radians, ``b`` in
-        [-pi/2, pi/2]; the reference's ISB x and z axes in body axes, each shape (..., 3).
+        ``(a, b, reference)``: the z and x angles, each shape (...), radians, ``b`` in
+        [-pi/2, pi/2]; and the reference's ISB x and z axes in body axes as the rows of
+        ``reference``, shape (..., 2, 3).
     """
     kx, ky, kz = y_axis[..., 0], y_axis[..., 1], y_axis[..., 2]
     cb = np.hypot(kx, kz)
-    sb = -ky
-    locked = cb < GIMBAL_COS
-    safe = np.where(locked, 1.0, cb)
-    ca = np.where(locked, 1.0, kz / safe)
-    sa = np.where(locked, 0.0, -kx / safe)
-    x0 = np.stack((ca, np.zeros_like(ca), sa), axis=-1)
-    z0 = np.stack((sa * sb, -cb, -ca * sb), axis=-1)
-    return np.arctan2(sa, ca), np.arctan2(sb, cb), x0, z0
-
-
-def twist_rad(direction: np.ndarray, x0: np.ndarray, z0: np.ndarray) -> np.ndarray:
-    """The Z-X-Y third angle ``c`` that turns the reference's x axis towards ``direction``.
-
-    ``Ry(c)`` takes the reference x axis to ``cos(c) x0 - sin(c) z0``, so ``c`` is read as
-    ``atan2(-d.z0, d.x0)``; the part of ``d`` along the reference's y axis is ignored and its
-    length does not matter.
-
-    Args:
-        direction: Shape (..., 3), body axes.
-        x0: The reference's x axis (:func:`zxy_swing`), shape (..., 3).
-        z0: The reference's z axis, shape (..., 3).
-
-    Returns:
-        ``c``, shape (...), radians in [-pi, pi].
-    """
-    return np.arctan2(-(direction * z0).sum(axis=-1), (direction * x0).sum(axis=-1))
+    # Multiplying by the mask keeps NaN (NaN * 0 is NaN) and maps atan2(0, -0) = pi to 0.
+    a = np.arctan2(-kx, kz) * (cb >= GIMBAL_COS)
+    b = np.arctan2(-ky, cb)
+    ca, sa = np.cos(a), np.sin(a)
+    reference = np.empty(y_axis.shape[:-1] + (2, 3))
+    reference[..., 0, 0] = ca
+    reference[..., 0, 1] = 0.0
+    reference[..., 0, 2] = sa
+    reference[..., 1, 0] = -sa * ky
+    reference[..., 1, 1] = -cb
+    reference[..., 1, 2] = ca * ky
+    return a, b, reference
 
 
 def frame_zxy_rad(frames: np.ndarray):
