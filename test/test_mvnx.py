@@ -26,8 +26,24 @@ JOINTS_V4 = (
     'jRightShoulder', 'jRightElbow', 'jRightWrist', 'jLeftT4Shoulder', 'jLeftShoulder',
     'jLeftElbow', 'jLeftWrist', 'jRightHip', 'jRightKnee', 'jRightAnkle', 'jRightBallFoot',
     'jLeftHip', 'jLeftKnee', 'jLeftAnkle', 'jLeftBallFoot')
-# Elbows at 90 degrees of Xsens pronation: palms facing the thighs, the spec's neutral forearm.
-NEUTRAL = {'jRightElbow': (0.0, 90.0, 0.0), 'jLeftElbow': (0.0, 90.0, 0.0)}
+# Segment origins of a body standing in the neutral posture (metres, MVN order): limbs hang.
+NEUTRAL_POSITIONS = {
+    'Pelvis': (0, 0, 0.9), 'L5': (0, 0, 1.0), 'L3': (0, 0, 1.1), 'T12': (0, 0, 1.2),
+    'T8': (0, 0, 1.3), 'Neck': (0, 0, 1.45), 'Head': (0, 0, 1.55),
+    'RightShoulder': (0, -0.03, 1.4), 'RightUpperArm': (0, -0.18, 1.4),
+    'RightForeArm': (0, -0.18, 1.1), 'RightHand': (0, -0.18, 0.85),
+    'LeftShoulder': (0, 0.03, 1.4), 'LeftUpperArm': (0, 0.18, 1.4),
+    'LeftForeArm': (0, 0.18, 1.1), 'LeftHand': (0, 0.18, 0.85),
+    'RightUpperLeg': (0, -0.08, 0.9), 'RightLowerLeg': (0, -0.08, 0.5),
+    'RightFoot': (0, -0.08, 0.1), 'RightToe': (0.14, -0.08, 0.0),
+    'LeftUpperLeg': (0, 0.08, 0.9), 'LeftLowerLeg': (0, 0.08, 0.5),
+    'LeftFoot': (0, 0.08, 0.1), 'LeftToe': (0.14, 0.08, 0.0)}
+# MVN's forearm and hand frames are the palm forward at identity (mvn_body.SEGMENT_OFFSETS):
+# these quarter turns about z are the neutral posture's palms facing the thighs.
+NEUTRAL_QUATS = {'RightForeArm': (0.5 ** 0.5, 0, 0, 0.5 ** 0.5),
+                 'RightHand': (0.5 ** 0.5, 0, 0, 0.5 ** 0.5),
+                 'LeftForeArm': (0.5 ** 0.5, 0, 0, -(0.5 ** 0.5)),
+                 'LeftHand': (0.5 ** 0.5, 0, 0, -(0.5 ** 0.5))}
 
 
 @pytest.fixture(scope='module')
@@ -48,26 +64,29 @@ def axis_quat(axis, angle_deg):
     return np.concatenate([[np.cos(half)], np.sin(half) * np.asarray(axis, float)])
 
 
-def frame_xml(angles=None, *, t8_quat=(1.0, 0.0, 0.0, 0.0), time='0', joint_text=None,
-              orientation=True, joints=JOINTS_V4):
-    """One version-4 data frame; ``angles`` maps Xsens joint to (x, y, z) degrees."""
-    values = {**NEUTRAL, **(angles or {})}
-    if joint_text is None:
-        joint_text = ' '.join(f'{v:.9f}' for j in joints for v in values.get(j, (0, 0, 0)))
-    quats = [t8_quat if s == 'T8' else (1, 0, 0, 0) for s in SEGMENTS]
+def frame_xml(quats=None, positions=None, *, time='0', position_text=None, orientation=True,
+              joints=JOINTS_V4):
+    """One version-4 data frame: segment label to quaternion and to origin, else neutral."""
+    quats = {**NEUTRAL_QUATS, **(quats or {})}
+    positions = {**NEUTRAL_POSITIONS, **(positions or {})}
+    if position_text is None:
+        position_text = ' '.join(f'{v:.9f}' for s in SEGMENTS for v in positions[s])
     parts = [f'<frame time="{time}" index="0" tc="" ms="1000" type="normal">']
     if orientation:
-        parts.append('<orientation>' + ' '.join(f'{v:.12f}' for q in quats for v in q)
-                     + '</orientation>')
-    parts += [f'<jointAngle>{joint_text}</jointAngle>', '<jointAngleErgo>0 0 0</jointAngleErgo>',
+        parts.append('<orientation>' + ' '.join(
+            f'{v:.12f}' for s in SEGMENTS for v in quats.get(s, (1, 0, 0, 0))) + '</orientation>')
+    parts += [f'<position>{position_text}</position>',
+              '<jointAngle>' + ' '.join(['0'] * 3 * len(joints)) + '</jointAngle>',
+              '<jointAngleErgo>0 0 0</jointAngleErgo>',
               '<footContacts>1 1 1 1</footContacts></frame>']
     return ''.join(parts)
 
 
-def write_mvnx(path, frames, *, joints=JOINTS_V4, namespace=True, with_joints=True):
+def write_mvnx(path, frames, *, joints=JOINTS_V4, namespace=True, with_joints=True,
+               segments=SEGMENTS):
     """Write a version-4 MVNX file: three calibration frames, then ``frames`` (XML strings)."""
     xmlns = ' xmlns="http://www.xsens.com/mvn/mvnx"' if namespace else ''
-    segments = ''.join(f'<segment label="{s}" id="{i + 1}"/>' for i, s in enumerate(SEGMENTS))
+    segments = ''.join(f'<segment label="{s}" id="{i + 1}"/>' for i, s in enumerate(segments))
     joint_list = ''.join(f'<joint label="{j}"><connector1/></joint>' for j in joints)
     calibration = ''.join(f'<frame time="0" index="" tc="" ms="" type="{kind}">'
                           f'<orientation>1 0 0 0</orientation></frame>'
@@ -92,7 +111,8 @@ def test_reads_the_real_recording(kicking):
     n_normal = len(re.findall(rb'<frame [^>]*type="normal"', data))
     assert n_normal == 540
     assert kicking.angles_deg.shape == (n_normal, 22)
-    assert kicking.raw_joint_angles_deg.shape == (n_normal, 22, 3)
+    assert kicking.segment_positions_m.shape == (n_normal, 23, 3)
+    assert kicking.segment_quats_wxyz.shape == (n_normal, 23, 4)
     assert kicking.frame_rate_hz == 240.0 and kicking.version == '3'
     assert kicking.subject == 'My MVN System'
     assert kicking.joint_names[0] == 'jL5S1' and kicking.joint_names[6] == 'jRightC7Shoulder'
@@ -104,7 +124,10 @@ def test_reads_the_real_recording(kicking):
 
 
 def test_kicking_knee_flexes_and_standing_is_neutral(kicking):
-    """The right (kicking) knee flexes past 60 degrees; the first 0.1 s, standing, is neutral."""
+    """The right (kicking) knee flexes past 60 degrees; the first 0.1 s, standing, is neutral.
+
+    The relaxed arms hang 10-18 degrees flexed at the elbow (the segments' included angle).
+    """
     a = kicking.angles_deg
     assert a[:, JOINT_INDEX['right_knee_flexion']].max() > 60
     assert a[:, JOINT_INDEX['left_knee_flexion']].max() < 60
@@ -114,6 +137,7 @@ def test_kicking_knee_flexes_and_standing_is_neutral(kicking):
         limits.update({f'{side}_{j}': 15 for j in (
             'shoulder_flexion', 'shoulder_abduction', 'elbow_flexion', 'forearm_pronation',
             'wrist_flexion', 'wrist_deviation', 'knee_flexion')})
+        limits[f'{side}_elbow_flexion'] = 20
     for joint, limit in limits.items():
         assert np.abs(standing[:, JOINT_INDEX[joint]]).max() < limit, joint
 
@@ -123,30 +147,19 @@ def test_pelvis_reference_misses_the_pelvis_tilt(kicking):
     pelvis = read_mvnx(KICKING, trunk_reference='pelvis')
     flexion = JOINT_INDEX['trunk_flexion']
     assert pelvis.angles_deg[:24, flexion].mean() > kicking.angles_deg[:24, flexion].mean() + 5
-    raw = kicking.raw_joint_angles_deg
-    # Small angles: the composed spine flexion is near the plain sum of the four joints.
-    np.testing.assert_allclose(pelvis.angles_deg[:, flexion], raw[:, :4, 2].sum(axis=1), atol=1)
     rotation = JOINT_INDEX['trunk_rotation']
     np.testing.assert_array_equal(pelvis.angles_deg[:, rotation], kicking.angles_deg[:, rotation])
 
 
-def test_columns_follow_the_documented_mapping(kicking):
-    """Elbow, forearm, wrist and knee come straight from one joint's documented axis and sign."""
-    raw, a, names = kicking.raw_joint_angles_deg, kicking.angles_deg, kicking.joint_names
-    for side, xs in (('right', 'Right'), ('left', 'Left')):
-        elbow, wrist = raw[:, names.index(f'j{xs}Elbow')], raw[:, names.index(f'j{xs}Wrist')]
-        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_elbow_flexion']], elbow[:, 2])
-        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_forearm_pronation']],
-                                      elbow[:, 1] - 90)
-        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_wrist_flexion']], wrist[:, 2])
-        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_wrist_deviation']], -wrist[:, 0])
-        np.testing.assert_array_equal(a[:, JOINT_INDEX[f'{side}_knee_flexion']],
-                                      raw[:, names.index(f'j{xs}Knee'), 2])
+def test_shoulder_segment_reference_changes_only_the_shoulders(kicking):
+    """vs MVN's shoulder segment: the shoulder angles move (it sits abducted), nothing else."""
     segment = read_mvnx(KICKING, shoulder_reference='shoulder_segment')
-    shoulder = raw[:, names.index('jRightShoulder')]
-    for axis, name in ((2, 'flexion'), (0, 'abduction'), (1, 'rotation')):
-        np.testing.assert_array_equal(
-            segment.angles_deg[:, JOINT_INDEX[f'right_shoulder_{name}']], shoulder[:, axis])
+    shoulders = [JOINT_INDEX[f'{side}_shoulder_{name}'] for side in ('right', 'left')
+                 for name in ('flexion', 'abduction', 'rotation')]
+    others = [i for i in range(22) if i not in shoulders]
+    np.testing.assert_array_equal(segment.angles_deg[:, others], kicking.angles_deg[:, others])
+    change = np.abs(segment.angles_deg[:, shoulders] - kicking.angles_deg[:, shoulders])
+    assert change[:, [1, 4]].mean() > 3  # abduction vs the shoulder segment, not vs T8
 
 
 def segment_orientations(path, names):
@@ -159,18 +172,21 @@ def segment_orientations(path, names):
 
 
 def test_angles_agree_with_the_segment_orientations(kicking):
-    """Humerus vs T8 (from joint angles) and T8 vs gravity match the recorded orientations."""
+    """Humerus swing vs T8 (ISB Z-X-Y of the orientations) and T8 vs gravity, from scipy.
+
+    The swing (flexion, abduction) of a Z-X-Y decomposition is where the segment's long axis
+    points, so the orientations and the origins (forearm - upper arm) agree on it.
+    """
     rot = segment_orientations(KICKING, ('T8', 'RightUpperArm', 'LeftUpperArm'))
     # Segment axes (x forward, y left, z up) to ISB axes (x forward, y up, z right).
     to_isb = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
     for side, mirror in (('right', np.eye(3)), ('left', np.diag([1.0, 1, -1]))):
         relative = (rot['T8'].inv() * rot[f'{side.capitalize()}UpperArm']).as_matrix()
         isb = mirror @ to_isb @ relative @ to_isb.T @ mirror
-        z, x, y = Rotation.from_matrix(isb).as_euler('ZXY', degrees=True).T
-        expected = {'flexion': z, 'abduction': -x, 'rotation': y}
-        for name, value in expected.items():
+        z, x, _ = Rotation.from_matrix(isb).as_euler('ZXY', degrees=True).T
+        for name, value in {'flexion': z, 'abduction': -x}.items():
             np.testing.assert_allclose(
-                kicking.angles_deg[:, JOINT_INDEX[f'{side}_shoulder_{name}']], value, atol=0.01)
+                kicking.angles_deg[:, JOINT_INDEX[f'{side}_shoulder_{name}']], value, atol=0.05)
     up_in_t8 = rot['T8'].inv().apply([0.0, 0.0, 1.0])
     up_x, up_y, up_z = up_in_t8.T
     forward_tilt = np.degrees(np.arctan2(-up_x, np.hypot(up_y, up_z)))
@@ -178,46 +194,62 @@ def test_angles_agree_with_the_segment_orientations(kicking):
                                atol=1e-6)
 
 
-def test_synthetic_version_4_maps_known_angles(tmp_path):
-    """Known Xsens angles land on the canonical joints with the documented signs."""
+def rotated_chain(positions, labels, pivot, quat):
+    """``positions`` with the origins of ``labels`` turned by ``quat`` about ``pivot``'s."""
+    turn = Rotation.from_quat(quat, scalar_first=True)
+    centre = np.asarray(positions[pivot], float)
+    out = dict(positions)
+    for label in labels:
+        out[label] = tuple(centre + turn.apply(np.asarray(positions[label], float) - centre))
+    return out
+
+
+def test_synthetic_version_4_maps_known_poses(tmp_path):
+    """Known segment poses through the file: trunk tilt, a flexed knee and elbow, a turned head."""
     heading = axis_quat([0, 0, 1], 70)
     pitched = quat_mul(heading, axis_quat([0, 1, 0], 30))
     rolled = quat_mul(heading, axis_quat([1, 0, 0], 20))
-    angles = {
-        'jL5S1': (0, 0, 5), 'jL4L3': (0, 0, 5), 'jL1T12': (0, 0, 5), 'jT9T8': (0, 8, 5),
-        'jT1C7': (0, 0, 10), 'jC1Head': (0, 20, 15),
-        'jRightShoulder': (20, -5, 40), 'jRightElbow': (0, 120, 80), 'jRightWrist': (12, 0, -20),
-        'jLeftT4Shoulder': (0, 0, 10), 'jLeftShoulder': (0, 0, 30), 'jLeftElbow': (0, 60, 5),
-        'jRightKnee': (0, 0, 45), 'jLeftKnee': (0, 0, 10),
-    }
+    knee = axis_quat([0, 1, 0], 45)  # the shank swings back
+    legs = rotated_chain(NEUTRAL_POSITIONS, ('RightFoot', 'RightToe'), 'RightLowerLeg', knee)
+    elbow = axis_quat([0, 1, 0], -80)  # the forearm swings forward and up
+    arm = rotated_chain(legs, ('RightHand',), 'RightForeArm', elbow)
+    quats = {'RightLowerLeg': knee, 'RightFoot': knee,
+             'RightForeArm': quat_mul(elbow, NEUTRAL_QUATS['RightForeArm']),
+             'RightHand': quat_mul(elbow, NEUTRAL_QUATS['RightHand']),
+             'Head': axis_quat([0, 0, 1], 20)}
     path = write_mvnx(tmp_path / 'v4.mvnx', [
-        frame_xml(time='0'), frame_xml(angles, t8_quat=pitched, time='17'),
-        frame_xml(t8_quat=rolled, time='33')])
+        frame_xml(time='0'), frame_xml(quats, arm, time='17'),
+        frame_xml({'T8': pitched, 'Pelvis': heading}, time='33'),
+        frame_xml({'T8': rolled, 'Pelvis': heading}, time='50'),
+        frame_xml({'T8': axis_quat([0, 0, 1], 30)}, time='67')])
     rec = read_mvnx(path)
     assert rec.version == '4' and rec.frame_rate_hz == 60.0 and rec.subject == 'synthetic'
     assert rec.joint_names == JOINTS_V4
-    np.testing.assert_allclose(rec.time_s, [0.0, 0.017, 0.033])
-    np.testing.assert_allclose(rec.angles_deg[0], 0.0, atol=1e-9)
-    expected = {
-        'trunk_flexion': 30, 'trunk_lateral_bend': 0, 'trunk_rotation': 8,
-        'neck_flexion': 25, 'neck_rotation': 20, 'neck_lateral_bend': 0,
-        'right_shoulder_flexion': 40, 'right_shoulder_abduction': 20,
-        'right_shoulder_rotation': -5, 'right_elbow_flexion': 80, 'right_forearm_pronation': 30,
-        'right_wrist_flexion': -20, 'right_wrist_deviation': -12, 'right_knee_flexion': 45,
-        'left_shoulder_flexion': 40, 'left_shoulder_abduction': 0, 'left_elbow_flexion': 5,
-        'left_forearm_pronation': -30, 'left_knee_flexion': 10,
-    }
+    np.testing.assert_allclose(rec.time_s, [0.0, 0.017, 0.033, 0.05, 0.067])
+    np.testing.assert_allclose(rec.angles_deg[0], 0.0, atol=1e-6)
+    expected = {'right_knee_flexion': 45, 'right_elbow_flexion': 80, 'neck_rotation': 20,
+                'right_forearm_pronation': 0, 'right_wrist_flexion': 0,
+                'right_shoulder_rotation': 0, 'left_knee_flexion': 0}
     for joint, value in expected.items():
         assert rec.angles_deg[1, JOINT_INDEX[joint]] == pytest.approx(value, abs=1e-6), joint
-    assert rec.angles_deg[2, JOINT_INDEX['trunk_lateral_bend']] == pytest.approx(20, abs=1e-6)
-    assert rec.angles_deg[2, JOINT_INDEX['trunk_flexion']] == pytest.approx(0, abs=1e-6)
+    assert rec.angles_deg[2, JOINT_INDEX['trunk_flexion']] == pytest.approx(30, abs=1e-6)
+    assert rec.angles_deg[2, JOINT_INDEX['trunk_lateral_bend']] == pytest.approx(0, abs=1e-6)
+    assert rec.angles_deg[3, JOINT_INDEX['trunk_lateral_bend']] == pytest.approx(20, abs=1e-6)
+    assert rec.angles_deg[3, JOINT_INDEX['trunk_flexion']] == pytest.approx(0, abs=1e-6)
     pelvis = read_mvnx(path, trunk_reference='pelvis')
-    assert pelvis.angles_deg[1, JOINT_INDEX['trunk_flexion']] == pytest.approx(20, abs=1e-6)
+    # The pelvis turned to the same heading: vs the pelvis too the trunk is pitched, not twisted.
+    assert pelvis.angles_deg[2, JOINT_INDEX['trunk_flexion']] == pytest.approx(30, abs=1e-6)
+    assert rec.angles_deg[2, JOINT_INDEX['trunk_rotation']] == pytest.approx(0, abs=1e-6)
+    # Turned to the left vs the pelvis: a trunk twist, + to the left.
+    assert rec.angles_deg[4, JOINT_INDEX['trunk_rotation']] == pytest.approx(30, abs=1e-6)
+    assert rec.angles_deg[4, JOINT_INDEX['trunk_flexion']] == pytest.approx(0, abs=1e-6)
 
 
 def test_without_namespace_and_with_ms_times(tmp_path):
     """A namespace-less file reads alike; without ``time``, ``ms`` gives the clock."""
-    frames = [frame_xml(time='0'), frame_xml({'jRightKnee': (0, 0, 30)}, time='0')]
+    knee = axis_quat([0, 1, 0], 30)
+    legs = rotated_chain(NEUTRAL_POSITIONS, ('RightFoot', 'RightToe'), 'RightLowerLeg', knee)
+    frames = [frame_xml(time='0'), frame_xml({'RightLowerLeg': knee}, legs, time='0')]
     frames = [f.replace('time="0" ', '').replace('ms="1000"', f'ms="{1000 + 16 * i}"')
               for i, f in enumerate(frames)]
     rec = read_mvnx(write_mvnx(tmp_path / 'plain.mvnx', frames, namespace=False))
@@ -250,11 +282,11 @@ def test_streaming_memory_does_not_grow_with_length(tmp_path):
 def test_outside_range_of_motion_is_reported_not_clipped(kicking):
     """Real data exceeds the default ranges: the reader keeps it, the helper says where."""
     report = outside_range_of_motion(kicking)
-    elbow = kicking.angles_deg[:, JOINT_INDEX['right_elbow_flexion']]
-    lower, upper = DEFAULT_RANGE_OF_MOTION_DEG['right_elbow_flexion']
-    assert elbow.max() > upper and elbow.min() < lower
-    assert report.counts['right_elbow_flexion'] == np.count_nonzero((elbow > upper)
-                                                                    | (elbow < lower))
+    wrist = kicking.angles_deg[:, JOINT_INDEX['right_wrist_deviation']]
+    lower, upper = DEFAULT_RANGE_OF_MOTION_DEG['right_wrist_deviation']
+    assert wrist.min() < lower
+    assert report.counts['right_wrist_deviation'] == np.count_nonzero((wrist > upper)
+                                                                      | (wrist < lower))
     np.testing.assert_array_equal(report.frames, np.flatnonzero(report.mask.any(axis=1)))
     assert report.mask.shape == kicking.angles_deg.shape
 
@@ -274,16 +306,15 @@ def test_truncated_file_names_the_line_and_keeps_earlier_frames(tmp_path):
 
 
 @pytest.mark.parametrize('frames, kwargs, message', [
-    ([frame_xml(), frame_xml(joint_text=' '.join(['0'] * 63))], {},
-     r'frame 1: <jointAngle> has 63 values, expected 66'),
-    ([frame_xml(joint_text='abc' + ' 0' * 65)], {}, r"frame 0: <jointAngle> value 'abc' is not"),
-    ([frame_xml(), frame_xml().replace('<jointAngle>', '<jointAngleX>').replace(
-        '</jointAngle>', '</jointAngleX>')], {}, r'frame 1: missing <jointAngle>'),
+    ([frame_xml(), frame_xml(position_text=' '.join(['0'] * 63))], {},
+     r'frame 1: <position> has 63 values, expected 69'),
+    ([frame_xml(position_text='abc' + ' 0' * 68)], {}, r"frame 0: <position> value 'abc' is not"),
+    ([frame_xml(), frame_xml().replace('<position>', '<positionX>').replace(
+        '</position>', '</positionX>')], {}, r'frame 1: missing <position>'),
     ([frame_xml(orientation=False)], {}, r'frame 0: missing <orientation>'),
-    ([frame_xml()], {'with_joints': False}, r'missing <joints> element'),
-    ([frame_xml(joints=JOINTS_V4[:15] + JOINTS_V4[16:])], {'joints': JOINTS_V4[:15]
-                                                           + JOINTS_V4[16:]},
-     r"<joints> lacks \['jRightKnee'\]"),
+    ([frame_xml(position_text='nan' + ' 0' * 68)], {}, r'frame 0: <position> has a non-finite'),
+    ([frame_xml()], {'segments': SEGMENTS[:16] + SEGMENTS[17:]},
+     r"<segments> lacks \['RightLowerLeg'\]"),
     ([frame_xml().replace('</frame>', '</framez>')], {}, r'malformed XML at line \d+'),
 ])
 def test_malformed_files_name_the_frame_or_element(tmp_path, frames, kwargs, message):
@@ -294,7 +325,7 @@ def test_malformed_files_name_the_frame_or_element(tmp_path, frames, kwargs, mes
 
 
 def test_other_bad_inputs(tmp_path):
-    """Missing file, wrong root, no data frames, bad options; orientation optional for pelvis."""
+    """Missing file, wrong root, no data frames, bad options, unusable segment poses."""
     with pytest.raises(InputFileError, match='cannot open'):
         read_mvnx(tmp_path / 'nope.mvnx')
     (tmp_path / 'x.mvnx').write_text('<bvh><frames/></bvh>')
@@ -304,5 +335,17 @@ def test_other_bad_inputs(tmp_path):
         read_mvnx(write_mvnx(tmp_path / 'empty.mvnx', []))
     with pytest.raises(ConfigError, match='trunk_reference'):
         read_mvnx(KICKING, trunk_reference='sternum')
-    path = write_mvnx(tmp_path / 'no_orientation.mvnx', [frame_xml(orientation=False)])
-    assert read_mvnx(path, trunk_reference='pelvis').angles_deg.shape == (1, 22)
+    with pytest.raises(ConfigError, match='shoulder_reference'):
+        read_mvnx(KICKING, shoulder_reference='clavicle')
+    # A zeroed quaternion, coincident origins: the frames before are yielded, then the error.
+    bad = [frame_xml(time='0'), frame_xml(time='1'), frame_xml({'RightForeArm': (0, 0, 0, 0)},
+                                                               time='2')]
+    seen = []
+    with pytest.raises(InputFileError, match=r'zero\.mvnx: data frame 2: segment RightForeArm '
+                       r'\(id 10\): zero-norm quaternion'):
+        seen.extend(iter_mvnx_frames(write_mvnx(tmp_path / 'zero.mvnx', bad), chunk_size=8))
+    assert [len(c.time_s) for c in seen] == [2]
+    same = [frame_xml(positions={'RightHand': NEUTRAL_POSITIONS['RightForeArm']})]
+    with pytest.raises(InputFileError, match=r'data frame 0: segment RightForeArm \(id 10\): '
+                       'origin coincides'):
+        read_mvnx(write_mvnx(tmp_path / 'same.mvnx', same))

@@ -5,9 +5,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 from test_mvnx import KICKING
-from test_mvnx_scan import assert_same, read_both
+from test_mvnx_scan import assert_same, element_texts, read_both
 
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX
 from dula_deba_ros.exceptions import InputFileError
 from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
 from dula_deba_ros.inputs.mvnx import reader as mvnx
@@ -17,7 +16,7 @@ from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
 from dula_deba_ros.inputs.rotations import tilt_deg, zxy_angles_deg, zxy_matrices
 from dula_deba_ros.report.synthetic import repeat_mvnx
 
-NEEDS = mvnx_xml.Needs(joints=mvnx.SPINE + mvnx.NECK)
+NEEDS = mvnx.NEEDS
 
 
 @pytest.fixture(scope='module')
@@ -25,33 +24,14 @@ def block():
     return next(mvnx_xml.iter_frame_blocks(KICKING, 4096, NEEDS))
 
 
-def scipy_compose(angles, signs):
-    """The mapping's composition as scipy computes it (the reference of the array maths)."""
-    rotation = None
-    for joint in angles:
-        r = Rotation.from_euler('ZXY', (joint * signs)[:, [2, 0, 1]], degrees=True)
-        rotation = r if rotation is None else rotation * r
-    return rotation.as_euler('ZXY', degrees=True)[:, [1, 2, 0]] * signs
-
-
-@pytest.mark.parametrize('names, signs', [
-    (mvnx.SPINE, mvnx._SPINE_SIGNS), (mvnx.NECK, mvnx._SPINE_SIGNS),
-    (('jRightT4Shoulder', 'jRightShoulder'), mvnx._LIMB_SIGNS),
-    (('jLeftT4Shoulder', 'jLeftShoulder'), mvnx._LIMB_SIGNS)])
-def test_composed_angles_equal_scipy_on_the_recording(block, names, signs):
-    angles = [block.raw_joint_angles_deg[:, block.header.joint(n)] for n in names]
-    np.testing.assert_allclose(mvnx._compose(angles, signs), scipy_compose(angles, signs),
-                               rtol=0, atol=1e-9)
-
-
 def test_trunk_tilt_equals_scipy_on_the_recording(block):
-    rotation = Rotation.from_quat(block.t8_quat_wxyz, scalar_first=True)
-    zyx = rotation.as_euler('ZYX', degrees=True)
-    pitch, roll = tilt_deg(block.t8_quat_wxyz)
+    t8 = block.segment_quats_wxyz[:, block.header.segment_names.index('T8')]
+    zyx = Rotation.from_quat(t8, scalar_first=True).as_euler('ZYX', degrees=True)
+    pitch, roll = tilt_deg(t8)
     np.testing.assert_allclose(pitch, zyx[:, 1], rtol=0, atol=1e-9)
     np.testing.assert_allclose(roll, zyx[:, 2], rtol=0, atol=1e-9)
     # Unnormalized quaternions are normalized first, as scipy does.
-    np.testing.assert_allclose(tilt_deg(3 * block.t8_quat_wxyz)[0], pitch, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tilt_deg(3 * t8)[0], pitch, rtol=0, atol=1e-9)
 
 
 def test_euler_round_trip_and_scipy_matrices():
@@ -61,20 +41,6 @@ def test_euler_round_trip_and_scipy_matrices():
     expected = Rotation.from_euler('ZXY', zxy, degrees=True).as_matrix()
     np.testing.assert_allclose(matrices, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(zxy_angles_deg(matrices), zxy, rtol=0, atol=1e-9)
-
-
-def test_canonical_trunk_and_shoulder_angles_equal_scipy(block):
-    angles = mvnx.canonical_angles(block.header, block.raw_joint_angles_deg,
-                                   block.t8_quat_wxyz)
-    raw = block.raw_joint_angles_deg
-    shoulder = scipy_compose([raw[:, block.header.joint(n)]
-                              for n in ('jRightT4Shoulder', 'jRightShoulder')], mvnx._LIMB_SIGNS)
-    np.testing.assert_allclose(angles[:, JOINT_INDEX['right_shoulder_flexion']], shoulder[:, 2],
-                               rtol=0, atol=1e-9)
-    spine = scipy_compose([raw[:, block.header.joint(n)] for n in mvnx.SPINE],
-                          mvnx._SPINE_SIGNS)
-    np.testing.assert_allclose(angles[:, JOINT_INDEX['trunk_rotation']], spine[:, 1], rtol=0,
-                               atol=1e-9)
 
 
 def test_micro_decimals_equal_float_or_refuse():
@@ -179,41 +145,35 @@ def test_calibration_frames_between_copies_read_alike(tmp_path):
 def test_array_pass_reads_the_real_frames():
     data = KICKING.read_bytes()
     first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
-    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, 16)
-    assert found.count == 540 and found.joint_angles.count(b' ') == 540 * 66 - 1
+    found = mvnx_bulk.scan_frames(data, first, 10_000, 91, 68)
+    assert found.count == 540
+    assert found.orientation == element_texts(data, first, 540, b'orientation')
+    assert found.position == element_texts(data, first, 540, b'position')
     assert found.end == data.rindex(b'</frame>') + len(b'</frame>')
     assert found.stamps_ms[:2] == [b'0', b'4'] and found.indices[:2] == [b'0', b'1']
-    seven = mvnx_bulk.scan_frames(data, first, 7, 65, 91, 16)
-    assert seven.count == 7 and found.joint_angles.startswith(seven.joint_angles + b' ')
-    assert found.t8.startswith(seven.t8 + b' ') and seven.t8.count(b' ') == 7 * 4 - 1
+    seven = mvnx_bulk.scan_frames(data, first, 7, 91, 68)
+    assert seven.count == 7 and found.orientation.startswith(seven.orientation + b' ')
+    assert found.position.startswith(seven.position + b' ')
+    assert seven.position.count(b' ') == 7 * 69 - 1
     # A different value count, or a calibration frame first: the frame loop's job.
-    assert mvnx_bulk.scan_frames(data, first, 10, 64, 91, 16) is None
-    assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 65, 91, 16) is None
+    assert mvnx_bulk.scan_frames(data, first, 10, 91, 67) is None
+    assert mvnx_bulk.scan_frames(data, first, 10, 90, 68) is None
+    assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 91, 68) is None
 
 
-@pytest.mark.parametrize('t8', [0, 16, 88])
-def test_array_pass_finds_any_segment_quaternion(t8):
-    """The quaternion taken from ``<orientation>`` is the frame loop's split, first to last."""
-    data = KICKING.read_bytes()
-    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
-    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, t8)
-    texts, at = [], first
-    for _ in range(found.count):
-        at = data.index(b'<orientation>', at) + len(b'<orientation>')
-        values = data[at:data.index(b'</orientation>', at)].split(b' ')
-        texts.append(b' '.join(values[t8:t8 + 4]))
-    assert found.count == 540 and found.t8 == b' '.join(texts)
-
-
-@pytest.mark.parametrize('extra', [b' ', b' 1.000000'])
-def test_array_pass_refuses_a_frame_with_another_orientation_count(extra):
+@pytest.mark.parametrize('tag, extra', [(b'</orientation>', b' '),
+                                        (b'</orientation>', b' 1.000000'),
+                                        (b'</position>', b' 1.000000'),
+                                        (b'<position>', b'<!---->')])
+def test_array_pass_stops_at_a_frame_that_departs(tag, extra):
+    """The fifth frame spoilt: the array pass takes the four before it."""
     data = KICKING.read_bytes()
     first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
     at = first
     for _ in range(5):
-        at = data.index(b'</orientation>', at + 1)
+        at = data.index(tag, at + 1)
     spoilt = data[:at] + extra + data[at:]
-    assert mvnx_bulk.scan_frames(spoilt, first, 10_000, 65, 91, 16).count == 4
+    assert mvnx_bulk.scan_frames(spoilt, first, 10_000, 91, 68).count == 4
 
 
 def test_numbers_parsed_in_small_pieces_read_alike(monkeypatch):
@@ -228,7 +188,7 @@ def test_scanning_in_a_child_process_reads_alike(tmp_path, spoil):
     if spoil == 'truncate':
         data = data[:len(data) // 2]
     elif spoil == 'values':  # scanned, refused by the array parser, read by the XML reader
-        at = data.index(b'<jointAngle>', len(data) // 3) + len(b'<jointAngle>')
+        at = data.index(b'<position>', len(data) // 3) + len(b'<position>')
         data = data[:at] + b'1e+03' + data[data.index(b' ', at):]
     path = tmp_path / 'rec.mvnx'
     path.write_bytes(data)

@@ -8,7 +8,8 @@ from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
 from dula_deba_ros.inputs.mvnx.decimals import parse_decimals
 from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
 
-FIELDS = ('start', 'time_s', 'frame_index', 'raw_joint_angles_deg', 'angles_deg')
+FIELDS = ('start', 'time_s', 'frame_index', 'segment_positions_m', 'segment_quats_wxyz',
+          'angles_deg')
 
 
 def read_both(path, **kwargs):
@@ -67,8 +68,10 @@ def test_truncated_real_recording_fails_alike_after_the_same_frames(tmp_path, fr
 
 
 @pytest.mark.parametrize('change', [
-    (b'</jointAngle>', b'</jointAngleX>', 300),
-    (b'<jointAngle>', b'<jointAngle>abc ', 200),
+    (b'</position>', b'</positionX>', 300),
+    (b'<position>', b'<position>abc ', 200),
+    (b'</orientation>', b' 1.000000</orientation>', 150),
+    (b'<position>', b'<velocity/><position>', 120),
     (b'type="normal"', b'type="normal" type="normal"', 100),
     (b'</frame>', b'</framez>', 250),
     (b'<orientation>', b'<!-- note --><orientation>', 10),
@@ -82,8 +85,8 @@ def test_bad_real_recording_fails_alike_after_the_same_frames(tmp_path, change):
     at = 0
     for _ in range(frame + 3):  # two calibration frames come first
         at = data.index(b'<frame ', at + 1)
-    if old == b'.':  # inside the joint angles, which the scanner parses
-        at = data.index(b'<jointAngle>', at)
+    if old == b'.':  # inside the positions, which the scanner parses
+        at = data.index(b'<position>', at)
     at = data.index(old, at)
     path = tmp_path / 'bad.mvnx'
     path.write_bytes(data[:at] + new + data[at + len(old):])
@@ -94,10 +97,11 @@ def test_bad_real_recording_fails_alike_after_the_same_frames(tmp_path, change):
 
 
 @pytest.mark.parametrize('frames, kwargs', [
-    ([frame_xml(), frame_xml(joint_text=' '.join(['0'] * 63))], {}),
-    ([frame_xml(joint_text='abc' + ' 0' * 65)], {}),
+    ([frame_xml(), frame_xml(position_text=' '.join(['0'] * 63))], {}),
+    ([frame_xml(position_text='abc' + ' 0' * 68)], {}),
     ([frame_xml(orientation=False)], {}),
     ([frame_xml()], {'with_joints': False}),
+    ([frame_xml({'RightHand': (0, 0, 0, 0)})], {}),
     ([frame_xml(), frame_xml(time='17'), frame_xml(time='33')], {'namespace': False}),
     ([], {}),
 ])
@@ -138,21 +142,23 @@ def test_a_nul_after_a_frame_start_tag_fails_alike(tmp_path):
     assert_same(both)
 
 
-def test_long_orientation_values_before_t8_read_alike(tmp_path):
-    """T8's values far from the first frame's place: found in the whole ``<orientation>``."""
+def test_long_orientation_values_read_alike(tmp_path):
+    """A value far longer than Xsens writes: the frame loop's, the XML reader's values."""
     data = spoil(b'<orientation>-0.', b'<orientation>-0.' + b'0' * 400, 20)
     path = tmp_path / 'long.mvnx'
     path.write_bytes(data)
     both = read_both(path, chunk_size=64)
     assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 540
     assert_same(both)
-    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
-    found = mvnx_bulk.scan_frames(data, first, 10_000, 65, 91, 16)
+
+
+def element_texts(data, first, count, tag):
+    """The texts of the first ``count`` elements ``tag`` from ``first``, split as the XML has."""
     texts, at = [], first
-    for _ in range(found.count):
-        at = data.index(b'<orientation>', at) + len(b'<orientation>')
-        texts.append(b' '.join(data[at:data.index(b'</orientation>', at)].split(b' ')[16:20]))
-    assert found.count == 540 and found.t8 == b' '.join(texts)
+    for _ in range(count):
+        at = data.index(b'<' + tag + b'>', at) + len(tag) + 2
+        texts.append(data[at:data.index(b'</' + tag + b'>', at)])
+    return b' '.join(texts)
 
 
 @pytest.mark.parametrize('density', [0.0, 0.001, 0.05, 0.3])
@@ -170,26 +176,3 @@ def test_lt_offsets_are_every_lt(density):
     offsets.clear()
     np.testing.assert_array_equal(offsets.find(raw, raw, 9, 4001),
                                   np.flatnonzero(raw[9:4001] == 60) + 9)
-
-
-@pytest.mark.parametrize('t8, n_segments', [(0, 23), (16, 23), (88, 23), (0, 1), (4, 2)])
-def test_t8_columns_are_the_split_or_none(t8, n_segments):
-    """T8's values found in a window of the ``<orientation>`` rows: the split's, or None."""
-    rng = np.random.default_rng(t8 + n_segments)
-    for trial in range(300):
-        n = int(rng.integers(1, 6))
-        spread = int(rng.choice([0, 1, 3, 30]))
-        texts = [b' '.join(b'7' * int(rng.integers(1, 2 + spread))
-                           for _ in range(4 * n_segments)) for _ in range(n)]
-        data = b'<'.join(texts) + b'<' * 2000  # rows as wide as the widest fit
-        starts = np.cumsum([0] + [len(t) + 1 for t in texts[:-1]])
-        stops = starts + [len(t) for t in texts]
-        raw = np.frombuffer(data, dtype=np.uint8)
-        spaces, lengths, counts = mvnx_bulk._row_spaces(raw, starts, stops)
-        assert counts.tolist() == [4 * n_segments - 1] * n
-        columns = mvnx_bulk._t8_columns(spaces, lengths, 4 * n_segments - 1, t8)
-        if columns is None:
-            assert spread > 0
-            continue
-        for text, first, last in zip(texts, *columns):
-            assert text[first:last] == b' '.join(text.split(b' ')[t8:t8 + 4])

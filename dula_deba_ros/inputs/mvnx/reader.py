@@ -1,78 +1,66 @@
-"""Xsens MVNX (version 3 and 4) recordings: per-frame joint angles as the 22 canonical joints.
+"""Xsens MVNX (version 3 and 4) recordings: per-frame segment poses as the 22 canonical joints.
 
 An MVNX file is XML (namespace ``http://www.xsens.com/mvn/mvnx``; files without it are read too).
 ``<subject frameRate=...>`` holds ``<segments>``, ``<joints>`` and ``<frames>``. Each
 ``<frame type="normal">`` has ``<orientation>`` (per segment, quaternion w x y z, global frame:
-x heading, z up) and ``<jointAngle>`` (3 values per joint, in the order of ``<joints>``, degrees).
-Calibration frames (version 3: ``npose``, ``tpose``; version 4: ``identity``, ``tpose``,
-``tpose-isb``) are skipped. Version 4 adds ergonomic angles (``<jointAngleErgo>``), foot contacts,
-empty ``index`` attributes on calibration frames and names ``jRightC7Shoulder`` as
-``jRightT4Shoulder``; this reader accepts both names and ignores the extra elements.
+x heading, z up) and ``<position>`` (per segment, its origin, x y z metres), first and second,
+then velocities, ``<jointAngle>`` and more, which are not read. Calibration frames (version 3:
+``npose``, ``tpose``; version 4: ``identity``, ``tpose``, ``tpose-isb``) are skipped. Version 4
+adds ergonomic angles, foot contacts and empty ``index`` attributes on calibration frames.
 
-Xsens joint angles (MVN user manual, section "Joint angles"): the child segment relative to the
-parent, in ISB axes (x anterior, y superior, z right), Euler sequence Z, X, Y, written x y z;
-left joints are mirrored so a sign means the same motion on both sides. Signs checked on
-``kicking-003.mvnx`` against the segment orientations (exact to 1e-3 degrees): relative to the
-raw ISB decomposition, Xsens negates x on the limbs (abduction is +) and z on the spine, neck and
-knees (flexion is +); y (+ internal rotation, + pronation, + twist to the left) is not negated.
-
-Mapping (``a.x``: Xsens value; ``A*B``: rotations of joints A then B composed, read back in the
-same convention, so same-axis angles add exactly):
+Mapping. The canonical joints come from the 23 segments' poses through the MVN body model
+(:mod:`dula_deba_ros.inputs.mvn_body`, the live stream's path too) and the anatomical
+definitions (:mod:`dula_deba_ros.inputs.anatomy`); ``docs/mvnx.md`` has the measurements.
 
 ================================  ==========================================================
-``trunk_flexion``                 T8 segment pitch vs gravity (``trunk_reference='vertical'``,
-                                  the default: the spec's "trunk vs vertical"), heading removed;
-                                  or ``(jL5S1*jL4L3*jL1T12*jT9T8).z`` (``'pelvis'``: trunk vs
-                                  pelvis). On the test recording, standing gives 2 deg vertical
-                                  but 12 deg vs the pelvis, whose tilt the spine joints miss.
-``trunk_lateral_bend``            T8 roll vs gravity, + to the right (``'pelvis'``: ``.x``)
-``trunk_rotation``                ``(jL5S1*jL4L3*jL1T12*jT9T8).y`` (twist vs the pelvis)
-``neck_flexion / _lateral_bend``  ``(jT1C7*jC1Head).z`` / ``.x`` (head vs T8)
-``neck_rotation``                 ``(jT1C7*jC1Head).y``
-``{side}_shoulder_flexion``       ``(j{Side}T4Shoulder*j{Side}Shoulder).z``: humerus vs T8, as
-                                  the spec asks (``shoulder_reference='trunk'``); or
-                                  ``j{Side}Shoulder.z`` (``'shoulder_segment'``: humerus vs the
-                                  MVN shoulder segment, which sits ~10 deg abducted at rest).
-``{side}_shoulder_abduction``     ``.x`` of the same rotation (+ abduction)
-``{side}_shoulder_rotation``      ``.y`` of the same rotation (+ internal)
-``{side}_elbow_flexion``          ``j{Side}Elbow.z``
-``{side}_forearm_pronation``      ``j{Side}Elbow.y - 90``: ISB's zero is the palm facing forward;
-                                  the spec's is the palm facing the thigh (standing reads ~95).
-``{side}_wrist_flexion``          ``j{Side}Wrist.z`` (+ palmar flexion)
-``{side}_wrist_deviation``        ``-j{Side}Wrist.x``: Xsens' + x is abduction, which at the wrist
-                                  is radial deviation; the spec's + is ulnar.
-``{side}_knee_flexion``           ``j{Side}Knee.z``
+``trunk_flexion / _lateral_bend`` T8 frame vs gravity, heading removed
+                                  (``trunk_reference='vertical'``, the default: the spec's
+                                  "trunk vs vertical"); or T8 vs Pelvis (``'pelvis'``)
+``trunk_rotation``                T8's twist vs the Pelvis frame
+``neck_*``                        Head frame vs T8 (flexion, lateral bend, rotation)
+``{side}_shoulder_flexion``       the upper-arm long axis (forearm origin - upper-arm
+``{side}_shoulder_abduction``     origin) vs T8 (``shoulder_reference='trunk'``); or vs the
+                                  MVN shoulder segment (``'shoulder_segment'``)
+``{side}_shoulder_rotation``      where the elbow is flexed (30 deg and more), the plane of the
+                                  upper-arm and forearm long axes; where it is straight (10 deg
+                                  and less), the upper-arm segment's twist; smoothstep between
+``{side}_elbow_flexion``          included angle of the upper-arm and forearm (hand origin -
+                                  forearm origin) long axes, 0 = straight
+``{side}_forearm_pronation``      the forearm frame's twist about its long axis vs the hinge
+                                  frame of the arm's plane (+ pronation)
+``{side}_wrist_flexion``          the Hand frame in the ForeArm frame (+ palmar flexion,
+``{side}_wrist_deviation``        + ulnar), independent of pronation
+``{side}_knee_flexion``           included angle of the thigh (lower-leg origin - upper-leg
+                                  origin) and shank (foot origin - lower-leg origin) axes
 ================================  ==========================================================
 
-Shoulder-girdle elevation (``j{Side}T4Shoulder``, older ``j{Side}C7Shoulder``) is not a
-canonical joint; it stays in ``raw_joint_angles_deg``. Values outside the ranges of motion are
-returned as recorded (see :func:`outside_range_of_motion`).
+MVN's forearm and hand frames are the palm forward at identity; a fixed quarter turn
+(:data:`~dula_deba_ros.inputs.mvn_body.SEGMENT_OFFSETS`) makes them the spec's palm facing the
+thigh. Values outside the ranges of motion are returned as recorded (see
+:func:`outside_range_of_motion`). A frame whose segment poses cannot be used (a zero-norm
+quaternion, coincident origins) raises ``InputFileError`` naming the frame and the segment,
+after the frames before it.
 """
+import dataclasses
 from dataclasses import dataclass
 import logging
 from typing import Iterator, Optional
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.inputs import rotations as mvnx_rotations
+from dula_deba_ros.inputs import anatomy, mvn_body
 from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 
 _LOG = logging.getLogger(__name__)
 
-TRUNK_REFERENCES = ('vertical', 'pelvis')
-SHOULDER_REFERENCES = ('trunk', 'shoulder_segment')
+TRUNK_REFERENCES = anatomy.TRUNK_REFERENCES
+SHOULDER_REFERENCES = mvn_body.SHOULDER_REFERENCES
 # 'scan': the byte scanner (mvnx_scan), the XML reader where it stops; 'xml': the XML reader.
 PARSERS = ('scan', 'xml')
-SPINE = ('jL5S1', 'jL4L3', 'jL1T12', 'jT9T8')
-NECK = ('jT1C7', 'jC1Head')
-# Per-axis signs (x, y, z) from the raw ISB Euler angles to Xsens' jointAngle (module docstring).
-_SPINE_SIGNS = np.array([1.0, 1.0, -1.0])
-_LIMB_SIGNS = np.array([-1.0, 1.0, 1.0])
-# ISB forearm zero (palm forward) to the spec's zero (palm facing the thigh), degrees.
-PRONATION_OFFSET_DEG = 90.0
+NEEDS = mvnx_xml.Needs(segments=mvn_body.SEGMENTS)
 
 
 @dataclass(frozen=True)
@@ -84,7 +72,9 @@ class MvnxChunk:
         start: 0-based data-frame number of the first row.
         time_s: Frame times, shape (m,), seconds from the first data frame.
         frame_index: Xsens ``index`` attribute of each frame, shape (m,).
-        raw_joint_angles_deg: Xsens ``jointAngle``, shape (m, n_joints, 3), (x, y, z) degrees.
+        segment_positions_m: Segment origins, shape (m, 23, 3), metres, in the order of
+            :data:`~dula_deba_ros.inputs.mvn_body.SEGMENTS`.
+        segment_quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), likewise.
         angles_deg: Canonical postures, shape (m, 22), degrees.
     """
 
@@ -92,7 +82,8 @@ class MvnxChunk:
     start: int
     time_s: np.ndarray
     frame_index: np.ndarray
-    raw_joint_angles_deg: np.ndarray
+    segment_positions_m: np.ndarray
+    segment_quats_wxyz: np.ndarray
     angles_deg: np.ndarray
 
 
@@ -107,7 +98,8 @@ class MvnxRecording:
         version: The MVNX format version (``'3'``, ``'4'``).
         subject: The subject's ``label``.
         joint_names: Xsens joint names, in the file's order.
-        raw_joint_angles_deg: Xsens ``jointAngle``, shape (n_frames, n_joints, 3), degrees.
+        segment_positions_m: Segment origins, shape (n_frames, 23, 3), metres, MVN order.
+        segment_quats_wxyz: Segment orientations, shape (n_frames, 23, 4), MVN order.
         source: The file read.
         frame_index: Xsens ``index`` attribute of each frame, shape (n_frames,).
     """
@@ -118,7 +110,8 @@ class MvnxRecording:
     version: str
     subject: str
     joint_names: tuple[str, ...]
-    raw_joint_angles_deg: np.ndarray
+    segment_positions_m: np.ndarray
+    segment_quats_wxyz: np.ndarray
     source: str
     frame_index: np.ndarray
 
@@ -153,84 +146,6 @@ def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> 
     mask = (rom or RangeOfMotion.default()).violations(np.atleast_2d(angles_deg))
     counts = {name: int(n) for name, n in zip(CANONICAL_JOINTS, mask.sum(axis=0)) if n}
     return RomReport(mask=mask, frames=np.flatnonzero(mask.any(axis=1)), counts=counts)
-
-
-def _compose(angles: list, signs: np.ndarray) -> np.ndarray:
-    """Compose joint rotations, parent first; return the (m, 3) angles in Xsens' convention.
-
-    Each joint's Xsens (x, y, z), shape (m, 3), is the raw ISB intrinsic Z-X-Y rotation times
-    ``signs``; the product is read back the same way (:mod:`~dula_deba_ros.inputs.rotations`).
-    """
-    rotation = mvnx_rotations.zxy_matrices((angles[0] * signs)[:, [2, 0, 1]])
-    for joint in angles[1:]:
-        rotation = rotation @ mvnx_rotations.zxy_matrices((joint * signs)[:, [2, 0, 1]])
-    return mvnx_rotations.zxy_angles_deg(rotation)[:, [1, 2, 0]] * signs
-
-
-def _vertical_tilt_deg(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pitch (+ forward) and roll (+ right) of segments vs gravity, heading removed.
-
-    Args:
-        quat_wxyz: Global segment orientations, shape (m, 4); segment axes x forward, y left,
-            z up, so the orientation is heading * pitch about y * roll about x.
-
-    Returns:
-        Pitch and roll, each shape (m,), degrees.
-    """
-    return mvnx_rotations.tilt_deg(quat_wxyz)
-
-
-def canonical_angles(header: mvnx_xml.MvnxHeader, raw_deg: np.ndarray,
-                     t8_quat_wxyz: Optional[np.ndarray], *, trunk_reference: str = 'vertical',
-                     shoulder_reference: str = 'trunk') -> np.ndarray:
-    """Map Xsens joint angles to canonical postures (mapping in the module docstring).
-
-    Args:
-        header: The file's header (joint order).
-        raw_deg: Xsens ``jointAngle``, shape (m, n_joints, 3), degrees.
-        t8_quat_wxyz: T8 global orientation, shape (m, 4); needed for ``'vertical'``.
-        trunk_reference: ``'vertical'`` or ``'pelvis'``.
-        shoulder_reference: ``'trunk'`` or ``'shoulder_segment'``.
-
-    Returns:
-        Postures, shape (m, 22), degrees.
-    """
-    def joint(name):
-        return raw_deg[:, header.joint(name)]
-
-    out = np.zeros((raw_deg.shape[0], len(CANONICAL_JOINTS)))
-    if raw_deg.shape[0] == 0:
-        return out
-    spine = _compose([joint(name) for name in SPINE], _SPINE_SIGNS)
-    neck = _compose([joint(name) for name in NECK], _SPINE_SIGNS)
-    if trunk_reference == 'vertical':
-        flexion, lateral = _vertical_tilt_deg(t8_quat_wxyz)
-    else:
-        flexion, lateral = spine[:, 2], spine[:, 0]
-    out[:, JOINT_INDEX['trunk_flexion']] = flexion
-    out[:, JOINT_INDEX['trunk_lateral_bend']] = lateral
-    out[:, JOINT_INDEX['trunk_rotation']] = spine[:, 1]
-    for axis, name in ((2, 'flexion'), (0, 'lateral_bend'), (1, 'rotation')):
-        out[:, JOINT_INDEX[f'neck_{name}']] = neck[:, axis]
-    for side in ('right', 'left'):
-        xs = side.capitalize()
-        shoulder = joint(f'j{xs}Shoulder')
-        if shoulder_reference == 'trunk':
-            shoulder = _compose([joint(f'j{xs}T4Shoulder'), shoulder], _LIMB_SIGNS)
-        elbow, wrist, knee = joint(f'j{xs}Elbow'), joint(f'j{xs}Wrist'), joint(f'j{xs}Knee')
-        values = {
-            'shoulder_flexion': shoulder[:, 2],
-            'shoulder_abduction': shoulder[:, 0],
-            'shoulder_rotation': shoulder[:, 1],
-            'elbow_flexion': elbow[:, 2],
-            'forearm_pronation': elbow[:, 1] - PRONATION_OFFSET_DEG,
-            'wrist_flexion': wrist[:, 2],
-            'wrist_deviation': -wrist[:, 0],
-            'knee_flexion': knee[:, 2],
-        }
-        for name, value in values.items():
-            out[:, JOINT_INDEX[f'{side}_{name}']] = value
-    return out
 
 
 def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int,
@@ -273,16 +188,23 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         before it are yielded first, then the error is raised.
 
     Raises:
-        InputFileError: The file is missing, truncated or malformed; the message names the
-            data frame (0-based) or element.
+        InputFileError: The file is missing, truncated or malformed, or a frame's segment
+            poses cannot be used; the message names the data frame (0-based) or element.
         ConfigError: An option is invalid.
     """
     for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference, progress=progress,
                                   parser=parser, scan_process=scan_process,
                                   first_chunk_size=first_chunk_size):
-        yield mvnx_chunk(block, trunk_reference=trunk_reference,
-                         shoulder_reference=shoulder_reference)
+        try:
+            yield mvnx_chunk(block, trunk_reference=trunk_reference,
+                             shoulder_reference=shoulder_reference)
+        except _BadFrame as bad:
+            if bad.row:
+                yield mvnx_chunk(_rows(block, slice(0, bad.row)),
+                                 trunk_reference=trunk_reference,
+                                 shoulder_reference=shoulder_reference)
+            raise bad.error from None
 
 
 def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
@@ -291,36 +213,70 @@ def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 've
                      first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """The frame blocks of :func:`iter_mvnx_frames` as read, before :func:`mvnx_chunk`.
 
-    Same arguments, blocks of the same frames and errors; the references only choose what is
-    read (the T8 orientation for ``'vertical'``, the T4 shoulders for ``'trunk'``).
+    Same arguments, blocks of the same frames and errors; the references are checked here
+    and used by :func:`mvnx_chunk` (every block holds every segment's pose).
     """
     _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
     if first_chunk_size is not None and int(first_chunk_size) < 1:
         raise ConfigError(f'first_chunk_size must be at least 1, got {first_chunk_size}')
-    need = mvnx_xml.Needs(t8=trunk_reference == 'vertical',
-                          t4_shoulders=shoulder_reference == 'trunk',
-                          joints=SPINE + NECK + tuple(
-                              f'j{s}{j}' for s in ('Right', 'Left')
-                              for j in ('Shoulder', 'Elbow', 'Wrist', 'Knee')))
     if parser == 'scan':
-        yield from mvnx_scan.iter_frame_blocks(path, int(chunk_size), need, progress=progress,
+        yield from mvnx_scan.iter_frame_blocks(path, int(chunk_size), NEEDS, progress=progress,
                                                scan_process=scan_process,
                                                first_chunk_size=first_chunk_size)
     else:
         yield from mvnx_scan.on_schedule(
-            mvnx_xml.iter_frame_blocks(path, int(chunk_size), need, progress=progress),
+            mvnx_xml.iter_frame_blocks(path, int(chunk_size), NEEDS, progress=progress),
             int(chunk_size), first_chunk_size)
+
+
+class _BadFrame(Exception):
+    """A block's frame whose segment poses cannot be used: its row and the error to raise."""
+
+    def __init__(self, row: int, error: InputFileError):
+        super().__init__(str(error))
+        self.row, self.error = row, error
+
+
+def _rows(block: mvnx_xml.FrameBlock, rows: slice) -> mvnx_xml.FrameBlock:
+    return dataclasses.replace(
+        block, time_s=block.time_s[rows], frame_index=block.frame_index[rows],
+        segment_quats_wxyz=block.segment_quats_wxyz[rows],
+        segment_positions_m=block.segment_positions_m[rows])
+
+
+def _mvn_order(header: mvnx_xml.MvnxHeader) -> Optional[list]:
+    """Columns of the MVN segments in the file's order; None where they are already in it."""
+    names = header.segment_names
+    if names == mvn_body.SEGMENTS:
+        return None
+    return [names.index(label) for label in mvn_body.SEGMENTS]
 
 
 def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
                shoulder_reference: str = 'trunk') -> MvnxChunk:
-    """A block of :func:`iter_mvnx_blocks` with its canonical postures."""
-    angles = canonical_angles(block.header, block.raw_joint_angles_deg, block.t8_quat_wxyz,
-                              trunk_reference=trunk_reference,
-                              shoulder_reference=shoulder_reference)
+    """A block of :func:`iter_mvnx_blocks` with its canonical postures.
+
+    Raises:
+        InputFileError: A frame's segment poses cannot be used (the message names the frame
+            and the segment); :func:`iter_mvnx_frames` yields the frames before it first.
+    """
+    positions, quats = block.segment_positions_m, block.segment_quats_wxyz
+    order = _mvn_order(block.header)
+    if order is not None:
+        positions, quats = positions[:, order], quats[:, order]
+    angles = mvn_body.canonical_from_segments(
+        positions, quats, anatomy.AnatomyOptions(trunk_reference=trunk_reference),
+        shoulder_reference=shoulder_reference)
+    bad = np.flatnonzero(np.isnan(angles).any(axis=1))
+    if len(bad):
+        row = int(bad[0])
+        reason = mvn_body.describe_bad(positions, quats, row) or 'degenerate segment poses'
+        error = InputFileError(block.header.source,
+                               f'data frame {block.start + row}: {reason}')
+        raise _BadFrame(row, error)
     return MvnxChunk(header=block.header, start=block.start, time_s=block.time_s,
-                     frame_index=block.frame_index,
-                     raw_joint_angles_deg=block.raw_joint_angles_deg, angles_deg=angles)
+                     frame_index=block.frame_index, segment_positions_m=positions,
+                     segment_quats_wxyz=quats, angles_deg=angles)
 
 
 def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical',
@@ -349,14 +305,13 @@ def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical'
     header = chunks[0].header
     _LOG.debug('%s: %d data frames at %g Hz', path, sum(len(c.time_s) for c in chunks),
                header.frame_rate_hz)
+
+    def joined(name):
+        return np.concatenate([getattr(c, name) for c in chunks])
+
     return MvnxRecording(
-        angles_deg=np.concatenate([c.angles_deg for c in chunks]),
-        time_s=np.concatenate([c.time_s for c in chunks]),
-        frame_rate_hz=header.frame_rate_hz,
-        version=header.version,
-        subject=header.subject,
-        joint_names=header.joint_names,
-        raw_joint_angles_deg=np.concatenate([c.raw_joint_angles_deg for c in chunks]),
-        source=str(path),
-        frame_index=np.concatenate([c.frame_index for c in chunks]),
-    )
+        angles_deg=joined('angles_deg'), time_s=joined('time_s'),
+        frame_rate_hz=header.frame_rate_hz, version=header.version, subject=header.subject,
+        joint_names=header.joint_names, segment_positions_m=joined('segment_positions_m'),
+        segment_quats_wxyz=joined('segment_quats_wxyz'), source=str(path),
+        frame_index=joined('frame_index'))

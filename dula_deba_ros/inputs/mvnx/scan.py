@@ -5,17 +5,18 @@ children, about
 140 microseconds a frame. The data frames of an Xsens file are all alike: ``<frame ...>``
 with its children one after another, values ``%f`` separated by single spaces. This reader
 reads the header (everything before the first ``<frame``) with the XML parser, then finds each
-frame, its ``<orientation>`` (the first child) and its last ``<jointAngle>`` with
-``bytes.find``, and parses the joint angles and the T8 quaternion of a whole block of frames at
-once (:func:`~dula_deba_ros.inputs.mvnx.decimals.parse_decimals`, exact).
+frame, its ``<orientation>`` (the first child) and ``<position>`` (the second) with
+``bytes.find`` (:mod:`~dula_deba_ros.inputs.mvnx.bulk`: with array operations over many frames
+at once), and parses the segment quaternions and positions of a whole block of frames at once
+(:func:`~dula_deba_ros.inputs.mvnx.decimals.parse_decimals`, exact).
 
 It checks what it reads: the frame's start tag (attributes in double quotes, no entities),
-the end tags, the number of joint angle values (all parsed, so all must be numbers) and the
-number of orientation values (the 88 of other segments are counted, not parsed). At anything
+the end tags, the number of orientation and position values (all parsed, so all must be
+numbers). At anything
 else, from a malformed or truncated frame to a comment, it stops and hands the file to the XML
 reader, which skips the frames already yielded and reads the rest itself: its messages (which
 name the frame or element) and its blocks are what the caller gets. Elements the scanner skips
-(velocities, positions, ...) are not checked for well-formedness, nor is a frame that lacks
+(velocities, joint angles, ...) are not checked for well-formedness, nor is a frame that lacks
 its end tag altogether (the next one's ends both); ``parser='xml'`` of
 :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames` reads a file strictly.
 """
@@ -49,7 +50,7 @@ _XSENS_FRAME = re.compile(
     rb' time="(\d+)" index="(\d*)" tc="[^"<&]*" ms="[^"<&]*" type="normal"')
 _FRAME, _FRAME_END = b'<frame', b'</frame>'
 _ORIENTATION, _ORIENTATION_END = b'<orientation>', b'</orientation>'
-_JOINT_ANGLE, _JOINT_ANGLE_END = b'<jointAngle>', b'</jointAngle>'
+_POSITION, _POSITION_END = b'<position>', b'</position>'
 
 
 class _Unusual(Exception):
@@ -77,7 +78,7 @@ class _Scanner:
         self.header = None
         self.count = self.start = 0
         self.t0_ms = None
-        self.times, self.indices, self.texts, self.quats = [], [], [], []
+        self.times, self.indices, self.quats, self.positions = [], [], [], []
         import os
         size = os.fstat(handle.fileno()).st_size
         self.slow = _SLOW_FRAMES
@@ -143,18 +144,17 @@ class _Scanner:
         """
         data, pos = self.data, self.pos
         find, size = data.find, len(data)
-        texts, quats, times, indices = self.texts, self.quats, self.times, self.indices
+        quats, positions = self.quats, self.positions
+        times, indices = self.times, self.indices
         if self.header is None:
             self._first_header()
-        n_values = 3 * len(self.header.joint_names) - 1
         n_orientation = 4 * len(self.header.segment_names) - 1
-        t8 = 4 * self.header.segment_names.index('T8') if self.needs.t8 else -1
+        n_position = 3 * len(self.header.segment_names) - 1
         count = self.count
-        found = mvnx_bulk.scan_frames(data, pos, room, n_values, n_orientation, t8,
-                                      self.offsets)
+        found = mvnx_bulk.scan_frames(data, pos, room, n_orientation, n_position, self.offsets)
         if found is not None:
-            texts.append(found.joint_angles)
-            quats.append(found.t8)
+            quats.append(found.orientation)
+            positions.append(found.position)
             stamps_ms = np.fromiter(map(float, found.stamps_ms), dtype=float, count=found.count)
             if self.t0_ms is None:
                 self.t0_ms = float(stamps_ms[0])
@@ -203,25 +203,24 @@ class _Scanner:
                     stamp = attributes.get('time', attributes.get('ms'))
                     index = attributes.get('index', '')
                     index = int(index) if index.lstrip('-').isdigit() else count
-                angles = data.rfind(_JOINT_ANGLE, close, end) + 12
-                angles_end = find(_JOINT_ANGLE_END, angles, end)
-                if angles < 12 or angles_end < 0:
-                    raise _Unusual(f'frame {count}: <jointAngle>')
-                text = data[angles:angles_end]
-                if text.count(b' ') != n_values or b'<' in text:
-                    raise _Unusual(f'frame {count}: <jointAngle> values')
-                texts.append(text)
-                if t8 >= 0:
-                    first = find(_ORIENTATION, close, end)
-                    if first < 0 or data[close + 1:first].strip():
-                        raise _Unusual(f'frame {count}: <orientation> is not the first child')
-                    first += 13
-                    last = find(_ORIENTATION_END, first, end)
-                    orientation = data[first:last]
-                    if last < 0 or orientation.count(b' ') != n_orientation or (
-                            b'<' in orientation):
-                        raise _Unusual(f'frame {count}: <orientation> values')
-                    quats.append(b' '.join(orientation.split(b' ', t8 + 4)[t8:t8 + 4]))
+                first = find(_ORIENTATION, close, end)
+                if first < 0 or data[close + 1:first].strip():
+                    raise _Unusual(f'frame {count}: <orientation> is not the first child')
+                first += 13
+                last = find(_ORIENTATION_END, first, end)
+                orientation = data[first:last]
+                if last < 0 or orientation.count(b' ') != n_orientation or b'<' in orientation:
+                    raise _Unusual(f'frame {count}: <orientation> values')
+                at = find(_POSITION, last, end)
+                if at < 0 or data[last + 14:at].strip():
+                    raise _Unusual(f'frame {count}: <position> is not the second child')
+                at += 10
+                stop = find(_POSITION_END, at, end)
+                position = data[at:stop]
+                if stop < 0 or position.count(b' ') != n_position or b'<' in position:
+                    raise _Unusual(f'frame {count}: <position> values')
+                quats.append(orientation)
+                positions.append(position)
                 try:
                     stamp_ms = float(stamp)
                 except (TypeError, ValueError):
@@ -255,10 +254,10 @@ class _Scanner:
 
     def flush(self) -> 'Texts':
         """The open block's frames, their numbers still text."""
-        texts = Texts(self.header, self.start, self.times, self.indices, _grouped(self.texts),
-                      _grouped(self.quats) if self.needs.t8 else None)
+        texts = Texts(self.header, self.start, self.times, self.indices, _grouped(self.quats),
+                      _grouped(self.positions))
         self.start = self.count
-        self.times, self.indices, self.texts, self.quats = [], [], [], []
+        self.times, self.indices, self.quats, self.positions = [], [], [], []
         return texts
 
 
@@ -284,17 +283,17 @@ class Texts(NamedTuple):
         start: 0-based data-frame number of the first frame.
         times: Seconds from the first data frame, per frame.
         indices: Xsens ``index`` of each frame.
-        joint_angles: The frames' ``<jointAngle>`` texts, space-separated, in pieces (their
+        orientation: The frames' ``<orientation>`` texts, space-separated, in pieces (their
             values in turn are the frames' values in turn).
-        t8: The frames' T8 quaternion texts likewise, or None when not needed.
+        position: The frames' ``<position>`` texts likewise.
     """
 
     header: mvnx_xml.MvnxHeader
     start: int
     times: list
     indices: list
-    joint_angles: list
-    t8: Optional[list]
+    orientation: list
+    position: list
 
 
 def _values(pieces: list):
@@ -315,17 +314,16 @@ def parsed(texts: Texts) -> mvnx_xml.FrameBlock:
     Raises:
         _Unusual: A value is not a plain decimal, or a count is off.
     """
-    n_joints, m = len(texts.header.joint_names), len(texts.times)
-    angles = _values(texts.joint_angles)
-    quats = None if texts.t8 is None else _values(texts.t8)
-    if (angles is None or len(angles) != 3 * n_joints * m) or (
-            texts.t8 is not None and (quats is None or len(quats) != 4 * m)):
+    n_segments, m = len(texts.header.segment_names), len(texts.times)
+    quats, positions = _values(texts.orientation), _values(texts.position)
+    if (quats is None or len(quats) != 4 * n_segments * m) or (
+            positions is None or len(positions) != 3 * n_segments * m):
         raise _Unusual(f'frames {texts.start}..{texts.start + m - 1}: values')
     return mvnx_xml.FrameBlock(
         header=texts.header, start=texts.start, time_s=np.array(texts.times),
         frame_index=np.array(texts.indices, dtype=int),
-        raw_joint_angles_deg=angles.reshape(m, n_joints, 3),
-        t8_quat_wxyz=None if quats is None else quats.reshape(m, 4))
+        segment_quats_wxyz=quats.reshape(m, n_segments, 4),
+        segment_positions_m=positions.reshape(m, n_segments, 3))
 
 
 def block_sizes(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
@@ -364,9 +362,8 @@ def on_schedule(blocks: Iterable[mvnx_xml.FrameBlock], chunk_size: int,
                 yield dataclasses.replace(
                     block, start=at, time_s=block.time_s[rows],
                     frame_index=block.frame_index[rows],
-                    raw_joint_angles_deg=block.raw_joint_angles_deg[rows],
-                    t8_quat_wxyz=None if block.t8_quat_wxyz is None else
-                    block.t8_quat_wxyz[rows])
+                    segment_quats_wxyz=block.segment_quats_wxyz[rows],
+                    segment_positions_m=block.segment_positions_m[rows])
             at = stop
 
 

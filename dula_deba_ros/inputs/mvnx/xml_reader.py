@@ -1,14 +1,17 @@
 """Streaming MVNX XML: header, then blocks of data frames, with errors that name the frame.
 
-The layer under :mod:`dula_deba_ros.inputs.mvnx.reader`: ``xml.etree.ElementTree.iterparse`` over
-the file,
-each ``<frame>`` cleared and dropped once read, so memory holds one block of frames whatever the
-recording's length. Tags are matched by local name, so MVNX 3 and 4 (namespace
+Each data frame's ``<orientation>`` and ``<position>`` are read whole (every segment);
+``<jointAngle>`` and the other elements are not read (the joints come from the segments,
+:mod:`dula_deba_ros.inputs.mvn_body`).
+
+The layer under :mod:`dula_deba_ros.inputs.mvnx.reader`: ``xml.etree.ElementTree.iterparse``
+over the file, each ``<frame>`` cleared and dropped once read, so memory holds one block of
+frames whatever the recording's length. Tags are matched by local name, so MVNX 3 and 4 (namespace
 ``http://www.xsens.com/mvn/mvnx``) and namespace-less files read alike.
 """
 from dataclasses import dataclass
 import logging
-from typing import Iterator, Optional
+from typing import Iterator
 from xml.etree import ElementTree
 from xml.parsers.expat import errors as expat_errors
 
@@ -41,6 +44,7 @@ class MvnxHeader:
         frame_rate_hz: ``frameRate`` of ``<subject>``.
         joint_names: ``label`` of each ``<joint>``, in file order (the ``jointAngle`` order).
         segment_names: ``label`` of each ``<segment>`` (the ``orientation`` order).
+        source: The file read (for messages about its frames).
     """
 
     version: str
@@ -49,6 +53,7 @@ class MvnxHeader:
     frame_rate_hz: float
     joint_names: tuple[str, ...]
     segment_names: tuple[str, ...]
+    source: str = ''
 
     def joint(self, name: str) -> int:
         """Return the column of Xsens joint ``name`` (or its version 3/4 alias)."""
@@ -60,17 +65,14 @@ class MvnxHeader:
 
 @dataclass(frozen=True)
 class Needs:
-    """What the caller needs from each data frame.
+    """What the caller needs from the file.
 
     Attributes:
-        joints: Xsens joints that ``<joints>`` must list.
-        t8: Whether the T8 segment's orientation is needed.
-        t4_shoulders: Whether the shoulder-girdle joints are needed.
+        segments: Segments that ``<segments>`` must list (each frame's ``<orientation>`` and
+            ``<position>`` are read whole, every segment in file order).
     """
 
-    joints: tuple[str, ...]
-    t8: bool = True
-    t4_shoulders: bool = True
+    segments: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -82,16 +84,17 @@ class FrameBlock:
         start: 0-based data-frame number of the first row.
         time_s: Shape (m,), seconds from the first data frame.
         frame_index: Xsens ``index`` attribute, shape (m,).
-        raw_joint_angles_deg: ``jointAngle``, shape (m, n_joints, 3), degrees.
-        t8_quat_wxyz: T8 orientation, shape (m, 4), or None when not needed.
+        segment_quats_wxyz: ``<orientation>``, shape (m, n_segments, 4), (w, x, y, z), in the
+            order of ``header.segment_names``.
+        segment_positions_m: ``<position>``, shape (m, n_segments, 3), metres, likewise.
     """
 
     header: MvnxHeader
     start: int
     time_s: np.ndarray
     frame_index: np.ndarray
-    raw_joint_angles_deg: np.ndarray
-    t8_quat_wxyz: Optional[np.ndarray]
+    segment_quats_wxyz: np.ndarray
+    segment_positions_m: np.ndarray
 
 
 class _Source:
@@ -165,8 +168,8 @@ class _Parser:
     def _make_header(self) -> MvnxHeader:
         if 'subject' not in self.attrs:
             raise self.error('missing <subject> element')
-        if 'joints' not in self.lists:
-            raise self.error('missing <joints> element before the first data frame')
+        if 'segments' not in self.lists:
+            raise self.error('missing <segments> element before the first data frame')
         rate = self.attrs['subject'].get('frameRate')
         try:
             rate_hz = float(rate)
@@ -179,15 +182,11 @@ class _Parser:
             _LOG.warning('%s: MVNX version %r; reading it as version 4', self.path, version)
         header = MvnxHeader(version=version, mvn_version=self.attrs.get('mvn', {}).get(
             'version', ''), subject=self.attrs['subject'].get('label', ''), frame_rate_hz=rate_hz,
-            joint_names=self.lists['joints'], segment_names=self.lists.get('segments', ()))
-        wanted = self.needs.joints + (('jRightT4Shoulder', 'jLeftT4Shoulder')
-                                      if self.needs.t4_shoulders else ())
-        missing = [name for name in wanted if not _has(header, name)]
+            joint_names=self.lists.get('joints', ()), segment_names=self.lists['segments'],
+            source=self.path)
+        missing = [name for name in self.needs.segments if name not in header.segment_names]
         if missing:
-            raise self.error(f'<joints> lacks {missing}')
-        if self.needs.t8 and 'T8' not in header.segment_names:
-            raise self.error('<segments> lacks T8 (needed for the trunk vs vertical; '
-                             "use trunk_reference='pelvis' without it)")
+            raise self.error(f'<segments> lacks {missing}')
         return header
 
     def _values(self, children: dict, tag: str, expected: int) -> np.ndarray:
@@ -214,14 +213,9 @@ class _Parser:
         if self.header is None:
             self.header = self._make_header()
         children = {_local(child.tag): child for child in elem}
-        n_joints = len(self.header.joint_names)
-        angles = self._values(children, 'jointAngle', 3 * n_joints).reshape(n_joints, 3)
-        quat = None
-        if self.needs.t8:
-            segments = self.header.segment_names
-            orientation = self._values(children, 'orientation', 4 * len(segments))
-            t8 = segments.index('T8')
-            quat = orientation[4 * t8:4 * t8 + 4]
+        n_segments = len(self.header.segment_names)
+        quats = self._values(children, 'orientation', 4 * n_segments).reshape(n_segments, 4)
+        positions = self._values(children, 'position', 3 * n_segments).reshape(n_segments, 3)
         stamp = elem.get('time', elem.get('ms'))
         try:
             stamp_ms = float(stamp)
@@ -232,16 +226,16 @@ class _Parser:
         index = elem.get('index', '')
         for row, value in zip(self.rows, (
                 (stamp_ms - self.t0_ms) / 1000.0,
-                int(index) if index.lstrip('-').isdigit() else self.count, angles, quat)):
+                int(index) if index.lstrip('-').isdigit() else self.count, quats, positions)):
             row.append(value)
         self.count += 1
 
     def flush(self) -> FrameBlock:
-        times, indices, angles, quats = self.rows
+        times, indices, quats, positions = self.rows
         block = FrameBlock(
             header=self.header, start=self.start, time_s=np.array(times),
-            frame_index=np.array(indices, dtype=int), raw_joint_angles_deg=np.stack(angles),
-            t8_quat_wxyz=np.stack(quats) if self.needs.t8 else None)
+            frame_index=np.array(indices, dtype=int), segment_quats_wxyz=np.stack(quats),
+            segment_positions_m=np.stack(positions))
         self.start = self.count
         self.rows = ([], [], [], [])
         return block
@@ -255,14 +249,6 @@ class _Parser:
             reason = (f'malformed XML at line {line}, column {column}: '
                       f'{expat_errors.messages.get(err.code, err)}')
         return self.error(reason)
-
-
-def _has(header: MvnxHeader, name: str) -> bool:
-    try:
-        header.joint(name)
-    except KeyError:
-        return False
-    return True
 
 
 def _is_float(token: str) -> bool:
@@ -280,7 +266,7 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *,
     Args:
         path: The ``.mvnx`` file.
         chunk_size: Data frames per block.
-        needs: Joints and segments the caller needs.
+        needs: Segments the caller needs.
         progress: Show a tqdm bar over the file's bytes.
 
     Yields:
@@ -288,7 +274,7 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *,
 
     Raises:
         InputFileError: The file cannot be opened, is truncated or malformed, or lacks an
-            element or joint; the message names the 0-based data frame or the element.
+            element or segment; the message names the 0-based data frame or the element.
     """
     path = str(path)
     try:

@@ -1,0 +1,264 @@
+"""The Xsens MVN body model: 23 segments, their frames, and the canonical joints they give.
+
+One adapter for every source of MVN segment poses (an MVNX file's ``<orientation>`` and
+``<position>``, the live MVN network stream's pose datagrams): it turns the segments into a
+:class:`~dula_deba_ros.inputs.anatomy.BodyGeometry`, whose anatomical definitions
+(:func:`~dula_deba_ros.inputs.anatomy.joint_angles`) give the 22 canonical angles.
+
+Segments (MVN user manual, "Segment and joint labels"; MVNX ``<segment id=...>``, the stream's
+segment ids) are :data:`SEGMENTS`, ids 1..23 in that order. Poses are global: x the heading, y
+left, z up; a quaternion (w, x, y, z) rotates segment coordinates to global ones, and a
+position is the segment's origin, its proximal joint, in metres.
+
+Segment frames. Checked on ``kicking-003.mvnx``: the origin of each child segment is its
+parent's origin plus the parent's rotation of a fixed vector (to 1e-6 m), and in the frame of
+``<orientation>`` the long axis of every limb segment is -z (upper arm, forearm, hand, thigh,
+shank): at identity every segment hangs as in the neutral posture, z up, x anterior. (The
+``<points>`` of the file's ``<segments>`` put the arms' long axes along -y and +y instead: they
+are written in a T-pose frame, not in the frame of the orientations.) The one departure is the
+forearm and hand: their identity is the ISB anatomical position, palm facing forward, while the
+spec's neutral (section 1) is the palm facing the thigh. The file's calibration frame (a T-pose,
+palms down) has the upper arm rotated by -90 deg about x (right; +90 left) and the forearm and
+hand by that times +90 deg about z (right; -90 left), a quarter turn of pronation; so does a
+standing frame (forearm vs upper arm about the long axis 101 deg right, -96 deg left, relaxed
+arms about 10 deg pronated). The fixed offsets of :data:`SEGMENT_OFFSETS` turn MVN frames into
+the anatomical frames of :mod:`~dula_deba_ros.inputs.anatomy` (``anatomical = mvn @ offset``):
+Rz(-90 deg) for the right forearm and hand, Rz(+90 deg) for the left, the identity elsewhere.
+
+Long axes come from the segment origins, so that the included elbow and knee angles are those
+of the segment geometry: upper arm = forearm origin - upper-arm origin, forearm = hand origin -
+forearm origin, thigh = lower-leg origin - upper-leg origin, shank = foot origin - lower-leg
+origin.
+
+Bad poses. Arrays of the wrong shape raise :class:`~dula_deba_ros.exceptions.JointError`. A
+frame whose used segments hold a non-finite value, a quaternion of norm under
+:data:`MIN_QUAT_NORM` or coincident origins gives a row of NaN, so that one bad sample of a
+stream does not cost the others; :func:`bad_segments` says which segment of which frame, for the
+caller's message (the MVNX reader raises ``InputFileError`` naming both).
+"""
+from typing import Optional
+
+import numpy as np
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
+from dula_deba_ros.exceptions import ConfigError, JointError
+from dula_deba_ros.inputs import anatomy
+
+SEGMENTS = (
+    'Pelvis', 'L5', 'L3', 'T12', 'T8', 'Neck', 'Head',
+    'RightShoulder', 'RightUpperArm', 'RightForeArm', 'RightHand',
+    'LeftShoulder', 'LeftUpperArm', 'LeftForeArm', 'LeftHand',
+    'RightUpperLeg', 'RightLowerLeg', 'RightFoot', 'RightToe',
+    'LeftUpperLeg', 'LeftLowerLeg', 'LeftFoot', 'LeftToe')
+N_SEGMENTS = len(SEGMENTS)
+SEGMENT_IDS = {label: number for number, label in enumerate(SEGMENTS, start=1)}
+SEGMENT_INDEX = {label: number for number, label in enumerate(SEGMENTS)}
+SIDES = (('right', 'Right'), ('left', 'Left'))
+SHOULDER_REFERENCES = ('trunk', 'shoulder_segment')
+# Quaternions shorter than this are no rotation (a zeroed or unset sample).
+MIN_QUAT_NORM = 1e-6
+# Origins closer than this (metres) give no long axis.
+MIN_AXIS_M = 1e-6
+
+
+def _rz(angle_deg: float) -> np.ndarray:
+    c, s = np.cos(np.deg2rad(angle_deg)), np.sin(np.deg2rad(angle_deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+# MVN segment frame to anatomical frame, right-multiplied (module docstring): the forearm and
+# hand's identity is the palm forward, the neutral posture's is the palm facing the thigh.
+SEGMENT_OFFSETS = {
+    'RightForeArm': _rz(-90.0), 'RightHand': _rz(-90.0),
+    'LeftForeArm': _rz(90.0), 'LeftHand': _rz(90.0),
+}
+# Segments whose frames the mapping uses, and those whose origins give the long axes.
+FRAME_SEGMENTS = ('Pelvis', 'T8', 'Head') + tuple(
+    f'{xs}{part}' for _, xs in SIDES for part in ('Shoulder', 'UpperArm', 'ForeArm', 'Hand'))
+AXIS_SEGMENTS = tuple(f'{xs}{part}' for _, xs in SIDES for part in (
+    'UpperArm', 'ForeArm', 'Hand', 'UpperLeg', 'LowerLeg', 'Foot'))
+_SHOULDER_JOINTS = ('shoulder_flexion', 'shoulder_abduction', 'shoulder_rotation')
+
+
+def _check_shapes(positions_m: np.ndarray, quats_wxyz: np.ndarray):
+    positions_m, quats_wxyz = np.asarray(positions_m, float), np.asarray(quats_wxyz, float)
+    if positions_m.ndim != 3 or positions_m.shape[1:] != (N_SEGMENTS, 3):
+        raise JointError(f'segment positions have shape {positions_m.shape}, expected '
+                         f'(m, {N_SEGMENTS}, 3) in the order of mvn_body.SEGMENTS')
+    if quats_wxyz.shape != positions_m.shape[:1] + (N_SEGMENTS, 4):
+        raise JointError(f'segment quaternions have shape {quats_wxyz.shape}, expected '
+                         f'({len(positions_m)}, {N_SEGMENTS}, 4) (w, x, y, z)')
+    return positions_m, quats_wxyz
+
+
+def quat_matrices(quats_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrices of quaternions, normalized first.
+
+    Args:
+        quats_wxyz: Shape (..., 4), scalar first; rotating segment coordinates to global.
+
+    Returns:
+        Shape (..., 3, 3); NaN where a quaternion is shorter than :data:`MIN_QUAT_NORM`.
+    """
+    norm = np.linalg.norm(quats_wxyz, axis=-1, keepdims=True)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        q = quats_wxyz / np.where(norm < MIN_QUAT_NORM, np.nan, norm)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[..., 0, 1] = 2.0 * (x * y - w * z)
+    out[..., 0, 2] = 2.0 * (x * z + w * y)
+    out[..., 1, 0] = 2.0 * (x * y + w * z)
+    out[..., 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[..., 1, 2] = 2.0 * (y * z - w * x)
+    out[..., 2, 0] = 2.0 * (x * z - w * y)
+    out[..., 2, 1] = 2.0 * (y * z + w * x)
+    out[..., 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    return out
+
+
+def bad_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> np.ndarray:
+    """Which segment poses the mapping cannot use.
+
+    Args:
+        positions_m: Segment origins, shape (m, 23, 3), metres, in :data:`SEGMENTS` order.
+        quats_wxyz: Segment orientations, shape (m, 23, 4).
+
+    Returns:
+        Shape (m, 23), True where a used segment has a non-finite value or a quaternion
+        shorter than :data:`MIN_QUAT_NORM`, or where a long axis's two origins coincide (the
+        proximal segment is flagged). Unused segments (L5, Toe, ...) are never flagged.
+    """
+    positions_m, quats_wxyz = _check_shapes(positions_m, quats_wxyz)
+    bad = np.zeros(positions_m.shape[:2], dtype=bool)
+    frames = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
+    quats = quats_wxyz[:, frames]
+    bad[:, frames] |= ~np.isfinite(quats).all(axis=2)
+    bad[:, frames] |= ~(np.linalg.norm(quats, axis=2) >= MIN_QUAT_NORM)
+    axes = [SEGMENT_INDEX[s] for s in AXIS_SEGMENTS]
+    bad[:, axes] |= ~np.isfinite(positions_m[:, axes]).all(axis=2)
+    for _, xs in SIDES:
+        for proximal, distal in (('UpperArm', 'ForeArm'), ('ForeArm', 'Hand'),
+                                 ('UpperLeg', 'LowerLeg'), ('LowerLeg', 'Foot')):
+            a, b = SEGMENT_INDEX[xs + proximal], SEGMENT_INDEX[xs + distal]
+            length = np.linalg.norm(positions_m[:, b] - positions_m[:, a], axis=1)
+            bad[:, a] |= ~(length >= MIN_AXIS_M)
+    return bad
+
+
+def describe_bad(positions_m: np.ndarray, quats_wxyz: np.ndarray, frame: int) -> str:
+    """Say what is wrong with frame ``frame`` (0-based row): the segments and why."""
+    reasons = []
+    for number in np.flatnonzero(bad_segments(positions_m[frame:frame + 1],
+                                              quats_wxyz[frame:frame + 1])[0]):
+        label, quat = SEGMENTS[number], quats_wxyz[frame, number]
+        if not np.isfinite(quat).all():
+            why = 'non-finite quaternion'
+        elif np.linalg.norm(quat) < MIN_QUAT_NORM:
+            why = 'zero-norm quaternion'
+        elif not np.isfinite(positions_m[frame, number]).all():
+            why = 'non-finite position'
+        else:
+            why = 'origin coincides with the distal segment origin (no long axis)'
+        reasons.append(f'segment {label} (id {number + 1}): {why}')
+    return '; '.join(reasons)
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return vectors / np.where(length < MIN_AXIS_M, np.nan, length)
+
+
+def _segment_frames(quats_wxyz: np.ndarray) -> dict:
+    """Anatomical frames of :data:`FRAME_SEGMENTS`, each shape (m, 3, 3)."""
+    index = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
+    matrices = quat_matrices(quats_wxyz[:, index])
+    frames = {}
+    for k, label in enumerate(FRAME_SEGMENTS):
+        frame = matrices[:, k]
+        if label in SEGMENT_OFFSETS:
+            frame = frame @ SEGMENT_OFFSETS[label]
+        frames[label] = frame
+    return frames
+
+
+def geometry_from_segments(positions_m: np.ndarray,
+                           quats_wxyz: np.ndarray) -> anatomy.BodyGeometry:
+    """The body geometry of MVN segment poses (module docstring).
+
+    Args:
+        positions_m: Segment origins, shape (m, 23, 3), metres, global, :data:`SEGMENTS` order.
+        quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), global.
+
+    Returns:
+        The geometry; frames with a bad segment (:func:`bad_segments`) hold NaN.
+
+    Raises:
+        JointError: An array has the wrong shape.
+    """
+    positions_m, quats_wxyz = _check_shapes(positions_m, quats_wxyz)
+    frames = _segment_frames(quats_wxyz)
+    origin = {s: positions_m[:, SEGMENT_INDEX[s]] for s in AXIS_SEGMENTS}
+    sides = {}
+    for side, xs in SIDES:
+        sides[side] = anatomy.SideGeometry(
+            upper_arm_axis=_unit(origin[f'{xs}ForeArm'] - origin[f'{xs}UpperArm']),
+            forearm_axis=_unit(origin[f'{xs}Hand'] - origin[f'{xs}ForeArm']),
+            thigh_axis=_unit(origin[f'{xs}LowerLeg'] - origin[f'{xs}UpperLeg']),
+            shank_axis=_unit(origin[f'{xs}Foot'] - origin[f'{xs}LowerLeg']),
+            upper_arm_frame=frames[f'{xs}UpperArm'],
+            forearm_frame=frames[f'{xs}ForeArm'],
+            hand_frame=frames[f'{xs}Hand'])
+    return anatomy.BodyGeometry(trunk_frame=frames['T8'], right=sides['right'],
+                                left=sides['left'], pelvis_frame=frames['Pelvis'],
+                                head_frame=frames['Head'])
+
+
+def canonical_from_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray,
+                            options: Optional[anatomy.AnatomyOptions] = None, *,
+                            shoulder_reference: str = 'trunk') -> np.ndarray:
+    """The 22 canonical joint angles of MVN segment poses.
+
+    Args:
+        positions_m: Segment origins, shape (m, 23, 3), metres, global, :data:`SEGMENTS` order.
+        quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), global.
+        options: The anatomical definitions' options (``trunk_reference``: ``'vertical'``,
+            the default, or ``'pelvis'``; the humeral-rotation blend); defaults when None.
+        shoulder_reference: ``'trunk'`` (default: the humerus vs the thorax, T8, as the spec
+            asks) or ``'shoulder_segment'`` (vs MVN's shoulder segment, the clavicle, which
+            sits some 10 deg abducted at rest): the three shoulder angles of each side.
+
+    Returns:
+        Postures, shape (m, 22), degrees, in ``CANONICAL_JOINTS`` order, as the geometry gives
+        them (never clipped); a row of NaN where a frame has a bad segment.
+
+    Raises:
+        JointError: An array has the wrong shape.
+        ConfigError: ``shoulder_reference`` is unknown.
+    """
+    if shoulder_reference not in SHOULDER_REFERENCES:
+        raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
+                          f'{SHOULDER_REFERENCES}')
+    options = anatomy.AnatomyOptions() if options is None else options
+    geometry = geometry_from_segments(positions_m, quats_wxyz)
+    if len(geometry.trunk_frame) == 0:
+        return np.zeros((0, len(CANONICAL_JOINTS)))
+    angles = np.array(anatomy.joint_angles(geometry, options).angles_deg, dtype=float)
+    if shoulder_reference == 'shoulder_segment':
+        frames = _segment_frames(np.asarray(quats_wxyz, float))
+        for side, xs in SIDES:
+            own = anatomy.joint_angles(_with_trunk(geometry, frames[f'{xs}Shoulder']),
+                                       options).angles_deg
+            columns = [JOINT_INDEX[f'{side}_{name}'] for name in _SHOULDER_JOINTS]
+            angles[:, columns] = np.asarray(own)[:, columns]
+    bad = bad_segments(positions_m, quats_wxyz).any(axis=1)
+    angles[bad] = np.nan
+    return angles
+
+
+def _with_trunk(geometry: anatomy.BodyGeometry, trunk_frame: np.ndarray):
+    """The geometry with another thorax frame (the arms' reference)."""
+    return anatomy.BodyGeometry(trunk_frame=trunk_frame, right=geometry.right,
+                                left=geometry.left, pelvis_frame=geometry.pelvis_frame,
+                                head_frame=geometry.head_frame, head_axis=geometry.head_axis)
