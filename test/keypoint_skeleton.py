@@ -116,7 +116,7 @@ def _kinect_name(name: str) -> str:
 
 
 _XSENS = {
-    'Pelvis': 'pelvis', 'L5': 'pelvis', 'L3': 'spine', 'T12': 'spine', 'T8': 'thorax',
+    'Pelvis': 'pelvis', 'L5': 'pelvis', 'L3': 'spine', 'T12': 'spine', 'T8': 'spine',
     'Neck': 'neck', 'Head': 'head', 'RightShoulder': 'right_clavicle',
     'RightUpperArm': 'right_shoulder', 'RightForeArm': 'right_elbow',
     'RightHand': 'right_wrist', 'LeftShoulder': 'left_clavicle',

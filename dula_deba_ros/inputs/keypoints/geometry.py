@@ -6,8 +6,9 @@
 of each joint whatever the sensor). Frames are rotation matrices whose columns are the anatomical
 axes (x anterior, y left, z up as in the neutral posture), in the input's global frame, z up:
 
-* trunk: z from the hips' centre to the shoulders' centre; y from the right shoulder to the left
-  one, made orthogonal to z; x = y x z.
+* trunk: z from the hips' centre to the shoulders' centre (or along the thorax where the layout
+  has thoracic landmarks: Xsens T8 to Neck, the MVNX path's thorax); y from the right shoulder
+  to the left one, made orthogonal to z; x = y x z.
 * pelvis: y from the right hip to the left one; z the vertical made orthogonal to y (keypoints do
   not show the pelvis' tilt; trunk rotation is the trunk's twist relative to the hips' heading).
 * head: ``head_axis`` from the neck base (the layout's neck landmark, or the shoulders' centre)
@@ -98,6 +99,7 @@ class _Plan:
     shoulders: tuple
     head_sides: Optional[tuple]
     head_front: Optional[int]
+    thorax: Optional[tuple]
     hands: dict
     used: np.ndarray
     determined: np.ndarray
@@ -123,6 +125,8 @@ def _plan_of(layout: Layout, neutral: tuple) -> _Plan:
     used = {i for roles in limbs.values() for i in roles.values()}
     used |= {index(n) for n in layout.head}
     used |= {index(layout.neck_base)} if layout.neck_base else set()
+    thorax = tuple(index(n) for n in layout.thorax) if layout.thorax else None
+    used |= set(thorax or ())
     used |= set(head_sides or ()) | ({head_front} if head_front is not None else set())
     used |= {i for parts in hands.values() for names in parts for i in names}
     determined = np.ones(NUM_JOINTS, dtype=bool)
@@ -133,7 +137,7 @@ def _plan_of(layout: Layout, neutral: tuple) -> _Plan:
             determined[[JOINT_INDEX[f'{side}_{joint}'] for joint in HAND_JOINTS]] = False
     return _Plan(layout, limbs, tuple(index(n) for n in layout.head),
                  index(layout.neck_base) if layout.neck_base else None, shoulders,
-                 head_sides, head_front, hands, np.array(sorted(used)), determined)
+                 head_sides, head_front, thorax, hands, np.array(sorted(used)), determined)
 
 
 @functools.lru_cache(maxsize=64)
@@ -165,9 +169,13 @@ def _names(plan: _Plan, indices) -> str:
 
 
 def _point(points: np.ndarray, indices: tuple) -> np.ndarray:
+    """The mean of landmarks ``indices``, (m, 3) (a view for one landmark: no copy)."""
     if len(indices) == 1:
         return points[:, indices[0]]
-    return points[:, list(indices)].mean(axis=1)
+    total = points[:, indices[0]] + points[:, indices[1]]
+    for index in indices[2:]:
+        total += points[:, index]
+    return total * (1.0 / len(indices))
 
 
 def _unit(vectors: np.ndarray, kind: str, reason: str, minimum: float) -> np.ndarray:
@@ -210,6 +218,8 @@ def _check_points(points_m, plan: _Plan) -> np.ndarray:
     if points.ndim != 3 or points.shape[1:] != (size, 3):
         raise KeypointError('count', f'layout {plan.layout.name} has {size} landmarks of 3 '
                             f'coordinates, got an array of shape {points.shape[-2:]}')
+    if np.isfinite(points).all():
+        return points
     finite = np.isfinite(points[:, plan.used]).all(axis=2)
     if not finite.all():
         frame, column = np.argwhere(~finite)[0]
@@ -244,7 +254,10 @@ def geometry_from_keypoints(points_m, layout: Union[str, Layout], *, up_axis: st
     points = to_z_up(_check_points(points_m, plan), up_axis)
     limbs = plan.limbs
     hips = (limbs['right']['hip'],), (limbs['left']['hip'],)
-    trunk_z = _direction(points, plan, hips[0] + hips[1], plan.shoulders, 'trunk')
+    if plan.thorax is not None:
+        trunk_z = _direction(points, plan, plan.thorax[:1], plan.thorax[1:], 'thorax')
+    else:
+        trunk_z = _direction(points, plan, hips[0] + hips[1], plan.shoulders, 'trunk')
     trunk_y = _orthogonal(points[:, plan.shoulders[1]] - points[:, plan.shoulders[0]], trunk_z,
                           f'trunk frame: the shoulders {_names(plan, plan.shoulders)} lie on '
                           'the trunk axis or coincide')

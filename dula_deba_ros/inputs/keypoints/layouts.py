@@ -85,6 +85,8 @@ class Layout:
         head_front: A landmark in front of the neck axis (the nose) that fixes the head's
             heading by its anterior axis, where ``head_sides`` is None; or None.
         hands: Side to :class:`HandRoles`, for the sides whose hand the layout sees.
+        thorax: ``(lower, upper)`` landmarks along the thorax, whose line is the trunk's up
+            axis; None: the hips' centre to the shoulders' centre.
         axes: How the tracker's native coordinates are oriented (for the docs).
     """
 
@@ -96,6 +98,7 @@ class Layout:
     head_sides: Optional[tuple] = None
     head_front: Optional[str] = None
     hands: Mapping[str, HandRoles] = field(default_factory=dict)
+    thorax: Optional[tuple] = None
     axes: str = ''
 
     def __post_init__(self):
@@ -104,7 +107,7 @@ class Layout:
             raise ConfigError(f'layout {self.name}: duplicate landmark names')
         names = [n for side in self.limbs.values() for n in side.values()] + list(self.head)
         names += [n for n in (self.neck_base, self.head_front) if n is not None]
-        names += list(self.head_sides or ())
+        names += list(self.head_sides or ()) + list(self.thorax or ())
         names += [n for hand in self.hands.values()
                   for n in hand.distal + hand.radial + hand.ulnar]
         unknown = sorted(set(names) - set(self.landmarks))
@@ -161,7 +164,7 @@ LAYOUTS = {
         'xsens23', XSENS23,
         {side: {role: f'{side.capitalize()}{segment}'
                 for role, segment in _XSENS_SEGMENTS.items()} for side in SIDES},
-        head=('Head',), neck_base='Neck',
+        head=('Head',), neck_base='Neck', thorax=('T8', 'Neck'),
         axes='MVN global frame: metres, x and y horizontal, z up (up_axis +z)'),
 }
 
