@@ -232,8 +232,8 @@ def test_numpy_fast_path_equals_torch(kind, activation, steering):
             p.add_(torch.randn_like(p) * 0.3)
     fast = Surrogate(kind, model, gradient_temperature_deg=steering)
     slow = Surrogate(kind, model, gradient_temperature_deg=steering)
-    slow._numpy = None
-    assert fast._numpy is not None
+    slow.network = None
+    assert fast.network is not None
     angles = posture_rad(np.random.default_rng(11), 300)
     a, b = fast.evaluate(angles), slow.evaluate(angles)
     np.testing.assert_allclose(a.right, b.right, atol=1e-4)
@@ -248,7 +248,7 @@ def test_steering_gradient_is_the_relaxation_gradient_for_one_or_many_postures(k
     surrogate = Surrogate.shipped(kind, gradient_temperature_deg=3.0)
     relaxation = Surrogate.smooth(kind, temperature_deg=3.0)
     angles = posture_rad(np.random.default_rng(13), 40)
-    many = surrogate.evaluate(angles)                      # 80 rows: torch
+    many = surrogate.evaluate(angles)                      # 80 rows: numpy
     few = surrogate.evaluate(angles[:3])                   # 6 rows: plain floats
     reference = relaxation.evaluate(angles)
     np.testing.assert_allclose(many.gradient_right, reference.gradient_right, atol=1e-3)

@@ -21,8 +21,7 @@ import numpy as np
 import torch
 
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
-from dula_deba_ros.ergonomics.joints import (
-    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS, SIDES)
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.reba import reba_side
 from dula_deba_ros.ergonomics.rula import rula_side
 from dula_deba_ros.ergonomics.task import TaskParameters
@@ -30,9 +29,10 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.names import MODELS
-from dula_deba_ros.surrogates.encoding import joint_columns, JOINT_FEATURES, task_features
+from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateNet
+from dula_deba_ros.surrogates.side_encoder import side_encoder
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 
 EXACT_KINDS = ('rula', 'reba')
@@ -234,53 +234,26 @@ class SurrogateObjective(PostureObjective):
             f'+{self.stage_shaping:g}groups' if self.stage_shaping else '')
         self._module = _with_temperature(surrogate.module, temperature_deg)
         kind = surrogate.kind
-        self._n_joints = len(JOINT_FEATURES[kind])
+        self._encoder = side_encoder(kind)
+        self._n_joints = self._encoder.n_joints
         self._tasks = task_features(kind, task, ()).astype(float)
-        self._tasks_torch = torch.from_numpy(task_features(kind, task, (1,)))
-        self._activity = 0.0
-        if kind == 'deba':
-            self._activity = float(task.activity_static) + float(task.activity_repeated) + \
-                float(task.activity_rapid)
-        columns = joint_columns(kind)
-        if self.side == 'right':
-            self._source, self._sign = columns, np.ones(len(columns))
-        else:
-            self._source, self._sign = MIRROR_ORDER[columns], MIRROR_SIGN[columns]
-        self._knee = (JOINT_FEATURES['deba'].index('knee_flexion') if kind == 'deba' else None)
-        # d(features)/d(angles): one product maps a feature gradient back to the 22 joints;
-        # DEBA's knee feature reads the larger knee, so there is a matrix for either knee.
-        self._chain = {}
-        for knee in ('right_knee_flexion', 'left_knee_flexion'):
-            matrix = np.zeros((self._n_joints, NUM_JOINTS))
-            matrix[np.arange(self._n_joints), self._source] = self._sign
-            if self._knee is not None:
-                matrix[self._knee] = 0.0
-                matrix[self._knee, JOINT_INDEX[knee]] = 1.0
-            self._chain[JOINT_INDEX[knee]] = matrix * _DEG_PER_RAD
+        self._tasks32 = task_features(kind, task, ())
+        self._activity = float(activity(kind, task))
         self._lean = lean_module(self._module, self._n_joints, shaping=self.stage_shaping)
         self._stages = None
 
-    def _features(self, angles_deg: np.ndarray) -> tuple[np.ndarray, Optional[int]]:
-        """Encode one posture (22,), degrees; also return the knee that DEBA reads."""
-        joints = angles_deg[self._source] * self._sign
-        knee = None
-        if self._knee is not None:
-            right, left = JOINT_INDEX['right_knee_flexion'], JOINT_INDEX['left_knee_flexion']
-            knee = right if angles_deg[right] >= angles_deg[left] else left
-            joints[self._knee] = angles_deg[knee]
-        return np.concatenate([joints, self._tasks]), knee
-
     def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
         """Value and gradient (22,), score per radian, at one posture (22,), radians."""
-        angles_deg = np.asarray(angles_rad, dtype=float) * _DEG_PER_RAD
+        # Angles beyond the surrogates' domain (finite but absurd) are scored at its edge.
+        angles_deg = clip_to_domain(angles_rad) * _DEG_PER_RAD
         if angles_deg.shape != (NUM_JOINTS,):
             raise ConfigError(f'expected one posture of shape (22,), got {angles_deg.shape}')
-        features, knee = self._features(angles_deg)
+        features = np.concatenate([self._encoder.joints(angles_deg, self.side), self._tasks])
         if self._lean is not None:
             value, feature_grad = self._lean(features)
         else:
             value, feature_grad = self._torch_value_and_gradient(features)
-        chain = self._chain[JOINT_INDEX['right_knee_flexion'] if knee is None else knee]
+        chain = self._encoder.chain(angles_deg, self.side)
         return value + self._activity, feature_grad[:self._n_joints] @ chain
 
     def value(self, angles_rad: np.ndarray) -> float:
@@ -298,10 +271,13 @@ class SurrogateObjective(PostureObjective):
         """Surrogate values, shape (N, 22) radians -> (N,), one batched torch forward."""
         if self.stage_shaping:
             return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
-        angles = torch.as_tensor(np.rad2deg(np.asarray(angles_rad, dtype=np.float32)))
-        tasks = self._tasks_torch.expand(angles.shape[:-1] + self._tasks_torch.shape[-1:])
+        angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32))
+        joints = self._encoder.joints(angles_deg, self.side)
+        x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
+        x[:, :self._n_joints] = joints
+        x[:, self._n_joints:] = self._tasks32
         with torch.no_grad():
-            out = self._module(self.surrogate._side_inputs(angles, self.side, tasks))
+            out = self._module(torch.from_numpy(x))
         return out.double().numpy() + self._activity
 
     def continuation(self) -> tuple[PostureObjective, ...]:

@@ -12,7 +12,7 @@ assumes group B equals group A, as the paper does.
 import numpy as np
 
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX, mirror, SIDES
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX
 from dula_deba_ros.ergonomics.reba import reba_side
 from dula_deba_ros.ergonomics.rula import rula_side
 from dula_deba_ros.ergonomics.task import TaskParameters
@@ -20,7 +20,15 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 
 KINDS = ('dula', 'deba')
+# The networks' labels: RULA grand score (DULA), REBA Score C (DEBA).
 SCORE_RANGE = {'dula': (1, 7), 'deba': (1, 12)}
+# The reported values: DEBA's is Score C plus the activity score (0..3), REBA's 1..15.
+VALUE_RANGE = {'dula': (1, 7), 'deba': (1, 15)}
+# The surrogates' input domain, deg: twice a full turn, beyond every range of motion and every
+# band edge (where each soft step is saturated). A finite angle beyond it (1e300 rad) would
+# overflow float32 on its way into a network (inf, then NaN); it is clipped to the edge first.
+INPUT_LIMIT_DEG = 720.0
+_INPUT_LIMIT_RAD = float(np.deg2rad(INPUT_LIMIT_DEG))
 
 _TRUNK = ('trunk_flexion', 'trunk_lateral_bend', 'trunk_rotation')
 _ARM = ('shoulder_flexion', 'shoulder_abduction', 'shoulder_rotation', 'elbow_flexion',
@@ -48,15 +56,20 @@ def check_kind(kind: str) -> str:
     return kind
 
 
-def side_view(angles_deg: np.ndarray, side: str) -> np.ndarray:
-    """Return postures seen as the right side: the left side mirrored, shape (..., 22)."""
-    if side not in SIDES:
-        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
-    return np.asarray(angles_deg, dtype=float) if side == 'right' else mirror(angles_deg)
+def clip_to_domain(angles_rad) -> np.ndarray:
+    """Clip postures to the surrogates' input domain (:data:`INPUT_LIMIT_DEG`), float64.
+
+    Args:
+        angles_rad: Postures, shape (..., 22), radians.
+
+    Returns:
+        The postures, same shape, radians, each angle within +-INPUT_LIMIT_DEG (NaN kept).
+    """
+    return np.clip(np.asarray(angles_rad, dtype=float), -_INPUT_LIMIT_RAD, _INPUT_LIMIT_RAD)
 
 
 def joint_columns(kind: str) -> np.ndarray:
-    """Canonical joint index of each joint feature (knee: right knee, see :func:`encode`)."""
+    """Canonical joint index of each right-side joint feature (see ``side_encoder``)."""
     return np.array([JOINT_INDEX['right_knee_flexion' if name == 'knee_flexion' else name]
                      for name in JOINT_FEATURES[check_kind(kind)]])
 
@@ -90,18 +103,27 @@ def encode(kind: str, angles_deg: np.ndarray, task: TaskParameters = TaskParamet
         Inputs, shape (..., len(FEATURES[kind])), float32, degrees and kg unscaled (the network
         scales its inputs itself).
     """
-    view = side_view(angles_deg, side)
-    joints = view[..., joint_columns(kind)]
-    if kind == 'deba':
-        # REBA's knee angle is the larger knee flexion of both legs.
-        knee = JOINT_FEATURES['deba'].index('knee_flexion')
-        joints[..., knee] = np.maximum(view[..., JOINT_INDEX['right_knee_flexion']],
-                                       view[..., JOINT_INDEX['left_knee_flexion']])
+    # The encoder imports this module's feature names, hence the late import.
+    from dula_deba_ros.surrogates.side_encoder import side_encoder
+    joints = side_encoder(check_kind(kind)).joints(np.asarray(angles_deg, dtype=float), side)
     shape = np.broadcast_shapes(joints.shape[:-1], *(np.shape(v) for v in (
         task.load_kg, task.shock, task.coupling)))
     joints = np.broadcast_to(joints, shape + joints.shape[-1:])
     return np.concatenate([joints.astype(np.float32), task_features(kind, task, shape)],
                           axis=-1)
+
+
+def activity(kind: str, task: TaskParameters) -> np.ndarray:
+    """What is added to the network's value: REBA's activity score (DEBA), 0 (DULA), float32.
+
+    Returns:
+        0 or the sum of the three activity flags, broadcasting like the task, float32.
+    """
+    if check_kind(kind) == 'dula':
+        return np.float32(0.0)
+    return (np.asarray(task.activity_static, dtype=np.float32)
+            + np.asarray(task.activity_repeated, dtype=np.float32)
+            + np.asarray(task.activity_rapid, dtype=np.float32))
 
 
 def labels(kind: str, angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),

@@ -23,10 +23,6 @@ def _relu(z):
     return np.maximum(z, 0), (z > 0).astype(z.dtype)
 
 
-def _relu_in_place(z):
-    return np.maximum(z, 0, out=z)
-
-
 def _silu(z):
     s = _sigmoid(z)
     return z * s, s * (1 + z * (1 - s))
@@ -54,7 +50,14 @@ ACTIVATIONS = {'relu': _relu, 'silu': _silu, 'tanh': _tanh, 'softplus': _softplu
 
 
 class NumpyNet:
-    """Value and input gradient of a band-feature MLP.
+    """Value and input gradient of a band-feature MLP, in one forward and one backward pass.
+
+    The input layer is folded into the first weights: ``(x - offset) / scale`` into its
+    columns and offsets, the band features ``2 sigmoid((x - e) / T) - 1`` as
+    ``tanh((x - e) / 2 T)``. A ReLU network also carries each bias forward: ``relu(y + c)`` is
+    ``max(y, -c) + c``, and the ``+ c`` goes into the next layer's bias, so a hidden layer is
+    one matrix product and one ``maximum`` in place (the same function; float32 rounding of
+    about 1e-6 against torch).
 
     Args:
         module: A :class:`network.SurrogateNet` with an activation in :data:`ACTIVATIONS`.
@@ -64,31 +67,59 @@ class NumpyNet:
     """
 
     def __init__(self, module, dtype=np.float32, without_prior: bool = False):
-        """Copy the weights of ``module`` as arrays of ``dtype``."""
+        """Copy the weights of ``module`` as arrays of ``dtype``, folded as above."""
         config = module.config
         if config.activation not in ACTIVATIONS or (module.prior is not None
                                                     and not without_prior):
             raise ConfigError('the numpy path needs a network without a prior and an '
                               f'activation in {sorted(ACTIVATIONS)}')
         self.activation = ACTIVATIONS[config.activation]
-        self.activation_value = (_relu_in_place if config.activation == 'relu'
-                                 else lambda z: self.activation(z)[0])
-        self.offset = module.offset.numpy().astype(dtype)
-        self.inv_scale = (1 / module.scale.numpy()).astype(dtype)
+        self.relu = config.activation == 'relu'
+        self.n_inputs = n = config.n_inputs
+        linear = [layer for layer in module.mlp if hasattr(layer, 'weight')]
+        weights = [layer.weight.detach().double().numpy() for layer in linear]
+        biases = [layer.bias.detach().double().numpy() for layer in linear]
+        inv_scale = 1 / module.scale.double().numpy()
+        first = weights[0]
+        # W ((x - o) / s) + b = (W / s) x + (b - W (o / s)).
+        raw = first[:, :n] * inv_scale
+        biases[0] = biases[0] - raw @ module.offset.double().numpy()
         self.band = config.band_features
+        self.edge_index = np.zeros(0, dtype=int)
         if self.band:
             self.edge_index = module.edge_index.numpy()
-            self.edge_value = module.edge_value.numpy().astype(dtype)
-            self.edge_unit = module.edge_unit.numpy().astype(dtype)
-            self.temperature = (np.exp(module.log_temperature.detach().numpy())
-                                * self.edge_unit).astype(dtype)
+            temperature = np.exp(module.log_temperature.detach().double().numpy()) \
+                * module.edge_unit.double().numpy()
+            # 2 sigmoid(z) - 1 = tanh(z / 2), z = (x - e) / T.
+            self.half_inv_t = (0.5 / temperature).astype(dtype)
+            self.band_offset = (-module.edge_value.double().numpy() * 0.5 / temperature
+                                ).astype(dtype)
             # (n_edges, n_inputs): 1 where an edge belongs to an input, to sum edge gradients.
-            self.edge_to_input = np.zeros((len(self.edge_index), config.n_inputs), dtype=dtype)
+            self.edge_to_input = np.zeros((len(self.edge_index), n), dtype=dtype)
             self.edge_to_input[np.arange(len(self.edge_index)), self.edge_index] = 1
-        linear = [layer for layer in module.mlp if hasattr(layer, 'weight')]
-        self.weights = [layer.weight.detach().numpy().astype(dtype) for layer in linear]
-        self.biases = [layer.bias.detach().numpy().astype(dtype) for layer in linear]
-        self.n_inputs = config.n_inputs
+        weights[0] = np.concatenate([raw, first[:, n:]], axis=1)
+        self.floors = []
+        if self.relu:
+            for i in range(len(weights) - 1):
+                # relu(y + c) = max(y, -c) + c; the next layer takes W c into its bias.
+                self.floors.append((-biases[i]).astype(dtype))
+                biases[i + 1] = biases[i + 1] + weights[i + 1] @ biases[i]
+        self.weights_t = [np.ascontiguousarray(w.T, dtype=dtype) for w in weights]
+        self.weights = [np.ascontiguousarray(w, dtype=dtype) for w in weights]
+        self.biases = [b.astype(dtype) for b in biases]
+        self.dtype = dtype
+
+    def _features(self, x):
+        """Raw inputs and band features, (B, n_inputs) -> (B, n_inputs + n_edges)."""
+        if not self.band:
+            return x
+        out = np.empty((len(x), self.n_inputs + len(self.edge_index)), dtype=self.dtype)
+        out[:, :self.n_inputs] = x
+        bands = out[:, self.n_inputs:]
+        np.multiply(x[:, self.edge_index], self.half_inv_t, out=bands)
+        bands += self.band_offset
+        np.tanh(bands, out=bands)
+        return out
 
     def value_and_gradient(self, x: np.ndarray, gradient: bool = True) -> tuple:
         """Forward and backward pass.
@@ -100,16 +131,41 @@ class NumpyNet:
         Returns:
             (values (B,), gradients (B, n_inputs) or None).
         """
-        return self._forward(x, gradient)
+        features = self._features(x)
+        h = features
+        derivatives = []
+        for i, w in enumerate(self.weights_t[:-1]):
+            h = h @ w
+            if self.relu:
+                np.maximum(h, self.floors[i], out=h)
+                if gradient:
+                    derivatives.append(h > self.floors[i])
+            else:
+                h, d = self.activation(h + self.biases[i])
+                derivatives.append(d)
+        value = (h @ self.weights_t[-1])[:, 0] + self.biases[-1][0]
+        if not gradient:
+            return value, None
+        g = self.weights[-1]                                      # (1, width): broadcasts
+        for w, d in zip(reversed(self.weights[1:-1]), reversed(derivatives[1:])):
+            g = (g * d) @ w                                       # (B, width_in)
+        g = (g * derivatives[0]) @ self.weights[0]                # (B, n_inputs + n_edges)
+        grad = g[:, :self.n_inputs]
+        if self.band:
+            # d/dx tanh(x / 2T - e / 2T) = (1 - tanh^2) / 2T, summed per input.
+            bands = features[:, self.n_inputs:]
+            ds = g[:, self.n_inputs:] * (1 - bands * bands) * self.half_inv_t
+            grad = grad + ds @ self.edge_to_input
+        return value, grad
 
     def values(self, x: np.ndarray, block_rows: int = 1024) -> np.ndarray:
         """Forward pass only, for large batches: the values of :meth:`value_and_gradient`.
 
-        The same arithmetic without the activations' derivatives, in place, over blocks of
-        rows small enough for the intermediate layers to stay in the CPU cache. Every block
-        has at least ``block_rows`` rows (or is the whole batch): BLAS computes a row of a
-        small matrix product (under a few hundred rows) with another kernel, whose float32
-        rounding differs, so blocks that large give the very values of one whole-batch pass.
+        Over blocks of rows small enough for the intermediate layers to stay in the CPU
+        cache. Every block has at least ``block_rows`` rows (or is the whole batch): BLAS
+        computes a row of a small matrix product (under a few hundred rows) with another
+        kernel, whose float32 rounding differs, so blocks that large give the very values of
+        one whole-batch pass.
 
         Args:
             x: Encoded inputs, (B, n_inputs), of the copy's dtype.
@@ -118,44 +174,8 @@ class NumpyNet:
         Returns:
             Values, (B,).
         """
-        out = np.empty(len(x), dtype=self.weights[-1].dtype)
+        out = np.empty(len(x), dtype=self.dtype)
         bounds = np.linspace(0, len(x), max(1, len(x) // block_rows) + 1).astype(int)
         for start, stop in zip(bounds[:-1], bounds[1:]):
-            out[start:stop] = self._block_values(x[start:stop])
+            out[start:stop] = self.value_and_gradient(x[start:stop], False)[0]
         return out
-
-    def _block_values(self, x):
-        h = (x - self.offset) * self.inv_scale
-        if self.band:
-            steps = _sigmoid((x[:, self.edge_index] - self.edge_value) / self.temperature)
-            h = np.concatenate([h, 2 * steps - 1], axis=1)
-        for w, b in zip(self.weights[:-1], self.biases[:-1]):
-            h = h @ w.T
-            h += b
-            h = self.activation_value(h)
-        return (h @ self.weights[-1].T + self.biases[-1])[:, 0]
-
-    def _forward(self, x, backward):
-        scaled = (x - self.offset) * self.inv_scale
-        if self.band:
-            temperature = self.temperature
-            steps = _sigmoid((x[:, self.edge_index] - self.edge_value) / temperature)
-            h = np.concatenate([scaled, 2 * steps - 1], axis=1)
-        else:
-            h = scaled
-        derivatives = []
-        for w, b in zip(self.weights[:-1], self.biases[:-1]):
-            h, d = self.activation(h @ w.T + b)
-            derivatives.append(d)
-        value = (h @ self.weights[-1].T + self.biases[-1])[:, 0]
-        if not backward:
-            return value, None
-        g = self.weights[-1]                                      # (1, width): broadcasts
-        for w, d in zip(reversed(self.weights[:-1]), reversed(derivatives)):
-            g = (g * d) @ w                                       # (B, width_in)
-        grad = g[:, :self.n_inputs] * self.inv_scale
-        if self.band:
-            # d/dx of 2 * sigmoid((x - e) / T) - 1 is 2 s (1 - s) / T, summed per input.
-            ds = g[:, self.n_inputs:] * 2 * steps * (1 - steps) / temperature
-            grad = grad + ds @ self.edge_to_input
-        return value, grad

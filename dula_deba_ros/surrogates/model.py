@@ -18,25 +18,27 @@ from typing import Optional
 import numpy as np
 import torch
 
-from dula_deba_ros.ergonomics.joints import (
-    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS)
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.resources import share_file
 from dula_deba_ros.surrogates.checkpoint import load_checkpoint
 from dula_deba_ros.surrogates.encoding import (
-    check_kind, FEATURES, joint_columns, JOINT_FEATURES, SCORE_RANGE, task_features)
+    activity, check_kind, clip_to_domain, task_features, VALUE_RANGE)
 from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
 from dula_deba_ros.surrogates.network import SurrogateNet
+from dula_deba_ros.surrogates.side_encoder import side_encoder
 from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 # Up to this many encoded rows, the steering gradient is computed in plain floats.
 SCALAR_STEERING_ROWS = 16
-
-_RIGHT_KNEE = JOINT_INDEX['right_knee_flexion']
-_LEFT_KNEE = JOINT_INDEX['left_knee_flexion']
+# Postures per pass of the batch path: encoding, network, steering gradient and the chain
+# back to the joints of a block stay in the CPU cache. Blocks are at least this large (see
+# ``NumpyNet.values``), so a batch's values do not depend on where it is cut.
+BLOCK_POSTURES = 2048
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,16 @@ class Surrogate:
         module: A torch module mapping encoded inputs (..., n_features) to scores (...).
         name: Label for reports (``'dula'``, ``'soft'``, ...).
         thresholds: The thresholds the module was made for.
+        gradient_temperature_deg: Temperature of the steering gradient's relaxation, deg;
+            None: the module's own gradient.
+
+    Attributes:
+        encoder: The :class:`~.side_encoder.SideEncoder` of ``kind``.
+        network: The module's numpy copy (:class:`~.fast.NumpyNet`), or None (the smooth
+            relaxation, a network with a prior: torch or :attr:`relaxation` score those).
+        relaxation: The numpy relaxation of a ``SmoothErgonomics`` module, else None.
+        steering: The steering gradient's relaxation for batches (numpy), or None.
+        steering_one: The same for a few rows (plain floats), or None.
     """
 
     def __init__(self, kind: str, module: torch.nn.Module, name: str = '',
@@ -97,17 +109,19 @@ class Surrogate:
         self.thresholds = thresholds
         for p in self.module.parameters():
             p.requires_grad_(False)
-        self._columns = torch.as_tensor(joint_columns(kind))
-        self._knee = (JOINT_FEATURES['deba'].index('knee_flexion') if kind == 'deba' else None)
-        # Trained networks run in numpy (fast for one posture); the smooth relaxation in torch.
-        self._numpy = (NumpyNet(module) if isinstance(module, SurrogateNet)
-                       and module.prior is None and module.config.activation in NUMPY_ACTIVATIONS
-                       else None)
-        # The steering gradient's relaxation: torch for batches, plain floats for a few rows.
-        self._steer = self._steer_scalar = None
+        self.encoder = side_encoder(kind)
+        n_joints = self.encoder.n_joints
+        # Trained networks and the smooth relaxation run in numpy; anything else in torch.
+        self.network = (NumpyNet(module) if isinstance(module, SurrogateNet)
+                        and module.prior is None and module.config.activation in NUMPY_ACTIVATIONS
+                        else None)
+        self.relaxation = (SmoothGradient(module, n_joints)
+                           if isinstance(module, SmoothErgonomics) else None)
+        self.steering = self.steering_one = None
         if gradient_temperature_deg is not None:
-            self._steer = SmoothErgonomics(kind, gradient_temperature_deg, thresholds)
-            self._steer_scalar = ScalarSmooth(kind, gradient_temperature_deg, thresholds)
+            steer = SmoothErgonomics(kind, gradient_temperature_deg, thresholds)
+            self.steering = SmoothGradient(steer, n_joints)
+            self.steering_one = ScalarSmooth(kind, gradient_temperature_deg, thresholds)
 
     @classmethod
     def load(cls, path, gradient_temperature_deg: Optional[float] = 2.0) -> 'Surrogate':
@@ -130,17 +144,6 @@ class Surrogate:
         """The analytic smooth relaxation at ``temperature_deg`` (its own gradient by default)."""
         return cls(kind, SmoothErgonomics(kind, temperature_deg, thresholds),
                    f'soft-{kind}', thresholds, gradient_temperature_deg)
-
-    def _side_inputs(self, angles_deg: torch.Tensor, side: str, tasks: torch.Tensor):
-        if side == 'left':
-            angles_deg = (angles_deg[..., MIRROR_ORDER]
-                          * torch.as_tensor(MIRROR_SIGN, dtype=angles_deg.dtype))
-        joints = angles_deg[..., self._columns]
-        if self._knee is not None:
-            knee = torch.maximum(angles_deg[..., _RIGHT_KNEE], angles_deg[..., _LEFT_KNEE])
-            joints = torch.cat([joints[..., :self._knee], knee[..., None],
-                                joints[..., self._knee + 1:]], dim=-1)
-        return torch.cat([joints, tasks], dim=-1)
 
     def evaluate(self, angles_rad: np.ndarray, task: TaskParameters = TaskParameters(), *,
                  gradient: bool = True) -> SurrogateResult:
@@ -171,147 +174,105 @@ class Surrogate:
         from dula_deba_ros.surrogates.one_posture import one_posture
         return one_posture(self)
 
-    def _evaluate_batch(self, angles_rad, task: TaskParameters, gradient: bool
-                        ) -> SurrogateResult:
+    def values_and_feature_gradients(self, x: np.ndarray, gradient: bool,
+                                     worse_of: Optional[np.ndarray] = None) -> tuple:
+        """Values of encoded rows and the gradients the surrogate reports, by joint feature.
+
+        Args:
+            x: Encoded rows of both sides, (2 N, n_features), float32: the right side's N
+                rows, then the left's (:meth:`SideEncoder.encode_both`).
+            gradient: Also return the gradient (steering or own, per ``gradient_temperature``).
+            worse_of: The activity score of each posture, (N,): the steering gradient of each
+                posture's worse side only (the other side's rows are 0). None: both sides.
+
+        Returns:
+            (values (2 N,) float32, gradients (2 N, n_joints) per degree, float32, or None);
+            the values exclude DEBA's activity score.
+        """
+        own = gradient and self.steering is None
+        if self.network is not None:
+            if own or len(x) <= SCALAR_STEERING_ROWS:
+                values, grad = self.network.value_and_gradient(x, own)
+            else:
+                values, grad = self.network.values(x), None
+        elif self.relaxation is not None:
+            values, grad = self.relaxation.value_and_gradient(x)
+            grad = grad if own else None
+        else:
+            values, grad = self._torch(x, own)
+        if not gradient or own:
+            return values, (None if grad is None else grad[:, :self.encoder.n_joints])
+        rows = np.arange(len(x))
+        if worse_of is not None:
+            n = len(x) // 2
+            left = values[n:] + worse_of > values[:n] + worse_of
+            rows = np.where(left, n + np.arange(n), np.arange(n))
+        n_joints = self.encoder.n_joints
+        grad = np.zeros((len(x), n_joints), dtype=np.float32)
+        if len(x) <= SCALAR_STEERING_ROWS:
+            for row, inputs in zip(rows.tolist(), x[rows].tolist()):
+                _, partial = self.steering_one.value_and_gradient(inputs, n_joints)
+                for index, value in partial.items():
+                    grad[row, index] = value
+        else:
+            grad[rows] = self.steering.value_and_gradient(x[rows])[1]
+        return values, grad
+
+    def _torch(self, x: np.ndarray, gradient: bool) -> tuple:
+        """Values (and input gradients) of rows through the torch module."""
+        inputs = torch.from_numpy(x).requires_grad_(gradient)
+        with torch.set_grad_enabled(gradient):
+            out = self.module(inputs)
+        grad = None
+        if gradient:
+            (grad,) = torch.autograd.grad(out.sum(), inputs)
+            grad = grad.numpy()
+        return out.detach().numpy(), grad
+
+    def _evaluate_batch(self, angles_rad, task: TaskParameters, gradient) -> SurrogateResult:
         """:meth:`evaluate` for any batch shape and per-posture task parameters."""
-        angles_rad = np.asarray(angles_rad, dtype=np.float32)
+        angles_rad = clip_to_domain(angles_rad).astype(np.float32)
         if angles_rad.shape[-1:] != (NUM_JOINTS,):
             raise ConfigError(f'postures must have shape (..., {NUM_JOINTS}), '
                               f'got {angles_rad.shape}')
         shape = np.broadcast_shapes(angles_rad.shape[:-1], np.shape(task.load_kg),
                                     np.shape(task.coupling), np.shape(task.shock))
-        angles = torch.from_numpy(np.array(
-            np.broadcast_to(np.rad2deg(angles_rad), shape + (NUM_JOINTS,))))
-        tasks = torch.from_numpy(task_features(self.kind, task, shape))
-        activity = 0.0
-        if self.kind == 'deba':
-            activity = (np.asarray(task.activity_static, dtype=np.float32)
-                        + np.asarray(task.activity_repeated) + np.asarray(task.activity_rapid))
-        worse_only = gradient == 'worse' and self._steer is not None
-        own_gradient = bool(gradient) and self._steer is None
-        if self._numpy is not None:
-            values, grads = self._evaluate_numpy(angles.numpy(), tasks.numpy(), own_gradient)
-        else:
-            values, grads = self._evaluate_torch(angles, tasks, own_gradient)
-        values = {side: value + activity for side, value in values.items()}
-        worse_left = values['left'] > values['right']
-        if gradient and self._steer is not None:
-            grads = self._steering_gradient(angles.numpy(), tasks.numpy(),
-                                            worse_left if worse_only else None)
-        value = np.where(worse_left, values['left'], values['right'])
-        low, high = SCORE_RANGE[self.kind]
-        if self.kind == 'deba':
-            high = 15
-        grad = None
+        angles = np.broadcast_to(np.rad2deg(angles_rad), shape + (NUM_JOINTS,)).reshape(
+            -1, NUM_JOINTS)
+        tasks = task_features(self.kind, task, shape).reshape(len(angles), -1)
+        added = np.broadcast_to(activity(self.kind, task), shape).reshape(-1)
+        worse_only = gradient == 'worse'
+        n = len(angles)
+        values = np.empty((2, n), dtype=np.float32)
+        grads = np.zeros((2, n, NUM_JOINTS), dtype=np.float32) if gradient else None
+        bounds = np.linspace(0, n, max(1, n // BLOCK_POSTURES) + 1).astype(int)
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            part = slice(start, stop)
+            x = self.encoder.encode_both(angles[part], tasks[part])
+            found, grad_x = self.values_and_feature_gradients(
+                x, bool(gradient), added[part] if worse_only else None)
+            values[:, part] = found.reshape(2, -1) + added[part]
+            if gradient:
+                grad_x = grad_x.reshape(2, stop - start, -1)
+                for i, side in enumerate(SIDES):
+                    grads[i, part] = self.encoder.to_joints(grad_x[i], angles[part], side)
+        right, left = values[0].reshape(shape), values[1].reshape(shape)
+        worse_left = left > right
+        value = np.where(worse_left, left, right)
+        low, high = VALUE_RANGE[self.kind]
+        grad = gradient_right = gradient_left = None
         if gradient:
-            grad = np.where(worse_left[..., None], grads['left'], grads['right'])
-        if gradient == 'worse':
-            grads = {}
+            gradient_right = grads[0].reshape(shape + (NUM_JOINTS,))
+            gradient_left = grads[1].reshape(shape + (NUM_JOINTS,))
+            grad = np.where(worse_left[..., None], gradient_left, gradient_right)
+        if worse_only:
+            gradient_right = gradient_left = None
         return SurrogateResult(
-            right=values['right'], left=values['left'], value=value,
-            gradient_right=grads.get('right'), gradient_left=grads.get('left'),
-            gradient=grad, rounded=np.clip(np.rint(value), low, high).astype(int))
-
-    def _evaluate_torch(self, angles, tasks, gradient):
-        """Both sides in one batch (2, ...): one forward and one backward pass."""
-        x = angles.expand((2,) + angles.shape).clone().requires_grad_(gradient)
-        inputs = torch.stack([self._side_inputs(x[0], 'right', tasks),
-                              self._side_inputs(x[1], 'left', tasks)])
-        with torch.set_grad_enabled(gradient):
-            out = self.module(inputs)
-        grads = {}
-        if gradient:
-            (grad,) = torch.autograd.grad(out.sum(), x)
-            # d/d(rad) = d/d(deg) * (180 / pi).
-            grad = grad.numpy() * np.float32(180.0 / np.pi)
-            grads = {'right': grad[0], 'left': grad[1]}
-        out = out.detach().numpy()
-        return {'right': out[0], 'left': out[1]}, grads
-
-    def _encode_both(self, angles_deg, tasks):
-        """Encoded inputs of both sides, (2 N, n_features), and the two side views (N, 22)."""
-        flat = angles_deg.reshape(-1, NUM_JOINTS)
-        flat_tasks = tasks.reshape(-1, tasks.shape[-1])
-        n = len(flat)
-        # The mirror's signs are +-1: in the angles' own precision the products are exact.
-        views = {'right': flat,
-                 'left': flat[:, MIRROR_ORDER] * MIRROR_SIGN.astype(flat.dtype, copy=False)}
-        columns = self._columns.numpy()
-        n_joints = len(columns)
-        # Written straight into one float32 array (each value rounded once, as astype would).
-        x = np.empty((2 * n, n_joints + flat_tasks.shape[1]), dtype=np.float32)
-        for i, side in enumerate(('right', 'left')):
-            rows = x[i * n:(i + 1) * n]
-            rows[:, :n_joints] = views[side][:, columns]
-            if self._knee is not None:
-                rows[:, self._knee] = np.maximum(views[side][:, _RIGHT_KNEE],
-                                                 views[side][:, _LEFT_KNEE])
-            rows[:, n_joints:] = flat_tasks
-        return x, views
-
-    def _joint_gradients(self, grad_x, views, shape):
-        """Map input gradients (2 N, >= n_joint_features), per degree, to the 22 joints."""
-        columns = self._columns.numpy()
-        n = len(views['right'])
-        grads = {}
-        for i, side in enumerate(('right', 'left')):
-            g_view = np.zeros((n, NUM_JOINTS), dtype=np.float32)
-            g_joint = grad_x[i * n:(i + 1) * n, :len(columns)]
-            np.add.at(g_view.T, columns, g_joint.T)
-            if self._knee is not None:
-                # The knee input is the larger knee: its gradient goes to that knee only.
-                g_knee = g_view[:, _RIGHT_KNEE].copy()
-                left_larger = views[side][:, _LEFT_KNEE] > views[side][:, _RIGHT_KNEE]
-                g_view[:, _RIGHT_KNEE] = np.where(left_larger, 0, g_knee)
-                g_view[:, _LEFT_KNEE] = np.where(left_larger, g_knee, 0)
-            if side == 'left':
-                g_back = np.zeros_like(g_view)
-                g_back[:, MIRROR_ORDER] = g_view * MIRROR_SIGN
-                g_view = g_back
-            # d/d(rad) = d/d(deg) * (180 / pi).
-            grads[side] = (g_view * np.float32(180.0 / np.pi)).reshape(shape + (NUM_JOINTS,))
-        return grads
-
-    def _evaluate_numpy(self, angles_deg, tasks, gradient):
-        """Both sides through :class:`fast.NumpyNet`, gradients mapped back to the joints."""
-        shape = angles_deg.shape[:-1]
-        x, views = self._encode_both(angles_deg, tasks)
-        if not gradient and len(x) > SCALAR_STEERING_ROWS:
-            value, grad_x = self._numpy.values(x), None  # large batches: forward pass only
-        else:
-            value, grad_x = self._numpy.value_and_gradient(x, gradient)
-        n = len(views['right'])
-        values = {'right': value[:n].reshape(shape), 'left': value[n:].reshape(shape)}
-        return values, (self._joint_gradients(grad_x, views, shape) if gradient else {})
-
-    def _steering_gradient(self, angles_deg, tasks, worse_left=None):
-        """Gradient of the smooth relaxation at the steering temperature, both sides.
-
-        ``worse_left`` (shape of the postures): differentiate each posture on its worse side
-        only (the other side's gradient is left 0); the same values where computed.
-        """
-        shape = angles_deg.shape[:-1]
-        x, views = self._encode_both(angles_deg, tasks)
-        n_joints = len(self._columns)
-        # The path (plain floats or torch) is chosen by the rows of both sides either way.
-        scalar = len(x) <= SCALAR_STEERING_ROWS
-        rows = np.arange(len(x))
-        if worse_left is not None:
-            n = len(x) // 2
-            rows = np.where(np.reshape(worse_left, -1), n + np.arange(n), np.arange(n))
-        grad_x = np.zeros((len(x), n_joints), dtype=np.float32)
-        if scalar:
-            for row, inputs in zip(rows.tolist(), x[rows].tolist()):
-                _, partial = self._steer_scalar.value_and_gradient(inputs, n_joints)
-                for index, value in partial.items():
-                    grad_x[row, index] = value
-        else:
-            xt = torch.from_numpy(x[rows]).requires_grad_(True)
-            (grad,) = torch.autograd.grad(self._steer(xt).sum(), xt)
-            grad_x[rows] = grad.numpy()[:, :n_joints]
-        return self._joint_gradients(grad_x, views, shape)
+            right=right, left=left, value=value, gradient_right=gradient_right,
+            gradient_left=gradient_left, gradient=grad,
+            rounded=np.clip(np.rint(value), low, high).astype(int))
 
     @property
     def n_features(self) -> int:
         """Number of encoded inputs."""
-        return len(FEATURES[self.kind])
+        return self.encoder.n_features

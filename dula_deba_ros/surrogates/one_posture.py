@@ -13,16 +13,13 @@ from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import (
-    JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS)
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.surrogates.encoding import SCORE_RANGE, task_features
+from dula_deba_ros.surrogates.encoding import (
+    activity, clip_to_domain, task_features, VALUE_RANGE)
 
 GRADIENTS = ('both', 'worse', 'right', 'left', 'none')
-_RIGHT_KNEE = JOINT_INDEX['right_knee_flexion']
-_LEFT_KNEE = JOINT_INDEX['left_knee_flexion']
-_PER_RADIAN = np.float32(180.0 / np.pi)
 
 
 class OnePosture:
@@ -37,23 +34,13 @@ class OnePosture:
     """
 
     def __init__(self, surrogate):
-        """Precompute the encoding of both sides as index arrays."""
-        if surrogate._numpy is None:
+        """Keep the surrogate's encoder, network and steering relaxation."""
+        if surrogate.network is None:
             raise ConfigError(f'{surrogate.name}: one-posture scoring needs a trained network '
                               'without a prior')
         self.surrogate = surrogate
         self.kind = surrogate.kind
-        self._net = surrogate._numpy
-        self._steer = surrogate._steer_scalar
-        self._columns = surrogate._columns.numpy()
-        self._knee = surrogate._knee
-        self._n_joints = len(self._columns)
-        # The left side is the posture mirrored: view[j] = angles[MIRROR_ORDER[j]] * sign[j].
-        self._view_index = {'right': np.arange(NUM_JOINTS), 'left': np.asarray(MIRROR_ORDER)}
-        self._view_sign = {'right': np.ones(NUM_JOINTS, dtype=np.float32),
-                           'left': np.asarray(MIRROR_SIGN, dtype=np.float32)}
-        low, high = SCORE_RANGE[self.kind]
-        self._range = (low, 15 if self.kind == 'deba' else high)
+        self.encoder = surrogate.encoder
 
     def applies(self, angles_rad: np.ndarray, task: TaskParameters) -> bool:
         """Whether :meth:`__call__` serves this input: one posture (1, 22) and a scalar task."""
@@ -64,41 +51,8 @@ class OnePosture:
 
     def _task_row(self, task: TaskParameters):
         """(task features (n_task,) float32, activity float32), cached per task."""
-        def compute():
-            activity = np.float32(0.0)
-            if self.kind == 'deba':
-                activity = (np.asarray(task.activity_static, dtype=np.float32)
-                            + np.asarray(task.activity_repeated)
-                            + np.asarray(task.activity_rapid))
-            return task_features(self.kind, task, ()), activity
-        return task.memo(('one_posture_task', self.kind), compute)
-
-    def _encode(self, angles_deg: np.ndarray, task: TaskParameters):
-        """Encoded rows of the right and left side, (2, n_features) float32, and the views."""
-        features, _ = self._task_row(task)
-        views = {side: angles_deg[self._view_index[side]] * self._view_sign[side]
-                 for side in ('right', 'left')}
-        rows = np.empty((2, self._n_joints + len(features)), dtype=np.float32)
-        for row, side in enumerate(('right', 'left')):
-            rows[row, :self._n_joints] = views[side][self._columns]
-            if self._knee is not None:
-                rows[row, self._knee] = max(views[side][_RIGHT_KNEE], views[side][_LEFT_KNEE])
-            rows[row, self._n_joints:] = features
-        return rows, views
-
-    def _joint_gradient(self, partial, view: np.ndarray, side: str) -> np.ndarray:
-        """Feature gradient (per degree) of one side to the 22 joints, per radian, float32."""
-        g = np.zeros(NUM_JOINTS, dtype=np.float32)
-        for feature, value in partial:
-            g[self._columns[feature]] += value
-        if self._knee is not None and view[_LEFT_KNEE] > view[_RIGHT_KNEE]:
-            # The knee input is the larger knee: its gradient belongs to that knee.
-            g[_LEFT_KNEE], g[_RIGHT_KNEE] = g[_RIGHT_KNEE], 0.0
-        if side == 'left':
-            back = np.empty_like(g)
-            back[self._view_index['left']] = g * self._view_sign['left']
-            g = back
-        return g * _PER_RADIAN
+        return task.memo(('one_posture_task', self.kind), lambda: (
+            task_features(self.kind, task, ()), activity(self.kind, task)))
 
     def __call__(self, angles_rad: np.ndarray, task: TaskParameters = TaskParameters(),
                  gradient: str = 'both'):
@@ -117,26 +71,31 @@ class OnePosture:
         from dula_deba_ros.surrogates.model import SurrogateResult
         if gradient not in GRADIENTS:
             raise ConfigError(f'gradient must be one of {GRADIENTS}, got {gradient!r}')
-        angles_deg = np.rad2deg(np.asarray(angles_rad, dtype=np.float32).reshape(NUM_JOINTS))
-        rows, views = self._encode(angles_deg, task)
-        own = gradient != 'none' and self._steer is None
-        values, grads_x = self._net.value_and_gradient(rows, own)
-        _, activity = self._task_row(task)
-        right, left = values[0] + activity, values[1] + activity
+        angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32).reshape(
+            1, NUM_JOINTS))
+        features, added = self._task_row(task)
+        x = self.encoder.encode_both(angles_deg, features)
+        surrogate = self.surrogate
+        own = gradient != 'none' and surrogate.steering is None
+        values, grads_x = surrogate.network.value_and_gradient(x, own)
+        right, left = values[0] + added, values[1] + added
         worse = 'left' if left > right else 'right'
-        sides = {'both': ('right', 'left'), 'worse': (worse,), 'right': ('right',),
-                 'left': ('left',), 'none': ()}[gradient]
+        sides = {'both': SIDES, 'worse': (worse,), 'right': ('right',), 'left': ('left',),
+                 'none': ()}[gradient]
         grads: dict = {'right': None, 'left': None}
+        n_joints = self.encoder.n_joints
         for side in sides:
-            row = 0 if side == 'right' else 1
+            row = SIDES.index(side)
             if own:
-                partial = enumerate(grads_x[row, :self._n_joints].tolist())
+                partial = grads_x[row, :n_joints]
             else:
-                _, found = self._steer.value_and_gradient(rows[row].tolist(), self._n_joints)
-                partial = found.items()
-            grads[side] = self._joint_gradient(partial, views[side], side)[None]
+                partial = np.zeros(n_joints, dtype=np.float32)
+                found = surrogate.steering_one.value_and_gradient(x[row].tolist(), n_joints)[1]
+                for index, value in found.items():
+                    partial[index] = value
+            grads[side] = self.encoder.to_joints(partial[None], angles_deg, side)
         value = max(right, left)
-        low, high = self._range
+        low, high = VALUE_RANGE[self.kind]
         return SurrogateResult(
             right=np.array([right]), left=np.array([left]), value=np.array([value]),
             gradient_right=grads['right'], gradient_left=grads['left'],
@@ -146,4 +105,4 @@ class OnePosture:
 
 def one_posture(surrogate) -> Optional[OnePosture]:
     """Return an :class:`OnePosture` of ``surrogate``, or None where it has no numpy network."""
-    return None if surrogate._numpy is None else OnePosture(surrogate)
+    return None if surrogate.network is None else OnePosture(surrogate)

@@ -1,0 +1,128 @@
+"""The side encoder and the numpy paths of the surrogates equal their torch references."""
+import numpy as np
+import pytest
+import torch
+
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX, mirror
+from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.surrogates.encoding import encode, JOINT_FEATURES
+from dula_deba_ros.surrogates.fast import NumpyNet
+from dula_deba_ros.surrogates.model import Surrogate
+from dula_deba_ros.surrogates.sampling import uniform_postures
+from dula_deba_ros.surrogates.side_encoder import side_encoder
+from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import BLOCK_ROWS, SmoothGradient
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
+
+KINDS = ('dula', 'deba')
+
+
+def encoded(kind, n, seed, scale=0.5):
+    rng = np.random.default_rng(seed)
+    task = TaskParameters(load_kg=rng.uniform(0, 12, n), shock=rng.random(n) < 0.2,
+                          trunk_supported=rng.random(n) < 0.3, coupling=rng.integers(0, 4, n))
+    return encode(kind, scale * uniform_postures(rng, n), task)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+@pytest.mark.parametrize('temperature', [2.0, 20.0])
+def test_numpy_relaxation_equals_torch_autograd(kind, temperature):
+    # float64: the same function to rounding; more rows than a block (blocks joined in order).
+    x = encoded(kind, BLOCK_ROWS + 300, 1)
+    module = SmoothErgonomics(kind, temperature).double()
+    xt = torch.from_numpy(x.astype(np.float64)).requires_grad_(True)
+    out = module(xt)
+    (reference,) = torch.autograd.grad(out.sum(), xt)
+    n_joints = len(JOINT_FEATURES[kind])
+    relaxation = SmoothGradient(module, n_joints)
+    value, grad = relaxation.value_and_gradient(x.astype(np.float64))
+    np.testing.assert_allclose(value, out.detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(grad, reference.numpy()[:, :n_joints], atol=1e-12)
+    assert (np.abs(grad) > 1e-3).mean() > 0.05
+    value32, grad32 = relaxation.value_and_gradient(x)
+    assert value32.dtype == grad32.dtype == np.float32
+    np.testing.assert_allclose(value32, value, atol=2e-5)
+    np.testing.assert_allclose(grad32, grad, atol=2e-5)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_numpy_relaxation_shaping_equals_the_scalar_relaxation(kind):
+    x = encoded(kind, 40, 2).astype(np.float64)
+    n_joints = len(JOINT_FEATURES[kind])
+    relaxation = SmoothGradient(SmoothErgonomics(kind, 6.0), n_joints)
+    scalar = ScalarSmooth(kind, 6.0)
+    values, grads = relaxation.value_and_gradient(x, shaping=0.25)
+    for row, value, grad in zip(x, values, grads):
+        expected, partial = scalar.value_and_gradient(row.tolist(), n_joints, 0.25)
+        # The scalar copy reads the edges as Python floats, this one as float32 buffers.
+        assert value == pytest.approx(expected, abs=1e-6)
+        dense = np.zeros(n_joints)
+        for index, d in partial.items():
+            dense[index] = d
+        np.testing.assert_allclose(grad, dense, atol=1e-6)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_side_encoder_left_is_the_mirrored_right_and_chains_back(kind):
+    encoder = side_encoder(kind)
+    rng = np.random.default_rng(3)
+    angles = uniform_postures(rng, 50)
+    # Half of them with the left knee the more bent, and one tie.
+    left, right = JOINT_INDEX['left_knee_flexion'], JOINT_INDEX['right_knee_flexion']
+    angles[::2, left] = angles[::2, right] + 5
+    angles[1, left] = angles[1, right]
+    np.testing.assert_array_equal(encoder.joints(angles, 'left'),
+                                  encoder.joints(mirror(angles), 'right'))
+    tasks = np.zeros(encoder.n_features - encoder.n_joints)
+    both = encoder.encode_both(angles, tasks).reshape(2, 50, -1)
+    for i, side in enumerate(('right', 'left')):
+        np.testing.assert_allclose(both[i, :, :encoder.n_joints], encoder.joints(angles, side),
+                                   atol=1e-4)
+        # The chain back: d(features)/d(radians) by finite differences, per joint.
+        weights = rng.standard_normal((50, encoder.n_joints))
+        got = encoder.to_joints(weights, angles, side)
+        eps = 1e-3
+        for j in range(22):
+            step = np.zeros(22)
+            step[j] = eps
+            plus = (encoder.joints(angles + np.rad2deg(step), side) * weights).sum(-1)
+            minus = (encoder.joints(angles - np.rad2deg(step), side) * weights).sum(-1)
+            numeric = (plus - minus) / (2 * eps)
+            untied = np.ones(50, bool)
+            untied[1] = j not in (left, right)
+            np.testing.assert_allclose(got[untied, j], numeric[untied], rtol=1e-6, atol=1e-6)
+        for row in (0, 1, 3):
+            np.testing.assert_allclose(weights[row] @ encoder.chain(angles[row], side),
+                                       got[row], atol=1e-9)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+def test_folded_numpy_network_equals_torch(kind, dtype):
+    module = Surrogate.shipped(kind).module
+    x = encoded(kind, 300, 4, scale=1.0)
+    net = NumpyNet(module, dtype=dtype)
+    xt = torch.from_numpy(x.astype(np.float64)).requires_grad_(True)
+    out = module.double()(xt)
+    (reference,) = torch.autograd.grad(out.sum(), xt)
+    module.float()
+    value, grad = net.value_and_gradient(x.astype(dtype))
+    tolerance = 1e-4 if dtype == np.float32 else 1e-8
+    np.testing.assert_allclose(value, out.detach().numpy(), atol=tolerance)
+    # The trained band steps are a hundredth of a degree wide: large, sharp gradients.
+    scale = np.abs(reference.numpy()).max()
+    np.testing.assert_allclose(grad, reference.numpy(), rtol=10 * tolerance,
+                               atol=tolerance * scale)
+    np.testing.assert_array_equal(net.values(x.astype(dtype)), value)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_batch_steering_gradient_equals_the_few_rows_path(kind):
+    # Over 16 rows the steering gradient is numpy, up to 16 plain floats: the same numbers.
+    surrogate = Surrogate.shipped(kind)
+    angles = np.deg2rad(0.4 * uniform_postures(np.random.default_rng(5), 30))
+    many = surrogate.evaluate(angles)
+    for i in range(0, 30, 7):
+        few = surrogate.evaluate(angles[i:i + 2])
+        np.testing.assert_allclose(few.gradient_right, many.gradient_right[i:i + 2], atol=1e-4)
+        np.testing.assert_allclose(few.gradient_left, many.gradient_left[i:i + 2], atol=1e-4)
