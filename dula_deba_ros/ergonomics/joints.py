@@ -10,7 +10,7 @@ from typing import Mapping
 
 import numpy as np
 
-from dula_deba_ros.exceptions import JointError
+from dula_deba_ros.exceptions import ConfigError, JointError
 
 SIDES = ('right', 'left')
 
@@ -64,6 +64,16 @@ DEFAULT_RANGE_OF_MOTION_DEG = {
     **_AXIAL_ROM_DEG,
     **{f'{side}_{joint}': rom for side in SIDES for joint, rom in _SIDE_ROM_DEG.items()},
 }
+
+# How far beyond its range of motion a live input's angle may lie before the message is
+# rejected, deg. Real motion capture exceeds the spec's ranges (the Xsens recording
+# kicking-003.mvnx by up to 19.8 deg: wrist deviation, elbows by 5 deg), so the margin leaves
+# 10 deg above that; a unit mistake (degrees sent as radians) multiplies an angle by 57 and
+# lands far outside: any joint above 3.7 "rad" (210 deg), a wrist deviation above 1.05.
+DEFAULT_ROM_MARGIN_DEG = 30.0
+# Spec ranges of the canonical joints in canonical order, radians (the live check's bounds).
+_LOWER_RAD = np.deg2rad([DEFAULT_RANGE_OF_MOTION_DEG[name][0] for name in CANONICAL_JOINTS])
+_UPPER_RAD = np.deg2rad([DEFAULT_RANGE_OF_MOTION_DEG[name][1] for name in CANONICAL_JOINTS])
 
 # Joints whose sign flips when a posture is mirrored left to right: side bends and axial
 # twists of the trunk and neck. Scores use their magnitude, so mirroring keeps every score.
@@ -142,6 +152,71 @@ class RangeOfMotion:
         angles_deg = np.asarray(angles_deg, dtype=float)
         return ((angles_deg < self.lower_deg - atol_deg)
                 | (angles_deg > self.upper_deg + atol_deg))
+
+
+def check_rom_margin(margin_deg: float) -> float:
+    """Return ``margin_deg`` as a float if it is >= 0 (``inf`` turns the check off).
+
+    Raises:
+        ConfigError: The margin is negative or NaN.
+    """
+    try:
+        margin = float(margin_deg)
+    except (TypeError, ValueError):
+        raise ConfigError(f'rom_margin_deg must be a number, got {margin_deg!r}') from None
+    if not margin >= 0:
+        raise ConfigError(f'rom_margin_deg must be >= 0 deg, got {margin_deg}')
+    return margin
+
+
+def check_range_of_motion(angles_rad: np.ndarray,
+                          margin_deg: float = DEFAULT_ROM_MARGIN_DEG,
+                          rom: 'RangeOfMotion' = None) -> np.ndarray:
+    """Check that live postures lie within their ranges of motion, give or take a margin.
+
+    The one check of every live input (the monitor, the optimizer, the Xsens and keypoint
+    streams): an angle beyond its range by more than ``margin_deg`` is a bad message, not a
+    posture to score. Recordings are not rejected this way; the report counts their
+    out-of-range frames (:meth:`RangeOfMotion.violations`).
+
+    Args:
+        angles_rad: Postures, shape (..., 22), radians, canonical order.
+        margin_deg: Allowance beyond each range, deg (:data:`DEFAULT_ROM_MARGIN_DEG`);
+            ``inf`` accepts any finite angle.
+        rom: Ranges of motion; the spec's defaults when None.
+
+    Returns:
+        ``angles_rad`` as a float array, unchanged.
+
+    Raises:
+        JointError: An angle is NaN or beyond its range by more than the margin; the message
+            names the joint, its value in rad and deg, its range and (for a batch) the
+            posture's index, up to three joints.
+        ConfigError: ``margin_deg`` is negative or NaN.
+    """
+    angles = np.asarray(angles_rad, dtype=float)
+    if angles.shape[-1:] != (NUM_JOINTS,):
+        raise JointError(f'postures must have shape (..., {NUM_JOINTS}), got {angles.shape}')
+    margin_rad = np.deg2rad(check_rom_margin(margin_deg))
+    if rom is None:
+        lower, upper = _LOWER_RAD, _UPPER_RAD
+    else:
+        lower, upper = np.deg2rad(rom.lower_deg), np.deg2rad(rom.upper_deg)
+    inside = (angles >= lower - margin_rad) & (angles <= upper + margin_rad)
+    if inside.all():
+        return angles
+    bad = np.argwhere(~inside)
+    shown = []
+    for where in bad[:3]:
+        index, joint = tuple(where[:-1]), int(where[-1])
+        name = CANONICAL_JOINTS[joint]
+        value = float(angles[tuple(where)])
+        low, high = np.rad2deg(lower[joint]), np.rad2deg(upper[joint])
+        at = f' (posture {index[0] if len(index) == 1 else index})' if index else ''
+        shown.append(f'{name}={value:.6g} rad ({np.rad2deg(value):.6g} deg){at} outside '
+                     f'{low:g}..{high:g} deg by more than {margin_deg:g} deg')
+    more = f' and {len(bad) - 3} more' if len(bad) > 3 else ''
+    raise JointError('beyond the range of motion: ' + '; '.join(shown) + more)
 
 
 def posture_from_mapping(values: Mapping[str, object], *, neutral: tuple[str, ...] = (),
