@@ -1,10 +1,17 @@
-"""The MVN network streaming codec and decoder: round trips, split datagrams, bad datagrams."""
+"""The MVN network streaming codec, decoder and replay: round trips, split and bad datagrams."""
+import pathlib
+import socket
+import threading
+
 import numpy as np
 import pytest
 
+from dula_deba_ros import cli
 from dula_deba_ros.exceptions import DulaDebaError, StreamError
+from dula_deba_ros.inputs.mvnx.reader import read_mvnx
 from dula_deba_ros.inputs.xsens_stream import protocol
 from dula_deba_ros.inputs.xsens_stream.decoder import REORDER_WINDOW, StreamDecoder
+from dula_deba_ros.inputs.xsens_stream.replay import replay_mvnx
 
 
 def _pose(seed=0, n=protocol.NUM_SEGMENTS):
@@ -213,5 +220,80 @@ def test_batch_decode_equals_one_at_a_time():
     with pytest.raises(StreamError, match=r'datagram 7 of the batch: .*segment 5 \(T8\) is not'):
         protocol.decode_pose_batch(datagrams)
     datagrams[7] = b'MXTQ' + datagrams[8][4:]
-    with pytest.raises(StreamError, match="datagram 7 of the batch: .*wrong magic"):
+    with pytest.raises(StreamError, match='datagram 7 of the batch: .*wrong magic'):
         protocol.decode_pose_batch(datagrams)
+
+
+MVNX = pathlib.Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'xsens' / \
+    'kicking-003.mvnx'
+
+
+@pytest.fixture
+def receiver():
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    sock.bind(('127.0.0.1', 0))
+    sock.settimeout(5.0)
+    yield sock
+    sock.close()
+
+
+def _receive(sock, decoder, samples):
+    out = []
+    while len(out) < samples:
+        got = decoder.feed(sock.recv(65535))
+        if got is not None:
+            out.append(got)
+    return out
+
+
+def test_stream_command_sends_the_recording(receiver, capsys):
+    recording = read_mvnx(MVNX)
+    port = receiver.getsockname()[1]
+    status = cli.main(['stream', str(MVNX), '--port', str(port), '--rate', '40',
+                       '--joint-angles'])
+    assert status == 0
+    assert 'sent 540 samples (1080 datagrams)' in capsys.readouterr().err
+    decoder = StreamDecoder()
+    samples = _receive(receiver, decoder, 540)
+    decoder.feed(receiver.recv(65535))  # the last frame's joint angles follow its pose
+    assert [s.sample_counter for s in samples] == list(range(540))
+    assert [s.time_code_ms for s in samples] == list(np.round(recording.time_s * 1000))
+    positions = np.stack([s.pose.positions_m for s in samples])
+    np.testing.assert_allclose(positions, recording.segment_positions_m, atol=1e-6)
+    assert decoder.counts.joint_angle_samples == 540
+    # The file's jointAngle of the last frame, matched back to its joint by the segments.
+    assert set(decoder.last_joint_angles.angles_deg) == set(protocol.JOINT_NAMES)
+
+
+def test_stream_loop_keeps_counting(receiver):
+    stop = threading.Event()
+    port = receiver.getsockname()[1]
+    result = {}
+    sender = threading.Thread(target=lambda: result.update(sent=replay_mvnx(
+        MVNX, port, rate=40.0, loop=True, stop=stop)))
+    sender.start()
+    try:
+        samples = _receive(receiver, StreamDecoder(), 600)
+    finally:
+        stop.set()
+        sender.join()
+    assert [s.sample_counter for s in samples] == list(range(600))
+    times = np.array([s.time_code_ms for s in samples])
+    assert np.all(np.diff(times) > 0)
+    assert result['sent'].passes >= 2
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--rate', '0'], 'rate must be a positive number'),
+    (['--port', '0'], 'port must be 1..65535, got 0'),
+    (['--character-id', '300'], '--character-id must be 0..255'),
+])
+def test_stream_command_bad_options(argv, message, capsys):
+    assert cli.main(['stream', str(MVNX), *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_stream_command_missing_file(tmp_path, capsys):
+    assert cli.main(['stream', str(tmp_path / 'none.mvnx'), '--port', '9']) == 2
+    assert 'none.mvnx' in capsys.readouterr().err
