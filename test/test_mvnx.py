@@ -152,7 +152,7 @@ def test_pelvis_reference_misses_the_pelvis_tilt(kicking):
 
 
 def test_shoulder_segment_reference_changes_only_the_shoulders(kicking):
-    """vs MVN's shoulder segment: the shoulder angles move (it sits abducted), nothing else."""
+    """Against MVN's shoulder segment the shoulder angles move (it sits abducted), no others."""
     segment = read_mvnx(KICKING, shoulder_reference='shoulder_segment')
     shoulders = [JOINT_INDEX[f'{side}_shoulder_{name}'] for side in ('right', 'left')
                  for name in ('flexion', 'abduction', 'rotation')]

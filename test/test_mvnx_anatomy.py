@@ -117,6 +117,7 @@ class Body:
     """Segment poses built by turning chains of segments (anatomical rotations, global)."""
 
     def __init__(self):
+        """Start from the neutral posture, every frame the identity."""
         self.position = {k: np.array(v, float) for k, v in STANDING.items()}
         self.rotation = {k: Rotation.identity() for k in STANDING}
 
@@ -144,6 +145,7 @@ class Body:
                 np.array(quats)[None])
 
     def angles(self, **kwargs):
+        """Canonical joint name to its angle (degrees), through :mod:`mvn_body`."""
         return dict(zip(CANONICAL_JOINTS, mvn_body.canonical_from_segments(
             *self.arrays(), **kwargs)[0]))
 
