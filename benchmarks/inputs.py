@@ -127,6 +127,8 @@ def xsens_latency(args) -> dict:
                 'latency_ms': _percentiles_ms(latency),
                 'node_processing_ms': {'p50': float(node_values['processing_p50_ms']),
                                        'p99': float(node_values['processing_p99_ms'])},
+                'node_counts': {key: int(node_values[key]) for key in (
+                    'datagrams', 'samples', 'published', 'lost', 'malformed')},
                 'goal_p99_ms': 2.0,
                 'goal_met': bool(np.percentile(np.asarray(latency) * 1e3, 99) <= 2.0)}
     finally:

@@ -183,3 +183,15 @@ def test_bad_parameter_exits_with_status_2(ros_env, tmp_path):
         env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert "parameter stamp must be one of ('receipt', 'stream'), got 'gps'" in result.stderr
+
+
+def test_port_in_use_exits_with_status_2(ros_env):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(('127.0.0.1', 0))
+        port = taken.getsockname()[1]
+        result = subprocess.run(
+            [sys.executable, '-m', MODULE, '--ros-args', '-p', f'port:={port}',
+             '-p', 'bind_address:=127.0.0.1'],
+            env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert f'cannot receive on 127.0.0.1:{port}: Address already in use' in result.stderr
