@@ -12,11 +12,16 @@ error, clutches, suggestions, and ``stamp_ns``, the header stamp of the tick's m
 Posture feedback: postures on ``optimal_posture`` (sensor_msgs/JointState, canonical names,
 transient local) are accepted in part (``acceptance``) and may trigger a clutch and
 reconfiguration; with ``feedback_period_s`` > 0 the node asks ``optimize_posture``
-(std_srvs/Trigger) for one that often, first at 0.5 s. Services ``teleop/clutch``
+(std_srvs/Trigger) for one that often, first at 0.5 s. A call unanswered after
+``service_timeout_s`` (wall clock) is given up and asked again, at most ``service_retries``
+times; then the task goes on without feedback until the next period (an optimizer that was
+killed, or a lossy link, never stalls the cell). ``teleop/state`` counts the requests, answers,
+timeouts and retries, with the round trip of the latest answer. Services ``teleop/clutch``
 (std_srvs/SetBool) and ``teleop/reset`` (std_srvs/Trigger) work the clutch and restart the
 task.
 """
 import json
+import time
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
@@ -65,6 +70,10 @@ PARAMETERS = (
                   f'{NAME_SETS}', read_only=True),
     ParameterSpec('feedback_period_s', 0.0, 'ask optimize_posture this often (simulated s); '
                   '0: never', read_only=True),
+    ParameterSpec('service_timeout_s', 2.0, 'give up an optimize_posture call unanswered this '
+                  'long (wall clock), s', read_only=True),
+    ParameterSpec('service_retries', 2, 'ask again this many times after a timeout, then go on '
+                  'without feedback until the next period', read_only=True),
     ParameterSpec('loop', False, 'start the task again when it is done', read_only=True),
     ParameterSpec('exit_when_done', False, 'stop the process when the task is done',
                   read_only=True),
@@ -84,6 +93,12 @@ def cell_config(values: dict) -> CellConfig:
                           f'got {values["joint_names"]!r}')
     if not values['feedback_period_s'] >= 0:
         raise ConfigError('parameter feedback_period_s must be >= 0')
+    if not values['service_timeout_s'] > 0:
+        raise ConfigError(f'parameter service_timeout_s must be > 0, got '
+                          f'{values["service_timeout_s"]}')
+    if not values['service_retries'] >= 0:
+        raise ConfigError(f'parameter service_retries must be >= 0, got '
+                          f'{values["service_retries"]}')
     return CellConfig(
         task=values['task'], motion_scale=values['motion_scale'],
         acceptance=values['acceptance'], auto_clutch=values['auto_clutch'],
@@ -126,9 +141,13 @@ class TeleopSim(Node):
         self.create_service(Trigger, 'teleop/reset', self._on_reset)
         self._optimizer = self.create_client(Trigger, 'optimize_posture')
         self._pending = None
+        self._asked_at_s = 0.0  # time.monotonic() of the pending call
+        self._retries_left = 0
         self._next_feedback_s = FIRST_FEEDBACK_S
         self.suggestions = 0
         self.answers = []
+        self.feedback = {'requests': 0, 'answers': 0, 'timeouts': 0, 'retries': 0,
+                         'round_trip_ms': None}
         self.finished = False
         self._waiting = values['wait_for_subscribers'] > 0
         self.create_timer(1.0 / values['rate_hz'], self._tick)
@@ -159,21 +178,54 @@ class TeleopSim(Node):
         return response
 
     def _ask_for_feedback(self, time_s: float) -> None:
+        self._check_timeout()
         period = self._values['feedback_period_s']
         if not period or time_s < self._next_feedback_s or self.cell.phase != 'task':
             return
-        if self._pending is not None and not self._pending.done():
+        if self._pending is not None:
             return
         self._next_feedback_s = time_s + period
-        if self._optimizer.service_is_ready():
-            self._pending = self._optimizer.call_async(Trigger.Request())
-            self._pending.add_done_callback(self._on_answer)
-        else:
+        self._retries_left = self._values['service_retries']
+        self._call()
+
+    def _call(self) -> None:
+        """Send one optimize_posture request (if the service is there)."""
+        if not self._optimizer.service_is_ready():
             self.get_logger().warning('optimize_posture is not available; no feedback',
+                                      throttle_duration_sec=5.0)
+            return
+        self.feedback['requests'] += 1
+        self._asked_at_s = time.monotonic()
+        self._pending = self._optimizer.call_async(Trigger.Request())
+        self._pending.add_done_callback(self._on_answer)
+
+    def _check_timeout(self) -> None:
+        """Give up a call unanswered for service_timeout_s; ask again while retries are left."""
+        if self._pending is None or self._pending.done():
+            return
+        if time.monotonic() - self._asked_at_s < self._values['service_timeout_s']:
+            return
+        self._optimizer.remove_pending_request(self._pending)
+        self._pending.cancel()
+        self._pending = None
+        self.feedback['timeouts'] += 1
+        if self._retries_left > 0:
+            self._retries_left -= 1
+            self.feedback['retries'] += 1
+            self.get_logger().warning('optimize_posture timed out; asking again',
+                                      throttle_duration_sec=5.0)
+            self._call()
+        else:
+            self.get_logger().warning('optimize_posture timed out; going on without feedback',
                                       throttle_duration_sec=5.0)
 
     def _on_answer(self, future) -> None:
         """Keep the optimizer's answer (its JSON summary and success)."""
+        if future.cancelled() or future is not self._pending:
+            return
+        self._pending = None
+        self.feedback['answers'] += 1
+        self.feedback['round_trip_ms'] = round((time.monotonic() - self._asked_at_s) * 1e3, 3)
         response = future.result()
         try:
             answer = json.loads(response.message)
@@ -229,7 +281,7 @@ class TeleopSim(Node):
             'task': self._values['task'], 'time_s': round(state.time_s, 4),
             'phase': state.phase, 'progress': round(state.progress, 4),
             'task_error_m': round(state.task_error_m, 5), 'clutches': state.clutches,
-            'suggestions': self.suggestions,
+            'suggestions': self.suggestions, 'feedback': self.feedback,
             'stamp_ns': stamp.sec * 1_000_000_000 + stamp.nanosec})))
 
 
