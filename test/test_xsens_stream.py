@@ -10,7 +10,7 @@ from dula_deba_ros import cli
 from dula_deba_ros.exceptions import DulaDebaError, StreamError
 from dula_deba_ros.inputs.mvnx.reader import read_mvnx
 from dula_deba_ros.inputs.xsens_stream import protocol
-from dula_deba_ros.inputs.xsens_stream.decoder import REORDER_WINDOW, StreamDecoder
+from dula_deba_ros.inputs.xsens_stream.decoder import MAX_GAP, REORDER_WINDOW, StreamDecoder
 from dula_deba_ros.inputs.xsens_stream.replay import replay_mvnx
 
 
@@ -297,3 +297,12 @@ def test_stream_command_bad_options(argv, message, capsys):
 def test_stream_command_missing_file(tmp_path, capsys):
     assert cli.main(['stream', str(tmp_path / 'none.mvnx'), '--port', '9']) == 2
     assert 'none.mvnx' in capsys.readouterr().err
+
+
+def test_far_forward_counter_is_a_restart_not_a_loss():
+    decoder = StreamDecoder()
+    decoder.feed(_datagram(sample=10))
+    assert decoder.feed(_datagram(sample=10 + MAX_GAP + 1)) is not None
+    assert (decoder.counts.restarts, decoder.counts.lost) == (1, 0)
+    assert decoder.feed(_datagram(sample=10 + MAX_GAP + 3)) is not None
+    assert decoder.counts.lost == 1

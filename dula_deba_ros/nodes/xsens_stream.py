@@ -15,6 +15,7 @@ malformed, ignored types, ...), the samples beyond the ranges of motion, the sam
 processing time and the bound port (``port`` 0 picks a free one). A malformed datagram or a
 bad sample publishes nothing: it is counted and logged (throttled); the node keeps running.
 """
+import array
 import socket
 import threading
 import time
@@ -230,7 +231,7 @@ class XsensStream(Node):
             millis = sample.time_code_ms
             stamp = Time(sec=millis // 1000, nanosec=(millis % 1000) * 1_000_000)
         msg.header.stamp = stamp
-        msg.position = angles_rad.tolist()
+        msg.position = array.array('d', angles_rad)
         self._publisher.publish(msg)
 
     def _problem(self, text: str) -> None:

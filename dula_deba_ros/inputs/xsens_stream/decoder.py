@@ -9,8 +9,8 @@ counts a receiver reports:
 * ``reordered``: pose samples that arrived after a later one; they are dropped (a joint state
   never goes back in time), so ``lost + reordered`` is every gap;
 * ``duplicates``: a sample or a datagram received twice (the second is dropped);
-* ``restarts``: the sample counter went back by more than :data:`REORDER_WINDOW` (MVN started
-  a new recording): counting starts over;
+* ``restarts``: the sample counter went back by more than :data:`REORDER_WINDOW` or ahead by
+  more than :data:`MAX_GAP` (MVN started a new recording): counting starts over;
 * ``malformed``: datagrams that :mod:`.protocol` rejects;
 * ``ignored_types``: datagrams of message types other than 02 and 20, by type;
 * ``other_characters``: datagrams of another character id;
@@ -31,6 +31,8 @@ from dula_deba_ros.inputs.xsens_stream import protocol
 
 # A sample counter this far behind the newest is a late sample; farther, a new recording.
 REORDER_WINDOW = 1000
+# A jump ahead by more than this many samples (7 min at 240 Hz) is a new recording, not a loss.
+MAX_GAP = 100_000
 MAX_PENDING = 8
 _WRAP = 1 << 32
 
@@ -181,7 +183,7 @@ class StreamDecoder:
         if ahead == 0:
             self.counts.duplicates += 1
             return False
-        if ahead <= 100 * REORDER_WINDOW:
+        if ahead <= MAX_GAP:
             self.counts.lost += ahead - 1
             self._missing.update((self._newest + k) % _WRAP
                                  for k in range(max(1, ahead - REORDER_WINDOW), ahead))
