@@ -249,6 +249,7 @@ class TeleopSim(Node):
         if state.phase == 'done':
             if self._values['loop']:
                 self.cell.reset()
+                self._next_feedback_s = FIRST_FEEDBACK_S
             elif self._values['exit_when_done']:
                 self.get_logger().info(f'task done in {state.time_s:.2f} s (simulated)')
                 self.finished = True
