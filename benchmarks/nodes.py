@@ -18,6 +18,10 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
   scores a batch of every size class once at start-up, so what it allocates for them is in
   "before").
 * ``service``: round trip of ``optimize_posture`` (DULA, SLSQP), median and p90, ms.
+* ``soak_1khz`` (``--soak SECONDS``, run alone; issue 13 item 7): 1 kHz for SECONDS with
+  every output listened to (the assessment timed by the driver, the other topics counted by a
+  listener process): drops per topic, the monitor's resident memory each minute, latency p99
+  of each minute (goal: no drops, growth < 5 MB, last minute's p99 within 20 % of the first).
 
 Goals (issue 5): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB, service
 median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30]
@@ -264,6 +268,117 @@ def service(driver: Driver, calls: int) -> dict:
             'first_ms': round(times_ms[0], 2)}
 
 
+def soak_listener(out_path: str) -> int:
+    """``--soak-listener``: count every non-assessment output (raw) until SIGINT; write JSON.
+
+    A process of its own beside the driver, so that six thousand callbacks a second do not
+    share the driver's interpreter with the latency measurement.
+    """
+    rclpy.init()
+    node = rclpy.create_node('soak_listener')
+    counts = {topic: 0 for topic, _ in OTHER_TOPICS}
+
+    def counter(topic):
+        def count(_):
+            counts[topic] += 1
+        return count
+
+    for topic, kind in OTHER_TOPICS:
+        node.create_subscription(kind, topic, counter(topic), QoSProfile(depth=5000), raw=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        pathlib.Path(out_path).write_text(json.dumps(counts))
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path) -> dict:
+    """``--soak``: 1 kHz for ``seconds`` with every output listened to (issue 13 item 7).
+
+    The driver times every assessment (stamp to arrival, on the raw bytes); a listener process
+    counts the score, gradient and marker topics. Reports drops per topic, the monitor's
+    resident memory each minute, and the latency p99 of the first and the last minute.
+    """
+    counts_path = log_dir / 'soak_counts.json'
+    listener = subprocess.Popen(
+        [sys.executable, str(pathlib.Path(__file__).resolve()), '--soak-listener',
+         str(counts_path)], env=dict(os.environ), stdout=open(log_dir / 'soak.log', 'w'),
+        stderr=subprocess.STDOUT)
+    arrivals = []  # (arrival since start s, latency ms) of every assessment
+
+    def on_assessment(data):
+        now_ns = time.time_ns()
+        sec, nanosec = STAMP.unpack_from(data, 4)
+        arrivals.append(now_ns - (sec * 1_000_000_000 + nanosec))
+
+    driver.node.destroy_subscription(driver.decoding)
+    for subscription in driver.others:
+        driver.node.destroy_subscription(subscription)
+    driver.others = []
+    raw = driver.node.create_subscription(DiagnosticArray, 'ergonomics/assessment',
+                                          on_assessment, QoSProfile(depth=5000), raw=True)
+    end = time.monotonic() + 60.0
+    while any(driver.node.count_subscribers(topic) < 1 for topic, _ in OTHER_TOPICS):
+        if time.monotonic() > end or listener.poll() is not None:
+            raise RuntimeError('the soak listener did not subscribe')
+        driver.spin_for(0.1)
+    driver.drive(1000.0, 2.0)  # warm-up with every topic published
+    driver.spin_for(2.0)
+    arrivals.clear()
+    rss = [round(rss_mb(monitor_pid), 2)]
+    sent, minutes = 0, []
+    load = [round(os.getloadavg()[0], 2)]
+    start_ns = time.time_ns()
+    for minute in range(int(np.ceil(seconds / 60.0))):
+        first = len(arrivals)
+        sent += driver.drive(1000.0, min(60.0, seconds - 60.0 * minute))
+        minutes.append((first, len(arrivals)))
+        rss.append(round(rss_mb(monitor_pid), 2))
+        load.append(round(os.getloadavg()[0], 2))
+    driver.spin_for(3.0)
+    listener.send_signal(2)
+    listener.wait(timeout=30)
+    counts = json.loads(counts_path.read_text())
+    driver.node.destroy_subscription(raw)
+    latencies = np.array(arrivals, dtype=float) * 1e-6
+
+    def p99(span):
+        values = latencies[span[0]:span[1]]
+        return round(float(np.percentile(values, 99)), 3) if len(values) else float('nan')
+
+    first_p99, last_p99 = p99(minutes[0]), p99(minutes[-1])
+    # Markers are rate-limited (markers_max_rate_hz): counted, not a drop.
+    dropped = {'ergonomics/assessment': sent - len(latencies)}
+    dropped.update({topic: sent - n for topic, n in counts.items()
+                    if topic != 'ergonomics/markers'})
+    return {
+        'rate_hz': 1000, 'seconds': seconds, 'sent': sent,
+        'received': {'ergonomics/assessment': int(len(latencies)), **counts},
+        'dropped': dropped, 'rss_mb_per_minute': rss,
+        'rss_growth_mb': round(rss[-1] - rss[0], 2),
+        'latency_p99_ms_per_minute': [p99(m) for m in minutes],
+        'latency_median_ms': round(float(np.median(latencies)), 3),
+        'first_minute_p99_ms': first_p99, 'last_minute_p99_ms': last_p99,
+        'load_average_1min_per_minute': load,
+        'elapsed_s': round((time.time_ns() - start_ns) * 1e-9, 1),
+        'met': {'drops': all(v == 0 for v in dropped.values()),
+                'memory': rss[-1] - rss[0] < 5.0,
+                'latency': last_p99 <= 1.2 * first_p99}}
+
+
+NAIVE_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 'deba')]
+                + [('ergonomics/assessment', DiagnosticArray)]
+                + [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')])
+BAD_POSITIONS = ('1e300', 'beyond_rom', 'nan', 'unknown_joint')
+
+
 def main() -> int:
     """Run the benchmark and print JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -273,7 +388,12 @@ def main() -> int:
     parser.add_argument('--assessment-only', action='store_true',
                         help='subscribe to ergonomics/assessment only (the monitor then skips '
                         'its other topics)')
+    parser.add_argument('--soak', type=float, metavar='SECONDS',
+                        help='only the soak: 1 kHz for SECONDS, every output listened to')
+    parser.add_argument('--soak-listener', metavar='FILE', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.soak_listener:
+        return soak_listener(args.soak_listener)
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
     load_before = os.getloadavg()[0]
     monitor = start('ergonomics_monitor', log_dir)
@@ -283,6 +403,12 @@ def main() -> int:
         driver.connect()
         driver.drive(100.0, 2.0)  # warm-up
         driver.spin_for(0.5)
+        if args.soak:
+            result = {'soak_1khz': soak(driver, args.soak, monitor.pid, log_dir),
+                      'machine': {'cpus': os.cpu_count(), 'platform': platform.platform(),
+                                  'load_average_1min_before': round(load_before, 2)}}
+            print(json.dumps(result, indent=2))
+            return 0
         result = {'latency_100hz': latency(driver, args.latency_s)}
         result['drops_1khz'], result['memory_1khz'] = kilohertz(driver, args.kilohertz_s,
                                                                 monitor.pid)
