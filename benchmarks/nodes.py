@@ -23,8 +23,18 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
   listener process): drops per topic, the monitor's resident memory each minute, latency p99
   of each minute (goal: no drops, growth < 5 MB, last minute's p99 within 20 % of the first).
 
-Goals (issue 5): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB, service
-median <= 50 ms. Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30]
+* ``bad_messages_100hz``: at 100 Hz, every tenth message bad (positions 1e300 rad, an angle
+  beyond its range of motion, NaN, an unknown joint, in turn): latency of their ERROR
+  assessments against the good messages' of the same run (goal, issue 13: the bad ones' p99,
+  and their first five, within the good ones' p99).
+* ``naive_peer_1khz``: 1 kHz for ``--naive-s`` seconds (60 by default; 0 skips it) while a plain
+  rclpy subscriber in its own process (reliable, keep-last 10, the QoS users write, one
+  callback per message) listens to every score, assessment and gradient topic: messages the
+  driver sent against what that peer received on each topic (goal: all of them).
+
+Goals (issues 5 and 13): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB,
+service median <= 50 ms, bad messages within the good p99, the naive peer losing nothing.
+Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30] [--naive-s 60]
 [--assessment-only]``.
 """
 import argparse
@@ -379,12 +389,132 @@ NAIVE_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 
 BAD_POSITIONS = ('1e300', 'beyond_rom', 'nan', 'unknown_joint')
 
 
+def naive_peer_main() -> int:
+    """The naive peer (``--naive-peer``): count every message of NAIVE_TOPICS until SIGINT.
+
+    A plain rclpy subscriber as a user writes one: reliable, keep-last 10, decoded messages,
+    ``rclpy.spin``. Prints ``{topic: count}`` as JSON when interrupted.
+    """
+    rclpy.init()
+    node = rclpy.create_node('naive_peer')
+    counts = {topic: 0 for topic, _ in NAIVE_TOPICS}
+
+    def counter(topic):
+        def count(_):
+            counts[topic] += 1
+        return count
+
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    for topic, kind in NAIVE_TOPICS:
+        node.create_subscription(kind, topic, counter(topic), qos)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    print(json.dumps(counts), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def bad_message(kind: str) -> JointState:
+    """A JointState the monitor must reject, stamped now: one of :data:`BAD_POSITIONS`."""
+    position = [0.1] * len(CANONICAL_JOINTS)
+    names = list(CANONICAL_JOINTS)
+    if kind == '1e300':
+        position = [1e300] * len(names)
+    elif kind == 'beyond_rom':
+        position[names.index('right_elbow_flexion')] = np.deg2rad(150.0 + 45.0)
+    elif kind == 'nan':
+        position[0] = float('nan')
+    else:
+        names[0] = 'tail_flexion'
+    msg = JointState(name=names, position=position)
+    now_ns = time.time_ns()
+    msg.header.stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
+    return msg
+
+
+def bad_messages(driver: 'Driver', seconds: float) -> dict:
+    """Latency of the ERROR assessments of bad messages beside good ones, at 100 Hz."""
+    # The 1 kHz run took the decoding subscription down: a raw one again, as at 100 Hz.
+    subscription = driver.node.create_subscription(
+        DiagnosticArray, 'ergonomics/assessment', driver._on_assessment, 1000, raw=True)
+    driver.spin_for(1.0)
+    driver.drive(100.0, 1.0)
+    driver.spin_for(0.5)
+    driver.latencies_ms.clear()
+    bad_stamps = []
+    start, sent = time.monotonic(), 0
+    while time.monotonic() - start < seconds:
+        due = int((time.monotonic() - start) * 100.0) + 1
+        while sent < due:
+            if sent % 10 == 9:
+                msg = bad_message(BAD_POSITIONS[(sent // 10) % len(BAD_POSITIONS)])
+                bad_stamps.append(msg.header.stamp.sec * 1_000_000_000
+                                  + msg.header.stamp.nanosec)
+                driver.publisher.publish(msg)
+            else:
+                driver.publish()
+            sent += 1
+        wait_s = start + sent / 100.0 - time.monotonic()
+        driver.executor.spin_once(timeout_sec=max(wait_s, 0.0))
+    driver.spin_for(1.0)
+    driver.node.destroy_subscription(subscription)
+    bad = set(bad_stamps)
+    good = np.array([v for k, v in driver.latencies_ms.items() if k not in bad])
+    got_bad = [driver.latencies_ms[k] for k in bad_stamps if k in driver.latencies_ms]
+    bad_values = np.array(got_bad)
+    good_p99 = float(np.percentile(good, 99))
+    return {'rate_hz': 100, 'bad_sent': len(bad_stamps), 'bad_answered': len(got_bad),
+            'good_median_ms': round(float(np.median(good)), 3),
+            'good_p99_ms': round(good_p99, 3),
+            'bad_median_ms': round(float(np.median(bad_values)), 3),
+            'bad_p99_ms': round(float(np.percentile(bad_values, 99)), 3),
+            'bad_first_five_ms': [round(float(v), 3) for v in got_bad[:5]],
+            'bad_within_good_p99': bool(np.percentile(bad_values, 99) <= good_p99
+                                        and max(got_bad[:5]) <= good_p99)}
+
+
+def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path) -> dict:
+    """1 kHz with the naive peer listening: sent against received, per topic."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
+    out = open(log_dir / 'naive_peer.json', 'w')
+    peer = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()),
+                             '--naive-peer'], env=env, stdout=out,
+                            stderr=open(log_dir / 'naive_peer.log', 'w'))
+    end = time.monotonic() + 60.0
+    while not all(driver.node.count_subscribers(t) >= 1 for t, _ in NAIVE_TOPICS):
+        if time.monotonic() > end:
+            raise RuntimeError('the naive peer did not appear')
+        driver.spin_for(0.1)
+    # The monitor looks up its listeners five times a second, and the peer's discovery of
+    # the monitor's writers may lag ours: nothing is published until the run.
+    driver.spin_for(2.0)
+    sent = driver.drive(1000.0, seconds)
+    driver.spin_for(3.0)
+    peer.send_signal(2)
+    peer.wait(timeout=30)
+    out.close()
+    received = json.loads((log_dir / 'naive_peer.json').read_text())
+    return {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'received': received,
+            'lost': {topic: max(0, sent - n) for topic, n in received.items()},
+            'peer_qos': 'reliable, keep-last 10, plain rclpy.spin'}
+
+
 def main() -> int:
     """Run the benchmark and print JSON."""
+    if '--naive-peer' in sys.argv:
+        return naive_peer_main()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--latency-s', type=float, default=10.0)
     parser.add_argument('--kilohertz-s', type=float, default=30.0)
     parser.add_argument('--service-calls', type=int, default=30)
+    parser.add_argument('--naive-s', type=float, default=60.0,
+                        help='seconds of the 1 kHz run with the naive peer (0: skip)')
+    parser.add_argument('--bad-s', type=float, default=10.0,
+                        help='seconds of the 100 Hz run with bad messages (0: skip)')
     parser.add_argument('--assessment-only', action='store_true',
                         help='subscribe to ergonomics/assessment only (the monitor then skips '
                         'its other topics)')
@@ -415,6 +545,10 @@ def main() -> int:
         batches = np.array(driver.batches or [1])
         result['drops_1khz']['batch_median'] = float(np.median(batches))
         result['drops_1khz']['batch_max'] = int(batches.max())
+        if args.bad_s > 0:
+            result['bad_messages_100hz'] = bad_messages(driver, args.bad_s)
+        if args.naive_s > 0:
+            result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir)
         result['service'] = service(driver, args.service_calls)
     finally:
         driver.executor.shutdown()
@@ -433,6 +567,12 @@ def main() -> int:
         'drops': result['drops_1khz']['dropped'] == 0,
         'memory': result['memory_1khz']['growth_mb'] < GOALS['memory_growth_mb'],
         'service': result['service']['median_ms'] <= GOALS['service_median_ms']}
+    if 'bad_messages_100hz' in result:
+        result['met']['bad_within_good_p99'] = result['bad_messages_100hz'][
+            'bad_within_good_p99']
+    if 'naive_peer_1khz' in result:
+        result['met']['naive_peer_lost_none'] = not any(
+            result['naive_peer_1khz']['lost'].values())
     result['exit_status'] = statuses
     # The tail latency needs a free core: a load above the cores' count (other jobs) shows
     # in the p99 first. Before: the machine without this benchmark; after: with it.

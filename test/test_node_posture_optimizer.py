@@ -89,9 +89,10 @@ def test_optimize_posture_answers_and_publishes_a_better_posture(ros_env, tmp_pa
         # The left arm is not a free joint: it stays.
         left = [JOINT_INDEX[n] for n in CANONICAL_JOINTS if n.startswith('left_')]
         np.testing.assert_allclose(optimal[left], start[left], atol=1e-12)
-        # A start outside the ranges of motion is refused with the joint named.
+        # A start outside the ranges of motion (within the input's rom_margin_deg, 30 deg,
+        # else the message is rejected on arrival) is refused with the joint named.
         outside = start.copy()
-        outside[JOINT_INDEX['right_elbow_flexion']] = np.deg2rad(-40.0)
+        outside[JOINT_INDEX['right_elbow_flexion']] = np.deg2rad(-20.0)
         success, answer = peer.send_until_kept(outside, process, sec=8)
         assert not success and answer['status'] == 'outside_range'
         assert 'right_elbow_flexion' in answer['message']

@@ -24,7 +24,7 @@ from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS
 from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import CheckpointError, ConfigError
 
 METHODS = ('rula', 'reba', 'dula', 'deba')
 SURROGATES = ('dula', 'deba')
@@ -122,7 +122,20 @@ def load_surrogates(config: MonitorConfig) -> dict:
             path = config.model_paths.get(kind, '')
             t = config.gradient_temperature_deg
             out[kind] = Surrogate.load(path, t) if path else Surrogate.shipped(kind, t)
+            if path:
+                check_model_kind(out[kind].kind, kind, path)
     return out
+
+
+def check_model_kind(found: str, expected: str, path: str) -> None:
+    """Refuse a checkpoint of the other surrogate (``deba.pt`` given as the DULA model).
+
+    Raises:
+        CheckpointError: ``found`` is not ``expected``; the message names the file.
+    """
+    if found != expected:
+        raise CheckpointError(f'{path}: a {found.upper()} checkpoint, given as the '
+                              f'{expected.upper()} model ({expected}_model)')
 
 
 class Assessor:

@@ -27,7 +27,8 @@ from std_msgs.msg import Float64
 import torch
 from visualization_msgs.msg import MarkerArray
 
-from dula_deba_ros.ergonomics.joints import NUM_JOINTS
+from dula_deba_ros.ergonomics.joints import (
+    check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG, NUM_JOINTS)
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
@@ -45,6 +46,14 @@ INPUT_TOPIC = 'human/joint_states'
 MAX_BATCH = 256
 # How often the monitor looks up which of its topics have subscribers, s.
 LISTENER_REFRESH_S = 0.2
+# Scores, assessments and gradients: reliable, volatile, keep-last 1000 (1 s at 1 kHz). A
+# reliable writer resends lost samples from its own history, so that history must outlast
+# the longest gap a reader can fall behind (a burst of MAX_BATCH, a descheduled reader, a
+# lost datagram awaiting its NACK); keep-last 1000 covers a second of the advertised rate.
+OUTPUT_DEPTH = 1000
+OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE,
+                        history=HistoryPolicy.KEEP_LAST, depth=OUTPUT_DEPTH)
 
 
 def parameter_specs() -> list:
@@ -78,6 +87,12 @@ def parameter_specs() -> list:
         ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m'),
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
         *skeleton_parameter_specs(),
+        ParameterSpec('output_max_rate_hz', 2000.0, 'the results of a batch go out at most '
+                      'this many postures per second (a burst a depth-10 reader keeps up '
+                      'with); 0: as fast as published', read_only=True),
+        ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'an angle beyond its range of '
+                      'motion (spec section 1) by more than this is a bad message, deg; '
+                      '.inf: no check'),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
                       'up five times a second)'),
         ParameterSpec('assessment_as_cdr', True, 'publish the assessment as CDR bytes written '
@@ -101,9 +116,10 @@ def check_options(values: dict) -> None:
     for name in positive:
         if not values[name] > 0:
             raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
-    for name in ('markers_max_rate_hz', 'error_throttle_s'):
+    for name in ('markers_max_rate_hz', 'error_throttle_s', 'output_max_rate_hz'):
         if not values[name] >= 0:
             raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
+    check_rom_margin(values['rom_margin_deg'])
 
 
 class ErgonomicsMonitor(Node):
@@ -124,14 +140,14 @@ class ErgonomicsMonitor(Node):
             from dula_deba_ros.kinematics.human import HumanModel
             from dula_deba_ros.nodes.gradient_arrows import ArrowModel
             self._arrow_model = ArrowModel(HumanModel(self._values['human_height_m']))
-        # A batch publishes up to MAX_BATCH messages on each topic at once: the writers keep
-        # them all until delivered (a shallower reliable history drops the oldest of a burst).
+        # A batch publishes up to MAX_BATCH messages on each topic at once: the writers keep a
+        # second of them until delivered (OUTPUT_QOS).
         self._assessment_pub = self.create_publisher(
-            DiagnosticArray, 'ergonomics/assessment', MAX_BATCH)
-        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', MAX_BATCH)
+            DiagnosticArray, 'ergonomics/assessment', OUTPUT_QOS)
+        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', OUTPUT_QOS)
                             for m in config.methods}
         self._gradient_pubs = {m: self.create_publisher(JointState, f'ergonomics/{m}_gradient',
-                                                        MAX_BATCH)
+                                                        OUTPUT_QOS)
                                for m in config.methods if m in SURROGATES}
         self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
         self._skeleton = SkeletonPublisher(self, self._values, config.methods, getattr(
@@ -165,6 +181,10 @@ class ErgonomicsMonitor(Node):
                          history=HistoryPolicy.KEEP_LAST, depth=self._values['qos_depth'])
         self._sub = self.create_subscription(JointState, INPUT_TOPIC, self._on_joint_state, qos)
         self._last_markers_s = -np.inf
+        self._last_error_s, self._errors_skipped = -np.inf, 0
+        rate = self._values['output_max_rate_hz']
+        self._output_interval_s = 1.0 / rate if rate > 0 else 0.0
+        self._next_output_s = 0.0
         self.scored = 0
         self.rejected = 0
         self.processing_s = []
@@ -243,10 +263,12 @@ class ErgonomicsMonitor(Node):
         batch = [msg] + self._take_queued()
         good, postures = [], []
         neutral = self._values['neutral_joints']
+        margin_deg = self._values['rom_margin_deg']
         for each in batch:
             try:
                 angles, _ = canonical_posture(each.name, each.position, each.velocity,
                                               each.effort, neutral=neutral)
+                check_range_of_motion(angles, margin_deg)
             except JointError as error:
                 self._reject(each, str(error))
                 continue
@@ -257,6 +279,7 @@ class ErgonomicsMonitor(Node):
         assessment = self._assessor.assess(np.stack(postures))
         elapsed_s = time.perf_counter() - start
         for index, each in enumerate(good):
+            self._pace()
             self._publish(assessment, index, each.header.stamp, elapsed_s, len(batch))
         self.scored += len(good)
         self.processing_s.append(elapsed_s)
@@ -264,6 +287,24 @@ class ErgonomicsMonitor(Node):
             del self.processing_s[:5000]
         self._publish_markers(assessment, good[-1].header.stamp)
         self._skeleton.publish(assessment, good[-1].header.stamp)
+
+    def _pace(self) -> None:
+        """Wait until the next posture's results may go out (``output_max_rate_hz``).
+
+        A reader's keep-last history overwrites what its application has not taken yet, so a
+        batch published at once (up to MAX_BATCH postures within a millisecond) is lost to a
+        depth-10 reader that takes one at a time. Spread at twice the advertised 1 kHz, a
+        batch after a stall of d ms drains in 2 d ms, and a reader that takes 1,000 messages a
+        second per topic falls behind by d: depth 10 holds 10 ms stalls, faster readers more.
+        A message after a pause goes out at once.
+        """
+        if not self._output_interval_s:
+            return
+        now = time.perf_counter()
+        if now < self._next_output_s:
+            time.sleep(self._next_output_s - now)
+            now = self._next_output_s
+        self._next_output_s = now + self._output_interval_s
 
     def _reject(self, msg: JointState, problem: str) -> None:
         """Publish ERROR statuses (no scores) for a bad message and log it, throttled."""
@@ -273,9 +314,25 @@ class ErgonomicsMonitor(Node):
             status_name('input'), ERROR, f'bad joint state: {problem}',
             (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
         if self._assessment_pub in self._listened:
+            self._pace()
             self._publish_statuses(statuses, msg.header.stamp)
-        self.get_logger().error(f'{INPUT_TOPIC}: {problem}; not scored',
-                                throttle_duration_sec=self._values['error_throttle_s'])
+        self._log_error(f'{INPUT_TOPIC}: {problem}; not scored')
+
+    def _log_error(self, text: str) -> None:
+        """Log an error at most once per ``error_throttle_s``, saying how many were skipped.
+
+        Throttled here rather than by rclpy's ``throttle_duration_sec``: rclpy locates the
+        caller's source line (``inspect.getframeinfo``) on every call, logged or not, which
+        made a bad message cost more than a good one.
+        """
+        now = time.monotonic()
+        if now - self._last_error_s < self._values['error_throttle_s']:
+            self._errors_skipped += 1
+            return
+        skipped = f' ({self._errors_skipped} more since the last log)' if (
+            self._errors_skipped) else ''
+        self._last_error_s, self._errors_skipped = now, 0
+        self.get_logger().error(text + skipped)
 
     def _publish(self, assessment, index: int, stamp, elapsed_s: float, batch: int) -> None:
         listened = self._listened

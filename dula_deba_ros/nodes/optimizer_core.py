@@ -7,6 +7,7 @@ Builds the objective and solver of :mod:`dula_deba_ros.optimization` (the API th
 """
 import json
 import math
+from typing import Optional
 
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
@@ -26,6 +27,7 @@ def build_solver(values: dict, human):
 
     Raises:
         ConfigError: A value is invalid or the model and solver do not go together.
+        CheckpointError: ``model_path`` is missing, unreadable or of the other model.
     """
     from dula_deba_ros.optimization.cem import CemSolver
     from dula_deba_ros.optimization.objective import make_objective
@@ -50,6 +52,9 @@ def build_solver(values: dict, human):
     objective = make_objective(model, task, side, thresholds, soft_kind=values['soft_kind'],
                                soft_temperature_deg=values['soft_temperature_deg'],
                                model_path=values['model_path'] or None)
+    if model in ('dula', 'deba') and values['model_path']:
+        from dula_deba_ros.nodes.assessment import check_model_kind
+        check_model_kind(objective.surrogate.kind, model, values['model_path'])
     orientation = values['orientation_tolerance_deg']
     config = ProblemConfig(
         side=side, tolerance_m=values['tolerance_m'],
@@ -71,8 +76,13 @@ def _number(value):
     return round(float(value), 6)
 
 
-def summary(result, posture_stamp_s: float) -> str:
-    """The service's JSON answer: scores before and after, hand error, time, iterations."""
+def summary(result, posture_stamp_s: float, *, rejected: int = 0,
+            last_rejection: Optional[str] = None) -> str:
+    """The service's JSON answer: scores before and after, hand error, time, iterations.
+
+    ``rejected`` counts the bad joint states so far; ``last_rejection`` is the problem of the
+    last one if it came after the posture solved (else None).
+    """
     return json.dumps({
         'status': result.status, 'message': result.message, 'model': result.objective,
         'solver': result.solver, 'side': result.side, 'exact_kind': result.exact_kind,
@@ -84,9 +94,10 @@ def summary(result, posture_stamp_s: float) -> str:
         'orientation_error_rad': _number(result.orientation_error_rad),
         'time_s': _number(result.wall_time_s), 'iterations': int(result.iterations),
         'evaluations': int(result.evaluations), 'posture_stamp_s': _number(posture_stamp_s),
+        'rejected': int(rejected), 'last_rejection': last_rejection,
     })
 
 
-def failure(reason: str) -> str:
+def failure(reason: str, *, rejected: int = 0) -> str:
     """The JSON answer of a request that could not be solved at all."""
-    return json.dumps({'status': 'not_solved', 'message': reason})
+    return json.dumps({'status': 'not_solved', 'message': reason, 'rejected': int(rejected)})

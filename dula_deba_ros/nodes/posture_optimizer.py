@@ -9,8 +9,13 @@ after, hand error, time, iterations. A successful posture is published on ``opti
 (sensor_msgs/JointState, canonical names, radians; reliable, transient local, so a late
 subscriber still gets the last one), stamped with the posture it started from. No posture yet,
 a failed solve (unreachable hand, start outside the ranges of motion) or a missed
-``deadline_s`` answer ``success`` false with the reason, and publish nothing.
+``deadline_s`` answer ``success`` false with the reason, and publish nothing. A bad joint state
+(NaN, unknown or missing joints, an angle beyond its range of motion by more than
+``rom_margin_deg``) is not kept: it is counted, logged (at most once a second) and named in the
+next answer (``rejected``, ``last_rejection``); the posture before it stays the latest.
 """
+import time
+
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -18,7 +23,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 import torch
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.ergonomics.joints import (
+    CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
 from dula_deba_ros.exceptions import ConfigError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes.optimizer_core import build_solver, failure, MODELS, SOLVERS, summary
@@ -57,6 +63,9 @@ def parameter_specs() -> list:
                       read_only=True),
         ParameterSpec('neutral_joints', [], 'canonical joints a message may omit (taken as 0)',
                       read_only=True, list_of_str=True),
+        ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'a posture with an angle beyond '
+                      'its range of motion by more than this is a bad message, deg; .inf: no '
+                      'check', read_only=True),
     ]
 
 
@@ -72,11 +81,15 @@ class PostureOptimizer(Node):
             check_neutral(values['neutral_joints'])
         except JointError as error:
             raise ConfigError(f'parameter neutral_joints: {error}') from None
+        check_rom_margin(values['rom_margin_deg'])
         torch.set_num_threads(1)
         human = HumanModel(values['human_height_m'])
         self._solver = build_solver(values, human)
         self._ghost = GhostPublisher(self, human)
         self._latest = None
+        self.rejected = 0
+        self._since_latest, self._last_problem = 0, None
+        self._last_error_s = -float('inf')
         self.create_subscription(
             JointState, 'human/joint_states', self._on_joint_state,
             QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -92,22 +105,35 @@ class PostureOptimizer(Node):
         try:
             posture, _ = canonical_posture(msg.name, msg.position, msg.velocity, msg.effort,
                                            neutral=self._values['neutral_joints'])
+            check_range_of_motion(posture, self._values['rom_margin_deg'])
         except JointError as error:
-            self.get_logger().error(f'human/joint_states: {error}; posture not kept',
-                                    throttle_duration_sec=1.0)
+            self.rejected += 1
+            self._since_latest += 1
+            self._last_problem = str(error)
+            # Throttled here, not by rclpy (which inspects the caller's frame on every call).
+            now = time.monotonic()
+            if now - self._last_error_s >= 1.0:
+                self._last_error_s = now
+                self.get_logger().error(f'human/joint_states: {error}; posture not kept '
+                                        f'({self.rejected} rejected in all)')
             return
         self._latest = (posture, msg.header.stamp)
+        self._since_latest, self._last_problem = 0, None
 
     def _on_optimize(self, request, response):
         """Optimize the latest posture; answer with success and a JSON summary."""
         if self._latest is None:
             response.success = False
-            response.message = failure('no posture received on human/joint_states yet')
+            reason = 'no posture received on human/joint_states yet'
+            if self._last_problem is not None:
+                reason = f'no valid posture yet; last rejected: {self._last_problem}'
+            response.message = failure(reason, rejected=self.rejected)
             return response
         posture, stamp = self._latest
         result = self._solver.solve(posture)
         response.success = bool(result.success)
-        response.message = summary(result, stamp.sec + stamp.nanosec * 1e-9)
+        response.message = summary(result, stamp.sec + stamp.nanosec * 1e-9,
+                                   rejected=self.rejected, last_rejection=self._last_problem)
         if result.success:
             msg = JointState(name=list(CANONICAL_JOINTS), position=result.posture_rad.tolist())
             msg.header.stamp = stamp

@@ -11,6 +11,8 @@ called before it is destroyed.
 """
 from dataclasses import dataclass
 import gc
+import re
+import sys
 from typing import Callable, Optional, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -75,6 +77,12 @@ def scoring_parameter_specs() -> list:
     return specs
 
 
+def _parameter_files(args: Sequence[str]) -> list:
+    """The files named by ``--params-file`` in a command line."""
+    args = list(args)
+    return [args[i + 1] for i, arg in enumerate(args[:-1]) if arg == '--params-file']
+
+
 def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = None, *,
               one_math_thread: bool = False) -> int:
     """Create nodes, spin them in one SingleThreadedExecutor, and clean up.
@@ -93,7 +101,14 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         from dula_deba_ros.report.threads import limited_threads
         with limited_threads(1):
             return run_nodes(factories, args)
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as error:
+        # rcl's own parse errors (a missing or malformed --params-file, a bad --ros-args):
+        # the message names the file; the C source locations after it are of no use here.
+        reason = re.sub(r'(, at /\S+:\d+)+', '', str(error)).strip()
+        rclpy.logging.get_logger('dula_deba_ros').fatal(f'cannot start: {reason}')
+        return EXIT_BAD_CONFIG
     nodes, status = [], EXIT_OK
     executor = SingleThreadedExecutor()
     try:
@@ -111,7 +126,10 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (DulaDebaError, ParameterException) as error:
-        rclpy.logging.get_logger('dula_deba_ros').fatal(f'configuration error: {error}')
+        where = _parameter_files(sys.argv if args is None else args)
+        origin = (f' (parameters from {", ".join(where)} and the command line)'
+                  if where and isinstance(error, ParameterException) else '')
+        rclpy.logging.get_logger('dula_deba_ros').fatal(f'configuration error: {error}{origin}')
         status = EXIT_BAD_CONFIG
     finally:
         executor.shutdown()
