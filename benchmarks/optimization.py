@@ -8,9 +8,16 @@ machine's other load does not inflate), exact RULA/REBA of the right side before
 hand error, success count. The goals of the issue are checked at the end. One thread: the BLAS
 and OpenMP thread counts are set to 1 before numpy is imported, and torch uses one thread.
 
+Trajectories (``--trajectories``): SLSQP on DULA along the recorded Xsens trajectory
+kicking-003 (frames at ``--trajectory-hz``, clipped into the ranges of motion) and along the
+three simulated teleoperation tasks (the human-like motion model following each task's
+target), each solve warm-started from the previous solution with the hand held where it is in
+that frame; the same postures solved cold for comparison. Per solve: wall and CPU time
+(median, p99), exact RULA before and after, hand error.
+
 Usage: ``python benchmarks/optimization.py [--postures 100] [--methods slsqp-dula,...]
-[--figure docs/fig11_optimization.png]``; ``--replot OUT.json --figure FILE.png`` redraws the
-figure from an earlier run's JSON.
+[--figure docs/fig11_optimization.png] [--trajectories]``; ``--replot OUT.json --figure
+FILE.png`` redraws the figure from an earlier run's JSON.
 """
 import argparse
 import json
@@ -29,7 +36,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from dula_deba_ros.ergonomics.joints import RangeOfMotion  # noqa: E402
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX, RangeOfMotion  # noqa: E402
 from dula_deba_ros.kinematics.human import HumanModel  # noqa: E402
 from dula_deba_ros.optimization.cem import CemSolver  # noqa: E402
 from dula_deba_ros.optimization.objective import (  # noqa: E402
@@ -38,8 +45,10 @@ from dula_deba_ros.optimization.slsqp import SlsqpSolver  # noqa: E402
 from dula_deba_ros.surrogates.model import Surrogate  # noqa: E402
 
 METHODS = ('slsqp-dula', 'slsqp-deba', 'cem-rula', 'cem-reba', 'cem-dula')
-GOALS = {'slsqp_dula_median_s': 0.020, 'cem_rula_solve_s': 2.0, 'hand_error_m': 0.005,
-         'improvement_gap': 0.5}
+GOALS = {'slsqp_dula_median_s': 0.010, 'cem_rula_solve_s': 2.0, 'hand_error_m': 0.005,
+         'improvement_gap': 0.5, 'warm_p99_s': 0.005, 'cem_rula_median_s': 0.3}
+KICKING = '/work/shared/data/xsens/kicking-003.mvnx'
+TASK_STEPS = 150
 PAPER = {'slsqp_dula_s': 0.19, 'cem_s': 162.0}
 # A pure-Python reference loop; about 0.13 s on an idle recent x86 core.
 REFERENCE = 'sum(range(10**7))'
@@ -110,18 +119,91 @@ def run_method(method: str, postures: np.ndarray, human: HumanModel, samples: in
     }
 
 
+def _figures(records: list) -> dict:
+    """Wall/CPU medians and p99, exact scores and hand errors of per-solve records."""
+    wall = np.array([r['wall_s'] for r in records])
+    cpu = np.array([r['cpu_s'] for r in records])
+    before = np.array([r['before'] for r in records])
+    after = np.array([r['after'] for r in records])
+    return {
+        'solves': len(records), 'success': int(sum(r['success'] for r in records)),
+        'wall_s': {'median': float(np.median(wall)), 'p99': float(np.percentile(wall, 99)),
+                   'max': float(wall.max())},
+        'cpu_s': {'median': float(np.median(cpu)), 'p99': float(np.percentile(cpu, 99))},
+        'exact_before_mean': float(before.mean()), 'exact_after_mean': float(after.mean()),
+        'worse_count': int(np.sum(after > before)),
+        'hand_error_max_m': float(max(r['hand_error_m'] for r in records)),
+    }
+
+
+def _solve_along(solver, postures: np.ndarray, warm: bool) -> dict:
+    """Solve each posture (hand held where it is), warm-started from the last or cold."""
+    records, previous = [], None
+    for posture in postures:
+        cpu = time.process_time()
+        result = solver.solve(posture, warm_start_rad=previous if warm else None)
+        records.append({'wall_s': result.wall_time_s, 'cpu_s': time.process_time() - cpu,
+                        'before': result.exact_before, 'after': result.exact_after,
+                        'hand_error_m': result.hand_error_m, 'success': result.success})
+        previous = np.array(result.posture_rad) if result.success else None
+    return _figures(records)
+
+
+def trajectories(human: HumanModel, rate_hz: float) -> dict:
+    """The recorded and simulated trajectories, each as postures (T, 22) in radians."""
+    from dula_deba_ros.inputs.mvnx.reader import read_mvnx
+    from dula_deba_ros.simulation.human_motion import HumanMotion
+    from dula_deba_ros.simulation.tasks import make_task, TASK_TYPES
+    out = {}
+    recording = read_mvnx(KICKING)
+    every = max(1, int(round(recording.frame_rate_hz / rate_hz)))
+    out['kicking-003'] = np.clip(np.deg2rad(recording.angles_deg[::every]), human.lower_rad,
+                                 human.upper_rad)
+    motion = HumanMotion(human)
+    dt_s = 1.0 / rate_hz
+    for kind in TASK_TYPES:
+        x = start_postures(1, 7)[0] * 0.5
+        x[[JOINT_INDEX['right_elbow_flexion'], JOINT_INDEX['left_elbow_flexion']]] = 1.2
+        x = np.clip(x, human.lower_rad, human.upper_rad)
+        task = make_task(kind, motion.hand(x)[:3, 3])
+        postures = []
+        for _ in range(TASK_STEPS):
+            x = motion.step(x, dt_s, task.target(motion.hand(x)[:3, 3], dt_s), None)
+            postures.append(x)
+            if task.done:
+                break
+        out[kind] = np.array(postures)
+    return out
+
+
+def run_trajectories(human: HumanModel, rate_hz: float) -> dict:
+    """Warm-started and cold SLSQP-DULA along every trajectory."""
+    solver = build('slsqp-dula', human, 0)
+    out = {}
+    for name, postures in trajectories(human, rate_hz).items():
+        solver.solve(postures[0])  # warm-up
+        load = os.getloadavg()[0]
+        out[name] = {'postures': len(postures), 'warm': _solve_along(solver, postures, True),
+                     'cold': _solve_along(solver, postures, False),
+                     'load_average_1min': [load, os.getloadavg()[0]]}
+    return out
+
+
 def goals(results: dict) -> dict:
     """Check the issue's goals on the methods that were run."""
     out = {}
     dula, rula = results.get('slsqp-dula'), results.get('cem-rula')
     if dula:
-        out['slsqp_dula_median_at_most_20_ms'] = {
+        out['slsqp_dula_median_at_most_10_ms'] = {
             'value_s': dula['wall_s']['median'], 'cpu_s': dula['cpu_s']['median'],
             'met': dula['wall_s']['median'] <= GOALS['slsqp_dula_median_s']}
     if rula:
         out['cem_rula_at_most_2_s_a_solve'] = {
             'median_s': rula['wall_s']['median'], 'max_s': rula['wall_s']['max'],
             'met': rula['wall_s']['max'] <= GOALS['cem_rula_solve_s']}
+        out['cem_rula_median_at_most_0.3_s'] = {
+            'median_s': rula['wall_s']['median'], 'cpu_s': rula['cpu_s']['median'],
+            'met': rula['wall_s']['median'] <= GOALS['cem_rula_median_s']}
     out['hand_error_at_most_5_mm'] = {
         'max_m': max(r['hand_error_m']['max'] for r in results.values()),
         'met': all(r['hand_error_m']['max'] <= GOALS['hand_error_m'] for r in results.values())}
@@ -191,6 +273,10 @@ def main(argv=None) -> int:
                         help='CEM samples per iteration (default: 10000)')
     parser.add_argument('--height-m', type=float, default=1.75, help='body height (1.75 m)')
     parser.add_argument('--figure', metavar='FILE.png', help='also write the Fig. 11 plot')
+    parser.add_argument('--trajectories', action='store_true',
+                        help='also run warm-started SLSQP-DULA along the trajectories')
+    parser.add_argument('--trajectory-hz', type=float, default=30.0,
+                        help='solves per second of trajectory (default: 30)')
     parser.add_argument('--replot', metavar='FILE.json',
                         help="draw --figure from this script's earlier JSON output and exit")
     args = parser.parse_args(argv)
@@ -203,7 +289,7 @@ def main(argv=None) -> int:
         return 0
     methods = [m for m in args.methods.split(',') if m]
     unknown = sorted(set(methods) - set(METHODS))
-    if unknown or args.postures < 1:
+    if unknown or args.postures < 1 or not (methods or args.trajectories):
         parser.error(f'unknown methods {unknown} or --postures < 1')
     torch.set_num_threads(1)
     human = HumanModel.from_height(args.height_m)
@@ -213,7 +299,8 @@ def main(argv=None) -> int:
     for method in methods:
         results[method] = run_method(method, postures, human, args.samples)
         references.append(reference_s())
-    if args.figure:
+    along = run_trajectories(human, args.trajectory_hz) if args.trajectories else None
+    if args.figure and results:
         plot(results, args.figure, float(np.mean([r['load_average_1min'][0]
                                                   for r in results.values()])))
     figures = {
@@ -224,7 +311,8 @@ def main(argv=None) -> int:
         'timing': 'wall clock per solve (OptimizationResult.wall_time_s, after one warm-up '
                   'solve), and process CPU time; one thread',
         'methods': results,
-        'goals': goals(results),
+        'goals': goals(results) if results else {},
+        'trajectories': along,
         'paper': PAPER,
         'machine': {'python': platform.python_version(), 'numpy': np.__version__,
                     'torch': torch.__version__, 'processor': platform.processor() or None,
@@ -232,6 +320,12 @@ def main(argv=None) -> int:
                     'reference_loop': {'code': REFERENCE, 'seconds': references,
                                        'idle_recent_core_s': 0.13}},
     }
+    if along:
+        worst = max(t['warm']['wall_s']['p99'] for t in along.values())
+        figures['goals']['warm_slsqp_dula_p99_at_most_5_ms'] = {
+            'worst_p99_s': worst,
+            'worst_cpu_p99_s': max(t['warm']['cpu_s']['p99'] for t in along.values()),
+            'met': worst <= GOALS['warm_p99_s']}
     print(json.dumps(figures, indent=2))
     return 0
 

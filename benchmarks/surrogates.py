@@ -4,10 +4,13 @@ Accuracy: rounded and clipped outputs against the exact labels (DULA: RULA grand
 REBA Score C) on a held-out label-balanced test set (the paper's) and a uniform-ROM test set,
 with the lowest diagonal of the row-normalized confusion matrix. Speed: postures per second for
 value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 and 100,000, on one
-thread. Extra checkpoints (e.g. the paper's plain network trained with ``dula-deba train
---paper``) are added with ``--checkpoint NAME=PATH``.
+thread (the BLAS and OpenMP thread counts are set to 1 before numpy is imported, and torch uses
+one thread), with the process CPU time beside the wall time and the load average (the machine
+is shared). Extra checkpoints (e.g. the paper's plain network trained with ``dula-deba train
+--paper``) are added with ``--checkpoint NAME=PATH``; ``--speed-only`` skips the accuracy.
 
-Usage: ``python benchmarks/surrogates.py [--test-size 200000] [--checkpoint paper-dula=out.pt]``
+Usage: ``python benchmarks/surrogates.py [--test-size 200000] [--checkpoint paper-dula=out.pt]
+[--speed-only]``
 """
 import argparse
 import json
@@ -15,7 +18,9 @@ import os
 import platform
 import time
 
-os.environ.setdefault('OMP_NUM_THREADS', '1')
+# Before numpy is imported: its BLAS reads these once, when it loads.
+for _variable in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ[_variable] = '1'
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
@@ -29,19 +34,28 @@ SOFT_TEMPERATURES_DEG = (0.002, 0.01, 0.1, 1.0)
 
 
 def speed(surrogate: Surrogate, batch: int, repeat: int, seed: int = 0) -> dict:
-    """Postures per second (and ms per call) for value and gradient of both sides."""
+    """Postures per second (and ms per call) for value and gradient of both sides.
+
+    The best and the median of ``repeat`` calls, wall clock and process CPU time.
+    """
     angles = np.deg2rad(uniform_postures(np.random.default_rng(seed), batch))
     if batch == 1:
         angles = angles[0]
     surrogate.evaluate(angles)
-    times = []
+    walls, cpus = [], []
+    load = os.getloadavg()[0]
     for _ in range(repeat):
+        cpu = time.process_time()
         start = time.perf_counter()
         surrogate.evaluate(angles)
-        times.append(time.perf_counter() - start)
-    best = min(times)
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    best = min(walls)
     return {'batch': batch, 'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
-            'median_ms_per_call': float(np.median(times)) * 1e3}
+            'median_ms_per_call': float(np.median(walls)) * 1e3,
+            'cpu_postures_per_s': batch / float(np.median(cpus)),
+            'median_cpu_ms_per_call': float(np.median(cpus)) * 1e3,
+            'load_average_1min': [load, os.getloadavg()[0]]}
 
 
 def main() -> None:
@@ -53,6 +67,7 @@ def main() -> None:
     parser.add_argument('--checkpoint', action='append', default=[],
                         help='NAME=PATH of another checkpoint to score')
     parser.add_argument('--no-speed', action='store_true')
+    parser.add_argument('--speed-only', action='store_true', help='skip the accuracy')
     args = parser.parse_args()
     torch.set_num_threads(1)
     models = {'dula': ('dula', Surrogate.shipped('dula'), 'models/dula.pt'),
@@ -65,13 +80,16 @@ def main() -> None:
         for temperature in SOFT_TEMPERATURES_DEG:
             models[f'soft-{kind}@{temperature}deg'] = (
                 kind, Surrogate.smooth(kind, temperature), None)
-    sets = {kind: make_test_sets(kind, args.test_size, args.seed) for kind in ('dula', 'deba')}
+    sets = {} if args.speed_only else {
+        kind: make_test_sets(kind, args.test_size, args.seed) for kind in ('dula', 'deba')}
     out = {'test_size': args.test_size, 'seed': args.seed, 'threads': 1,
            'torch': torch.__version__, 'machine': platform.machine(),
            'cpu_count': os.cpu_count(), 'models': {}}
     for name, (kind, surrogate, path) in models.items():
         entry = {'kind': kind}
-        metrics = score_test_sets(surrogate.module, kind, sets=sets[kind])
+        metrics = {}
+        if not args.speed_only:
+            metrics = score_test_sets(surrogate.module, kind, sets=sets[kind])
         for set_name, m in metrics.items():
             entry[set_name] = {'accuracy': m['accuracy'], 'lowest_diagonal':
                                m['lowest_diagonal'], 'diagonal': m['diagonal']}

@@ -65,6 +65,8 @@ class HandChain:
                 # The columns a turn about axis k mixes: (i, j) cyclic with k.
                 columns=((nearest + 1) % 3, (nearest + 2) % 3), sign=float(np.sign(axis[nearest])),
                 axis=placement.rotation @ axis, q_offset=float(q0[index]),
+                moved=bool(np.any(placement.translation != 0)),
+                turned=not np.array_equal(placement.rotation, np.eye(3)),
                 q_row=q_map[index].copy()))
         self.q_offsets = np.array([joint['q_offset'] for joint in self.placements])
         self.q_rows = np.array([joint['q_row'] for joint in self.placements])
@@ -92,19 +94,23 @@ class HandChain:
         cosines = np.cos(q).astype(float)
         # Structure of arrays: rotation[a, b] and position[a] are (N,) rows, so that the
         # column operations below run on contiguous memory.
-        rotation = np.broadcast_to(self.root_rotation[:, :, None], (3, 3, n))
+        rotation = np.repeat(self.root_rotation[:, :, None], n, axis=2)
         position = np.broadcast_to(self.root_translation[:, None], (3, n))
         axes, origins = [], []
         for m, joint in enumerate(self.placements):
+            # The human model's placements are mostly pure rotations about the parent's origin
+            # or pure offsets: the products of a zero offset or an identity turn are skipped.
             t = joint['translation']
-            position = position + t[0] * rotation[:, 0] + t[1] * rotation[:, 1] \
-                + t[2] * rotation[:, 2]
+            if joint['moved']:
+                position = position + t[0] * rotation[:, 0] + t[1] * rotation[:, 1] \
+                    + t[2] * rotation[:, 2]
             if jacobian:
                 a = joint['axis']
                 axes.append(a[0] * rotation[:, 0] + a[1] * rotation[:, 1]
                             + a[2] * rotation[:, 2])
                 origins.append(position)
-            rotation = np.matmul(joint['rotation'].T, rotation)
+            if joint['turned']:
+                rotation = np.matmul(joint['rotation'].T, rotation)
             # A turn about +-e_k mixes columns i and j of R P (i, j, k cyclic).
             i, j = joint['columns']
             column_i = rotation[:, i].copy()

@@ -8,6 +8,13 @@ last (a sharp surrogate is flat between band edges). Every stage's best feasible
 the returned posture is the one the objective itself (the last stage) scores lowest, the start
 included, so a solve never returns a posture its objective rates worse than where it started.
 
+Warm start (:meth:`SlsqpSolver.solve` with ``warm_start_rad``, e.g. the previous solution
+along a trajectory): the solve starts there and runs only the ``warm_stages`` softer stages
+before the objective itself (default: the 6 deg one), ``warm_iterations`` SLSQP iterations
+each, and the objective picks the best of their postures and the start: the previous solution
+already lies in a low band, and what is left is to follow the moving posture and target. The
+sharp last stage (flat between band edges) would only polish, at a third of the cost.
+
 Deadline: the objective and the per-iteration callback check the wall clock and stop the solver
 (a private exception) once ``config.deadline_s`` is spent; the best feasible posture so far is
 returned with status ``'deadline'``.
@@ -30,6 +37,9 @@ DEFAULT_FTOL = 1e-2
 # The last stage is the objective itself; for a sharp surrogate (flat between band edges) a
 # few iterations polish what the softer stages found.
 DEFAULT_FINAL_ITERATIONS = 5
+# A warm-started solve: the softer stage just before the surrogate itself (6 deg).
+DEFAULT_WARM_STAGES = 1
+DEFAULT_WARM_ITERATIONS = 5
 # Least-squares steps that bring a stage's last iterate back onto the hand constraint.
 REPAIR_ITERATIONS = 10
 
@@ -103,6 +113,9 @@ class SlsqpSolver(PosturalSolver):
         ftol: SLSQP's precision goal on the objective.
         continuation: Solve the objective's softer stages first.
         final_iterations: SLSQP iterations of the last stage, the objective itself.
+        warm_stages: How many of the softer stages before the objective itself a
+            warm-started solve runs (the objective itself when it has none).
+        warm_iterations: SLSQP iterations of each stage of a warm-started solve.
     """
 
     solver_name = 'slsqp'
@@ -110,7 +123,9 @@ class SlsqpSolver(PosturalSolver):
     def __init__(self, objective: PostureObjective, human: HumanModel,
                  config: ProblemConfig = ProblemConfig(), *,
                  max_iterations: int = DEFAULT_MAX_ITERATIONS, ftol: float = DEFAULT_FTOL,
-                 continuation: bool = True, final_iterations: int = DEFAULT_FINAL_ITERATIONS):
+                 continuation: bool = True, final_iterations: int = DEFAULT_FINAL_ITERATIONS,
+                 warm_stages: int = DEFAULT_WARM_STAGES,
+                 warm_iterations: int = DEFAULT_WARM_ITERATIONS):
         """Check that the objective has a gradient."""
         super().__init__(objective, human, config)
         if not objective.differentiable:
@@ -123,18 +138,44 @@ class SlsqpSolver(PosturalSolver):
         self.final_iterations = int(final_iterations)
         self.ftol = float(ftol)
         self.stages = objective.continuation() if continuation else (objective,)
+        if warm_stages < 1 or warm_iterations < 1:
+            raise ConfigError(f'warm_stages and warm_iterations must be >= 1, got '
+                              f'{warm_stages}, {warm_iterations}')
+        self.warm_stages = int(warm_stages)
+        self.warm_iterations = int(warm_iterations)
+        self._warm = False
+        # Reused by every solve: the bounds of the free joints.
+        self._bounds = list(zip(self.lower_rad[self.free_index],
+                                self.upper_rad[self.free_index]))
+
+    def solve(self, start_rad, target=None, *, warm_start_rad=None):
+        """Optimize the posture (see :meth:`PosturalSolver.solve`).
+
+        With ``warm_start_rad`` the solve is warm: only :attr:`warm_stages` softer stages,
+        :attr:`warm_iterations` iterations each.
+        """
+        self._warm = warm_start_rad is not None
+        try:
+            return super().solve(start_rad, target, warm_start_rad=warm_start_rad)
+        finally:
+            self._warm = False
 
     def _optimize(self, initial_rad, constraint, clock):
         candidates = [initial_rad]
         posture = initial_rad
         iterations = evaluations = 0
         status, messages = STATUS_OPTIMAL, []
-        bounds = list(zip(self.lower_rad[self.free_index], self.upper_rad[self.free_index]))
+        bounds = self._bounds
+        stages = self.stages
+        if self._warm:
+            softer = self.stages[:-1]
+            stages = softer[-self.warm_stages:] if softer else self.stages
         stage = None
         try:
-            for number, objective in enumerate(self.stages, start=1):
+            for number, objective in enumerate(stages, start=1):
                 stage = _Stage(objective, constraint, posture, self, clock)
-                budget = (self.final_iterations if number == len(self.stages)
+                budget = (self.warm_iterations if self._warm
+                          else self.final_iterations if number == len(stages)
                           else self.max_iterations)
                 outcome = minimize(
                     stage.fun, posture[self.free_index], jac=True, method='SLSQP',
