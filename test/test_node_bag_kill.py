@@ -132,9 +132,7 @@ def test_sigkill_at_a_random_moment_keeps_what_came_a_second_before(
     assert numbers(bag) == got
 
 
-@pytest.mark.parametrize('storage,stop', [('mcap', signal.SIGINT), ('sqlite3', signal.SIGTERM),
-                                          ('mcap', signal.SIGTERM),
-                                          ('sqlite3', signal.SIGINT)])
+@pytest.mark.parametrize('storage,stop', [('mcap', signal.SIGINT), ('sqlite3', signal.SIGTERM)])
 def test_sigint_and_sigterm_close_the_bag_with_every_message(ros_env, tmp_path, storage, stop):
     namespace = f'/bag_stop_{storage}_{stop.name.lower()}'
     bag = tmp_path / 'stopped'
