@@ -21,6 +21,7 @@ NODE_MODULES = (
     'bag_record',
     'teleop_sim',
     'posture_optimizer',
+    'ergonomics_dashboard',
     'xsens_stream',
     'keypoints_to_joints',
 )
@@ -59,6 +60,8 @@ setup(
     name=PACKAGE_NAME,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    # The dashboard's page (HTML, CSS, JavaScript) ships inside the package.
+    package_data={PACKAGE_NAME: ['dashboard/static/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         (SHARE_DIR, ['package.xml']),

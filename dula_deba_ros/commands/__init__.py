@@ -7,4 +7,4 @@ pinocchio) inside ``run``, so that building the parser stays fast.
 """
 
 COMMANDS = ('assess', 'demo', 'dataset', 'train', 'convert', 'report', 'optimize', 'bringup',
-            'recover', 'stream')
+            'recover', 'stream', 'dashboard')

@@ -1,0 +1,237 @@
+"""``ergonomics_dashboard``: the monitor, the optimizer and the cell, live in a browser.
+
+Serves a read-only page on ``http://<host>:<port>/`` (default ``127.0.0.1:8765``; any other
+address needs a token, see :mod:`dula_deba_ros.dashboard.server`) and pushes frames over a
+WebSocket, at most ``max_rate_hz`` (<= 30) a second per client, the newest only. It subscribes
+and never scores:
+
+* ``ergonomics/assessment`` (diagnostic_msgs/DiagnosticArray): the four scores and their
+  action/risk levels, the stamp of the scored joint state;
+* ``ergonomics/skeleton`` (visualization_msgs/MarkerArray): the body, segment by segment in
+  its part's risk colour, drawn from the front and the side;
+* ``ergonomics/<gradient_method>_gradient`` (sensor_msgs/JointState): the three joints to
+  change first and which way;
+* ``optimal_posture`` (sensor_msgs/JointState) and ``ergonomics/suggested_skeleton``
+  (MarkerArray), both transient local: the suggested posture;
+* ``teleop/state`` (std_msgs/String, JSON): the cell's phase, progress and task error.
+
+Callbacks only keep the newest serialized message of each topic (``raw`` subscriptions); a
+frame deserializes what changed when it is built, so 100 Hz of input costs a copy per message.
+A message that cannot be read is counted and logged (throttled), never fatal. Publishes
+``ergonomics/dashboard_status`` (DiagnosticArray, every ``status_period_s``): clients, frames
+sent and dropped, connections refused or closed and why.
+"""
+import json
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from dula_deba_ros.dashboard import frames
+from dula_deba_ros.dashboard.server import DashboardServer, make_config, MAX_RATE_HZ
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+
+NODE_NAME = 'ergonomics_dashboard'
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+PARAMETERS = (
+    ParameterSpec('host', '127.0.0.1', 'address to serve on; not loopback: a token is '
+                  'required', read_only=True),
+    ParameterSpec('port', 8765, 'TCP port; 0: any free one', read_only=True),
+    ParameterSpec('token', '', 'token for the page and the WebSocket (?token=); empty: none '
+                  'on loopback, a random one printed at start elsewhere', read_only=True),
+    ParameterSpec('max_rate_hz', MAX_RATE_HZ, 'most frames per second to each client, <= 30',
+                  read_only=True),
+    ParameterSpec('max_clients', 32, 'most WebSockets open at once', read_only=True),
+    ParameterSpec('max_clients_per_address', 8, 'most WebSockets open at once from one '
+                  'address', read_only=True),
+    ParameterSpec('heartbeat_s', 5.0, 'ping interval; no pong within half of it closes the '
+                  'client, s', read_only=True),
+    ParameterSpec('send_timeout_s', 2.0, 'a send stuck this long closes the client, s',
+                  read_only=True),
+    ParameterSpec('gradient_method', 'dula', 'surrogate whose gradient ranks the joints to '
+                  'change: dula or deba', read_only=True),
+    ParameterSpec('status_period_s', 1.0, 'period of ergonomics/dashboard_status, s',
+                  read_only=True),
+    ParameterSpec('error_throttle_s', 5.0, 'at most one error log per this many seconds',
+                  read_only=True),
+)
+
+# Topic, message type, QoS (depth or profile), and the frame field it feeds.
+_TOPICS = (
+    ('ergonomics/assessment', DiagnosticArray, 10, 'assessment'),
+    ('ergonomics/skeleton', MarkerArray, 5, 'skeleton'),
+    ('ergonomics/suggested_skeleton', MarkerArray, LATCHED_QOS, 'ghost'),
+    ('optimal_posture', JointState, LATCHED_QOS, 'suggested'),
+    ('teleop/state', String, 10, 'teleop'),
+)
+
+
+def _stamp_ns(header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+class ErgonomicsDashboard(Node):
+    """The dashboard node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs):
+        """Check the parameters, subscribe, start the web server and print its address."""
+        super().__init__(NODE_NAME, **kwargs)
+        self._values = values = declare(self, PARAMETERS)
+        if values['gradient_method'] not in ('dula', 'deba'):
+            raise ConfigError(f'parameter gradient_method must be dula or deba, got '
+                              f'{values["gradient_method"]!r}')
+        if not values['status_period_s'] > 0:
+            raise ConfigError('parameter status_period_s must be > 0')
+        config = make_config(**{k: values[k] for k in (
+            'host', 'port', 'token', 'max_rate_hz', 'max_clients', 'max_clients_per_address',
+            'heartbeat_s', 'send_timeout_s')})
+        self._raw = {}
+        self._parsed = {}
+        self._lock = threading.Lock()
+        self.bad_messages = 0
+        self._last_error_s = -float('inf')
+        topics = _TOPICS + ((f'ergonomics/{values["gradient_method"]}_gradient', JointState,
+                             10, 'gradient'),)
+        self._types = {field: kind for _, kind, _, field in topics}
+        for topic, kind, qos, field in topics:
+            self.create_subscription(kind, topic, lambda raw, f=field: self._keep(f, raw),
+                                     qos, raw=True)
+        self._status_pub = self.create_publisher(DiagnosticArray,
+                                                 'ergonomics/dashboard_status', 10)
+        self.server = DashboardServer(config, self._snapshot)
+        self.url = self.server.start()
+        self.create_timer(values['status_period_s'], self._publish_status)
+        # The address goes to stdout as well as the log: `make demo` and a shell show it.
+        print(f'ergonomics_dashboard: open {self.url}', flush=True)
+        self.get_logger().info(f'serving the dashboard on {self.url}')
+
+    def _keep(self, field: str, raw: bytes) -> None:
+        self._raw[field] = raw
+        self.server.notify()
+
+    def _parse(self, field: str):
+        """The newest message of ``field`` as frame content (cached until a new one comes)."""
+        raw = self._raw.get(field)
+        cached = self._parsed.get(field)
+        if raw is None:
+            return None
+        if cached is not None and cached[0] is raw:
+            return cached[1]
+        try:
+            content = getattr(self, f'_content_{field}')(
+                deserialize_message(raw, self._types[field]))
+        except Exception as error:  # noqa: B902 - a bad message is counted, never fatal
+            self._bad(field, error)
+            content = None
+        self._parsed[field] = (raw, content)
+        return content
+
+    def _bad(self, field: str, error: Exception) -> None:
+        with self._lock:
+            self.bad_messages += 1
+        now = time.monotonic()
+        if now - self._last_error_s >= self._values['error_throttle_s']:
+            self._last_error_s = now
+            self.get_logger().error(f'{field}: message not shown: {error}')
+
+    def _snapshot(self):
+        """The newest frame (runs in the server's thread)."""
+        assessment = self._parse('assessment')
+        if assessment is None and self._parse('teleop') is None:
+            return None
+        gradient = self._parse('gradient')
+        current = None if gradient is None else gradient['posture']
+        suggested = self._raw.get('suggested')
+        frame = {'stamp_ns': None, 'scores': {}, 'error': None}
+        if assessment is not None:
+            frame.update(assessment)
+        frame['skeleton'] = self._parse('skeleton')
+        frame['ghost'] = self._parse('ghost')
+        frame['top_joints'] = None if gradient is None else {
+            'method': self._values['gradient_method'], 'joints': gradient['top']}
+        frame['suggested'] = None
+        if suggested is not None:
+            msg = self._parse('suggested')
+            if msg is not None:
+                frame['suggested'] = frames.suggestion_of(msg['names'], msg['position'],
+                                                          current, msg['stamp_ns'])
+        frame['teleop'] = self._parse('teleop')
+        return frame
+
+    # -- message contents (each from one message; no scoring) ------------------------------
+
+    def _content_assessment(self, msg: DiagnosticArray) -> dict:
+        statuses = [(s.name, s.level[0] if isinstance(s.level, bytes) else int(s.level),
+                     s.message, {kv.key: kv.value for kv in s.values}) for s in msg.status]
+        scores, error = frames.scores_of(statuses)
+        return {'stamp_ns': _stamp_ns(msg.header), 'scores': scores, 'error': error}
+
+    def _content_skeleton(self, msg: MarkerArray):
+        lines = next((m for m in msg.markers if m.type == Marker.LINE_LIST), None)
+        if lines is None:
+            return None
+        text = next((m.text for m in msg.markers if m.type == Marker.TEXT_VIEW_FACING), '')
+        return {'stamp_ns': _stamp_ns(lines.header), 'text': text, 'segments': frames.segments_of(
+            [(p.x, p.y, p.z) for p in lines.points],
+            [(c.r, c.g, c.b, c.a) for c in lines.colors])}
+
+    _content_ghost = _content_skeleton
+
+    def _content_gradient(self, msg: JointState) -> dict:
+        if len(msg.effort) != len(msg.name) or len(msg.position) != len(msg.name):
+            raise ConfigError(f'gradient has {len(msg.name)} names, {len(msg.position)} '
+                              f'positions and {len(msg.effort)} efforts')
+        return {'posture': dict(zip(msg.name, msg.position)),
+                'top': frames.top_joints(msg.name, msg.position, msg.effort)}
+
+    def _content_suggested(self, msg: JointState) -> dict:
+        if len(msg.position) != len(msg.name):
+            raise ConfigError(f'optimal_posture has {len(msg.name)} names and '
+                              f'{len(msg.position)} positions')
+        return {'names': list(msg.name), 'position': list(msg.position),
+                'stamp_ns': _stamp_ns(msg.header)}
+
+    def _content_teleop(self, msg: String) -> dict:
+        state = json.loads(msg.data)
+        if not isinstance(state, dict):
+            raise ValueError('teleop/state is not a JSON object')
+        keep = ('task', 'time_s', 'phase', 'progress', 'task_error_m', 'clutches',
+                'suggestions')
+        return {k: state[k] for k in keep if k in state}
+
+    # -- status ------------------------------------------------------------------------------
+
+    def _publish_status(self) -> None:
+        stats = self.server.stats()
+        stats['bad_messages'] = self.bad_messages
+        closed = stats['closed_garbage'] + stats['closed_slow']
+        status = DiagnosticStatus(
+            name='ergonomics: dashboard', hardware_id='dashboard', level=DiagnosticStatus.OK,
+            message=f'{stats["clients"]} clients on {self.server.url.split("?")[0]}; '
+                    f'{closed} closed, {stats["refused"]} refused',
+            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(stats.items())])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status_pub.publish(msg)
+
+    def close(self) -> None:
+        """Stop the web server (close every connection, join its thread)."""
+        self.server.stop()
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or shutdown; return the exit status."""
+    return run_nodes([ErgonomicsDashboard], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
