@@ -84,7 +84,7 @@ def pipeline_rate(path, threads: int, out_dir) -> dict:
     from dula_deba_ros.inputs.mvnx.reader import read_mvnx
     from dula_deba_ros.report.build import report_chunks, ReportOptions
     from dula_deba_ros.inputs.sources import RecordingChunk
-    from dula_deba_ros.report.threads import limited_threads
+    from dula_deba_ros.threads import limited_threads
     recording = read_mvnx(path)
     chunks = [RecordingChunk(s, recording.time_s[s:s + 4096], recording.angles_deg[s:s + 4096])
               for s in range(0, len(recording.time_s), 4096)]

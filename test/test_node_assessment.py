@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from dula_deba_ros.ergonomics import (
-    CANONICAL_JOINTS, JOINT_INDEX, reba, REBA_PARTS, rula, TaskParameters)
+    CANONICAL_JOINTS, JOINT_INDEX, reba, REBA_PARTS, rula, RULA_PARTS, TaskParameters)
+from dula_deba_ros.ergonomics.bands import (
+    reba_risk_level, REBA_RISK_LEVELS, rula_action_level, RULA_ACTION_LEVELS)
 from dula_deba_ros.exceptions import ConfigError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
@@ -103,3 +105,100 @@ def test_joint_state_parsing_canonical_human_and_bad_messages():
             (['wing_flap'], [0.0], 'unknown joints')):
         with pytest.raises(JointError, match=problem):
             canonical_posture(names, values)
+
+
+RULA_LEVEL = {1: OK, 2: WARN, 3: WARN, 4: ERROR}
+REBA_LEVEL = {0: OK, 1: OK, 2: WARN, 3: WARN, 4: ERROR}
+
+
+def expected_exact(method, result, i, side):
+    """Key-values, level and message of an exact RULA/REBA status, from the scorer alone."""
+    worse = 'left' if result.worse_side[i] else 'right'
+    shown = worse if side == 'worse' else side
+    score = int(result.side(shown).score[i])
+    parts = RULA_PARTS if method == 'rula' else REBA_PARTS
+    values = {'score': str(score), 'side': shown, 'worse_side': worse}
+    values.update({f'{s}.{p}': str(int(getattr(result.side(s), p)[i]))
+                   for s in ('right', 'left') for p in parts})
+    if method == 'rula':
+        band = int(rula_action_level(score))
+        values.update(action_level=str(band), action=RULA_ACTION_LEVELS[band])
+        level, text = RULA_LEVEL[band], RULA_ACTION_LEVELS[band]
+    else:
+        band = int(reba_risk_level(score))
+        values.update(risk_level=str(band), risk=REBA_RISK_LEVELS[band])
+        level, text = REBA_LEVEL[band], REBA_RISK_LEVELS[band]
+    return values, level, f'{method.upper()} {score} ({shown} side): {text}'
+
+
+@pytest.mark.parametrize('side', ['worse', 'right', 'left'])
+@pytest.mark.parametrize('count', [1, 7])
+def test_every_key_value_matches_the_exact_scorer_and_the_surrogate(assessor, side, count):
+    """Every status of every method, key by key (one posture and batch paths, each side)."""
+    rng = np.random.default_rng(10 + count)
+    postures = np.deg2rad(rng.uniform(-30, 100, (count, 22)))
+    # Left and right differ, so that 'worse' picks each side somewhere.
+    postures[:, JOINT_INDEX['left_shoulder_flexion']] = np.deg2rad(rng.uniform(0, 150, count))
+    scorer = Assessor(MonitorConfig(side=side), assessor.surrogates)
+    assessment = scorer.assess(postures)
+    degrees = np.rad2deg(postures)
+    exact = {'rula': rula(degrees), 'reba': reba(degrees)}
+    # The surrogates' batch path with both sides' gradients (the statuses may come from the
+    # one-posture path, with the reported side's gradient only).
+    reference = {m: assessor.surrogates[m].evaluate(postures) for m in ('dula', 'deba')}
+    top = {'dula': 7, 'deba': 15}
+    for i in range(count):
+        got = {s.name: s for s in assessment.statuses(i)}
+        assert list(got) == [f'ergonomics: {m}' for m in ('rula', 'reba', 'dula', 'deba')]
+        for method in ('rula', 'reba'):
+            values, level, message = expected_exact(method, exact[method], i, side)
+            status = got[f'ergonomics: {method}']
+            assert dict(status.values) == values, method
+            assert (status.level, status.message) == (level, message)
+        for method in ('dula', 'deba'):
+            ref = reference[method]
+            right, left = float(ref.right[i]), float(ref.left[i])
+            worse = 'left' if left > right else 'right'
+            shown = worse if side == 'worse' else side
+            score = left if shown == 'left' else right
+            gradient = (ref.gradient_left if shown == 'left' else ref.gradient_right)[i]
+            rounded = int(np.clip(np.rint(score), 1, top[method]))
+            if method == 'dula':
+                band = int(rula_action_level(rounded))
+                band_keys, text, level = ('action_level', 'action'), RULA_ACTION_LEVELS[band], \
+                    RULA_LEVEL[band]
+            else:
+                band = int(reba_risk_level(rounded))
+                band_keys, text, level = ('risk_level', 'risk'), REBA_RISK_LEVELS[band], \
+                    REBA_LEVEL[band]
+            status = got[f'ergonomics: {method}']
+            values = dict(status.values)
+            assert set(values) == {'score', 'side', 'worse_side', *band_keys, 'right', 'left',
+                                   'rounded', 'gradient_norm'}, method
+            assert (values['side'], values['worse_side']) == (shown, worse)
+            assert float(values['score']) == pytest.approx(score, abs=0.0051)
+            assert float(values['right']) == pytest.approx(right, abs=0.00051)
+            assert float(values['left']) == pytest.approx(left, abs=0.00051)
+            assert int(values['rounded']) == rounded
+            assert (values[band_keys[0]], values[band_keys[1]]) == (str(band), text)
+            assert float(values['gradient_norm']) == pytest.approx(
+                np.linalg.norm(gradient), rel=1e-3, abs=0.0011)
+            assert status.level == level
+            assert status.message == f'{method.upper()} {values["score"]} ({shown} side): {text}'
+        # The Float64 topics' values and the gradient topics' efforts.
+        for method in ('rula', 'reba'):
+            assert assessment.score(method)[i] == float(values_of(got, method)['score'])
+        for method in ('dula', 'deba'):
+            ref = reference[method]
+            shown = dict(got[f'ergonomics: {method}'].values)['side']
+            expected = ref.left[i] if shown == 'left' else ref.right[i]
+            assert assessment.score(method)[i] == pytest.approx(float(expected), abs=1e-4)
+            np.testing.assert_allclose(
+                assessment.gradient(method)[i],
+                (ref.gradient_left if shown == 'left' else ref.gradient_right)[i],
+                rtol=1e-3, atol=1e-3)
+
+
+def values_of(statuses, method):
+    """Key-values of one method's status."""
+    return dict(statuses[f'ergonomics: {method}'].values)

@@ -22,6 +22,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dula_deba_ros.ergonomics import (
     CANONICAL_JOINTS, DEFAULT_RANGE_OF_MOTION_DEG, reba, REBA_PARTS, rula, RULA_PARTS,
     TaskParameters)
+from dula_deba_ros.ergonomics.bands import reba_risk_level, rula_action_level
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.surrogates.model import Surrogate
 
@@ -165,9 +166,22 @@ def test_scores_gradients_and_markers_match_the_core(monitor):
             assert level == expected_level(method, band)
             assert message.startswith(f'{method.upper()} {result.score[index]} ')
         for method in ('dula', 'deba'):
-            level, _, values = got[f'ergonomics: {method}']
-            assert float(values['score']) == pytest.approx(surrogate[method].value[index],
-                                                           abs=0.006)
+            level, message, values = got[f'ergonomics: {method}']
+            ref = surrogate[method]
+            assert float(values['score']) == pytest.approx(ref.value[index], abs=0.006)
+            assert float(values['right']) == pytest.approx(ref.right[index], abs=0.0006)
+            assert float(values['left']) == pytest.approx(ref.left[index], abs=0.0006)
+            worse = 'left' if ref.left[index] > ref.right[index] else 'right'
+            assert values['side'] == values['worse_side'] == worse
+            rounded = int(np.clip(np.rint(ref.value[index]), 1, 7 if method == 'dula' else 15))
+            assert int(values['rounded']) == rounded
+            band = (rula_action_level if method == 'dula' else reba_risk_level)(rounded)
+            band_key = 'action_level' if method == 'dula' else 'risk_level'
+            assert int(values[band_key]) == band
+            assert level == expected_level('rula' if method == 'dula' else 'reba', band)
+            assert message.startswith(f'{method.upper()} {values["score"]} ({worse} side)')
+            assert float(values['gradient_norm']) == pytest.approx(
+                np.linalg.norm(ref.gradient[index]), rel=1e-3, abs=0.0011)
             gradient = peer.gradients[method, key(stamp_of(index))]
             assert list(gradient.name) == list(CANONICAL_JOINTS)
             np.testing.assert_allclose(gradient.position, postures[index], atol=1e-12)
@@ -207,6 +221,35 @@ def test_human_model_joint_names_score_the_same(monitor):
         assert int(values['score']) == result.score[offset]
         gradient = peer.gradients['dula', key(stamp_of(100 + offset))]
         np.testing.assert_allclose(gradient.position, postures[offset], atol=1e-9)
+
+
+BURST = 80
+
+
+def test_a_burst_is_scored_in_fewer_batches_every_message_answered_in_order(monitor):
+    process, peer = monitor
+    postures = random_postures(BURST, seed=5)
+    indices = range(400, 400 + BURST)
+    for index, posture in zip(indices, postures):
+        peer.send(index, CANONICAL_JOINTS, posture)
+    peer.wait_for(indices, process)
+    wanted = [key(stamp_of(i)) for i in indices]
+    # The assessments arrived in the order sent (the dict keeps arrival order), each with
+    # its own posture's scores.
+    assert [k for k in peer.assessments if k in set(wanted)] == wanted
+    exact = rula(np.rad2deg(postures)).score
+    batches = []
+    for i, stamp in enumerate(wanted):
+        got = statuses(peer.assessments[stamp])
+        assert int(got['ergonomics: rula'][2]['score']) == exact[i]
+        inputs = got['ergonomics: input'][2]
+        batches.append((int(inputs['batches']), int(inputs['batch'])))
+    # Fewer batches than messages; a batch's size is how many of the burst carry its number.
+    numbers = [number for number, _ in batches]
+    assert len(set(numbers)) < BURST, batches
+    assert numbers == sorted(numbers)
+    for number, size in batches[1:-1]:
+        assert numbers.count(number) == size, batches
 
 
 BAD_MESSAGES = {
@@ -309,3 +352,44 @@ def test_bad_parameters_stop_the_node_with_a_clear_error(ros_env, tmp_path, para
     status = process.wait()
     assert status == 2
     assert 'configuration error' in process.output() and problem in process.output()
+
+
+def test_lazy_publishing_publishes_only_the_topics_listened_to(ros_env, tmp_path):
+    namespace = '/lazy_test'
+    process = NodeProcess(MODULE, ros_env, tmp_path, {'markers': False, 'skeleton': False},
+                          namespace=namespace)
+    peer = Peer('lazy_peer', namespace)
+    try:
+        publisher = peer.node.create_publisher(
+            JointState, 'human/joint_states',
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        assessments = []
+        peer.node.create_subscription(DiagnosticArray, 'ergonomics/assessment',
+                                      assessments.append, 100)
+        sent = [0]
+
+        def published(topics):
+            """Publish a posture; true once its assessment says exactly ``topics`` go out."""
+            msg = JointState(name=list(CANONICAL_JOINTS), position=[0.1] * 22)
+            msg.header.stamp = stamp_of(sent[0])
+            sent[0] += 1
+            publisher.publish(msg)
+            peer.spin_for(0.1)
+            return bool(assessments) and statuses(assessments[-1])['ergonomics: input'][2][
+                'published'] == topics
+
+        peer.spin_until(lambda: published('assessment'), START_TIMEOUT_S,
+                        'the assessment alone published', process)
+        reba_scores = []
+        listener = peer.node.create_subscription(Float64, 'ergonomics/reba',
+                                                 reba_scores.append, 100)
+        peer.spin_until(lambda: published('assessment reba') and reba_scores, 30.0,
+                        'the REBA scores published once listened to', process)
+        assert reba_scores[-1].data == float(reba(np.full(22, 0.1)).score)
+        peer.node.destroy_subscription(listener)
+        peer.spin_until(lambda: published('assessment'), 30.0,
+                        'the REBA scores no longer published', process)
+    finally:
+        peer.close()
+        status = process.stop()
+    assert status == 0, process.output()

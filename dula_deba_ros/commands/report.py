@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     from dula_deba_ros.exceptions import ConfigError
     from dula_deba_ros.report.build import build_report, ReportOptions
     from dula_deba_ros.inputs.sources import SourceOptions
-    from dula_deba_ros.report.threads import limited_threads
+    from dula_deba_ros.threads import limited_threads
 
     if args.threads < 1:
         raise ConfigError(f'--threads must be at least 1, got {args.threads}')

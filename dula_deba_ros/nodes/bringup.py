@@ -135,7 +135,7 @@ def _demo_run(options: DemoOptions, feedback: bool):
 
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
     """Run the task without and with feedback and write the report; return its summary."""
-    from dula_deba_ros.report.threads import limited_threads
+    from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     rclpy.init(args=args)
     try:

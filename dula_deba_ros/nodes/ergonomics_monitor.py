@@ -11,8 +11,11 @@ newest message). A bad message publishes no scores: the statuses go to ERROR and
 a throttled error is logged; the node keeps running.
 
 Messages that queue up while one is scored are taken together and scored as one batch (the
-scoring core is vectorized), so the node keeps up with rates above its single-message speed.
+scoring core is vectorized), so the node keeps up with rates above its single-message speed:
+the subscription's callback only queues a message, and a guard condition scores the queue once
+the subscription has nothing more to give (public rclpy only; see :meth:`_on_backlog`).
 """
+from collections import deque
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,7 +27,6 @@ from rclpy.qos import (
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-import torch
 from visualization_msgs.msg import MarkerArray
 
 from dula_deba_ros.ergonomics.joints import (
@@ -131,8 +133,6 @@ class ErgonomicsMonitor(Node):
         self._values = declare(self, parameter_specs())
         check_options(self._values)
         config = config_from_parameters(self._values)
-        # One posture at a time is many small tensor operations: threads only add overhead.
-        torch.set_num_threads(1)
         self._assessor = Assessor(config)
         self._warn_thresholds(config)
         self._arrow_model = None
@@ -173,8 +173,13 @@ class ErgonomicsMonitor(Node):
         self._all_publishers = ([self._assessment_pub, self._marker_pub]
                                 + list(self._score_pubs.values())
                                 + list(self._gradient_pubs.values()))
+        self._published = ''
         self._refresh_listeners()
         self.create_timer(LISTENER_REFRESH_S, self._refresh_listeners)
+        # Messages taken but not scored yet, and the guard condition that scores them.
+        self._backlog = deque()
+        self._drain_pending, self._fresh = False, False
+        self._drain = self.create_guard_condition(self._on_backlog)
         # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE,
@@ -187,6 +192,7 @@ class ErgonomicsMonitor(Node):
         self._next_output_s = 0.0
         self.scored = 0
         self.rejected = 0
+        self.batches = 0
         self.processing_s = []
         self._pending = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -241,26 +247,46 @@ class ErgonomicsMonitor(Node):
     def _refresh_listeners(self) -> None:
         if not self._values['lazy_publishing']:
             self._listened = set(self._all_publishers)
-            return
-        self._listened = {p for p in self._all_publishers if p.get_subscription_count() > 0}
-
-    def _take_queued(self) -> list:
-        """Take the messages already queued on the subscription (without waiting)."""
-        taken = []
-        # The executor's own take (rclpy executors.py, _take_subscription), done here so that
-        # a backlog is scored as one batch instead of one callback per message.
-        with self._sub.handle:
-            while len(taken) < MAX_BATCH - 1:
-                got = self._sub.handle.take_message(self._sub.msg_type, self._sub.raw)
-                if got is None:
-                    break
-                taken.append(got[0])
-        return taken
+        else:
+            self._listened = {p for p in self._all_publishers
+                              if p.get_subscription_count() > 0}
+        # The input status says which outputs go out (key-value 'published').
+        self._published = ' '.join(p.topic_name.rsplit('/', 1)[-1] for p in self._all_publishers
+                                   if p in self._listened)
 
     def _on_joint_state(self, msg: JointState) -> None:
-        """Score ``msg`` and the messages queued behind it; publish every result."""
+        """Queue ``msg``; the guard condition scores the queue (:meth:`_on_backlog`)."""
+        self._backlog.append(msg)
+        if len(self._backlog) >= MAX_BATCH:
+            self._score_backlog()
+        elif not self._drain_pending:
+            self._drain_pending, self._fresh = True, False
+            self._drain.trigger()
+        else:
+            self._fresh = True
+
+    def _on_backlog(self) -> None:
+        """Score the queued messages once the subscription has no more of them.
+
+        The executor takes one message per subscription per wait, and within a wait it runs
+        a node's subscription callbacks before its guard conditions. A message taken since
+        the guard was triggered (``_fresh``) means more may be waiting: the guard is triggered
+        again, so the next wait takes the next message first. A wait that brings none scores
+        the queue: a backlog is one batch, a lone message costs one wait more.
+        """
+        if self._fresh and self._backlog:
+            self._fresh = False
+            self._drain.trigger()
+            return
+        self._drain_pending = False
+        if self._backlog:
+            self._score_backlog()
+
+    def _score_backlog(self) -> None:
+        """Score every queued message in one batch; publish every result."""
         start = time.perf_counter()
-        batch = [msg] + self._take_queued()
+        batch = list(self._backlog)
+        self._backlog.clear()
         good, postures = [], []
         neutral = self._values['neutral_joints']
         margin_deg = self._values['rom_margin_deg']
@@ -277,6 +303,7 @@ class ErgonomicsMonitor(Node):
         if not good:
             return
         assessment = self._assessor.assess(np.stack(postures))
+        self.batches += 1
         elapsed_s = time.perf_counter() - start
         for index, each in enumerate(good):
             self._pace()
@@ -340,7 +367,8 @@ class ErgonomicsMonitor(Node):
             statuses = assessment.statuses(index) + [StatusContent(
                 status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
                 (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
-                 ('rejected', str(self.rejected))))]
+                 ('batches', str(self.batches)), ('rejected', str(self.rejected)),
+                 ('published', self._published)))]
             self._publish_statuses(statuses, stamp)
         for method, publisher in self._score_pubs.items():
             if publisher in listened:

@@ -21,7 +21,6 @@ from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-import torch
 
 from dula_deba_ros.ergonomics.joints import (
     CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
@@ -82,7 +81,6 @@ class PostureOptimizer(Node):
         except JointError as error:
             raise ConfigError(f'parameter neutral_joints: {error}') from None
         check_rom_margin(values['rom_margin_deg'])
-        torch.set_num_threads(1)
         human = HumanModel(values['human_height_m'])
         self._solver = build_solver(values, human)
         self._ghost = GhostPublisher(self, human)

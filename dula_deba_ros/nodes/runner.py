@@ -3,8 +3,18 @@
 Every node module's ``main()`` is ``run_nodes([NodeClass])``: init, spin a
 :class:`~rclpy.executors.SingleThreadedExecutor`, and on Ctrl-C (``KeyboardInterrupt``) or an
 external shutdown (``ExternalShutdownException``) close and destroy the nodes and shut rclpy
-down with exit status 0. A configuration error at start-up (a bad parameter value) is logged
-and gives exit status 2, as the ``dula-deba`` command's bad input does. A node may end the run
+down with exit status 0. A configuration error at start-up (a bad parameter value, a bad model
+file: a :class:`~dula_deba_ros.exceptions.DulaDebaError` or a ``ParameterException`` raised
+while the nodes are built) is logged as one FATAL line and gives exit status 2, as the
+``dula-deba`` command's bad input does.
+
+Once the nodes spin, an error is not a configuration error. A bad message is the node's to
+report (its callback catches the package's error, publishes or logs it, and goes on). Any
+exception that still escapes a callback into the executor is a bug: it is logged at ERROR with
+its traceback (each distinct error in full once, repeats at most every
+:data:`CALLBACK_ERROR_THROTTLE_S` with a count), and the node stays up. A node beside a robot
+that stops at its first unforeseen message gives no feedback at all; one that logs and goes on
+keeps scoring the messages that work. A node may end the run
 itself (a bag that has played): it sets its ``finished`` attribute, and its ``exit_status``
 attribute, if any, becomes the process's. A node's ``close()`` (stop and join its threads) is
 called before it is destroyed.
@@ -13,6 +23,8 @@ from dataclasses import dataclass
 import gc
 import re
 import sys
+import time
+import traceback
 from typing import Callable, Optional, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -25,6 +37,8 @@ from dula_deba_ros.exceptions import DulaDebaError
 
 EXIT_OK = 0
 EXIT_BAD_CONFIG = 2
+# At most one log per this many seconds for an error that escaped a callback before.
+CALLBACK_ERROR_THROTTLE_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -92,13 +106,13 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         args: Command-line arguments for rclpy (default ``sys.argv``).
         one_math_thread: Run torch and OpenBLAS on one thread: a node scores one message
             (or a small batch) at a time, where more threads only wait for each other
-            (:func:`dula_deba_ros.report.threads.limited_threads`).
+            (:func:`dula_deba_ros.threads.limited_threads`).
 
     Returns:
         The exit status: 0 after Ctrl-C or an external shutdown, 2 on a configuration error.
     """
     if one_math_thread:
-        from dula_deba_ros.report.threads import limited_threads
+        from dula_deba_ros.threads import limited_threads
         with limited_threads(1):
             return run_nodes(factories, args)
     try:
@@ -112,25 +126,34 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
     nodes, status = [], EXIT_OK
     executor = SingleThreadedExecutor()
     try:
-        for factory in factories:
-            nodes.append(factory())
-            executor.add_node(nodes[-1])
+        try:
+            for factory in factories:
+                nodes.append(factory())
+                executor.add_node(nodes[-1])
+        except (DulaDebaError, ParameterException) as error:
+            where = _parameter_files(sys.argv if args is None else args)
+            origin = (f' (parameters from {", ".join(where)} and the command line)'
+                      if where and isinstance(error, ParameterException) else '')
+            rclpy.logging.get_logger('dula_deba_ros').fatal(
+                f'configuration error: {error}{origin}')
+            return EXIT_BAD_CONFIG
         # Everything built so far (models, tables, the human model: about 180,000 objects)
         # lives as long as the process: out of the collector's sight, a full collection takes
         # microseconds instead of about 100 ms in the middle of a message.
         gc.collect()
         gc.freeze()
+        errors = CallbackErrors(nodes[0].get_logger() if nodes else
+                                rclpy.logging.get_logger('dula_deba_ros'))
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as error:  # noqa: B902 (the callback boundary: log, stay up)
+                errors.report(error)
         status = max([getattr(n, 'exit_status', EXIT_OK) for n in nodes], default=EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (DulaDebaError, ParameterException) as error:
-        where = _parameter_files(sys.argv if args is None else args)
-        origin = (f' (parameters from {", ".join(where)} and the command line)'
-                  if where and isinstance(error, ParameterException) else '')
-        rclpy.logging.get_logger('dula_deba_ros').fatal(f'configuration error: {error}{origin}')
-        status = EXIT_BAD_CONFIG
     finally:
         executor.shutdown()
         for node in reversed(nodes):
@@ -140,3 +163,36 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+class CallbackErrors:
+    """Logs the exceptions that escape callbacks: tracebacks, throttled per distinct error.
+
+    Args:
+        logger: An rclpy logger.
+        throttle_s: Seconds between two logs of the same error (type and raising line).
+    """
+
+    def __init__(self, logger, throttle_s: float = CALLBACK_ERROR_THROTTLE_S):
+        """Start with no error seen."""
+        self._logger = logger
+        self._throttle_s = throttle_s
+        self._seen = {}  # (type, file, line) -> [last log time s, repeats since]
+        self.count = 0
+
+    def report(self, error: BaseException) -> None:
+        """Log ``error`` with its traceback unless the same one was logged just before."""
+        self.count += 1
+        frames = traceback.extract_tb(error.__traceback__)
+        where = (frames[-1].filename, frames[-1].lineno) if frames else ('', 0)
+        key = (type(error).__name__, *where)
+        now = time.monotonic()
+        seen = self._seen.get(key)
+        if seen is not None and now - seen[0] < self._throttle_s:
+            seen[1] += 1
+            return
+        repeats = f' ({seen[1]} more since the last log)' if seen and seen[1] else ''
+        self._seen[key] = [now, 0]
+        text = ''.join(traceback.format_exception(type(error), error, error.__traceback__))
+        self._logger.error(f'unexpected error in a callback ({self.count} so far){repeats}; '
+                           f'the node goes on:\n{text.rstrip()}')

@@ -1,4 +1,8 @@
-"""Thread counts of the compute libraries, set once for a whole run of the report.
+"""Thread counts of the compute libraries: the one place that sets them.
+
+Used by the report (``dula-deba report --threads``) and by every node process
+(:func:`dula_deba_ros.nodes.runner.run_nodes` with ``one_math_thread``), so it lives below
+both ``report/`` and ``nodes/``.
 
 DULA runs through numpy (:class:`~dula_deba_ros.surrogates.fast.NumpyNet`), DEBA through
 torch. OpenBLAS starts one thread per core for every matrix product; on a shared or busy

@@ -1,0 +1,71 @@
+"""run_nodes: configuration errors at start-up, errors escaping callbacks while spinning.
+
+Each case runs a small node through ``run_nodes`` in its own process (as ``ros2 run`` would)
+and checks the exit status and the log.
+"""
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+NODE = textwrap.dedent("""
+    import sys
+    from rclpy.node import Node
+    from dula_deba_ros.exceptions import ConfigError, JointError
+    from dula_deba_ros.nodes.runner import run_nodes
+
+    CASE = sys.argv[1]
+
+
+    class Failing(Node):
+        def __init__(self):
+            super().__init__('runner_case')
+            if CASE == 'config':
+                raise ConfigError('parameter frame_rate must be > 0, got -1')
+            self.calls = 0
+            self.create_timer(0.01, self.tick)
+
+        def tick(self):
+            self.calls += 1
+            if self.calls >= 25:
+                print('calls', self.calls, flush=True)
+                self.finished = True
+            elif CASE == 'bug':
+                raise RuntimeError(f'boom {self.calls}')
+            elif CASE == 'package' and self.calls == 3:
+                raise JointError('unknown joints: [tail]')
+
+
+    raise SystemExit(run_nodes([Failing], []))
+""")
+
+
+def run_case(case, env):
+    """Run the node of ``case``; return the completed process (output as text)."""
+    return subprocess.run([sys.executable, '-c', NODE, case], env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_a_configuration_error_at_start_up_exits_2_with_one_line(ros_env):
+    done = run_case('config', ros_env)
+    assert done.returncode == 2, done.stderr
+    assert 'configuration error: parameter frame_rate must be > 0' in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+@pytest.mark.parametrize('case, error', [('bug', 'RuntimeError: boom 1'),
+                                         ('package', 'JointError: unknown joints')])
+def test_an_error_escaping_a_callback_is_logged_with_its_traceback_and_the_node_goes_on(
+        ros_env, case, error):
+    done = run_case(case, ros_env)
+    # The node went on to its 25th call and ended normally.
+    assert done.returncode == 0, done.stderr
+    assert 'calls 25' in done.stdout
+    assert 'configuration error' not in done.stderr
+    assert 'unexpected error in a callback' in done.stderr
+    assert 'Traceback' in done.stderr and error in done.stderr
+    assert 'in tick' in done.stderr
+    if case == 'bug':
+        # 24 failures from one line within a second: logged once (throttled).
+        assert done.stderr.count('unexpected error in a callback') == 1
