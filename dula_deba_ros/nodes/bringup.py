@@ -103,7 +103,7 @@ def _spin(executor, done, timeout_s: float) -> bool:
     return done()
 
 
-def _demo_run(options: DemoOptions, feedback: bool):
+def _demo_run(options: DemoOptions, feedback: bool, dashboard=None):
     """One run of the cell; return its RunRecord."""
     from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
     from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
@@ -116,6 +116,8 @@ def _demo_run(options: DemoOptions, feedback: bool):
     try:
         for node in nodes:
             executor.add_node(node)
+        if dashboard is not None:  # shared by the runs, destroyed by run_demo
+            executor.add_node(dashboard)
         _spin(executor, lambda: nodes[1].count_subscribers('ergonomics/assessment') > 0, 10.0)
         cell = TeleopSim(parameter_overrides=overrides({
             'task': options.task, 'time_scale': options.time_scale,
@@ -133,16 +135,32 @@ def _demo_run(options: DemoOptions, feedback: bool):
             node.destroy_node()
 
 
+def _dashboard():
+    """The dashboard of the demo (it prints its address), or None if it cannot serve."""
+    from dula_deba_ros.exceptions import ConfigError
+    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
+    try:
+        return ErgonomicsDashboard()
+    except ConfigError as error:
+        rclpy.logging.get_logger('dula_deba_ros').warning(f'no dashboard: {error}')
+        return None
+
+
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
     """Run the task without and with feedback and write the report; return its summary."""
     from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     rclpy.init(args=args)
+    dashboard = None
     try:
         with limited_threads(1):
-            runs = {'without_feedback': _demo_run(options, False),
-                    'with_feedback': _demo_run(options, True)}
+            dashboard = _dashboard()
+            runs = {'without_feedback': _demo_run(options, False, dashboard),
+                    'with_feedback': _demo_run(options, True, dashboard)}
     finally:
+        if dashboard is not None:
+            dashboard.close()
+            dashboard.destroy_node()
         rclpy.try_shutdown()
     return write_report(runs, out_dir)
 
@@ -168,7 +186,8 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
     from dula_deba_ros.nodes.runner import run_nodes
     from dula_deba_ros.nodes.teleop_sim import TeleopSim
 
-    factories = [ErgonomicsMonitor, PostureOptimizer]
+    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
+    factories = [ErgonomicsMonitor, PostureOptimizer, ErgonomicsDashboard]
     if replay:
         factories.append(lambda: BagReplay(parameter_overrides=overrides(
             {'bag': replay, 'exit_when_done': False})))

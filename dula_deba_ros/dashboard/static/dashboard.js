@@ -8,7 +8,8 @@
   const WINDOW_MS = 60000;
   const SVG = 'http://www.w3.org/2000/svg';
   const history = [];  // [time ms, {method: score}]
-  // What was shown and when: [stamp_ns, Date.now() ms] (read by the tests and benchmark).
+  // What was shown and when: [stamp_ns, Date.now() ms, server's sent_ms] (read by the tests
+  // and the benchmark).
   window.dashboardShown = [];
   window.dashboardFrames = 0;
   const $ = (id) => document.getElementById(id);
@@ -129,6 +130,12 @@
       li.dataset.direction = j.direction;
       return li;
     });
+    if (!items.length) {
+      const li = document.createElement('li');
+      li.className = 'empty';
+      li.textContent = 'none: the gradient is zero here (no small change lowers the score)';
+      items.push(li);
+    }
     list.replaceChildren(...items);
   }
 
@@ -187,7 +194,7 @@
       }
       history.push([now, scores]);
       while (history.length && now - history[0][0] > WINDOW_MS) history.shift();
-      window.dashboardShown.push([frame.stamp_ns, Date.now()]);
+      window.dashboardShown.push([frame.stamp_ns, Date.now(), frame.sent_ms]);
       if (window.dashboardShown.length > 20000) window.dashboardShown.splice(0, 10000);
     }
     window.dashboardFrames += 1;
