@@ -153,3 +153,11 @@ def test_installed_cli_runs_from_the_install_alone(install, tmp_path):
     assert result.returncode == 0, result.stderr
     assert 'usage' in result.stdout.lower()
     assert 'dula-deba' in result.stdout
+
+
+def test_dashboard_page_is_installed_with_the_package(install):
+    """The dashboard's page files (no CDN) are installed beside its server module."""
+    static = install['site_packages'] / PACKAGE / 'dashboard' / 'static'
+    expected = sorted(p.name for p in (REPO_ROOT / PACKAGE / 'dashboard' / 'static').iterdir())
+    assert expected == ['dashboard.css', 'dashboard.js', 'index.html']
+    assert sorted(p.name for p in static.iterdir()) == expected
