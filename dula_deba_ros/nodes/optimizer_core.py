@@ -3,7 +3,9 @@
 Builds the objective and solver of :mod:`dula_deba_ros.optimization` (the API the
 ``dula-deba optimize`` command uses) from the node's flat parameter values, and turns an
 :class:`~dula_deba_ros.optimization.result.OptimizationResult` into the JSON summary the
-``optimize_posture`` service answers with.
+``optimize_posture`` service answers with; in continuous mode, the
+:class:`~dula_deba_ros.optimization.continuous.ContinuousSolver` and the JSON of each of its
+solves (``optimizer/state``).
 """
 import json
 import math
@@ -13,6 +15,9 @@ from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.names import MODELS, SOLVERS
+
+# ``service``: solve on optimize_posture only; ``continuous``: also re-solve the newest posture.
+MODES = ('service', 'continuous')
 
 
 def build_solver(values: dict, human):
@@ -69,6 +74,31 @@ def build_solver(values: dict, human):
                      seed=values['seed'])
 
 
+def build_continuous(values: dict, human):
+    """Return the continuous solver the parameters describe (its own SLSQP solver).
+
+    Args:
+        values: Those of :func:`build_solver`, and ``rate_hz``: the solves are paced by the
+            caller (the node's timer), so the solver itself does not limit the rate.
+        human: The :class:`~dula_deba_ros.kinematics.human.HumanModel`.
+
+    Raises:
+        ConfigError: A value is invalid, the solver is not SLSQP, or ``deadline_s`` is 0.
+    """
+    from dula_deba_ros.optimization.continuous import ContinuousSolver
+    rate_hz = values['rate_hz']
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise ConfigError(f'parameter rate_hz must be a finite number > 0, got {rate_hz}')
+    if values['solver'] != 'slsqp':
+        raise ConfigError(f'mode continuous needs solver slsqp (warm-started), got '
+                          f'{values["solver"]!r}')
+    if not values['deadline_s'] > 0:
+        raise ConfigError('mode continuous needs deadline_s > 0 (the budget of each solve), '
+                          f'got {values["deadline_s"]}')
+    return ContinuousSolver(build_solver(values, human), rate_hz=None,
+                            deadline_s=values['deadline_s'])
+
+
 def _number(value):
     """A float for JSON, None for NaN or None."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
@@ -83,7 +113,11 @@ def summary(result, posture_stamp_s: float, *, rejected: int = 0,
     ``rejected`` counts the bad joint states so far; ``last_rejection`` is the problem of the
     last one if it came after the posture solved (else None).
     """
-    return json.dumps({
+    return json.dumps(_summary(result, posture_stamp_s, rejected, last_rejection))
+
+
+def _summary(result, posture_stamp_s, rejected, last_rejection) -> dict:
+    return {
         'status': result.status, 'message': result.message, 'model': result.objective,
         'solver': result.solver, 'side': result.side, 'exact_kind': result.exact_kind,
         'exact_before': _number(result.exact_before),
@@ -95,7 +129,31 @@ def summary(result, posture_stamp_s: float, *, rejected: int = 0,
         'time_s': _number(result.wall_time_s), 'iterations': int(result.iterations),
         'evaluations': int(result.evaluations), 'posture_stamp_s': _number(posture_stamp_s),
         'rejected': int(rejected), 'last_rejection': last_rejection,
-    })
+    }
+
+
+def continuous_state(continuous, accepted, posture_stamp_s: float, *, rejected: int = 0) -> str:
+    """The JSON of one continuous solve, published on ``optimizer/state``.
+
+    Args:
+        continuous: The :class:`~dula_deba_ros.optimization.continuous.ContinuousSolver`.
+        accepted: What its step returned: a ``ContinuousResult``, or None (late or failed:
+            nothing published).
+        posture_stamp_s: The solved posture's stamp, s.
+        rejected: Bad joint states so far.
+
+    Returns:
+        ``published``, the solver's counts (``solves``, ``accepted``, ``late``, ``failed``)
+        and, when published, the summary of :func:`summary` with ``warm``.
+    """
+    out = {'mode': 'continuous', 'published': accepted is not None,
+           'posture_stamp_s': _number(posture_stamp_s)}
+    if accepted is not None:
+        out.update(_summary(accepted.result, posture_stamp_s, rejected, None))
+        out['warm'] = bool(accepted.warm)
+    out.update(solves=continuous.solves, accepted=continuous.accepted, late=continuous.late,
+               failed=continuous.failed, rejected=int(rejected))
+    return json.dumps(out)
 
 
 def failure(reason: str, *, rejected: int = 0) -> str:

@@ -1,4 +1,4 @@
-"""``posture_optimizer``: the ``optimize_posture`` service, an ergonomic posture on request.
+"""``posture_optimizer``: an ergonomic posture on request (``optimize_posture``) or continuously.
 
 Keeps the latest valid posture from ``human/joint_states`` (canonical or human model joint
 names, sensor-data QoS). A call of ``optimize_posture`` (std_srvs/Trigger) optimizes it with
@@ -13,6 +13,16 @@ a failed solve (unreachable hand, start outside the ranges of motion) or a misse
 (NaN, unknown or missing joints, an angle beyond its range of motion by more than
 ``rom_margin_deg``) is not kept: it is counted, logged (at most once a second) and named in the
 next answer (``rejected``, ``last_rejection``); the posture before it stays the latest.
+
+Continuous mode (``mode`` ``continuous``; the service stays): a timer at ``rate_hz`` (wall
+clock) solves the latest posture if a new one came since the last solve, warm-started from the
+previous solution (:class:`~dula_deba_ros.optimization.continuous.ContinuousSolver`, its own
+solver), within ``deadline_s``, and publishes it on ``optimal_posture`` with the posture's
+stamp. A solve that misses the deadline or fails publishes nothing new. Every solve is
+reported on ``optimizer/state`` (std_msgs/String, JSON: published or not, warm, status,
+iterations, time, scores, and the counts of solves, accepted, late and failed ones). All in
+one SingleThreadedExecutor: intake waits for at most one solve (``deadline_s``), and a timer
+tick missed while a solve runs is not made up.
 """
 import time
 
@@ -20,13 +30,15 @@ from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from dula_deba_ros.ergonomics.joints import (
     CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
-from dula_deba_ros.exceptions import ConfigError, JointError
+from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
-from dula_deba_ros.nodes.optimizer_core import build_solver, failure, MODELS, SOLVERS, summary
+from dula_deba_ros.nodes.optimizer_core import (
+    build_continuous, build_solver, continuous_state, failure, MODELS, MODES, SOLVERS, summary)
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)
 from dula_deba_ros.nodes.skeleton_markers import GhostPublisher
@@ -39,6 +51,10 @@ OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE
 def parameter_specs() -> list:
     """Every parameter of the node, with its default and description."""
     return scoring_parameter_specs() + [
+        ParameterSpec('mode', 'service', f'one of {MODES}: solve on optimize_posture only, or '
+                      'also re-solve the newest posture continuously', read_only=True),
+        ParameterSpec('rate_hz', 30.0, 'continuous mode: most solves per second (wall clock)',
+                      read_only=True),
         ParameterSpec('model', 'dula', f'what to minimize, one of {MODELS}', read_only=True),
         ParameterSpec('model_path', '', 'checkpoint of a dula/deba model; empty: the '
                       'installed one', read_only=True),
@@ -82,9 +98,15 @@ class PostureOptimizer(Node):
             raise ConfigError(f'parameter neutral_joints: {error}') from None
         check_rom_margin(values['rom_margin_deg'])
         human = HumanModel(values['human_height_m'])
+        if values['mode'] not in MODES:
+            raise ConfigError(f'parameter mode must be one of {MODES}, got {values["mode"]!r}')
         self._solver = build_solver(values, human)
+        self._continuous = None
+        if values['mode'] == 'continuous':
+            self._continuous = build_continuous(values, human)
         self._ghost = GhostPublisher(self, human)
         self._latest = None
+        self._received = self._solved = 0  # valid postures kept; the last one solved
         self.rejected = 0
         self._since_latest, self._last_problem = 0, None
         self._last_error_s = -float('inf')
@@ -96,8 +118,11 @@ class PostureOptimizer(Node):
         self._publisher = self.create_publisher(JointState, 'optimal_posture',
                                                 OPTIMAL_POSTURE_QOS)
         self.create_service(Trigger, 'optimize_posture', self._on_optimize)
+        if self._continuous is not None:
+            self._state = self.create_publisher(String, 'optimizer/state', 10)
+            self.create_timer(1.0 / values['rate_hz'], self._on_timer)
         self.get_logger().info(f'optimize_posture: {values["model"]} by {values["solver"]}, '
-                               f'{values["side"]} hand held')
+                               f'{values["side"]} hand held; mode {values["mode"]}')
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:
@@ -116,7 +141,34 @@ class PostureOptimizer(Node):
                                         f'({self.rejected} rejected in all)')
             return
         self._latest = (posture, msg.header.stamp)
+        self._received += 1
         self._since_latest, self._last_problem = 0, None
+
+    def _on_timer(self) -> None:
+        """Continuous mode: solve the latest posture if it is new; publish it if in time."""
+        if self._latest is None or self._solved == self._received:
+            return
+        self._solved = self._received
+        posture, stamp = self._latest
+        stamp_s = stamp.sec + stamp.nanosec * 1e-9
+        try:
+            accepted = self._continuous.step(posture, stamp_s=stamp_s)
+        except DulaDebaError as error:
+            now = time.monotonic()
+            if now - self._last_error_s >= 1.0:
+                self._last_error_s = now
+                self.get_logger().error(f'continuous solve: {error}')
+            return
+        if accepted is not None:
+            self._publish(accepted.result.posture_rad, stamp)
+        self._state.publish(String(data=continuous_state(
+            self._continuous, accepted, stamp_s, rejected=self.rejected)))
+
+    def _publish(self, posture_rad, stamp) -> None:
+        msg = JointState(name=list(CANONICAL_JOINTS), position=posture_rad.tolist())
+        msg.header.stamp = stamp
+        self._publisher.publish(msg)
+        self._ghost.publish(posture_rad, stamp)
 
     def _on_optimize(self, request, response):
         """Optimize the latest posture; answer with success and a JSON summary."""
@@ -133,10 +185,7 @@ class PostureOptimizer(Node):
         response.message = summary(result, stamp.sec + stamp.nanosec * 1e-9,
                                    rejected=self.rejected, last_rejection=self._last_problem)
         if result.success:
-            msg = JointState(name=list(CANONICAL_JOINTS), position=result.posture_rad.tolist())
-            msg.header.stamp = stamp
-            self._publisher.publish(msg)
-            self._ghost.publish(result.posture_rad, stamp)
+            self._publish(result.posture_rad, stamp)
         else:
             self.get_logger().warning(f'optimize_posture: {result.status}: {result.message}')
         return response

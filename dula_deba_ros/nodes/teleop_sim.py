@@ -12,13 +12,19 @@ error, clutches, suggestions, and ``stamp_ns``, the header stamp of the tick's m
 Posture feedback: postures on ``optimal_posture`` (sensor_msgs/JointState, canonical names,
 transient local) are accepted in part (``acceptance``) and may trigger a clutch and
 reconfiguration; with ``feedback_period_s`` > 0 the node asks ``optimize_posture``
-(std_srvs/Trigger) for one that often, first at 0.5 s. A call unanswered after
+(std_srvs/Trigger) for one that often, first at 0.5 s. With ``feedback_mode`` ``continuous``
+(an optimizer publishing at its own rate) the node calls nothing: at those times it applies the
+newest posture received on ``optimal_posture`` if its stamp is at most ``suggestion_max_age_s``
+old (else it waits for one; period 0: every new one, each tick). A call unanswered after
 ``service_timeout_s`` (wall clock) is given up and asked again, at most ``service_retries``
 times; then the task goes on without feedback until the next period (an optimizer that was
-killed, or a lossy link, never stalls the cell). ``teleop/state`` counts the requests, answers,
-timeouts and retries, with the round trip of the latest answer. Services ``teleop/clutch``
-(std_srvs/SetBool) and ``teleop/reset`` (std_srvs/Trigger) work the clutch and restart the
-task.
+killed, or a lossy link, never stalls the cell). A retry leaves the earlier calls of the
+round open: the first answer to any of them is taken (on a lossy link a lost reply is resent
+by DDS a heartbeat later). With ``wait_for_optimizer`` the start waits until
+``optimize_posture`` is ready and ``optimal_posture`` has a publisher. ``teleop/state``
+counts the requests, answers, timeouts and retries, with the round trip of the latest answer.
+Services ``teleop/clutch`` (std_srvs/SetBool) and ``teleop/reset`` (std_srvs/Trigger) work the
+clutch and restart the task.
 """
 import json
 import time
@@ -46,6 +52,7 @@ from dula_deba_ros.simulation.teleop_cell import TeleopCell
 
 NODE_NAME = 'teleop_sim'
 NAME_SETS = ('canonical', 'human')
+FEEDBACK_MODES = ('service', 'continuous')
 # The first request for posture feedback, simulated s (the optimizer needs a posture first).
 FIRST_FEEDBACK_S = 0.5
 OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -70,10 +77,17 @@ PARAMETERS = (
                   f'{NAME_SETS}', read_only=True),
     ParameterSpec('feedback_period_s', 0.0, 'ask optimize_posture this often (simulated s); '
                   '0: never', read_only=True),
+    ParameterSpec('feedback_mode', 'service', f'one of {FEEDBACK_MODES}: call optimize_posture '
+                  'every feedback_period_s, or apply the newest recent optimal_posture then',
+                  read_only=True),
+    ParameterSpec('suggestion_max_age_s', 0.25, 'continuous feedback: a suggestion stamped '
+                  'longer ago than this (wall clock) is stale, s', read_only=True),
     ParameterSpec('service_timeout_s', 2.0, 'give up an optimize_posture call unanswered this '
                   'long (wall clock), s', read_only=True),
     ParameterSpec('service_retries', 2, 'ask again this many times after a timeout, then go on '
                   'without feedback until the next period', read_only=True),
+    ParameterSpec('wait_for_optimizer', False, 'hold the start until optimize_posture is ready '
+                  'and optimal_posture has a publisher', read_only=True),
     ParameterSpec('loop', False, 'start the task again when it is done', read_only=True),
     ParameterSpec('exit_when_done', False, 'stop the process when the task is done',
                   read_only=True),
@@ -93,6 +107,12 @@ def cell_config(values: dict) -> CellConfig:
                           f'got {values["joint_names"]!r}')
     if not values['feedback_period_s'] >= 0:
         raise ConfigError('parameter feedback_period_s must be >= 0')
+    if values['feedback_mode'] not in FEEDBACK_MODES:
+        raise ConfigError(f'parameter feedback_mode must be one of {FEEDBACK_MODES}, got '
+                          f'{values["feedback_mode"]!r}')
+    if not values['suggestion_max_age_s'] > 0:
+        raise ConfigError(f'parameter suggestion_max_age_s must be > 0, got '
+                          f'{values["suggestion_max_age_s"]}')
     if not values['service_timeout_s'] > 0:
         raise ConfigError(f'parameter service_timeout_s must be > 0, got '
                           f'{values["service_timeout_s"]}')
@@ -135,21 +155,23 @@ class TeleopSim(Node):
             'human/hand_pose', 'leader/ee_pose', 'follower/ee_pose', 'follower/target_pose')}
         self._progress = self.create_publisher(Float64, 'teleop/progress', 10)
         self._state = self.create_publisher(String, 'teleop/state', 10)
-        self.create_subscription(JointState, 'optimal_posture', self._on_optimal,
-                                 OPTIMAL_POSTURE_QOS)
+        self._optimal_subscription = self.create_subscription(
+            JointState, 'optimal_posture', self._on_optimal, OPTIMAL_POSTURE_QOS)
         self.create_service(SetBool, 'teleop/clutch', self._on_clutch)
         self.create_service(Trigger, 'teleop/reset', self._on_reset)
         self._optimizer = self.create_client(Trigger, 'optimize_posture')
-        self._pending = None
-        self._asked_at_s = 0.0  # time.monotonic() of the pending call
+        self._calls = []  # this round's unanswered calls: (future, time.monotonic() asked)
         self._retries_left = 0
         self._next_feedback_s = FIRST_FEEDBACK_S
         self.suggestions = 0
         self.answers = []
         self.feedback = {'requests': 0, 'answers': 0, 'timeouts': 0, 'retries': 0,
-                         'round_trip_ms': None}
+                         'round_trip_ms': None, 'received': 0, 'stale': 0}
+        self._continuous = values['feedback_mode'] == 'continuous'
+        self._newest = None  # continuous feedback: (posture, stamp ns) not applied yet
         self.finished = False
         self._waiting = values['wait_for_subscribers'] > 0
+        self._waiting_for_optimizer = bool(values['wait_for_optimizer'])
         self.create_timer(1.0 / values['rate_hz'], self._tick)
         self._publish(self.cell.state)
         self.get_logger().info(f'{values["task"]} at {values["rate_hz"]:g} Hz, x'
@@ -159,12 +181,30 @@ class TeleopSim(Node):
     def _on_optimal(self, msg: JointState) -> None:
         try:
             posture, _ = canonical_posture(msg.name, msg.position, msg.velocity, msg.effort)
+            if self._continuous:
+                self.feedback['received'] += 1
+                stamp = msg.header.stamp
+                self._newest = (posture, stamp.sec * 1_000_000_000 + stamp.nanosec)
+                return
             self.cell.suggest(posture)
         except DulaDebaError as error:
             self.get_logger().error(f'optimal_posture ignored: {error}',
                                     throttle_duration_sec=1.0)
             return
         self.suggestions += 1
+
+    def _apply_newest(self) -> bool:
+        """Continuous feedback: suggest the newest posture if it is recent; say if it was."""
+        if self._newest is None:
+            return False
+        (posture, stamp_ns), self._newest = self._newest, None
+        age_s = (self.get_clock().now().nanoseconds - stamp_ns) * 1e-9
+        if age_s > self._values['suggestion_max_age_s']:
+            self.feedback['stale'] += 1
+            return False
+        self.cell.suggest(posture)
+        self.suggestions += 1
+        return True
 
     def _on_clutch(self, request, response):
         self.cell.clutch(bool(request.data))
@@ -180,9 +220,14 @@ class TeleopSim(Node):
     def _ask_for_feedback(self, time_s: float) -> None:
         self._check_timeout()
         period = self._values['feedback_period_s']
+        if self._continuous:
+            if (time_s >= self._next_feedback_s and self.cell.phase == 'task'
+                    and self._apply_newest()):
+                self._next_feedback_s = time_s + period
+            return
         if not period or time_s < self._next_feedback_s or self.cell.phase != 'task':
             return
-        if self._pending is not None:
+        if self._calls:
             return
         self._next_feedback_s = time_s + period
         self._retries_left = self._values['service_retries']
@@ -195,19 +240,23 @@ class TeleopSim(Node):
                                       throttle_duration_sec=5.0)
             return
         self.feedback['requests'] += 1
-        self._asked_at_s = time.monotonic()
-        self._pending = self._optimizer.call_async(Trigger.Request())
-        self._pending.add_done_callback(self._on_answer)
+        future = self._optimizer.call_async(Trigger.Request())
+        self._calls.append((future, time.monotonic()))
+        future.add_done_callback(self._on_answer)
+
+    def _drop_calls(self) -> None:
+        """Forget this round's unanswered calls (a late answer is then ignored)."""
+        for future, _ in self._calls:
+            self._optimizer.remove_pending_request(future)
+            future.cancel()
+        self._calls = []
 
     def _check_timeout(self) -> None:
-        """Give up a call unanswered for service_timeout_s; ask again while retries are left."""
-        if self._pending is None or self._pending.done():
+        """Ask again when the newest call is service_timeout_s old; give up without retries."""
+        if not self._calls:
             return
-        if time.monotonic() - self._asked_at_s < self._values['service_timeout_s']:
+        if time.monotonic() - self._calls[-1][1] < self._values['service_timeout_s']:
             return
-        self._optimizer.remove_pending_request(self._pending)
-        self._pending.cancel()
-        self._pending = None
         self.feedback['timeouts'] += 1
         if self._retries_left > 0:
             self._retries_left -= 1
@@ -218,14 +267,17 @@ class TeleopSim(Node):
         else:
             self.get_logger().warning('optimize_posture timed out; going on without feedback',
                                       throttle_duration_sec=5.0)
+            self._drop_calls()
 
     def _on_answer(self, future) -> None:
         """Keep the optimizer's answer (its JSON summary and success)."""
-        if future.cancelled() or future is not self._pending:
+        asked = [at for call, at in self._calls if call is future]
+        if future.cancelled() or not asked:
             return
-        self._pending = None
+        self._calls = [call for call in self._calls if call[0] is not future]
+        self._drop_calls()
         self.feedback['answers'] += 1
-        self.feedback['round_trip_ms'] = round((time.monotonic() - self._asked_at_s) * 1e3, 3)
+        self.feedback['round_trip_ms'] = round((time.monotonic() - asked[0]) * 1e3, 3)
         response = future.result()
         try:
             answer = json.loads(response.message)
@@ -243,6 +295,11 @@ class TeleopSim(Node):
                     < self._values['wait_for_subscribers']):
                 return
             self._waiting = False
+        if self._waiting_for_optimizer:
+            if not (self._optimizer.service_is_ready()
+                    and self._optimal_subscription.get_publisher_count() > 0):
+                return
+            self._waiting_for_optimizer = False
         state = self.cell.step(self._dt_s)
         self._publish(state)
         self._ask_for_feedback(state.time_s)

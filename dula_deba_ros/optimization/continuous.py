@@ -46,6 +46,7 @@ class ContinuousSolver:
         solver: The SLSQP solver; its problem's deadline is replaced by ``deadline_s`` (the
             continuous solver owns it from here on: one per thread).
         rate_hz: Most solves per second of input stamps; inputs in between are skipped.
+            None: no limit, every step solves (the caller paces the solves, e.g. a timer).
         deadline_s: Wall-clock budget of each solve, s.
 
     Attributes:
@@ -56,7 +57,8 @@ class ContinuousSolver:
     def __init__(self, solver: SlsqpSolver, rate_hz: float = DEFAULT_RATE_HZ,
                  deadline_s: float = DEFAULT_DEADLINE_S):
         """Check the rate and the deadline."""
-        if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
+        if rate_hz is not None and not (isinstance(rate_hz, (int, float))
+                                        and math.isfinite(rate_hz) and rate_hz > 0):
             raise ConfigError(f'rate_hz must be a finite number > 0, got {rate_hz!r}')
         if not (isinstance(deadline_s, (int, float)) and math.isfinite(deadline_s)
                 and deadline_s > 0):
@@ -66,7 +68,7 @@ class ContinuousSolver:
                               f'{type(solver).__name__}')
         self.solver = solver
         solver.config = replace(solver.config, deadline_s=float(deadline_s))
-        self.rate_hz = float(rate_hz)
+        self.rate_hz = None if rate_hz is None else float(rate_hz)
         self.deadline_s = float(deadline_s)
         self.solves = self.accepted = self.late = self.failed = self.skipped = 0
         self.reset()
@@ -101,7 +103,8 @@ class ContinuousSolver:
         last = self._last_stamp_s
         if last is not None and stamp_s < last:
             self.reset()
-        elif last is not None and stamp_s - last < 1.0 / self.rate_hz:
+        elif (last is not None and self.rate_hz is not None
+              and stamp_s - last < 1.0 / self.rate_hz):
             self.skipped += 1
             return None
         self._last_stamp_s = stamp_s
