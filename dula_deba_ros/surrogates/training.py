@@ -9,11 +9,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from dula_deba_ros.ergonomics.joints import DEFAULT_RANGE_OF_MOTION_DEG
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, DEFAULT_RANGE_OF_MOTION_DEG
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.checkpoint import load_checkpoint, save_checkpoint
-from dula_deba_ros.surrogates.encoding import band_edges, FEATURES, SCORE_RANGE
+from dula_deba_ros.surrogates.encoding import (
+    band_edges, FEATURES, joint_columns, JOINT_FEATURES, SCORE_RANGE)
 from dula_deba_ros.surrogates.evaluation import predict
 from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
@@ -73,9 +74,11 @@ class TrainConfig:
 def input_normalization(kind: str) -> tuple:
     """Fixed input offset and scale (n_inputs,): joints by their range, loads by 10 kg."""
     offset, scale = [], []
+    # The canonical joint each joint feature reads on the right side (the knee: the right's).
+    joints = dict(zip(JOINT_FEATURES[kind], (CANONICAL_JOINTS[i] for i in joint_columns(kind))))
     for name in FEATURES[kind]:
-        joint = 'right_knee_flexion' if name == 'knee_flexion' else name
-        if joint in DEFAULT_RANGE_OF_MOTION_DEG:
+        joint = joints.get(name)
+        if joint is not None:
             low, high = DEFAULT_RANGE_OF_MOTION_DEG[joint]
             offset.append((low + high) / 2)
             scale.append((high - low) / 2)
