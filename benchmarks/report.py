@@ -6,15 +6,15 @@ in a fresh process (all four methods: RULA, REBA, DULA, DEBA, both sides; HTML r
 included). Per run: the command's wall time (interpreter start and imports included), the
 time it streamed the frames (parsing, scoring, ``frames.csv``, summaries; the command prints
 it), frames per second of both, and the process's peak resident size (``wait4`` rusage). The
-longest also runs as a bag (``dula-deba convert``) and as a CSV file. The 50,000 frames/s
-goal is held against ``goal.frames_per_s``: the median streaming rate of ``--repeats`` runs of
-``dula-deba report`` on the longest MVNX recording, parsing included (each streams for about a
-second, so one run moves with a passing hiccup of a shared machine; the command's end-to-end
-rate, interpreter start, imports and HTML included, stands beside it); the longest also runs
-with ``--no-worker``
-(reading and scoring in one process). In this process, two stages are timed apart: the MVNX
-readers alone (byte scanner, byte scanner in a child process with the numbers parsed here, XML
-reader), and the report pipeline fed from memory (no parsing), per stage.
+longest also runs as a bag (``dula-deba convert``) and as a CSV file. The 30,000 frames/s
+goal (issue 12) is held against ``goal.frames_per_s``: the median streaming rate of
+``--repeats`` runs of ``dula-deba report`` on the longest MVNX recording, parsing included
+(each streams for about a second, so one run moves with a passing hiccup of a shared machine;
+the command's end-to-end rate, interpreter start, imports and HTML included, stands beside
+it); the longest also runs with ``--no-worker`` (reading and scoring in one process). In
+this process, two stages are timed apart: the MVNX readers alone (byte scanner, XML reader;
+canonical angles included), and the report pipeline fed from memory (no parsing), per stage.
+``benchmarks/mechanisms.py`` says what each speed mechanism buys.
 
 Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]
 [--repeats 3]``
@@ -41,7 +41,7 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS  # noqa: E402
 from dula_deba_ros.report.synthetic import repeat_mvnx  # noqa: E402
 
 KICKING = REPO_ROOT.parent / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'
-GOAL_FRAMES_PER_S = 50_000
+GOAL_FRAMES_PER_S = 30_000
 _REPORTED = re.compile(r'(\d+) frames in ([\d.]+) s: streamed in ([\d.]+) s')
 
 
@@ -70,11 +70,11 @@ def run_measured(args, env) -> dict:
     return measured
 
 
-def parse_rate(path, parser: str = 'scan', scan_process: bool = False) -> float:
+def parse_rate(path, parser: str = 'scan') -> float:
     """Frames per second of the MVNX reader alone (canonical angles included)."""
     from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     started, frames = time.perf_counter(), 0
-    for chunk in iter_mvnx_frames(path, 4096, parser=parser, scan_process=scan_process):
+    for chunk in iter_mvnx_frames(path, 4096, parser=parser):
         frames += len(chunk.time_s)
     return frames / (time.perf_counter() - started)
 
@@ -179,7 +179,6 @@ def main() -> int:
         'runs': runs,
         'mvnx_parser_frames_per_s': {
             'scan': round(parse_rate(largest, 'scan')),
-            'scan_in_child_process': round(parse_rate(largest, 'scan', scan_process=True)),
             'xml': round(parse_rate(largest, 'xml'))},
         'pipeline_from_memory': pipeline,
         'peak_rss_mb_by_length': dict(zip([f'x{s}' for s in sizes], peaks)),

@@ -1,9 +1,30 @@
-"""The package's exceptions: one module, each error carrying the context that locates it."""
+"""The package's exceptions: one module, each error carrying the context that locates it.
+
+Every error pickles with its context (path, row, column, frame, ...), so that a reader in a
+worker process sends the error itself to its parent (:mod:`~dula_deba_ros.inputs.prefetch`),
+which raises it as the in-process reader would.
+"""
 from typing import Optional
+
+
+def _rebuilt(cls, args: tuple, kwargs: dict, state: dict):
+    """The error ``cls(*args, **kwargs)`` with ``state`` over its attributes (unpickling)."""
+    error = cls(*args, **kwargs)
+    error.__dict__.update(state)
+    return error
 
 
 class DulaDebaError(Exception):
     """Base class of every error raised by dula_deba_ros."""
+
+    def _arguments(self) -> tuple:
+        """``(args, kwargs)`` that build this error again; the message by default."""
+        return self.args, {}
+
+    def __reduce__(self):
+        """Pickle as the constructor's arguments (the context), plus any other attributes."""
+        args, kwargs = self._arguments()
+        return _rebuilt, (type(self), tuple(args), kwargs, dict(self.__dict__))
 
 
 class JointError(DulaDebaError, ValueError):
@@ -42,6 +63,9 @@ class InputFileError(DulaDebaError):
             where += f', column {column!r}'
         super().__init__(f'{where}: {reason}')
 
+    def _arguments(self) -> tuple:
+        return (self.path, self.reason), {'row': self.row, 'column': self.column}
+
 
 class CheckpointError(DulaDebaError):
     """A model checkpoint is missing, corrupt, or of another format version or joint set."""
@@ -66,6 +90,9 @@ class InputFileErrorGroup(InputFileError):
         if self.total > 1:
             self.args = (f'{self.args[0]} (and {self.total - 1} more)',)
 
+    def _arguments(self) -> tuple:
+        return (self.errors,), {'total': self.total}
+
 
 class StreamError(DulaDebaError, ValueError):
     """A datagram of a live stream (the Xsens MVN network protocol) is malformed.
@@ -89,6 +116,10 @@ class StreamError(DulaDebaError, ValueError):
             where += f', sample {sample_counter}'
         super().__init__(f'{where}: {reason}')
 
+    def _arguments(self) -> tuple:
+        return (self.reason,), {'message_type': self.message_type,
+                                'sample_counter': self.sample_counter}
+
 
 class KeypointError(DulaDebaError, ValueError):
     """A set of 3D keypoints is bad: wrong count, NaN, coincident landmarks, a degenerate frame.
@@ -105,3 +136,6 @@ class KeypointError(DulaDebaError, ValueError):
         self.reason = reason
         self.frame = frame
         super().__init__(reason if frame is None else f'frame {frame}: {reason}')
+
+    def _arguments(self) -> tuple:
+        return (self.kind, self.reason), {'frame': self.frame}

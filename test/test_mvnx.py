@@ -267,16 +267,25 @@ def test_streaming_chunks_equal_the_whole_read(kicking):
 
 
 def test_streaming_memory_does_not_grow_with_length(tmp_path):
-    """Peak memory while streaming a file stays far below the file's size."""
-    path = write_mvnx(tmp_path / 'long.mvnx', [frame_xml(time=str(i)) for i in range(800)])
-    tracemalloc.start()
-    try:
-        n_frames = sum(len(c.time_s) for c in iter_mvnx_frames(path, chunk_size=50))
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert n_frames == 800
-    assert peak < path.stat().st_size / 3  # ~0.15 streaming, ~1.4 if frames were kept
+    """Peak memory while streaming a file stays flat with its length, far below its size."""
+    peaks, sizes = [], []
+    for frames in (800, 3200):
+        path = write_mvnx(tmp_path / f'long{frames}.mvnx',
+                          [frame_xml(time=str(i)) for i in range(frames)])
+        list(iter_mvnx_frames(path, chunk_size=50))  # imports and caches: not the streaming's
+        tracemalloc.start()
+        try:
+            n_frames = sum(len(c.time_s) for c in iter_mvnx_frames(path, chunk_size=50))
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+        assert n_frames == frames
+        peaks.append(peak)
+        sizes.append(path.stat().st_size)
+    # The read buffer is a 16th of the file up to 4 MB; the rest is one chunk's. Kept frames
+    # would take more than the file (1.4 times its size).
+    assert peaks[1] < sizes[1] / 5, (peaks, sizes)
+    assert peaks[1] - peaks[0] < (sizes[1] - sizes[0]) / 5, (peaks, sizes)
 
 
 def test_outside_range_of_motion_is_reported_not_clipped(kicking):

@@ -1,14 +1,12 @@
-"""The fast MVNX path: array rotations equal scipy's, array tag scan equals the frame loop."""
+"""The fast MVNX path: array rotations equal scipy's, SWAR decimals equal float, scan used."""
 import re
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 from test_mvnx import KICKING
-from test_mvnx_scan import assert_same, element_texts, read_both
+from test_mvnx_scan import assert_same, read_both
 
-from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
 from dula_deba_ros.inputs.mvnx import reader as mvnx
 from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
@@ -142,68 +140,51 @@ def test_calibration_frames_between_copies_read_alike(tmp_path):
     assert_same(both)
 
 
-def test_array_pass_reads_the_real_frames():
+def test_the_scanner_reads_the_real_file_itself(monkeypatch):
+    """No block of the real file comes from the XML reader, and the XML reader is not opened.
+
+    The scanner hands a file it cannot read to the XML reader with the same frames, so the
+    equality tests alone cannot tell it from its fallback.
+    """
+    def refused(*args, **kwargs):
+        raise AssertionError('the scanner handed the file to the XML reader')
+
+    monkeypatch.setattr(mvnx_xml, 'iter_frame_blocks', refused)
+    blocks = list(mvnx.iter_mvnx_blocks(KICKING, 100, first_chunk_size=8))
+    assert {block.reader for block in blocks} == {'scan'}
+    assert sum(len(block.time_s) for block in blocks) == 540
+    chunks = list(mvnx.iter_mvnx_frames(KICKING, 4096))
+    assert len(chunks) == 1 and chunks[0].angles_deg.shape == (540, 22)
+
+
+def test_the_scanner_reads_on_after_calibration_frames(tmp_path, monkeypatch):
+    """A repeated recording (calibration frames between the copies): scanned, not handed over."""
+    path = tmp_path / 'x3.mvnx'
+    repeat_mvnx(KICKING, path, 3)
+    monkeypatch.setattr(mvnx_xml, 'iter_frame_blocks', None)  # a hand-over would fail
+    blocks = list(mvnx.iter_mvnx_blocks(path, 700))
+    assert {block.reader for block in blocks} == {'scan'}
+    assert sum(len(block.time_s) for block in blocks) == 1620
+
+
+@pytest.mark.parametrize('spoil', [b'1e+03', b'1.5'])
+def test_values_in_another_format_go_to_the_xml_reader(tmp_path, spoil):
+    """A value the SWAR parser refuses: the blocks from there on are the XML reader's."""
     data = KICKING.read_bytes()
-    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
-    found = mvnx_bulk.scan_frames(data, first, 10_000, 91, 68)
-    assert found.count == 540
-    assert found.orientation == element_texts(data, first, 540, b'orientation')
-    assert found.position == element_texts(data, first, 540, b'position')
-    assert found.end == data.rindex(b'</frame>') + len(b'</frame>')
-    assert found.stamps_ms[:2] == [b'0', b'4'] and found.indices[:2] == [b'0', b'1']
-    seven = mvnx_bulk.scan_frames(data, first, 7, 91, 68)
-    assert seven.count == 7 and found.orientation.startswith(seven.orientation + b' ')
-    assert found.position.startswith(seven.position + b' ')
-    assert seven.position.count(b' ') == 7 * 69 - 1
-    # A different value count, or a calibration frame first: the frame loop's job.
-    assert mvnx_bulk.scan_frames(data, first, 10, 91, 67) is None
-    assert mvnx_bulk.scan_frames(data, first, 10, 90, 68) is None
-    assert mvnx_bulk.scan_frames(data, data.index(b'<frame '), 10, 91, 68) is None
-
-
-@pytest.mark.parametrize('tag, extra', [(b'</orientation>', b' '),
-                                        (b'</orientation>', b' 1.000000'),
-                                        (b'</position>', b' 1.000000'),
-                                        (b'<position>', b'<!---->')])
-def test_array_pass_stops_at_a_frame_that_departs(tag, extra):
-    """The fifth frame spoilt: the array pass takes the four before it."""
-    data = KICKING.read_bytes()
-    first = data.index(b'<frame ', data.index(b'type="normal"') - 100)
-    at = first
-    for _ in range(5):
-        at = data.index(tag, at + 1)
-    spoilt = data[:at] + extra + data[at:]
-    assert mvnx_bulk.scan_frames(spoilt, first, 10_000, 91, 68).count == 4
-
-
-def test_numbers_parsed_in_small_pieces_read_alike(monkeypatch):
-    monkeypatch.setattr(mvnx_scan, 'PARSE_BYTES', 1000)
-    assert_same(read_both(KICKING, chunk_size=300))
-
-
-@pytest.mark.parametrize('spoil', [None, 'truncate', 'values'])
-def test_scanning_in_a_child_process_reads_alike(tmp_path, spoil):
-    """Scanner in a child, numbers parsed here: the same chunks and errors as in one process."""
-    data = KICKING.read_bytes()
-    if spoil == 'truncate':
-        data = data[:len(data) // 2]
-    elif spoil == 'values':  # scanned, refused by the array parser, read by the XML reader
-        at = data.index(b'<position>', len(data) // 3) + len(b'<position>')
-        data = data[:at] + b'1e+03' + data[data.index(b' ', at):]
+    at = data.index(b'<position>', len(data) // 2) + len(b'<position>')
     path = tmp_path / 'rec.mvnx'
-    path.write_bytes(data)
-    both = {}
-    for child in (False, True):
-        chunks, message = [], None
-        try:
-            chunks.extend(mvnx.iter_mvnx_frames(path, 64, scan_process=child))
-        except InputFileError as error:
-            message = str(error)
-        both[child] = chunks, message
-    assert both[True][1] == both[False][1]
-    assert (both[True][1] is None) == (spoil != 'truncate')
-    assert len(both[True][0]) == len(both[False][0]) > 0
-    for a, b in zip(both[True][0], both[False][0]):
-        assert a.start == b.start
-        np.testing.assert_array_equal(a.angles_deg, b.angles_deg)
-        np.testing.assert_array_equal(a.frame_index, b.frame_index)
+    path.write_bytes(data[:at] + spoil + data[data.index(b' ', at):])
+    both = read_both(path, chunk_size=64)
+    assert_same(both)
+    blocks = list(mvnx.iter_mvnx_blocks(path, 64))
+    readers = [block.reader for block in blocks]
+    assert readers[0] == 'scan' and readers[-1] == 'xml'
+    assert readers == sorted(readers, key=('scan', 'xml').index)
+
+
+def test_read_buffer_smaller_than_a_frame_reads_alike(monkeypatch):
+    """Frames cut across many reads of the file: the same blocks, all scanned."""
+    monkeypatch.setattr(mvnx_scan, 'READ_BYTES', 1000)
+    both = read_both(KICKING, chunk_size=300)
+    assert_same(both)
+    assert {block.reader for block in mvnx.iter_mvnx_blocks(KICKING, 300)} == {'scan'}

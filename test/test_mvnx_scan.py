@@ -4,8 +4,6 @@ import pytest
 from test_mvnx import frame_xml, KICKING, write_mvnx
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
-from dula_deba_ros.inputs.mvnx.decimals import parse_decimals
 from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
 
 FIELDS = ('start', 'time_s', 'frame_index', 'segment_positions_m', 'segment_quats_wxyz',
@@ -49,7 +47,7 @@ def test_real_recording_reads_the_same(kwargs):
 def test_first_chunks_double_up_to_the_chunk_size():
     """first_chunk_size: 16, 16, 32, 64, then cut at multiples of 200; the same frames."""
     plain = list(iter_mvnx_frames(KICKING, 200))
-    for kwargs in ({}, {'scan_process': True}, {'parser': 'xml'}):
+    for kwargs in ({}, {'parser': 'xml'}):
         ramped = list(iter_mvnx_frames(KICKING, 200, first_chunk_size=16, **kwargs))
         assert [c.start for c in ramped] == [0, 16, 32, 64, 128, 200, 400]
         for name in FIELDS[1:]:
@@ -110,19 +108,6 @@ def test_synthetic_files_read_alike(tmp_path, frames, kwargs):
     assert_same(read_both(write_mvnx(tmp_path / 'v4.mvnx', frames, **kwargs)))
 
 
-def test_parse_decimals_equals_float_or_refuses():
-    rng = np.random.default_rng(3)
-    tokens = [f'{v:.{d}f}' for v, d in zip(rng.normal(0, 50, 5000), rng.integers(1, 8, 5000))]
-    tokens += ['-0.000000', '0.5', '12345678.1234567']
-    values = parse_decimals(' '.join(tokens).encode())
-    expected = np.array([float(t) for t in tokens])
-    np.testing.assert_array_equal(values, expected)
-    np.testing.assert_array_equal(np.signbit(values), np.signbit(expected))
-    for bad in (b'1.0  2.0', b'1.0 2', b'1e3', b'1.0 2-.0', b'nan', b'', b' 1.0', b'-.5', b'5.',
-                b'1.0\t2.0', b'123456789.0', b'1.123456789', b'1.0 2.0.0'):
-        assert parse_decimals(bad) is None, bad
-
-
 def spoil(old, new, frame):
     """The real file with ``old`` replaced by ``new`` once, in data frame ``frame``."""
     data = KICKING.read_bytes()
@@ -150,29 +135,3 @@ def test_long_orientation_values_read_alike(tmp_path):
     both = read_both(path, chunk_size=64)
     assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 540
     assert_same(both)
-
-
-def element_texts(data, first, count, tag):
-    """The texts of the first ``count`` elements ``tag`` from ``first``, split as the XML has."""
-    texts, at = [], first
-    for _ in range(count):
-        at = data.index(b'<' + tag + b'>', at) + len(tag) + 2
-        texts.append(data[at:data.index(b'</' + tag + b'>', at)])
-    return b' '.join(texts)
-
-
-@pytest.mark.parametrize('density', [0.0, 0.001, 0.05, 0.3])
-def test_lt_offsets_are_every_lt(density):
-    """Read 8 flags a word, with two or more in a word too: every ``<``, in order."""
-    rng = np.random.default_rng(7)
-    raw = np.where(rng.random(5000) < density, 60, 32).astype(np.uint8)
-    raw[[100, 101, 107]] = 60  # one word with three
-    offsets = mvnx_bulk.Offsets()
-    for start, stop in [(0, 5000), (3, 4999), (1, 3), (2000, 2000), (9, 4000), (0, 5000)]:
-        expected = np.flatnonzero(raw[start:stop] == 60) + start
-        np.testing.assert_array_equal(mvnx_bulk._lt_offsets(raw, start, stop), expected)
-        np.testing.assert_array_equal(offsets.find(raw, raw, start, stop), expected)
-    raw[4000] = 60  # other bytes: found anew once cleared
-    offsets.clear()
-    np.testing.assert_array_equal(offsets.find(raw, raw, 9, 4001),
-                                  np.flatnonzero(raw[9:4001] == 60) + 9)

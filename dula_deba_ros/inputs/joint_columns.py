@@ -10,25 +10,13 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
-from dula_deba_ros.exceptions import InputFileError, JointError
+from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.inputs.joint_state import CANONICAL_OF_HUMAN as _CANONICAL_OF_HUMAN
+from dula_deba_ros.inputs.joint_state import check_neutral
 from dula_deba_ros.kinematics.joint_names import (
-    CANONICAL_FROM_HUMAN, HUMAN_MODEL_JOINTS, human_to_canonical, MAPPING_TABLE,
-    UNMAPPED_HUMAN_JOINTS)
+    CANONICAL_FROM_HUMAN, HUMAN_MODEL_JOINTS, human_to_canonical, UNMAPPED_HUMAN_JOINTS)
 
-_CANONICAL_OF_HUMAN = {row.model_joint: row.canonical for row in MAPPING_TABLE}
-
-
-def check_neutral(neutral: Sequence[str]) -> tuple[str, ...]:
-    """Return ``neutral`` as canonical joints; human model names map to their canonical joint.
-
-    Raises:
-        JointError: A name is neither a canonical nor a mapped human model joint.
-    """
-    unknown = [n for n in neutral if n not in JOINT_INDEX and n not in _CANONICAL_OF_HUMAN]
-    if unknown:
-        raise JointError(f'unknown joints named neutral: {unknown}; expected canonical '
-                         f'joints such as {CANONICAL_JOINTS[0]!r} or human model joints')
-    return tuple(dict.fromkeys(_CANONICAL_OF_HUMAN.get(n, n) for n in neutral))
+__all__ = ('check_neutral', 'JointColumns')
 
 
 @dataclass(frozen=True)

@@ -16,20 +16,34 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import JointError
 from dula_deba_ros.kinematics.joint_names import (
-    HUMAN_MODEL_JOINTS, human_to_canonical, UNMAPPED_HUMAN_JOINTS)
+    HUMAN_MODEL_JOINTS, human_to_canonical, MAPPING_TABLE, UNMAPPED_HUMAN_JOINTS)
 
 NAME_SETS = ('canonical', 'human')
 _CANONICAL = frozenset(CANONICAL_JOINTS)
 _HUMAN = frozenset(HUMAN_MODEL_JOINTS) | frozenset(UNMAPPED_HUMAN_JOINTS)
+# Human model joint to the canonical joint it gives (spec section 1).
+CANONICAL_OF_HUMAN = {row.model_joint: row.canonical for row in MAPPING_TABLE}
 
 
-def check_neutral(neutral: Iterable[str]) -> tuple:
-    """Return ``neutral`` as a tuple of canonical joint names, rejecting unknown ones."""
+def check_neutral(neutral: Iterable[str]) -> tuple[str, ...]:
+    """The joints named neutral (scored at 0) as canonical joints, for every input.
+
+    Args:
+        neutral: Canonical joint names, or human model joint names (each mapped to its
+            canonical joint); a node's ``neutral_joints``, ``--neutral`` of the commands.
+
+    Returns:
+        Canonical joint names, each once, in the order first named.
+
+    Raises:
+        JointError: A name is neither a canonical nor a mapped human model joint.
+    """
     neutral = tuple(str(name) for name in neutral)
-    unknown = sorted(set(neutral) - _CANONICAL)
+    unknown = [n for n in neutral if n not in _CANONICAL and n not in CANONICAL_OF_HUMAN]
     if unknown:
-        raise JointError(f'neutral joints must be canonical joint names; unknown: {unknown}')
-    return neutral
+        raise JointError(f'unknown joints named neutral: {unknown}; expected canonical '
+                         f'joints such as {CANONICAL_JOINTS[0]!r} or human model joints')
+    return tuple(dict.fromkeys(CANONICAL_OF_HUMAN.get(n, n) for n in neutral))
 
 
 def name_set(names: Sequence[str]) -> str:

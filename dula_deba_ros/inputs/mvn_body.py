@@ -91,18 +91,8 @@ def _check_shapes(positions_m: np.ndarray, quats_wxyz: np.ndarray):
     return positions_m, quats_wxyz
 
 
-def quat_matrices(quats_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices of quaternions, normalized first.
-
-    Args:
-        quats_wxyz: Shape (..., 4), scalar first; rotating segment coordinates to global.
-
-    Returns:
-        Shape (..., 3, 3); NaN where a quaternion is shorter than :data:`MIN_QUAT_NORM`.
-    """
-    norm = np.linalg.norm(quats_wxyz, axis=-1, keepdims=True)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        q = quats_wxyz / np.where(norm < MIN_QUAT_NORM, np.nan, norm)
+def _unit_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices of unit quaternions (w, x, y, z), shape (..., 4) -> (..., 3, 3)."""
     w, x, y, z = np.moveaxis(q, -1, 0)
     out = np.empty(q.shape[:-1] + (3, 3))
     out[..., 0, 0] = 1.0 - 2.0 * (y * y + z * z)
@@ -115,6 +105,20 @@ def quat_matrices(quats_wxyz: np.ndarray) -> np.ndarray:
     out[..., 2, 1] = 2.0 * (y * z + w * x)
     out[..., 2, 2] = 1.0 - 2.0 * (x * x + y * y)
     return out
+
+
+def quat_matrices(quats_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrices of quaternions, normalized first.
+
+    Args:
+        quats_wxyz: Shape (..., 4), scalar first; rotating segment coordinates to global.
+
+    Returns:
+        Shape (..., 3, 3); NaN where a quaternion is shorter than :data:`MIN_QUAT_NORM`.
+    """
+    norm = np.linalg.norm(quats_wxyz, axis=-1, keepdims=True)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return _unit_matrices(quats_wxyz / np.where(norm < MIN_QUAT_NORM, np.nan, norm))
 
 
 def bad_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> np.ndarray:
@@ -164,23 +168,46 @@ def describe_bad(positions_m: np.ndarray, quats_wxyz: np.ndarray, frame: int) ->
     return '; '.join(reasons)
 
 
-def _unit(vectors: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+_FRAME_COLUMNS = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
+_OFFSET_ROWS = [FRAME_SEGMENTS.index(s) for s in SEGMENT_OFFSETS]
+_OFFSETS = np.stack(list(SEGMENT_OFFSETS.values()))
+# Long axes (distal origin - proximal origin), per side: upper arm, forearm, thigh, shank.
+_AXES = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
+_AXIS_PAIRS = [(SEGMENT_INDEX[xs + a], SEGMENT_INDEX[xs + b]) for _, xs in SIDES
+               for a, b in (('UpperArm', 'ForeArm'), ('ForeArm', 'Hand'),
+                            ('UpperLeg', 'LowerLeg'), ('LowerLeg', 'Foot'))]
+_PROXIMAL, _DISTAL = ([pair[k] for pair in _AXIS_PAIRS] for k in (0, 1))
+
+
+def _geometry(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
+    """The geometry of checked arrays, and per frame whether a used segment pose is bad.
+
+    One pass over the used segments: the quaternions' norms and the long axes' lengths give
+    both the normalization and the check of :func:`bad_segments` (a non-finite value makes its
+    norm or length non-finite), so that the mapping's hot path checks nothing twice.
+    """
+    quats = quats_wxyz[:, _FRAME_COLUMNS]  # (m, 11, 4)
+    norm = np.linalg.norm(quats, axis=-1)
+    good_quat = np.isfinite(norm) & (norm >= MIN_QUAT_NORM)
+    axes = positions_m[:, _DISTAL] - positions_m[:, _PROXIMAL]  # (m, 8, 3)
+    length = np.linalg.norm(axes, axis=-1)
+    good_axis = np.isfinite(length) & (length >= MIN_AXIS_M)
     with np.errstate(invalid='ignore', divide='ignore'):
-        return vectors / np.where(length < MIN_AXIS_M, np.nan, length)
-
-
-def _segment_frames(quats_wxyz: np.ndarray) -> dict:
-    """Anatomical frames of :data:`FRAME_SEGMENTS`, each shape (m, 3, 3)."""
-    index = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
-    matrices = quat_matrices(quats_wxyz[:, index])
-    frames = {}
-    for k, label in enumerate(FRAME_SEGMENTS):
-        frame = matrices[:, k]
-        if label in SEGMENT_OFFSETS:
-            frame = frame @ SEGMENT_OFFSETS[label]
-        frames[label] = frame
-    return frames
+        frames = _unit_matrices(quats / np.where(good_quat, norm, np.nan)[..., None])
+        axes = axes / np.where(good_axis, length, np.nan)[..., None]
+    frames[:, _OFFSET_ROWS] = frames[:, _OFFSET_ROWS] @ _OFFSETS
+    frame = dict(zip(FRAME_SEGMENTS, np.moveaxis(frames, 1, 0)))
+    axis = iter(np.moveaxis(axes, 1, 0))
+    sides = {}
+    for side, xs in SIDES:
+        sides[side] = anatomy.SideGeometry(
+            **{name: next(axis) for name in _AXES}, upper_arm_frame=frame[f'{xs}UpperArm'],
+            forearm_frame=frame[f'{xs}ForeArm'], hand_frame=frame[f'{xs}Hand'])
+    geometry = anatomy.BodyGeometry(trunk_frame=frame['T8'], right=sides['right'],
+                                    left=sides['left'], pelvis_frame=frame['Pelvis'],
+                                    head_frame=frame['Head'])
+    bad = ~(good_quat.all(axis=1) & good_axis.all(axis=1))
+    return geometry, bad, frame
 
 
 def geometry_from_segments(positions_m: np.ndarray,
@@ -192,27 +219,12 @@ def geometry_from_segments(positions_m: np.ndarray,
         quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), global.
 
     Returns:
-        The geometry; frames with a bad segment (:func:`bad_segments`) hold NaN.
+        The geometry; where a segment is bad (:func:`bad_segments`), its frame or axis is NaN.
 
     Raises:
         JointError: An array has the wrong shape.
     """
-    positions_m, quats_wxyz = _check_shapes(positions_m, quats_wxyz)
-    frames = _segment_frames(quats_wxyz)
-    origin = {s: positions_m[:, SEGMENT_INDEX[s]] for s in AXIS_SEGMENTS}
-    sides = {}
-    for side, xs in SIDES:
-        sides[side] = anatomy.SideGeometry(
-            upper_arm_axis=_unit(origin[f'{xs}ForeArm'] - origin[f'{xs}UpperArm']),
-            forearm_axis=_unit(origin[f'{xs}Hand'] - origin[f'{xs}ForeArm']),
-            thigh_axis=_unit(origin[f'{xs}LowerLeg'] - origin[f'{xs}UpperLeg']),
-            shank_axis=_unit(origin[f'{xs}Foot'] - origin[f'{xs}LowerLeg']),
-            upper_arm_frame=frames[f'{xs}UpperArm'],
-            forearm_frame=frames[f'{xs}ForeArm'],
-            hand_frame=frames[f'{xs}Hand'])
-    return anatomy.BodyGeometry(trunk_frame=frames['T8'], right=sides['right'],
-                                left=sides['left'], pelvis_frame=frames['Pelvis'],
-                                head_frame=frames['Head'])
+    return _geometry(*_check_shapes(positions_m, quats_wxyz))[0]
 
 
 def canonical_from_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray,
@@ -241,18 +253,16 @@ def canonical_from_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray,
         raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
                           f'{SHOULDER_REFERENCES}')
     options = anatomy.AnatomyOptions() if options is None else options
-    geometry = geometry_from_segments(positions_m, quats_wxyz)
-    if len(geometry.trunk_frame) == 0:
+    geometry, bad, frames = _geometry(*_check_shapes(positions_m, quats_wxyz))
+    if len(bad) == 0:
         return np.zeros((0, len(CANONICAL_JOINTS)))
     angles = np.array(anatomy.joint_angles(geometry, options).angles_deg, dtype=float)
     if shoulder_reference == 'shoulder_segment':
-        frames = _segment_frames(np.asarray(quats_wxyz, float))
         for side, xs in SIDES:
             own = anatomy.joint_angles(_with_trunk(geometry, frames[f'{xs}Shoulder']),
                                        options).angles_deg
             columns = [JOINT_INDEX[f'{side}_{name}'] for name in _SHOULDER_JOINTS]
             angles[:, columns] = np.asarray(own)[:, columns]
-    bad = bad_segments(positions_m, quats_wxyz).any(axis=1)
     angles[bad] = np.nan
     return angles
 

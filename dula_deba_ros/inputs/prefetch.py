@@ -8,28 +8,26 @@ parent has torch loaded, which must not be forked) that puts each chunk on a que
 
 For MVNX files the worker finds the frames and parses their numbers
 (:func:`~dula_deba_ros.inputs.sources.mvnx_blocks`) and sends the blocks as read; the
-mapping to canonical joints (:func:`~dula_deba_ros.inputs.sources.mvnx_recording_chunk`,
-rotation maths) is done in the consumer's process, beside the scoring, which splits the work
-about evenly between the two processes (a third, scanning apart, made three share two cores,
-and was slower).
+mapping to canonical joints (:func:`~dula_deba_ros.inputs.sources.mvnx_recording_chunk`) is
+done in the consumer's process, beside the scoring, which splits the work about evenly
+between the two processes (``docs/speed.md``).
 
-The child sends what went wrong as data: an :class:`~dula_deba_ros.exceptions.InputFileError`
-(or a group of them) is rebuilt in the parent with the same message, after the chunks read
-before it, as the in-process reader raises it; a :class:`~dula_deba_ros.exceptions.ConfigError`
-likewise; anything else becomes a ``RuntimeError`` with the child's traceback. The child
-ignores SIGINT (Ctrl-C reaches the whole process group): the parent stops it when the
-consumer stops early, fails or is interrupted.
+Errors cross as what they are: the child sends the exception itself (the package's errors
+pickle with their context, :mod:`~dula_deba_ros.exceptions`), after the chunks read before
+it, and the parent raises it as the in-process reader would; an exception that does not
+pickle becomes a ``RuntimeError`` with the child's traceback. The child ignores SIGINT
+(Ctrl-C reaches the whole process group): the parent stops it when the consumer stops
+early, fails or is interrupted, and the child stops when its parent is gone.
 """
 import logging
 import multiprocessing
 import os
+import pickle
+import queue
 import signal
 import threading
 import traceback
 from typing import Iterator, Optional
-
-from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
-from dula_deba_ros.inputs import child_queue
 
 _LOG = logging.getLogger(__name__)
 
@@ -38,35 +36,35 @@ DEPTH = 3
 # Recordings at least this large (bytes; about 4,000 frames: below it starting the worker, about
 # half a second, may cost more than it saves) are read in a worker by default.
 WORKER_MIN_BYTES = {'mvnx': 32 << 20, 'bag': 4 << 20, 'csv': 1 << 20}
+# How long either side waits before checking that the other is still there, seconds.
+POLL_S = 1.0
 _DONE, _CHUNK, _BLOCK, _ERROR = 'done', 'chunk', 'block', 'error'
 
 
-def _pack(error: BaseException) -> tuple:
-    """An exception as plain data the queue can carry (InputFileError does not pickle)."""
-    if isinstance(error, InputFileErrorGroup):
-        return ('group', [_pack(e) for e in error.errors], error.total)
-    if isinstance(error, InputFileError):
-        return ('input', error.path, error.reason, error.row, error.column)
-    if isinstance(error, ConfigError):
-        return ('config', str(error))
-    return ('other', ''.join(traceback.format_exception(error)))
-
-
-def _unpack(packed: tuple) -> BaseException:
-    """The exception :func:`_pack` describes."""
-    kind = packed[0]
-    if kind == 'group':
-        return InputFileErrorGroup([_unpack(p) for p in packed[1]], total=packed[2])
-    if kind == 'input':
-        return InputFileError(packed[1], packed[2], row=packed[3], column=packed[4])
-    if kind == 'config':
-        return ConfigError(packed[1])
-    return RuntimeError(f'the recording reader failed:\n{packed[1]}')
+def _sendable(error: BaseException) -> BaseException:
+    """``error`` if it pickles, else a RuntimeError with its traceback."""
+    try:
+        pickle.dumps(error)
+        return error
+    except Exception:  # noqa: B902  (any pickling failure: send the text instead)
+        return RuntimeError('the recording reader failed:\n'
+                            + ''.join(traceback.format_exception(error)))
 
 
 def _terminated(signum, frame):
-    """SIGTERM in the child: unwind, so that the readers' own children are stopped too."""
+    """SIGTERM in the child: unwind, so that its files are closed."""
     raise SystemExit(128 + signum)
+
+
+def _put(items, item, parent: int) -> bool:
+    """Put ``item`` on the queue (child side); False when the parent has gone meanwhile."""
+    while True:
+        try:
+            items.put(item, timeout=POLL_S)
+            return True
+        except queue.Full:
+            if os.getppid() != parent:
+                return False
 
 
 def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: int):
@@ -80,16 +78,20 @@ def _work(path: str, options, kind: str, chunks: multiprocessing.Queue, parent: 
         else:
             items = ((_CHUNK, chunk) for chunk in iter_recording(path, options, kind=kind))
         for item in items:
-            if not child_queue.put(chunks, item, parent):
+            if not _put(chunks, item, parent):
                 break
         else:
-            child_queue.put(chunks, (_DONE, None), parent)
+            _put(chunks, (_DONE, None), parent)
     except SystemExit:
         chunks.cancel_join_thread()  # told to stop: nobody reads the rest
         raise
     except BaseException as error:  # noqa: B902  (every failure goes to the parent)
-        child_queue.put(chunks, (_ERROR, _pack(error)), parent)
-    child_queue.close(chunks, parent)
+        _put(chunks, (_ERROR, _sendable(error)), parent)
+    chunks.close()
+    if os.getppid() == parent:
+        chunks.join_thread()  # the last items reach the parent
+    else:
+        chunks.cancel_join_thread()  # nobody reads them: exit without flushing
 
 
 def use_worker(path, worker: Optional[bool], kind: str) -> bool:
@@ -126,16 +128,14 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
 
     Returns:
         An iterator of the same chunks, in the same order, as the in-process reader. It
-        raises as that reader (InputFileError after the chunks read before it, ConfigError),
-        or RuntimeError where the worker failed otherwise or died. Its ``close()`` stops the
+        raises what that reader raises (InputFileError after the chunks read before it,
+        ConfigError, ...), or RuntimeError where the worker died. Its ``close()`` stops the
         worker, whether iterated or not.
     """
     context = multiprocessing.get_context('spawn')
     chunks = context.Queue(maxsize=max(1, int(depth)))
-    # Not a daemon: it may start the MVNX scanner's process. It stops when told to or when
-    # this process is gone.
     child = context.Process(target=_work, args=(str(path), options, kind, chunks, os.getpid()),
-                            name='dula-deba-reader')
+                            name='dula-deba-reader', daemon=True)
     # The child starts with SIGINT ignored (inherited through exec), so that a Ctrl-C while it
     # imports does not print its traceback; this process stops it.
     main_thread = threading.current_thread() is threading.main_thread()
@@ -154,11 +154,16 @@ def prefetched(path, options, kind: str, *, depth: int = DEPTH) -> Iterator:
 
 
 class _Prefetched:
-    """Iterator over the child's chunks; :meth:`close` stops the child, iterated or not."""
+    """Iterator over the child's chunks; :meth:`close` stops the child, iterated or not.
+
+    Attributes:
+        child: The worker process.
+        received: Items received from it so far (chunks or blocks).
+    """
 
     def __init__(self, child, chunks, options):
-        self.child = child
-        self.chunks = _received(child, chunks, options)
+        self.child, self.received = child, 0
+        self.chunks = self._received(chunks, options)
 
     def __iter__(self):
         return self
@@ -173,21 +178,30 @@ class _Prefetched:
             self.child.terminate()
             self.child.join()
 
-
-def _received(child, chunks, options) -> Iterator:
-    """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
-    from dula_deba_ros.inputs.sources import mvnx_recording_chunk
-    try:
-        for tag, payload in child_queue.received(chunks, child, 'the recording reader'):
-            if tag == _CHUNK:
-                yield payload
-            elif tag == _BLOCK:
-                yield mvnx_recording_chunk(payload, options)
-            elif tag == _DONE:
-                break
-            else:
-                raise _unpack(payload)
-        child.join()
-    finally:
-        child_queue.stop(chunks, child)
-        _LOG.debug('reader process %s ended (exit code %s)', child.pid, child.exitcode)
+    def _received(self, chunks, options) -> Iterator:
+        """Yield the child's chunks; stop it on leaving early (error, close, interrupt)."""
+        from dula_deba_ros.inputs.sources import mvnx_recording_chunk
+        child = self.child
+        try:
+            while True:
+                try:
+                    tag, payload = chunks.get(timeout=POLL_S)
+                except queue.Empty:
+                    if not child.is_alive():
+                        raise RuntimeError(f'the recording reader died (exit code '
+                                           f'{child.exitcode})') from None
+                    continue
+                if tag == _DONE:
+                    break
+                if tag == _ERROR:
+                    raise payload
+                self.received += 1
+                yield payload if tag == _CHUNK else mvnx_recording_chunk(payload, options)
+            child.join()
+        finally:
+            if child.is_alive():
+                child.terminate()
+                child.join()
+            chunks.close()
+            chunks.cancel_join_thread()
+            _LOG.debug('reader process %s ended (exit code %s)', child.pid, child.exitcode)

@@ -131,16 +131,13 @@ def _neutralized(angles_deg: np.ndarray, neutral: tuple) -> np.ndarray:
 
 
 def iter_recording(path, options: SourceOptions = SourceOptions(), *,
-                   kind: Optional[str] = None,
-                   scan_process: bool = False) -> Iterator[RecordingChunk]:
+                   kind: Optional[str] = None) -> Iterator[RecordingChunk]:
     """Stream a recording in chunks of frames.
 
     Args:
         path: The recording.
         options: How to read it.
         kind: ``'mvnx'``, ``'bag'`` or ``'csv'``; by default from the path.
-        scan_process: MVNX: scan the file in a further process while this one parses the
-            numbers (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`).
 
     Yields:
         :class:`RecordingChunk` in recording order.
@@ -153,7 +150,7 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
     if kind not in KINDS:
         raise ConfigError(f'recording kind {kind!r} is not one of {KINDS}')
     if kind == 'mvnx':
-        for block in mvnx_blocks(path, options, scan_process=scan_process):
+        for block in mvnx_blocks(path, options):
             yield mvnx_recording_chunk(block, options)
     elif kind == 'bag':
         from dula_deba_ros.inputs.bags.chunks import iter_bag_chunks
@@ -176,7 +173,7 @@ def _keypoint_chunks(path, options: SourceOptions) -> Iterator[RecordingChunk]:
         yield RecordingChunk(part.start, time_s, part.angles_deg)
 
 
-def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> Iterator:
+def mvnx_blocks(path, options: SourceOptions) -> Iterator:
     """An MVNX file's frame blocks as read.
 
     The blocks are :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_blocks`'s.
@@ -187,7 +184,7 @@ def mvnx_blocks(path, options: SourceOptions, *, scan_process: bool = False) -> 
     from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_blocks
     return iter_mvnx_blocks(path, options.chunk_size, trunk_reference=options.trunk_reference,
                             shoulder_reference=options.shoulder_reference,
-                            progress=options.progress, scan_process=scan_process,
+                            progress=options.progress,
                             first_chunk_size=options.first_chunk_size)
 
 

@@ -1,19 +1,15 @@
-"""Space-separated decimal numbers parsed with array operations, exactly as ``float`` would.
+"""``%f`` decimals (``-?d.dddddd``) separated by single spaces, parsed with array operations.
 
-Xsens writes every value of a frame as ``-?digits.digits`` (``%f``), one space between values.
-Parsing a million of them with ``float`` takes about 0.2 s; here the bytes of each token are
-loaded as two 8-byte words (the digits before and after the point), converted with SWAR
-arithmetic (eight digits per word with three multiplications), and ``M / 10**F`` gives the
-value: for ``M < 2**53`` and ``F <= 22`` both are exact doubles, so the one correctly rounded
-division is the correctly rounded decimal, the value ``float`` returns. Text in any other form
-(other whitespace, an exponent, no point, more than 8 digits on a side) is refused, and the
-caller parses it another way.
-
-:func:`parse_micro_decimals`, the fast path for ``%f`` text (6 fraction digits), rewrites
-nothing: each 8-byte word of the text holds at most one space (a token is 8-16 bytes),
-so the words with one give the token ends; one 16-byte load per token holds the 8 bytes ending
-at its point and the 8 from it, which are checked and converted there (SWAR), and the sign is
-read from the token's first byte.
+Xsens writes every value of a frame as ``%f``, one space between values. Parsing a million of
+them with ``float`` (``np.array(text.split(), float)``) takes about 0.4 s; here the text is
+copied once, padded, and read where its tokens end: each 8-byte word of the text holds at most
+one space (a token is 8-16 bytes), so the words with one give the token ends; one 16-byte load
+per token holds the 8 bytes ending at its point and the 8 from it, which are checked and
+converted there (SWAR: eight digits per word with three multiplications), and the sign is read
+from the token's first byte. Both integers stay below 2**53, so the one correctly rounded
+division is the correctly rounded decimal: the value ``float`` returns. Text in any other form
+(other whitespace, an exponent, other digit counts) is refused, and the caller reads it another
+way (the MVNX scanner hands the file to the XML reader).
 """
 from typing import Optional
 
@@ -21,67 +17,6 @@ import numpy as np
 
 _WORD = 8
 _ZEROS = np.uint64(0x3030303030303030)
-_POWERS = 10.0 ** np.arange(_WORD + 1)
-_ALLOWED = b'0123456789.- '
-
-
-def _swar_digits(words: np.ndarray) -> np.ndarray:
-    """Eight ASCII digits per uint64 (first digit in the lowest byte) to their value."""
-    v = words - _ZEROS
-    v = (v * np.uint64(10) + (v >> np.uint64(8))) & np.uint64(0x00FF00FF00FF00FF)
-    v = (v * np.uint64(100) + (v >> np.uint64(16))) & np.uint64(0x0000FFFF0000FFFF)
-    return (v * np.uint64(10000) + (v >> np.uint64(32))) & np.uint64(0xFFFFFFFF)
-
-
-def _words_at(padded: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """The 8 bytes of ``padded`` from each start, as uint64 (little-endian loads)."""
-    windows = np.lib.stride_tricks.as_strided(padded, (len(padded) - _WORD + 1, _WORD),
-                                              (1, 1))
-    return np.ascontiguousarray(windows[starts]).view('<u8')[:, 0]
-
-
-def parse_decimals(text: bytes) -> Optional[np.ndarray]:
-    """Parse ``text``: tokens ``-?d.d`` (1-8 digits a side, 15 in all), single spaces between.
-
-    Args:
-        text: The tokens, ASCII; no leading or trailing space.
-
-    Returns:
-        The values, float64, equal to ``float`` of each token; None if ``text`` is in any other
-        form (then nothing is known about it).
-    """
-    if not text or text.translate(None, _ALLOWED):
-        return None
-    raw = np.frombuffer(text, dtype=np.uint8)
-    spaces = np.flatnonzero(raw == 32)
-    points = np.flatnonzero(raw == 46)
-    starts = np.concatenate([[0], spaces + 1])
-    ends = np.concatenate([spaces, [len(raw)]])
-    if len(points) != len(starts) or np.any(points <= starts) or np.any(points >= ends - 1):
-        return None  # one point per token, with digits after it (empty tokens fail too)
-    negative = raw[starts] == 45
-    whole_digits = points - starts - negative
-    fraction_digits = ends - points - 1
-    if (np.any(whole_digits < 1) or whole_digits.max() > _WORD
-            or fraction_digits.max() > _WORD or np.max(whole_digits + fraction_digits) > 15):
-        return None  # 15 digits at most: the integer of all digits stays below 2**53
-    if np.count_nonzero(raw == 45) != np.count_nonzero(negative):
-        return None  # a '-' inside a token; so the rest are digits (and the one point)
-    padded = np.concatenate([np.full(_WORD, 48, np.uint8), raw, np.full(_WORD, 48, np.uint8)])
-    # Digits before the point, right-aligned in a word (the lowest bytes are padding zeros).
-    before = _words_at(padded, points)
-    keep = (np.uint64(8) * whole_digits.astype(np.uint64))
-    fill = np.where(keep < 64, _ZEROS >> keep, np.uint64(0))
-    before = (before >> (np.uint64(64) - keep)) << (np.uint64(64) - keep) | fill
-    # Digits after the point, left-aligned (the highest bytes are padding zeros).
-    after = _words_at(padded, points + 1 + _WORD)
-    keep = np.uint64(8) * fraction_digits.astype(np.uint64)
-    mask = np.where(keep < 64, (np.uint64(1) << keep) - np.uint64(1), ~np.uint64(0))
-    after = (after & mask) | (_ZEROS & ~mask)
-    whole = _swar_digits(before).astype(np.int64)
-    fraction = _swar_digits(after).astype(np.int64) // (10 ** (_WORD - fraction_digits))
-    values = (whole * (10 ** fraction_digits) + fraction) / _POWERS[fraction_digits]
-    return np.where(negative, -values, values)
 
 
 def _unaligned_pairs(padded: np.ndarray) -> np.ndarray:
@@ -92,8 +27,8 @@ def _unaligned_pairs(padded: np.ndarray) -> np.ndarray:
 def _swar_in_place(v: np.ndarray) -> np.ndarray:
     """Eight digit values per uint64 (first digit in the lowest byte) to their value, in place.
 
-    :func:`_swar_digits` on values, not ASCII, one multiplication a step: it adds ten (a hundred,
-    ten thousand) times each lane to the next, and the shift keeps those sums.
+    One multiplication a step: it adds ten (a hundred, ten thousand) times each lane to the
+    next, and the shift keeps those sums.
     """
     for scale, shift, mask in _SWAR_STEPS:
         v *= scale
@@ -139,8 +74,7 @@ def parse_micro_decimals(text: bytes) -> Optional[np.ndarray]:
         text: The tokens, ASCII, single spaces between; no leading or trailing space.
 
     Returns:
-        The values, float64; None if any token is in another form (then
-        :func:`parse_decimals` may still read it).
+        The values, float64; None if any token is in another form.
     """
     if not text:
         return None

@@ -164,7 +164,7 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan', scan_process: bool = False,
+                     parser: str = 'scan',
                      first_chunk_size: Optional[int] = None) -> Iterator[MvnxChunk]:
     """Stream an MVNX file in chunks of data frames; memory stays flat with its length.
 
@@ -177,8 +177,6 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.inputs.mvnx.scan`, the same frames and
             errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
             element).
-        scan_process: ``'scan'``: find the frames in a child process while this one parses
-            their numbers (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`); same chunks, errors.
         first_chunk_size: Make the first chunks smaller: from this many frames, doubling up
             to ``chunk_size`` (:func:`~dula_deba_ros.inputs.mvnx.scan.block_sizes`), so that the
             first frames come sooner; from frame ``chunk_size`` on the chunks are as without.
@@ -194,8 +192,7 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     """
     for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference, progress=progress,
-                                  parser=parser, scan_process=scan_process,
-                                  first_chunk_size=first_chunk_size):
+                                  parser=parser, first_chunk_size=first_chunk_size):
         try:
             yield mvnx_chunk(block, trunk_reference=trunk_reference,
                              shoulder_reference=shoulder_reference)
@@ -209,7 +206,7 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
 
 def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan', scan_process: bool = False,
+                     parser: str = 'scan',
                      first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """The frame blocks of :func:`iter_mvnx_frames` as read, before :func:`mvnx_chunk`.
 
@@ -221,7 +218,6 @@ def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         raise ConfigError(f'first_chunk_size must be at least 1, got {first_chunk_size}')
     if parser == 'scan':
         yield from mvnx_scan.iter_frame_blocks(path, int(chunk_size), NEEDS, progress=progress,
-                                               scan_process=scan_process,
                                                first_chunk_size=first_chunk_size)
     else:
         yield from mvnx_scan.on_schedule(

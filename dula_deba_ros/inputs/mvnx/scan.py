@@ -1,56 +1,53 @@
-"""Fast MVNX reading: a byte scanner over the layout Xsens writes, the XML reader as fallback.
+"""Fast MVNX reading: a frame loop over the layout Xsens writes, the XML reader as fallback.
 
-:mod:`~dula_deba_ros.inputs.mvnx.xml_reader` builds an element for each of a frame's dozen
-children, about
-140 microseconds a frame. The data frames of an Xsens file are all alike: ``<frame ...>``
-with its children one after another, values ``%f`` separated by single spaces. This reader
-reads the header (everything before the first ``<frame``) with the XML parser, then finds each
-frame, its ``<orientation>`` (the first child) and ``<position>`` (the second) with
-``bytes.find`` (:mod:`~dula_deba_ros.inputs.mvnx.bulk`: with array operations over many frames
-at once), and parses the segment quaternions and positions of a whole block of frames at once
-(:func:`~dula_deba_ros.inputs.mvnx.decimals.parse_decimals`, exact).
+The XML reader (:mod:`~dula_deba_ros.inputs.mvnx.xml_reader`) builds an element for each of a
+frame's dozen children, about 140 microseconds a frame. The data frames of an Xsens file are
+all alike: ``<frame time="..." index="..." tc="..." ms="..." type="normal">``, then
+``<orientation>`` and ``<position>`` (its first two children), values ``%f`` separated by
+single spaces. This reader parses the header (everything before the first ``<frame``) with the
+XML parser, finds each frame's start tag, first two children and end tag with one regular
+expression and ``bytes.find``, and parses the values of a whole block of frames at once
+(:func:`~dula_deba_ros.inputs.mvnx.decimals.parse_micro_decimals`, exact).
 
-It checks what it reads: the frame's start tag (attributes in double quotes, no entities),
-the end tags, the number of orientation and position values (all parsed, so all must be
-numbers). At anything
-else, from a malformed or truncated frame to a comment, it stops and hands the file to the XML
-reader, which skips the frames already yielded and reads the rest itself: its messages (which
-name the frame or element) and its blocks are what the caller gets. Elements the scanner skips
-(velocities, joint angles, ...) are not checked for well-formedness, nor is a frame that lacks
-its end tag altogether (the next one's ends both); ``parser='xml'`` of
-:func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames` reads a file strictly.
+It checks what it reads: the start tag as Xsens writes it, ``<orientation>`` the first child
+and ``<position>`` the second with only white space around them, the end tags, white space
+between frames, the number of values of each element (all parsed, so all must be numbers).
+Calibration frames (another ``type``) are skipped. At anything else, from a malformed or
+truncated frame to a comment or values in another format, it stops and hands the file to the
+XML reader, which skips the frames already yielded and reads the rest itself: its messages
+(which name the frame or element) and its blocks are what the caller gets. Elements the
+scanner skips (velocities, joint angles, ...) are not checked for well-formedness, nor is a
+frame that lacks its end tag altogether (the next one's ends both); ``parser='xml'`` of
+:func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames` reads a file strictly. Each block
+says which reader made it (:attr:`~dula_deba_ros.inputs.mvnx.xml_reader.FrameBlock.reader`).
 """
 import dataclasses
 import itertools
 import logging
+import os
 import re
-from typing import Iterable, Iterator, NamedTuple, Optional
+from typing import Iterable, Iterator, Optional
 from xml.etree import ElementTree
 
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.inputs.mvnx import bulk as mvnx_bulk
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
-from dula_deba_ros.inputs.mvnx.decimals import parse_decimals, parse_micro_decimals
+from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
 
 _LOG = logging.getLogger(__name__)
 
-# Bytes read at a time: a 16th of the file, from 64 kB up to 4 MB (a few hundred frames, so
-# the array pass of mvnx_bulk has enough frames to work on); memory stays flat.
-READ_BYTES = (64 << 10, 4 << 20)
+# Bytes read at a time: a 16th of the file, from 64 kB up to 4 MB (some 500 frames of an Xsens
+# file), so that memory stays flat and small files need little.
+MIN_READ_BYTES, READ_BYTES = 64 << 10, 4 << 20
+# A data frame's start tag as Xsens writes it and its first child's start tag; the groups are
+# the time (ms) and the index.
+_XSENS_FRAME = re.compile(
+    rb'<frame time="(\d+)" index="(\d*)" tc="[^"<&]*" ms="[^"<&]*" type="normal">'
+    rb'[ \t\r\n]*<orientation>')
 _START_TAG = re.compile(rb'(?:\s+[A-Za-z_:][\w.:-]*="[^"<&]*")*\s*')
 _ATTRIBUTE = re.compile(rb'([A-Za-z_:][\w.:-]*)="([^"<&]*)"')
-# Bytes of text parsed at a time (a few hundred frames): the parser's arrays stay in the cache.
-PARSE_BYTES = 256 << 10
-# Frames read one by one after the array pass (mvnx_bulk) missed, doubling at each miss.
-_SLOW_FRAMES = 4
-# The start tag's inside as Xsens writes it for data frames (others: :func:`_attributes`).
-_XSENS_FRAME = re.compile(
-    rb' time="(\d+)" index="(\d*)" tc="[^"<&]*" ms="[^"<&]*" type="normal"')
-_FRAME, _FRAME_END = b'<frame', b'</frame>'
-_ORIENTATION, _ORIENTATION_END = b'<orientation>', b'</orientation>'
-_POSITION, _POSITION_END = b'<position>', b'</position>'
+_WHITE = b' \t\r\n'
 
 
 class _Unusual(Exception):
@@ -62,57 +59,39 @@ def _attributes(tag: bytes) -> dict:
     found = _ATTRIBUTE.findall(tag)
     if not _START_TAG.fullmatch(tag) or len({name for name, _ in found}) != len(found):
         raise _Unusual('frame start tag')
-    try:
-        return {name.decode('ascii'): value.decode('ascii') for name, value in found}
-    except UnicodeDecodeError:
-        raise _Unusual('frame start tag') from None
+    return dict(found)
 
 
 class _Scanner:
-    """State of one scan: the buffer, the header, the frames of the open block."""
+    """One scan of a file: the buffer, the header, the frames of the open block."""
 
     def __init__(self, path: str, needs: mvnx_xml.Needs, handle, bar):
         self.path, self.needs, self.handle, self.bar = path, needs, handle, bar
-        self.data, self.pos, self.eof = b'', 0, False
+        self.data, self.pos, self.eof = bytearray(), 0, False
         self.parser = mvnx_xml._Parser(path, needs)
         self.header = None
         self.count = self.start = 0
         self.t0_ms = None
-        self.times, self.indices, self.quats, self.positions = [], [], [], []
-        import os
+        self.stamps, self.indices, self.quats, self.positions = [], [], [], []
         size = os.fstat(handle.fileno()).st_size
-        self.slow = _SLOW_FRAMES
-        self.offsets = mvnx_bulk.Offsets()  # the buffer's '<' offsets, for mvnx_bulk
-        self.read_bytes = min(max(size // 16, READ_BYTES[0]), READ_BYTES[1])
+        self.read_bytes = min(max(size // 16, MIN_READ_BYTES), READ_BYTES)
 
     def more(self) -> bool:
-        """Append the next bytes of the file to the buffer (dropping what was read)."""
-        if self.eof:
-            return False
-        # One copy, from the file into the buffer behind the unread tail. The buffer is reused
-        # while the tail leaves room for ``read_bytes`` (a new one costs zeroing it and
-        # faulting its pages in); it is filled as far as it goes.
-        tail = len(self.data) - self.pos
-        data = self.data
-        if not isinstance(data, bytearray) or len(data) < tail + self.read_bytes:
-            data = bytearray(tail + self.read_bytes)
-        with memoryview(data) as view, memoryview(self.data) as old:
-            view[:tail] = old[self.pos:]
-            read = self.handle.readinto(view[tail:])
-        if tail + read < len(data):
-            del data[tail + read:]
+        """Append the next bytes of the file to the unread rest of the buffer."""
+        read = b'' if self.eof else self.handle.read(self.read_bytes)
         if self.bar is not None:
-            self.bar.update(read)
+            self.bar.update(len(read))
         self.eof = not read
-        self.data, self.pos = data, 0
-        self.offsets.clear()
+        del self.data[:self.pos]  # in place: the frames before it are read
+        self.data += read
+        self.pos = 0
         return bool(read)
 
     def read_header(self):
         """Parse everything before the first ``<frame`` with the XML reader's handler."""
         while True:
             frames = self.data.find(b'<frames')
-            first = self.data.find(_FRAME + b' ', frames) if frames >= 0 else -1
+            first = self.data.find(b'<frame ', frames) if frames >= 0 else -1
             if first >= 0:
                 break
             if not self.more():
@@ -121,10 +100,14 @@ class _Scanner:
         self.feed(bytes(self.data[:first]), self.parser.handle)
         if self.parser.frames_elem is None:
             raise _Unusual('no <frames> before the first frame')
+        try:
+            self.header = self.parser._make_header()
+        except InputFileError as error:
+            raise _Unusual(f'header: {error}') from None
         self.pos = first
 
-    def feed(self, text: bytes, handle=None):
-        """Feed the XML parser the document outside the frames; None: to its end."""
+    def feed(self, text: Optional[bytes], handle=None):
+        """Feed the XML parser the document outside the frames; None: its end."""
         try:
             if text is None:
                 self.pull.close()
@@ -137,98 +120,61 @@ class _Scanner:
             raise _Unusual(f'outside the frames: {error}') from None
 
     def next_frames(self, room: int) -> bool:
-        """Read up to ``room`` frames from ``pos``; return False after the document's end.
+        """Read up to ``room`` data frames from ``pos``; False after the document's end.
 
-        One loop over the buffer with local names: per frame a dozen ``bytes`` calls, the
-        scanning itself (``find`` of the end tag) in C.
+        Per frame one regular expression (the start tag and the first child's) and five
+        ``find`` calls; local names, as this loop is the reader's hot path.
         """
         data, pos = self.data, self.pos
-        find, size = data.find, len(data)
+        find, size, match = data.find, len(data), _XSENS_FRAME.match
+        stamps, indices = self.stamps, self.indices
         quats, positions = self.quats, self.positions
-        times, indices = self.times, self.indices
-        if self.header is None:
-            self._first_header()
-        n_orientation = 4 * len(self.header.segment_names) - 1
+        n_quat = 4 * len(self.header.segment_names) - 1  # spaces between the values
         n_position = 3 * len(self.header.segment_names) - 1
         count = self.count
-        found = mvnx_bulk.scan_frames(data, pos, room, n_orientation, n_position, self.offsets)
-        if found is not None:
-            quats.append(found.orientation)
-            positions.append(found.position)
-            stamps_ms = np.fromiter(map(float, found.stamps_ms), dtype=float, count=found.count)
-            if self.t0_ms is None:
-                self.t0_ms = float(stamps_ms[0])
-            times += ((stamps_ms - self.t0_ms) / 1000.0).tolist()  # as float() - t0, / 1000
-            if all(found.indices):
-                indices += map(int, found.indices)
-            else:
-                indices += [int(index) if index else number
-                            for number, index in enumerate(found.indices, start=count)]
-            self.count += found.count
-            self.pos = found.end
-            self.slow = _SLOW_FRAMES
-            return True
-        # Frame by frame up to the next try of the array pass; longer after each miss.
-        room, self.slow = min(room, self.slow), min(2 * self.slow, 1 << 16)
         try:
             while room > 0:
                 tag = find(b'<', pos)
                 if tag < 0 or size - tag < 16:
                     break  # more bytes needed
-                if tag > pos and data[pos:tag].strip():
+                if tag > pos and data[pos:tag].translate(None, _WHITE):
                     raise _Unusual(f'frame {count}: text between frames')
                 pos = tag
-                if not data.startswith(_FRAME, tag):
+                frame = match(data, tag)
+                if frame is None:
                     if data.startswith(b'</frames>', tag):
                         self.pos = tag
                         return self._finish()
-                    raise _Unusual(f'frame {count}: not a <frame>')
-                end = find(b'</frame', tag)
-                if end < 0 or end + 8 > size:
-                    break  # more bytes needed
-                if data[end + 7] != 62:  # '>'
-                    raise _Unusual(f'frame {count}: end tag')
-                close = find(b'>', tag, end)
-                if close < 0:
-                    raise _Unusual(f'frame {count}: start tag')
-                pos = end + 8
-                fast = _XSENS_FRAME.fullmatch(data, tag + 6, close)
-                if fast is not None:
-                    stamp, index = fast.group(1, 2)
-                    index = int(index) if index else count
-                else:
-                    attributes = _attributes(data[tag + 6:close])
-                    if attributes.get('type', 'normal') != 'normal':
-                        continue
-                    stamp = attributes.get('time', attributes.get('ms'))
-                    index = attributes.get('index', '')
-                    index = int(index) if index.lstrip('-').isdigit() else count
-                first = find(_ORIENTATION, close, end)
-                if first < 0 or data[close + 1:first].strip():
-                    raise _Unusual(f'frame {count}: <orientation> is not the first child')
-                first += 13
-                last = find(_ORIENTATION_END, first, end)
-                orientation = data[first:last]
-                if last < 0 or orientation.count(b' ') != n_orientation or b'<' in orientation:
-                    raise _Unusual(f'frame {count}: <orientation> values')
-                at = find(_POSITION, last, end)
-                if at < 0 or data[last + 14:at].strip():
-                    raise _Unusual(f'frame {count}: <position> is not the second child')
-                at += 10
-                stop = find(_POSITION_END, at, end)
-                position = data[at:stop]
-                if stop < 0 or position.count(b' ') != n_position or b'<' in position:
-                    raise _Unusual(f'frame {count}: <position> values')
-                quats.append(orientation)
+                    if not data.startswith(b'<frame', tag):
+                        raise _Unusual(f'frame {count}: not a <frame>')
+                    close = find(b'>', tag)
+                    end = find(b'</frame', tag)
+                    if close < 0 or end < 0 or end + 8 > size:
+                        break
+                    if _attributes(data[tag + 6:close]).get(b'type', b'normal') == b'normal':
+                        raise _Unusual(f'frame {count}: start tag')
+                    if data[end + 7] != 62:  # '>'
+                        raise _Unusual(f'frame {count}: end tag')
+                    pos = end + 8  # a calibration frame, skipped
+                    continue
+                first = frame.end()
+                last = find(b'</orientation>', first)
+                at = find(b'<position>', last)
+                stop = find(b'</position>', at)
+                end = find(b'</frame', stop)
+                if last < 0 or at < 0 or stop < 0 or end < 0 or end + 8 > size:
+                    break
+                quat, position = data[first:last], data[at + 10:stop]
+                if (data[last + 14:at].translate(None, _WHITE) or data[end + 7] != 62
+                        or quat.count(b' ') != n_quat or position.count(b' ') != n_position
+                        or b'<' in quat or b'<' in position):
+                    raise _Unusual(f'frame {count}: layout')
+                stamp, index = frame.groups()
+                stamps.append(stamp)
+                indices.append(int(index) if index else count)
+                quats.append(quat)
                 positions.append(position)
-                try:
-                    stamp_ms = float(stamp)
-                except (TypeError, ValueError):
-                    raise _Unusual(f'frame {count}: time {stamp!r}') from None
-                if self.t0_ms is None:
-                    self.t0_ms = stamp_ms
-                times.append((stamp_ms - self.t0_ms) / 1000.0)
-                indices.append(index)
+                pos = end + 8
                 count += 1
                 room -= 1
         finally:
@@ -236,13 +182,6 @@ class _Scanner:
         if room > 0 and not self.more():  # stopped for more bytes, and there are none
             raise _Unusual('end of file inside <frames>')
         return True
-
-    def _first_header(self):
-        """Build the header (everything before the first frame has been parsed)."""
-        try:
-            self.header = self.parser._make_header()
-        except InputFileError as error:
-            raise _Unusual(f'header: {error}') from None
 
     def _finish(self) -> bool:
         """Feed the rest of the document (from ``</frames>``) to the XML parser; False."""
@@ -252,78 +191,28 @@ class _Scanner:
         self.feed(None)
         return False
 
-    def flush(self) -> 'Texts':
-        """The open block's frames, their numbers still text."""
-        texts = Texts(self.header, self.start, self.times, self.indices, _grouped(self.quats),
-                      _grouped(self.positions))
+    def flush(self) -> mvnx_xml.FrameBlock:
+        """The open block's frames, their values parsed.
+
+        Raises:
+            _Unusual: A value is not a ``%f`` decimal.
+        """
+        m, n_segments = len(self.stamps), len(self.header.segment_names)
+        stamps_ms = np.array([float(stamp) for stamp in self.stamps])
+        if self.t0_ms is None:
+            self.t0_ms = stamps_ms[0]
+        quats = parse_micro_decimals(b' '.join(self.quats))
+        positions = parse_micro_decimals(b' '.join(self.positions))
+        if quats is None or positions is None:
+            raise _Unusual(f'frames {self.start}..{self.start + m - 1}: values')
+        block = mvnx_xml.FrameBlock(
+            header=self.header, start=self.start, time_s=(stamps_ms - self.t0_ms) / 1000.0,
+            frame_index=np.array(self.indices, dtype=int),
+            segment_quats_wxyz=quats.reshape(m, n_segments, 4),
+            segment_positions_m=positions.reshape(m, n_segments, 3), reader='scan')
         self.start = self.count
-        self.times, self.indices, self.quats, self.positions = [], [], [], []
-        return texts
-
-
-def _grouped(texts: list) -> list:
-    """Texts joined by single spaces into pieces of about ``PARSE_BYTES`` (the last shorter)."""
-    pieces, run, size = [], [], 0
-    for text in texts:
-        run.append(text)
-        size += len(text)
-        if size >= PARSE_BYTES:
-            pieces.append(run[0] if len(run) == 1 else b' '.join(run))
-            run, size = [], 0
-    if run:
-        pieces.append(b' '.join(run))
-    return pieces
-
-
-class Texts(NamedTuple):
-    """A block of data frames as scanned: times and indices, the numbers as text.
-
-    Attributes:
-        header: The file's header.
-        start: 0-based data-frame number of the first frame.
-        times: Seconds from the first data frame, per frame.
-        indices: Xsens ``index`` of each frame.
-        orientation: The frames' ``<orientation>`` texts, space-separated, in pieces (their
-            values in turn are the frames' values in turn).
-        position: The frames' ``<position>`` texts likewise.
-    """
-
-    header: mvnx_xml.MvnxHeader
-    start: int
-    times: list
-    indices: list
-    orientation: list
-    position: list
-
-
-def _values(pieces: list):
-    """All values of texts of space-separated decimals, exact; None if one is unreadable."""
-    parts = []
-    for text in pieces:
-        values = parse_micro_decimals(text)
-        values = parse_decimals(text) if values is None else values
-        if values is None:
-            return None
-        parts.append(values)
-    return parts[0] if len(parts) == 1 else np.concatenate(parts or [np.empty(0)])
-
-
-def parsed(texts: Texts) -> mvnx_xml.FrameBlock:
-    """A scanned block with its numbers parsed.
-
-    Raises:
-        _Unusual: A value is not a plain decimal, or a count is off.
-    """
-    n_segments, m = len(texts.header.segment_names), len(texts.times)
-    quats, positions = _values(texts.orientation), _values(texts.position)
-    if (quats is None or len(quats) != 4 * n_segments * m) or (
-            positions is None or len(positions) != 3 * n_segments * m):
-        raise _Unusual(f'frames {texts.start}..{texts.start + m - 1}: values')
-    return mvnx_xml.FrameBlock(
-        header=texts.header, start=texts.start, time_s=np.array(texts.times),
-        frame_index=np.array(texts.indices, dtype=int),
-        segment_quats_wxyz=quats.reshape(m, n_segments, 4),
-        segment_positions_m=positions.reshape(m, n_segments, 3))
+        self.stamps, self.indices, self.quats, self.positions = [], [], [], []
+        return block
 
 
 def block_sizes(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
@@ -367,9 +256,9 @@ def on_schedule(blocks: Iterable[mvnx_xml.FrameBlock], chunk_size: int,
             at = stop
 
 
-def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
-               progress: bool, first_chunk_size: Optional[int] = None) -> Iterator[Texts]:
-    """Scan blocks of data frames (sizes of :func:`block_sizes`), numbers unparsed.
+def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
+             first_chunk_size: Optional[int]) -> Iterator[mvnx_xml.FrameBlock]:
+    """Scan blocks of data frames (sizes of :func:`block_sizes`).
 
     Raises:
         _Unusual: The file departs from the layout the scanner reads.
@@ -381,8 +270,6 @@ def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
     bar = None
     with handle:
         if progress:
-            import os
-
             from tqdm import tqdm
             bar = tqdm(total=os.fstat(handle.fileno()).st_size, unit='B', unit_scale=True,
                        desc=os.path.basename(path))
@@ -391,11 +278,11 @@ def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
             scanner.read_header()
             sizes = block_sizes(chunk_size, first_chunk_size)
             size = next(sizes)
-            while scanner.next_frames(size - len(scanner.times)):
-                if len(scanner.times) >= size:
+            while scanner.next_frames(size - len(scanner.stamps)):
+                if len(scanner.stamps) >= size:
                     yield scanner.flush()
                     size = next(sizes)
-            if scanner.times:
+            if scanner.stamps:
                 yield scanner.flush()
             elif scanner.count == 0:
                 raise _Unusual('no data frames')
@@ -406,32 +293,22 @@ def scan_texts(path: str, chunk_size: int, needs: mvnx_xml.Needs,
 
 def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
                       progress: bool = False,
-                      scan_process: bool = False,
                       first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
     Same arguments, blocks and errors as
-    :func:`~dula_deba_ros.inputs.mvnx.xml_reader.iter_frame_blocks`
-    (which reads the file where this scanner stops; see the module docstring).
-    ``scan_process``: scan in a child process (:mod:`~dula_deba_ros.inputs.mvnx.scan_process`)
-    while this one parses the numbers of the blocks already scanned. ``first_chunk_size``:
-    the first blocks smaller (:func:`block_sizes`), the XML reader's cut alike.
+    :func:`~dula_deba_ros.inputs.mvnx.xml_reader.iter_frame_blocks` (which reads the file
+    where this scanner stops; see the module docstring). ``first_chunk_size``: the first blocks
+    smaller (:func:`block_sizes`), the XML reader's cut alike.
     """
     path = str(path)
     yielded = 0
-    if scan_process:
-        from dula_deba_ros.inputs.mvnx.scan_process import scanned_in_child
-        scanned = scanned_in_child(path, chunk_size, needs, progress,
-                                   first_chunk_size=first_chunk_size)
-    else:
-        scanned = scan_texts(path, chunk_size, needs, progress, first_chunk_size)
+    scanned = _scanned(path, chunk_size, needs, progress, first_chunk_size)
     try:
-        for texts in scanned:
-            block = parsed(texts)
+        for block in scanned:
             yield block
             yielded = block.start + len(block.time_s)
     except _Unusual as why:
-        scanned.close()  # the child, if any, stops before the XML reader starts
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
         yield from on_schedule(
             mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress),

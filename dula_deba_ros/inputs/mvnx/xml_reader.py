@@ -87,6 +87,8 @@ class FrameBlock:
         segment_quats_wxyz: ``<orientation>``, shape (m, n_segments, 4), (w, x, y, z), in the
             order of ``header.segment_names``.
         segment_positions_m: ``<position>``, shape (m, n_segments, 3), metres, likewise.
+        reader: Which reader parsed it: ``'xml'`` (this module) or ``'scan'``
+            (:mod:`~dula_deba_ros.inputs.mvnx.scan`).
     """
 
     header: MvnxHeader
@@ -95,6 +97,7 @@ class FrameBlock:
     frame_index: np.ndarray
     segment_quats_wxyz: np.ndarray
     segment_positions_m: np.ndarray
+    reader: str = 'xml'
 
 
 class _Source:

@@ -1,0 +1,108 @@
+"""One error protocol across processes, one check_neutral, and the fast paths in use."""
+import pickle
+
+import numpy as np
+import pytest
+from test_mvnx import KICKING
+
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.exceptions import (
+    CheckpointError, ConfigError, InputFileError, InputFileErrorGroup, JointError, KeypointError,
+    StreamError, TaskParameterError)
+from dula_deba_ros.inputs import joint_columns, joint_state, prefetch
+from dula_deba_ros.inputs.sources import SourceOptions
+
+ERRORS = [
+    InputFileError('rec.csv', 'not a number', row=3, column='right_knee_flexion'),
+    InputFileError('rec.mvnx', 'truncated XML at line 9, column 2'),
+    InputFileErrorGroup([InputFileError('a.csv', 'bad', row=1, column='x'),
+                         InputFileError('a.csv', 'worse', row=2)], total=7),
+    StreamError('short datagram', message_type='02', sample_counter=12),
+    KeypointError('nan', 'landmark nose is NaN', frame=4),
+    ConfigError('chunk_size must be at least 1, got 0'),
+    TaskParameterError('load_kg must be a number'), JointError("unknown joints: ['tail']"),
+    CheckpointError('format version 9'),
+]
+
+
+@pytest.mark.parametrize('error', ERRORS, ids=lambda e: type(e).__name__)
+def test_package_errors_pickle_with_their_context(error):
+    error.note = 'set after construction'
+    again = pickle.loads(pickle.dumps(error))
+    assert type(again) is type(error) and str(again) == str(error)
+    assert again.__dict__.keys() == error.__dict__.keys()
+    for name, value in error.__dict__.items():
+        if name != 'errors':
+            assert getattr(again, name) == value, name
+    if isinstance(error, InputFileErrorGroup):
+        assert [str(e) for e in again.errors] == [str(e) for e in error.errors]
+        assert again.total == 7 and again.row == 1 and again.column == 'x'
+
+
+def test_worker_errors_arrive_as_what_they_are(tmp_path):
+    """A row group, a config error and a plain OSError: the same type and message in here."""
+    rows = [','.join(('time_s',) + CANONICAL_JOINTS)]
+    rest = ',0' * (len(CANONICAL_JOINTS) - 1)
+    rows += [f'{i / 10},{"abc" if i in (3, 5) else i}{rest}' for i in range(8)]
+    path = tmp_path / 'bad.csv'
+    path.write_text('\n'.join(rows) + '\n')
+    with pytest.raises(InputFileErrorGroup) as caught:
+        list(prefetch.prefetched(path, SourceOptions(chunk_size=100), 'csv'))
+    assert [e.row for e in caught.value.errors] == [4, 6] and caught.value.total == 2
+    with pytest.raises(ConfigError, match='recording kind'):
+        list(prefetch.prefetched(path, SourceOptions(), 'wav'))
+    assert prefetch._sendable(OSError(5, 'gone')).errno == 5  # pickles: itself
+
+
+def test_unpicklable_worker_error_becomes_a_runtime_error_with_the_traceback():
+    class Local(Exception):  # a local class does not pickle
+        pass
+
+    try:
+        raise Local('deep inside')
+    except Local as error:
+        sent = prefetch._sendable(error)
+    assert type(sent) is RuntimeError and 'deep inside' in str(sent) and 'Traceback' in str(sent)
+
+
+def test_the_report_worker_reads_the_recording():
+    """The chunks come from the child process, not from a reader in this one."""
+    chunks = prefetch.prefetched(KICKING, SourceOptions(chunk_size=100), 'mvnx')
+    got = list(chunks)
+    assert chunks.received == len(got) == 6 and chunks.child.exitcode == 0
+    assert chunks.child.pid is not None and sum(len(c.time_s) for c in got) == 540
+
+
+def test_one_check_neutral_for_every_input():
+    """Canonical or human model names, mapped and de-duplicated; unknown names named."""
+    assert joint_columns.check_neutral is joint_state.check_neutral
+    human = next(iter(joint_state.CANONICAL_OF_HUMAN))
+    canonical = joint_state.CANONICAL_OF_HUMAN[human]
+    assert joint_state.check_neutral([human, canonical, 'neck_rotation']) == (
+        canonical, 'neck_rotation')
+    with pytest.raises(JointError, match=r"unknown joints named neutral: \['tail'\]"):
+        joint_state.check_neutral(['neck_rotation', 'tail'])
+    assert SourceOptions(neutral=(human,)).neutral == (canonical,)
+    # The nodes' message check takes them too: the joint may be absent.
+    names = [n for n in CANONICAL_JOINTS if n != canonical]
+    angles, which = joint_state.canonical_posture(names, np.ones(len(names)), neutral=[human])
+    assert which == 'canonical' and angles[CANONICAL_JOINTS.index(canonical)] == 0.0
+
+
+def test_bag_reading_slices_its_joint_states(tmp_path, monkeypatch):
+    """The bag reader decodes repeated layouts by slicing, not by rosbags for every message."""
+    from dula_deba_ros.inputs.bags import chunks as bag_chunks
+    from dula_deba_ros.inputs.bags import files
+    bag = files.write_joint_states(tmp_path / 'bag', np.arange(50) * 0.01, CANONICAL_JOINTS,
+                                   np.zeros((50, len(CANONICAL_JOINTS))))
+    made = []
+
+    class Counted(files.JointStateDecoder):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(files, 'JointStateDecoder', Counted)
+    read = list(bag_chunks.iter_bag_chunks(bag, SourceOptions(chunk_size=20)))
+    assert sum(len(t) for _, t, _ in read) == 50
+    assert len(made) == 1 and made[0].sliced == 49  # the first decoded by rosbags
