@@ -126,3 +126,25 @@ def test_batch_steering_gradient_equals_the_few_rows_path(kind):
         few = surrogate.evaluate(angles[i:i + 2])
         np.testing.assert_allclose(few.gradient_right, many.gradient_right[i:i + 2], atol=1e-4)
         np.testing.assert_allclose(few.gradient_left, many.gradient_left[i:i + 2], atol=1e-4)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_batch_shapes_empty_and_across_blocks(kind):
+    surrogate = Surrogate.shipped(kind)
+    empty = surrogate.evaluate(np.zeros((0, 22)))
+    assert empty.value.shape == (0,) and empty.gradient.shape == (0, 22)
+    rng = np.random.default_rng(6)
+    angles = rng.uniform(-1, 1, (3, 4, 22))
+    task = TaskParameters(load_kg=np.linspace(0, 12, 4))
+    shaped = surrogate.evaluate(angles, task)
+    flat = surrogate.evaluate(angles.reshape(12, 22),
+                              TaskParameters(load_kg=np.tile(np.linspace(0, 12, 4), 3)))
+    assert shaped.value.shape == (3, 4) and shaped.gradient_left.shape == (3, 4, 22)
+    np.testing.assert_array_equal(shaped.value.reshape(-1), flat.value)
+    np.testing.assert_array_equal(shaped.gradient.reshape(12, 22), flat.gradient)
+    # A batch of several blocks: each posture as in a batch of one block.
+    many = rng.uniform(-1, 1, (5000, 22))
+    whole = surrogate.evaluate(many)
+    part = surrogate.evaluate(many[2500:])
+    np.testing.assert_allclose(whole.value[2500:], part.value, atol=1e-5)
+    np.testing.assert_allclose(whole.gradient[2500:], part.gradient, atol=1e-4)

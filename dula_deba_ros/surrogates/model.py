@@ -239,7 +239,8 @@ class Surrogate:
                                     np.shape(task.coupling), np.shape(task.shock))
         angles = np.broadcast_to(np.rad2deg(angles_rad), shape + (NUM_JOINTS,)).reshape(
             -1, NUM_JOINTS)
-        tasks = task_features(self.kind, task, shape).reshape(len(angles), -1)
+        tasks = task_features(self.kind, task, shape).reshape(
+            len(angles), self.encoder.n_features - self.encoder.n_joints)
         added = np.broadcast_to(activity(self.kind, task), shape).reshape(-1)
         worse_only = gradient == 'worse'
         n = len(angles)
@@ -247,6 +248,8 @@ class Surrogate:
         grads = np.zeros((2, n, NUM_JOINTS), dtype=np.float32) if gradient else None
         bounds = np.linspace(0, n, max(1, n // BLOCK_POSTURES) + 1).astype(int)
         for start, stop in zip(bounds[:-1], bounds[1:]):
+            if stop == start:
+                continue  # no postures at all
             part = slice(start, stop)
             x = self.encoder.encode_both(angles[part], tasks[part])
             found, grad_x = self.values_and_feature_gradients(
