@@ -101,3 +101,11 @@ def test_bad_settings_are_refused(human, objective, options, message):
         ContinuousSolver(SlsqpSolver(objective, human), **options)
     with pytest.raises(ConfigError, match='SLSQP'):
         ContinuousSolver(object())
+
+
+def test_without_a_rate_every_step_solves(human, objective):
+    continuous = ContinuousSolver(SlsqpSolver(objective, human), rate_hz=None, deadline_s=5.0)
+    x = start_posture()
+    outs = [continuous.step(x, stamp_s=i * 0.001) for i in range(3)]
+    assert all(out is not None for out in outs) and continuous.skipped == 0
+    assert [out.warm for out in outs] == [False, True, True]

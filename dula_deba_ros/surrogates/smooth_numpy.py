@@ -40,7 +40,7 @@ class _Table:
         for size, stride, score in zip(self.sizes, self.strides, scores):
             index = score - 1
             slopes.append((index >= 0) & (index <= size - 1))
-            index = np.clip(index, 0, size - 1)
+            index = np.minimum(np.maximum(index, 0), size - 1)
             low = np.minimum(np.floor(index), size - 2)
             fracs.append(index - low)
             base = base + low.astype(np.intp) * stride
@@ -49,15 +49,17 @@ class _Table:
         value = _lerp(corners, fracs)
         partials = []
         for d in range(k):
-            moved = np.moveaxis(corners, d, 0)
+            # The corners' difference along dimension d, interpolated along the others.
+            before = (slice(None),) * d
             rest = fracs[:d] + fracs[d + 1:]
-            partials.append(_lerp(moved[1] - moved[0], rest) * slopes[d])
+            partials.append(_lerp(corners[before + (1,)] - corners[before + (0,)], rest)
+                            * slopes[d])
         return value, partials
 
 
 def _clamp(x: np.ndarray, low: float, high: float) -> tuple:
     """``torch.clamp`` and its derivative (1 where ``low <= x <= high``)."""
-    return np.clip(x, low, high), (x >= low) & (x <= high)
+    return np.minimum(np.maximum(x, low), high), (x >= low) & (x <= high)
 
 
 class SmoothGradient:
@@ -155,7 +157,7 @@ class SmoothGradient:
 
     def _block(self, x, shaping):
         c = self._typed(x.dtype)
-        xt = x.T
+        xt = np.ascontiguousarray(x.T)                                   # (F, B)
         t = np.tanh(xt[self.feature] * c['scale'] + c['offset'])        # (S, B)
         s = 0.5 + 0.5 * t
         # ds/dx = s (1 - s) sign / T = (1 - t^2) scale / 2.
