@@ -14,8 +14,11 @@ Sections (``--sections``, default all):
   canonical joints, samples per second: one datagram at a time through ``StreamDecoder.feed``
   and the mapping of one sample (the node's path), and a batch (``decode_pose_batch`` and one
   mapping call). Goal (issue 11): >= 20,000 samples/s.
+* ``keypoints``: 3D keypoints (MediaPipe's 33 landmarks) to the 22 canonical joints, batched
+  frames per second and one frame's time (``benchmarks/inputs_keypoints.py``). Goals (issue
+  11): >= 200,000 frames/s batched, <= 0.1 ms for one frame.
 
-Usage: ``python benchmarks/inputs.py [--sections xsens_latency xsens_decode_map]
+Usage: ``python benchmarks/inputs.py [--sections xsens_latency xsens_decode_map keypoints]
 [--latency-s 10]``. A section is a function ``(args) -> dict`` in :data:`SECTIONS`; another
 input adds its own with one line there.
 """
@@ -187,9 +190,16 @@ def xsens_decode_map(args) -> dict:
     }
 
 
+def keypoints(args) -> dict:
+    """Keypoints to canonical joints (module docstring)."""
+    from inputs_keypoints import keypoint_figures
+    return keypoint_figures()
+
+
 SECTIONS = {
     'xsens_latency': xsens_latency,
     'xsens_decode_map': xsens_decode_map,
+    'keypoints': keypoints,
 }
 
 

@@ -4,10 +4,13 @@ Goals (issue 11, item 5): at least 200,000 frames/s batched, at most 0.1 ms for 
 MediaPipe's 33 landmarks (the layout with the most to build: head and hand frames), random
 postures at random headings, built by the tests' stick-figure skeleton.
 
-Run: ``.venv/bin/python benchmarks/inputs_keypoints.py [--frames N] [--repeats R]``.
+Run: ``.venv/bin/python benchmarks/inputs.py --sections keypoints`` (with the other inputs'
+figures and the machine's load), or ``.venv/bin/python benchmarks/inputs_keypoints.py
+[--frames N] [--repeats R]``.
 """
 import argparse
 import json
+import os
 import pathlib
 import sys
 import time
@@ -68,6 +71,7 @@ def keypoint_figures(frames: int = 100_000, repeats: int = 5) -> dict:
     batched = float(np.median(rates))
     one_ms = float(np.median(singles_ms))
     return {
+        'load_1min': round(os.getloadavg()[0], 2),
         'layout': LAYOUT,
         'frames': frames,
         'batched_frames_per_s': round(batched),

@@ -10,6 +10,13 @@ expressed in the global frame, *as they are in the neutral posture* (standing, a
 palms facing the thighs): in that posture every segment frame equals the trunk's. Long axes
 point from the proximal joint to the distal one (shoulder to elbow, elbow to wrist, hip to knee,
 knee to ankle), unit length.
+
+Computation. :func:`angles_rad` is the one implementation: coordinate-major
+(:mod:`~dula_deba_ros.inputs.vectors`: every vector a tuple of x, y and z, each a row of m
+frames or one float), so the same lines serve a batch (numpy rows, one pass over m values an
+operation) and one frame (plain floats, no numpy call overhead). :func:`joint_angles` takes a
+:class:`BodyGeometry` of arrays to rows; the keypoint input builds :class:`BodyVectors`
+directly.
 """
 from dataclasses import dataclass
 import math
@@ -22,6 +29,9 @@ from dula_deba_ros.ergonomics.joints import (AXIAL_JOINTS, JOINT_INDEX, NUM_JOIN
                                              SIDE_JOINTS, SIDES)
 from dula_deba_ros.exceptions import ConfigError, JointError
 from dula_deba_ros.inputs import rotations
+from dula_deba_ros.inputs.vectors import (
+    Backend, cross, dot, FLOATS, hypot, in_axes, neg, ROWS, rows_of_frames, rows_of_vectors,
+    scale, sub)
 
 
 @dataclass(frozen=True)
@@ -76,24 +86,46 @@ class BodyGeometry:
 TRUNK_REFERENCES = ('vertical', 'pelvis')
 
 _AXIAL = {name: JOINT_INDEX[name] for name in AXIAL_JOINTS}
-# Column of each side joint in the (m, 2, 8) limb block: canonical order is the axial joints,
-# then the right side's SIDE_JOINTS, then the left's.
+# Offset of each side joint within its side's block: canonical order is the axial joints, then
+# the right side's SIDE_JOINTS, then the left's.
 _LIMB = {name: index for index, name in enumerate(SIDE_JOINTS)}
-_LIMB_START = len(AXIAL_JOINTS)
-# Body-axes y flips for the left side: its vectors are reflected through the trunk's sagittal
-# plane, so the right side's formulas give the left's angles with the same signs.
-_MIRROR = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0]])
+_SIDE_START = {'right': len(AXIAL_JOINTS), 'left': len(AXIAL_JOINTS) + len(SIDE_JOINTS)}
 _SIDE_FIELDS = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
+_FRAME_FIELDS = ('upper_arm_frame', 'forearm_frame', 'hand_frame')
 # Where the forearm plane is this short (|sin| of the elbow angle), it gives no direction.
 _TINY = 1e-12
 # (d.x0, d.z0) of a direction with no twist: the reference's own x axis.
-_NO_TWIST = np.array([1.0, 0.0])
-# (sin c, cos c) from the blend's (cos c, -sin c) reversed: the hinge is sin c x0 + cos c z0.
-_HINGE_SIGNS = np.array([-1.0, 1.0])
-# The directions read across the humerus: the forearm, and the upper-arm frame's x if any.
-_ACROSS = (slice(1, 2), [1, 4])
-_ALWAYS = [_LIMB[name] for name in ('shoulder_flexion', 'shoulder_abduction',
-                                    'shoulder_rotation', 'elbow_flexion', 'knee_flexion')]
+_NO_TWIST = (1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SideVectors:
+    """:class:`SideGeometry` coordinate-major: vectors ``(x, y, z)`` and frames (columns).
+
+    Each component is a row of shape (m,) or, for one frame, a float
+    (:mod:`~dula_deba_ros.inputs.vectors`); the fields mean what :class:`SideGeometry`'s do,
+    and the long axes must be unit (:func:`joint_angles` makes a geometry's so).
+    """
+
+    upper_arm_axis: tuple
+    forearm_axis: tuple
+    thigh_axis: tuple
+    shank_axis: tuple
+    upper_arm_frame: Optional[tuple] = None
+    forearm_frame: Optional[tuple] = None
+    hand_frame: Optional[tuple] = None
+
+
+@dataclass(frozen=True)
+class BodyVectors:
+    """:class:`BodyGeometry` coordinate-major (see :class:`SideVectors`)."""
+
+    trunk_frame: tuple
+    right: SideVectors
+    left: SideVectors
+    pelvis_frame: Optional[tuple] = None
+    head_frame: Optional[tuple] = None
+    head_axis: Optional[tuple] = None
 
 
 @dataclass(frozen=True)
@@ -160,8 +192,9 @@ def joint_angles(geometry: BodyGeometry,
                  options: AnatomyOptions = _DEFAULT_OPTIONS) -> JointAngles:
     """The 22 canonical joint angles of body geometry (definitions in ``docs/anatomy.md``).
 
-    Vectorized over the m frames; the left side is mirrored into the right side's axes and both
-    are computed in one pass.
+    Vectorized over the m frames (:func:`angles_rad` on rows; one frame on floats, the same
+    numbers without numpy's per-call cost); the left side is mirrored into the right side's
+    axes, so both sides share one formula.
 
     Args:
         geometry: The segments, m frames.
@@ -174,17 +207,39 @@ def joint_angles(geometry: BodyGeometry,
     Raises:
         JointError: A field has the wrong shape; the message names it and the joints it feeds.
     """
-    trunk = _array(geometry.trunk_frame, 'trunk_frame', None, (3, 3), 'every joint')
-    m = trunk.shape[0]
-    out = np.zeros((m, NUM_JOINTS))
-    determined = np.zeros(NUM_JOINTS, dtype=bool)
     with np.errstate(invalid='ignore', divide='ignore'):
-        _axial(geometry, trunk, options, out, determined)
-        _limbs(geometry, trunk, options, out, determined)
-    np.rad2deg(out, out=out)
-    if not determined.all():
-        out[:, ~determined] = 0.0
-    return JointAngles(angles_deg=out, determined=determined)
+        xp, body, m = _vectors_of(geometry)
+        values = angles_rad(xp, body, options)
+    angles = angles_deg_array(values, m)
+    determined = np.array([value is not None for value in values])
+    return JointAngles(angles_deg=angles, determined=determined)
+
+
+def angles_deg_array(values: list, m: Optional[int],
+                     out: Optional[np.ndarray] = None) -> np.ndarray:
+    """The angles of :func:`angles_rad` evaluated: one ``numpy.arctan2`` call per row of joints.
+
+    Args:
+        values: 22 angles as arctangent pairs ``(y, x)`` (rows of shape (m,), or floats where
+            ``m`` is None), None for a joint not determined.
+        m: The number of frames, or None for one frame of floats.
+        out: Where to write the (m, 22) angles (rows only), or None for a new array.
+
+    Returns:
+        Angles, shape (m, 22) (one frame: (1, 22)), degrees, 0 where undetermined.
+    """
+    if m is None:
+        # One call for the 22 arctangents (an undetermined joint is atan2(0, 1) = 0).
+        pairs = np.array([(0.0, 1.0) if value is None else value for value in values]).T
+        out = np.arctan2(pairs[0], pairs[1])[None]
+    else:
+        out = np.empty((m, NUM_JOINTS)) if out is None else out
+        for index, value in enumerate(values):
+            if value is None:
+                out[:, index] = 0.0
+            else:
+                np.arctan2(value[0], value[1], out=out[:, index])
+    return np.rad2deg(out, out=out)
 
 
 def _array(value, name: str, m: Optional[int], shape: tuple, feeds: str) -> np.ndarray:
@@ -198,156 +253,195 @@ def _array(value, name: str, m: Optional[int], shape: tuple, feeds: str) -> np.n
     return array
 
 
-def _axial(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
-           out: np.ndarray, determined: np.ndarray):
-    """Trunk and neck angles, radians, into ``out`` (m, 22); flags into ``determined``."""
-    m = trunk.shape[0]
-    vertical = options.trunk_reference == 'vertical'
-    if geometry.pelvis_frame is not None:
-        pelvis = _array(geometry.pelvis_frame, 'pelvis_frame', m, (3, 3), 'the trunk')
-        # The trunk in the pelvis' axes; spine signs as in the MVNX mapping: flexion is -z.
-        z, x, y = rotations.frame_zxy_rad(np.matmul(pelvis.swapaxes(1, 2), trunk))
-        out[:, _AXIAL['trunk_rotation']] = y
-        determined[_AXIAL['trunk_rotation']] = True
-        if not vertical:
-            out[:, _AXIAL['trunk_flexion']] = -z
-            out[:, _AXIAL['trunk_lateral_bend']] = x
-    if vertical:
-        pitch, roll = rotations.tilt_rad(trunk)
-        out[:, _AXIAL['trunk_flexion']] = pitch
-        out[:, _AXIAL['trunk_lateral_bend']] = roll
-    if vertical or geometry.pelvis_frame is not None:
-        determined[_AXIAL['trunk_flexion']] = determined[_AXIAL['trunk_lateral_bend']] = True
-    if geometry.head_frame is not None:
-        head = _array(geometry.head_frame, 'head_frame', m, (3, 3), 'the neck')
-        z, x, y = rotations.frame_zxy_rad(np.matmul(trunk.swapaxes(1, 2), head))
-        out[:, _AXIAL['neck_rotation']] = y
-        determined[_AXIAL['neck_rotation']] = True
-    elif geometry.head_axis is not None:
-        axis = _array(geometry.head_axis, 'head_axis', m, (3,), 'the neck')
-        axis = np.matmul(axis[:, None, :], trunk)[:, 0]
-        # The angles only need the direction; dividing by the squared length turns a zero
-        # axis into NaN.
-        axis /= np.vecdot(axis, axis)[:, None]
-        z = np.arctan2(-axis[:, 0], axis[:, 2])
-        x = np.arctan2(-axis[:, 1], np.hypot(axis[:, 0], axis[:, 2]))
-    else:
-        return
-    out[:, _AXIAL['neck_flexion']] = -z
-    out[:, _AXIAL['neck_lateral_bend']] = x
-    determined[_AXIAL['neck_flexion']] = determined[_AXIAL['neck_lateral_bend']] = True
-
-
-def _side_vectors(geometry: BodyGeometry, trunk: np.ndarray):
-    """The limb vectors in the trunk's axes, left mirrored, and which frames each side has.
+def _vectors_of(geometry: BodyGeometry):
+    """The geometry's fields checked (JointError naming a wrong shape), coordinate-major.
 
     Returns:
-        ``(vectors, hand, has)``: ``vectors`` shape (m, 2, n, 3): the four long axes (unit),
-        then the x columns of the upper-arm and forearm frames where either side has them (NaN
-        for a side without); ``hand``, shape (m, 2, 3), the hand frame's z column in the
-        forearm frame's axes where either side has both (else None); ``has``, field name to a
-        bool per side.
+        ``(xp, body, m)``: :data:`ROWS`, the fields as rows and m; or, for one frame,
+        :data:`FLOATS`, the fields as floats and None.
     """
+    trunk = _array(geometry.trunk_frame, 'trunk_frame', None, (3, 3), 'every joint')
     m = trunk.shape[0]
-    sides = (geometry.right, geometry.left)
-    has = {field: (getattr(sides[0], field) is not None, getattr(sides[1], field) is not None)
-           for field in ('upper_arm_frame', 'forearm_frame', 'hand_frame')}
-    vectors, frames = [], {}
-    for index, (name, side) in enumerate(zip(SIDES, sides)):
-        vectors += [_array(getattr(side, field), f'{name}.{field}', m, (3,), f'the {name} limbs')
-                    for field in _SIDE_FIELDS]
-        for field in ('upper_arm_frame', 'forearm_frame'):
-            if has[field][index]:
-                frames[field, index] = _array(getattr(side, field), f'{name}.{field}', m,
-                                              (3, 3), f'the {name} arm')
-                vectors.append(frames[field, index][:, :, 0])
-            elif any(has[field]):
-                vectors.append(np.full((m, 3), np.nan))
-    # One matmul takes every vector into the trunk's axes: row v times T is (T^T v)^T.
-    count = len(vectors) // 2
-    stacked = np.matmul(np.concatenate(vectors, axis=1).reshape(m, 2 * count, 3), trunk)
-    stacked = stacked.reshape(m, 2, count, 3)
-    stacked *= _MIRROR[:, None, :]
-    axes = stacked[:, :, :4]
-    axes /= np.sqrt(np.vecdot(axes, axes))[:, :, :, None]
-    hand = None
-    has['hand_frame'] = tuple(has['hand_frame'][i] and has['forearm_frame'][i] for i in (0, 1))
-    if any(has['hand_frame']):
-        hand = np.full((m, 2, 3), np.nan)
-        for index, name in enumerate(SIDES):
-            if has['hand_frame'][index]:
-                frame = _array(sides[index].hand_frame, f'{name}.hand_frame', m, (3, 3),
-                               f'the {name} wrist')
-                # The hand's long axis in the forearm's own axes: the trunk cancels out.
-                hand[:, index] = np.matmul(frame[:, None, :, 2],
-                                           frames['forearm_frame', index])[:, 0]
-        hand *= _MIRROR
-    return stacked, hand, has
+    if m == 1:
+        xp, vectors, frames = FLOATS, _floats_of_vector, _floats_of_frame
+    else:
+        xp, vectors, frames = ROWS, rows_of_vectors, rows_of_frames
+
+    def frame(value, name: str, feeds: str):
+        return None if value is None else frames(_array(value, name, m, (3, 3), feeds))
+
+    sides = {}
+    for name in SIDES:
+        side = getattr(geometry, name)
+        axes = [_unit(xp, vectors(_array(getattr(side, field), f'{name}.{field}', m, (3,),
+                                         f'the {name} limbs'))) for field in _SIDE_FIELDS]
+        limb_frames = [frame(getattr(side, field), f'{name}.{field}', f'the {name} {feeds}')
+                       for field, feeds in zip(_FRAME_FIELDS, ('arm', 'arm', 'wrist'))]
+        sides[name] = SideVectors(*axes, *limb_frames)
+    head_axis = geometry.head_axis
+    if head_axis is not None:
+        head_axis = vectors(_array(head_axis, 'head_axis', m, (3,), 'the neck'))
+    body = BodyVectors(frames(trunk), sides['right'], sides['left'],
+                       pelvis_frame=frame(geometry.pelvis_frame, 'pelvis_frame', 'the trunk'),
+                       head_frame=frame(geometry.head_frame, 'head_frame', 'the neck'),
+                       head_axis=head_axis)
+    return xp, body, (None if xp is FLOATS else m)
 
 
-def _limbs(geometry: BodyGeometry, trunk: np.ndarray, options: AnatomyOptions,
-           out: np.ndarray, determined: np.ndarray):
-    """Shoulder, elbow, forearm, wrist and knee angles of both sides, radians, into ``out``."""
-    m = trunk.shape[0]
-    vectors, hand, has = _side_vectors(geometry, trunk)
-    limbs = out[:, _LIMB_START:].reshape(m, 2, len(SIDE_JOINTS))
-    flags = determined[_LIMB_START:].reshape(2, len(SIDE_JOINTS))
-    fore = vectors[:, :, 1]
-    # Elbow and knee: included angles between unit long axes.
-    bend = np.arccos(np.maximum(np.minimum(
-        np.vecdot(vectors[:, :, 0:4:2], vectors[:, :, 1:4:2]), 1.0), -1.0))
-    elbow = bend[:, :, 0]
-    limbs[:, :, _LIMB['elbow_flexion']] = elbow
-    limbs[:, :, _LIMB['knee_flexion']] = bend[:, :, 1]
+def _floats_of_vector(array: np.ndarray) -> list:
+    return array[0].tolist()
+
+
+def _floats_of_frame(array: np.ndarray) -> list:
+    return array[0].T.tolist()
+
+
+def angles_rad(xp: Backend, body: BodyVectors, options: AnatomyOptions) -> list:
+    """The 22 canonical joint angles of coordinate-major segments (the one implementation).
+
+    Args:
+        xp: :data:`~dula_deba_ros.inputs.vectors.ROWS` (components are rows of m frames) or
+            :data:`~dula_deba_ros.inputs.vectors.FLOATS` (one frame of floats).
+        body: The segments.
+        options: Trunk reference and humeral-rotation blend.
+
+    Returns:
+        22 angles in canonical order, each as the arctangent pair ``(y, x)`` of the angle
+        ``atan2(y, x)`` (rows or floats as the input; :func:`angles_deg_array` evaluates them in
+        one call), None for the joints the body's fields cannot determine (a frame it lacks).
+        Degenerate input gives NaN in either backend; it never raises.
+    """
+    values = [None] * NUM_JOINTS
+    _axial(xp, body, options, values)
+    trunk = body.trunk_frame
+    # The left side's vectors are reflected through the trunk's sagittal plane (its y axis
+    # negated), so the right side's formulas give the left's angles with the same signs.
+    mirrored = (trunk[0], neg(trunk[1]), trunk[2])
+    _limb(xp, body.right, trunk, options, values, _SIDE_START['right'], False)
+    _limb(xp, body.left, mirrored, options, values, _SIDE_START['left'], True)
+    return values
+
+
+def _axial(xp: Backend, body: BodyVectors, options: AnatomyOptions, values: list):
+    """Trunk and neck angles, radians, into ``values``."""
+    trunk = body.trunk_frame
+    vertical = options.trunk_reference == 'vertical'
+    pelvis = body.pelvis_frame
+    if pelvis is not None:
+        # The trunk in the pelvis' axes (R = P^T T, R[i, j] = P_i . T_j); spine signs as in the
+        # MVNX mapping: flexion is -z.
+        z, x, y = rotations.zxy_of_entries(
+            xp, dot(pelvis[0], trunk[2]), dot(pelvis[1], trunk[2]), dot(pelvis[2], trunk[2]),
+            dot(pelvis[1], trunk[0]), dot(pelvis[1], trunk[1]))
+        values[_AXIAL['trunk_rotation']] = y
+        if not vertical:
+            values[_AXIAL['trunk_flexion']] = _negative(z)
+            values[_AXIAL['trunk_lateral_bend']] = x
+    if vertical:
+        # R[i, j] is component i of column j.
+        pitch, roll = rotations.tilt_of_entries(xp, trunk[0][0], trunk[0][1], trunk[0][2],
+                                                trunk[1][2], trunk[2][2])
+        values[_AXIAL['trunk_flexion']] = pitch
+        values[_AXIAL['trunk_lateral_bend']] = roll
+    head = body.head_frame
+    if head is not None:
+        z, x, y = rotations.zxy_of_entries(
+            xp, dot(trunk[0], head[2]), dot(trunk[1], head[2]), dot(trunk[2], head[2]),
+            dot(trunk[1], head[0]), dot(trunk[1], head[1]))
+        values[_AXIAL['neck_rotation']] = y
+    elif body.head_axis is not None:
+        axis = in_axes(trunk, body.head_axis)
+        # The angles only need the direction; scaling by the inverse squared length turns a
+        # zero axis into NaN.
+        axis = scale(axis, xp.inv(dot(axis, axis)))
+        z = (-axis[0], axis[2])
+        x = (-axis[1], hypot(xp, axis[0], axis[2]))
+    else:
+        return
+    values[_AXIAL['neck_flexion']] = _negative(z)
+    values[_AXIAL['neck_lateral_bend']] = x
+
+
+def _negative(pair: tuple) -> tuple:
+    """The arctangent pair of the negated angle (``atan2`` is odd in y)."""
+    return -pair[0], pair[1]
+
+
+def _unit(xp: Backend, vector) -> tuple:
+    """``vector`` over its length (NaN for a zero vector: the joints it feeds are NaN)."""
+    norm = xp.sqrt(dot(vector, vector))
+    return (xp.div(vector[0], norm), xp.div(vector[1], norm), xp.div(vector[2], norm))
+
+
+def _included(xp: Backend, a, b) -> tuple:
+    """The angle between unit vectors, in [0, pi], as its arctangent pair.
+
+    ``atan2(|a x b|, a . b)`` rather than ``acos(a . b)``: near 0 and pi the arccosine turns a
+    rounding error of 1e-16 in the dot product into 1e-8 rad.
+    """
+    normal = cross(a, b)
+    return xp.sqrt(dot(normal, normal)), dot(a, b)
+
+
+def _on_circle(xp: Backend, c, s) -> tuple:
+    """``(c, s)`` over its length (unchanged where shorter than :data:`_TINY`)."""
+    k = xp.inv(xp.at_least(hypot(xp, c, s), _TINY))
+    return c * k, s * k
+
+
+def _limb(xp: Backend, side: SideVectors, axes: tuple, options: AnatomyOptions,
+          values: list, start: int, mirrored: bool):
+    """One side's shoulder, elbow, forearm, wrist and knee angles, radians, into ``values``.
+
+    ``axes`` is the trunk frame, its y axis negated for the left side (``mirrored``).
+    """
+    upper = in_axes(axes, side.upper_arm_axis)
+    fore = in_axes(axes, side.forearm_axis)
+    # Elbow and knee: included angles between the long axes (in the trunk's axes, too, so that
+    # a bad trunk frame makes every joint it is the reference of NaN).
+    elbow = _included(xp, upper, fore)
+    values[start + _LIMB['elbow_flexion']] = elbow
+    values[start + _LIMB['knee_flexion']] = _included(
+        xp, in_axes(axes, side.thigh_axis), in_axes(axes, side.shank_axis))
     # Shoulder: intrinsic Z-X-Y (ISB) of the humerus vs the trunk, whose ISB y axis points
     # proximally; limb signs as in the MVNX mapping (abduction is -x).
-    flexion, x_angle, reference = rotations.zxy_swing(-vectors[:, :, 0])
-    limbs[:, :, _LIMB['shoulder_flexion']] = flexion
-    limbs[:, :, _LIMB['shoulder_abduction']] = -x_angle
-    flags[:, _ALWAYS] = True
+    flexion, x_angle, x0, z0 = rotations.zxy_swing(xp, neg(upper))
+    values[start + _LIMB['shoulder_flexion']] = flexion
+    values[start + _LIMB['shoulder_abduction']] = _negative(x_angle)
     # Humeral rotation c: the forearm's direction across the humerus (the arm's plane) and the
     # upper-arm frame's anterior axis, each read against the reference as the unit vector
     # (d.x0, d.z0) = (cos c, -sin c), blended on the circle by the elbow's smoothstep weight.
-    has_sensor = any(has['upper_arm_frame'])
-    across = np.matmul(vectors[:, :, _ACROSS[has_sensor]], reference.swapaxes(2, 3))
-    across /= np.maximum(np.hypot(across[..., 0], across[..., 1]), _TINY)[..., None]
-    if has_sensor:
-        sensor = across[:, :, 1]
-        for index, present in enumerate(has['upper_arm_frame']):
-            if not present:
-                sensor[:, index] = (1.0, 0.0)
-    else:
-        sensor = _NO_TWIST
+    across = _on_circle(xp, dot(fore, x0), dot(fore, z0))
+    sensor = _NO_TWIST
+    if side.upper_arm_frame is not None:
+        anterior = in_axes(axes, side.upper_arm_frame[0])
+        sensor = _on_circle(xp, dot(anterior, x0), dot(anterior, z0))
     none_rad = math.radians(options.hinge_none_deg)
     span_inv = 1.0 / math.radians(options.hinge_full_deg - options.hinge_none_deg)
-    t = np.maximum(np.minimum((elbow - none_rad) * span_inv, 1.0), 0.0)
+    t = xp.clip01((xp.atan2(*elbow) - none_rad) * span_inv)
     weight = t * t * (3.0 - 2.0 * t)
-    blend = sensor + weight[:, :, None] * (across[:, :, 0] - sensor)
-    limbs[:, :, _LIMB['shoulder_rotation']] = np.arctan2(-blend[..., 1], blend[..., 0])
-    if any(has['forearm_frame']):
-        # The hinge axis (the humerus' ISB z after its rotation c: sin(c) x0 + cos(c) z0),
-        # then the forearm frame the hinge predicts with zero pronation: y along -forearm,
-        # z the hinge axis made perpendicular to it, x = y cross z = hinge cross forearm.
-        blend /= np.maximum(np.hypot(blend[..., 0], blend[..., 1]), _TINY)[..., None]
-        hinge = np.matmul(blend[:, :, None, ::-1] * _HINGE_SIGNS, reference)[:, :, 0]
-        z_pred = hinge - np.vecdot(hinge, fore)[:, :, None] * fore
-        anterior = vectors[:, :, 4 + has_sensor]
-        limbs[:, :, _LIMB['forearm_pronation']] = np.arctan2(
-            -np.vecdot(anterior, z_pred), np.vecdot(anterior, _cross(hinge, fore)))
-        flags[:, _LIMB['forearm_pronation']] = has['forearm_frame']
-    if hand is not None:
-        # Hand vs forearm: flexion about the forearm's x, then deviation about its new y.
-        limbs[:, :, _LIMB['wrist_flexion']] = np.arctan2(-hand[..., 1], hand[..., 2])
-        limbs[:, :, _LIMB['wrist_deviation']] = np.arctan2(
-            hand[..., 0], np.hypot(hand[..., 1], hand[..., 2]))
-        flags[:, _LIMB['wrist_flexion']] = flags[:, _LIMB['wrist_deviation']] = \
-            has['hand_frame']
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products over the last axis, shape (..., 3) (np.cross costs more a call)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    cos_c = sensor[0] + weight * (across[0] - sensor[0])
+    minus_sin_c = sensor[1] + weight * (across[1] - sensor[1])
+    values[start + _LIMB['shoulder_rotation']] = (-minus_sin_c, cos_c)
+    forearm = side.forearm_frame
+    if forearm is None:
+        return
+    # The hinge axis (the humerus' ISB z after its rotation c: sin(c) x0 + cos(c) z0), then
+    # the forearm frame the hinge predicts with zero pronation: y along -forearm, z the hinge
+    # axis made perpendicular to it, x = y cross z = hinge cross forearm.
+    cos_c, minus_sin_c = _on_circle(xp, cos_c, minus_sin_c)
+    hinge = (x0[0] * -minus_sin_c + z0[0] * cos_c, x0[1] * -minus_sin_c + z0[1] * cos_c,
+             x0[2] * -minus_sin_c + z0[2] * cos_c)
+    z_pred = sub(hinge, scale(fore, dot(hinge, fore)))
+    anterior = in_axes(axes, forearm[0])
+    values[start + _LIMB['forearm_pronation']] = (-dot(anterior, z_pred),
+                                                  dot(anterior, cross(hinge, fore)))
+    if side.hand_frame is None:
+        return
+    # Hand vs forearm: its long axis in the forearm's own axes (the trunk cancels out), then
+    # flexion about the forearm's x and deviation about its new y.
+    hand_x, hand_y, hand_z = in_axes(forearm, side.hand_frame[2])
+    if mirrored:
+        hand_y = -hand_y
+    values[start + _LIMB['wrist_flexion']] = (-hand_y, hand_z)
+    values[start + _LIMB['wrist_deviation']] = (hand_x, hypot(xp, hand_y, hand_z))

@@ -17,6 +17,8 @@ so ``b = atan2(R21, hypot(R01, R11))``, ``a = atan2(-R01, R11)``, ``c = atan2(-R
 """
 import numpy as np
 
+from dula_deba_ros.inputs.vectors import hypot, ROWS
+
 
 def zxy_matrices(zxy_deg: np.ndarray) -> np.ndarray:
     """Rotation matrices of intrinsic Z-X-Y Euler angles.
@@ -88,7 +90,7 @@ def tilt_deg(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 GIMBAL_COS = 1e-9
 
 
-def zxy_swing(y_axis: np.ndarray):
+def zxy_swing(xp, y_axis):
     """The first two intrinsic Z-X-Y angles from the rotated y axis alone, and their frame.
 
     The convention is the one above in ISB axes (x anterior, y superior, z right), evaluated
@@ -99,53 +101,64 @@ def zxy_swing(y_axis: np.ndarray):
     direction ``d`` across the axis has ``c = atan2(-d.z0, d.x0)``. In gimbal lock (``cb``
     below :data:`GIMBAL_COS`) ``a`` is 0.
 
+    Angles are returned as arctangent pairs ``(y, x)``: the angle is ``atan2(y, x)``.
+
     Args:
-        y_axis: The rotated ISB y axis in body axes, shape (..., 3), unit.
+        xp: The :class:`~dula_deba_ros.inputs.vectors.Backend` of the components.
+        y_axis: The rotated ISB y axis in body axes, a coordinate-major vector
+            (:mod:`~dula_deba_ros.inputs.vectors`: floats, or rows of shape (m,)), unit.
 
     Returns:
-        ``(a, b, reference)``: the z and x angles, each shape (...), radians, ``b`` in
-        [-pi/2, pi/2]; and the reference's ISB x and z axes in body axes as the rows of
-        ``reference``, shape (..., 2, 3).
+        ``(a, b, x0, z0)``: the z and x angles as pairs, ``b`` in [-pi/2, pi/2]; and the
+        reference's ISB x and z axes in body axes, coordinate-major vectors.
     """
-    kx, ky, kz = y_axis[..., 0], y_axis[..., 1], y_axis[..., 2]
-    cb = np.hypot(kx, kz)
-    # Multiplying by the mask keeps NaN (NaN * 0 is NaN) and maps atan2(0, -0) = pi to 0.
-    a = np.arctan2(-kx, kz) * (cb >= GIMBAL_COS)
-    b = np.arctan2(-ky, cb)
-    ca, sa = np.cos(a), np.sin(a)
-    reference = np.empty(y_axis.shape[:-1] + (2, 3))
-    reference[..., 0, 0] = ca
-    reference[..., 0, 1] = 0.0
-    reference[..., 0, 2] = sa
-    reference[..., 1, 0] = -sa * ky
-    reference[..., 1, 1] = -cb
-    reference[..., 1, 2] = ca * ky
-    return a, b, reference
+    kx, ky, kz = y_axis
+    cb = hypot(xp, kx, kz)
+    # In gimbal lock a = atan2(0, 1) = 0; multiplying by the check keeps NaN (NaN * 0 is NaN).
+    free = cb >= GIMBAL_COS
+    sin_a = -kx * free
+    cos_a = xp.where(free, kz, 1.0)
+    length = xp.where(free, cb, 1.0)
+    ca, sa = cos_a / length, sin_a / length
+    return (sin_a, cos_a), (-ky, cb), (ca, 0.0, sa), (-sa * ky, -cb, ca * ky)
 
 
-def frame_zxy_rad(frames: np.ndarray):
-    """Intrinsic Z-X-Y angles (ISB axes) of rotation matrices given in body axes.
+def zxy_of_entries(xp, r02, r12, r22, r10, r11):
+    """Intrinsic Z-X-Y angles (ISB axes) of a rotation given in body axes, from five entries.
 
     The ISB matrix is ``C R C^T`` with ``C`` the body-to-ISB axis change; its entries used by
     :func:`zxy_angles_deg` are body entries: ``a = atan2(-R02, R22)``,
     ``b = atan2(-R12, hypot(R02, R22))``, ``c = atan2(R10, R11)``.
 
     Args:
-        frames: Rotations, shape (..., 3, 3), body axes (x anterior, y left, z up).
+        xp: The :class:`~dula_deba_ros.inputs.vectors.Backend` of the entries.
+        r02, r12, r22, r10, r11: Entries ``R[i, j]`` of the rotation (body axes: x anterior,
+            y left, z up), floats or rows of shape (m,).
 
     Returns:
-        ``(a, b, c)``, each shape (...), radians.
+        ``(a, b, c)`` as arctangent pairs ``(y, x)``.
     """
-    r02, r12, r22 = frames[..., 0, 2], frames[..., 1, 2], frames[..., 2, 2]
-    return (np.arctan2(-r02, r22), np.arctan2(-r12, np.hypot(r02, r22)),
-            np.arctan2(frames[..., 1, 0], frames[..., 1, 1]))
+    return (-r02, r22), (-r12, hypot(xp, r02, r22)), (r10, r11)
+
+
+def tilt_of_entries(xp, r00, r10, r20, r21, r22):
+    """Pitch and roll of intrinsic Z-Y-X angles (heading dropped), from five entries.
+
+    ``pitch = atan2(-R20, hypot(R00, R10))``, ``roll = atan2(R21, R22)``: the same angles as
+    :func:`tilt_deg`; both depend only on where the global z axis lies in the frame.
+
+    Args:
+        xp: The :class:`~dula_deba_ros.inputs.vectors.Backend` of the entries.
+        r00, r10, r20, r21, r22: Entries ``R[i, j]``, floats or rows of shape (m,).
+
+    Returns:
+        Pitch and roll as arctangent pairs ``(y, x)``.
+    """
+    return (-r20, hypot(xp, r00, r10)), (r21, r22)
 
 
 def tilt_rad(frames: np.ndarray):
-    """Pitch and roll of intrinsic Z-Y-X angles of rotation matrices (heading dropped).
-
-    Same angles as :func:`tilt_deg`, from matrices: ``pitch = atan2(-R20, hypot(R00, R10))``,
-    ``roll = atan2(R21, R22)``; both depend only on where the global z axis lies in the frame.
+    """Pitch and roll (:func:`tilt_of_entries`) of rotation matrices.
 
     Args:
         frames: Rotations, shape (..., 3, 3).
@@ -153,5 +166,6 @@ def tilt_rad(frames: np.ndarray):
     Returns:
         Pitch and roll, each shape (...), radians.
     """
-    return (np.arctan2(-frames[..., 2, 0], np.hypot(frames[..., 0, 0], frames[..., 1, 0])),
-            np.arctan2(frames[..., 2, 1], frames[..., 2, 2]))
+    pitch, roll = tilt_of_entries(ROWS, frames[..., 0, 0], frames[..., 1, 0],
+                                  frames[..., 2, 0], frames[..., 2, 1], frames[..., 2, 2])
+    return np.arctan2(*pitch), np.arctan2(*roll)

@@ -2,8 +2,9 @@
 
 :class:`KeypointOptions` names the layout, the input's up axis and the joints to score as
 neutral; :func:`keypoint_angles_deg` builds the segments
-(:func:`~dula_deba_ros.inputs.keypoints.geometry.geometry_from_keypoints`) and their angles
-(:func:`~dula_deba_ros.inputs.anatomy.joint_angles`, the one definition of each joint). A joint
+(:func:`~dula_deba_ros.inputs.keypoints.geometry.segment_vectors`) and their angles
+(:func:`~dula_deba_ros.inputs.anatomy.angles_rad`, the one definition of each joint): on numpy
+rows for a batch, on floats for one frame (the same code, without numpy's per-call cost). A joint
 the layout cannot determine (the wrists without hand landmarks, the neck's rotation without
 ears or nose) is 0 only where ``neutral`` names it; otherwise the conversion is an error naming
 the joints, never a silent 0 (spec section 1).
@@ -12,12 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
-from dula_deba_ros.exceptions import JointError
-from dula_deba_ros.inputs.anatomy import AnatomyOptions, joint_angles
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
+from dula_deba_ros.exceptions import JointError, KeypointError
+from dula_deba_ros.inputs.anatomy import AnatomyOptions, angles_deg_array, angles_rad
 from dula_deba_ros.inputs.keypoints.geometry import (
-    check_up_axis, geometry_from_keypoints, plan_for)
+    check_points, check_up_axis, plan_for, segment_vectors)
 from dula_deba_ros.inputs.keypoints.layouts import layout as layout_named
+
+# Frames a batch is computed in at a time: a chunk of landmarks and its rows stay in the cache
+# (numpy's per-call cost over about 600 operations is spread over this many frames).
+CHUNK_FRAMES = 8192
 
 
 @dataclass(frozen=True)
@@ -47,15 +52,16 @@ class KeypointOptions:
         object.__setattr__(self, 'neutral', tuple(
             n for n in CANONICAL_JOINTS if n in set(_canonical(self.neutral))))
         object.__setattr__(self, '_plan', plan)
-        neutral_index = [JOINT_INDEX[n] for n in self.neutral]
-        object.__setattr__(self, '_neutral_index', np.array(neutral_index, dtype=int))
+        object.__setattr__(self, '_neutral_index', tuple(JOINT_INDEX[n] for n in self.neutral))
+        determined = plan.determined
+        object.__setattr__(self, '_undetermined', tuple(
+            n for n in CANONICAL_JOINTS if not determined[JOINT_INDEX[n]]
+            and n not in self.neutral))
 
     @property
     def undetermined(self) -> tuple:
         """The joints this layout cannot determine and ``neutral`` does not name."""
-        determined = self._plan.determined
-        return tuple(n for n in CANONICAL_JOINTS
-                     if not determined[JOINT_INDEX[n]] and n not in self.neutral)
+        return self._undetermined
 
     def check_determined(self) -> None:
         """Raise JointError naming the undetermined joints that are not neutral, if any."""
@@ -73,6 +79,9 @@ def _canonical(neutral) -> tuple:
 def keypoint_angles_deg(points_m, options: KeypointOptions) -> np.ndarray:
     """Canonical joint angles of m frames of keypoints.
 
+    One frame is computed on floats, a batch on numpy rows, :data:`CHUNK_FRAMES` frames at a
+    time; both run the same code and give the same bits.
+
     Args:
         points_m: Landmark positions, shape (m, K, 3) or (K, 3), in the layout's order,
             metres, up along ``options.up_axis``, any heading.
@@ -87,8 +96,31 @@ def keypoint_angles_deg(points_m, options: KeypointOptions) -> np.ndarray:
             the message names the frame and the landmarks.
     """
     options.check_determined()
-    geometry, _ = geometry_from_keypoints(points_m, options.layout, up_axis=options.up_axis,
-                                          neutral=options.neutral)
-    angles = joint_angles(geometry, options.anatomy).angles_deg
-    angles[:, options._neutral_index] = 0.0
-    return angles
+    points = check_points(points_m, options._plan)
+    if len(points) == 1:
+        return _angles_deg(points, options, None)
+    out = np.empty((len(points), NUM_JOINTS))
+    for start in range(0, len(points), CHUNK_FRAMES):
+        chunk = points[start:start + CHUNK_FRAMES]
+        try:
+            _angles_deg(chunk, options, out[start:start + len(chunk)])
+        except KeypointError as error:
+            if error.frame is None:
+                raise
+            raise KeypointError(error.kind, error.reason, frame=start + error.frame) from None
+    return out
+
+
+def _angles_deg(points: np.ndarray, options: KeypointOptions, out) -> np.ndarray:
+    """The angles of one frame (``out`` None) or of a chunk of frames into ``out``."""
+    if out is None:
+        # Floats raise no warnings (and numpy's errstate costs more than the frame).
+        xp, body = segment_vectors(points, options._plan, options.up_axis, one_frame=True)
+        values = angles_rad(xp, body, options.anatomy)
+    else:
+        xp, body = segment_vectors(points, options._plan, options.up_axis, one_frame=False)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            values = angles_rad(xp, body, options.anatomy)
+    for index in options._neutral_index:
+        values[index] = None
+    return angles_deg_array(values, None if out is None else len(out), out)

@@ -23,6 +23,11 @@ axes (x anterior, y left, z up as in the neutral posture), in the input's global
   :func:`~dula_deba_ros.inputs.anatomy.joint_angles`), which leaves the hand's y in the
   forearm's y-z plane; so the hand's y carries the forearm's pronation.
 
+The segments are built coordinate-major (:mod:`~dula_deba_ros.inputs.vectors`), once for both
+a batch (numpy rows) and one frame (floats): :func:`segment_vectors` gives them to
+:func:`~dula_deba_ros.inputs.anatomy.angles_rad` directly, :func:`geometry_from_keypoints` packs
+them as a :class:`~dula_deba_ros.inputs.anatomy.BodyGeometry`.
+
 Bad input raises :class:`~dula_deba_ros.exceptions.KeypointError` naming the frame and the
 landmarks: a wrong landmark count, NaN or infinite coordinates of a landmark in use, coincident
 landmarks (a segment of zero length), or landmarks that leave a frame undefined (the shoulder
@@ -36,9 +41,12 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError, KeypointError
-from dula_deba_ros.inputs.anatomy import BodyGeometry, SideGeometry
+from dula_deba_ros.inputs.anatomy import (BodyGeometry, BodyVectors, SideGeometry,
+                                          SideVectors)
 from dula_deba_ros.inputs.joint_columns import check_neutral
 from dula_deba_ros.inputs.keypoints.layouts import Layout, layout as layout_named, SIDES
+from dula_deba_ros.inputs.vectors import (
+    array_of_frames, array_of_vectors, Backend, cross, FLOATS, neg, ROWS, scale, sub)
 
 # Segments shorter than this (input units: metres, or millimetres for the Kinect) are zero.
 MIN_SEGMENT = 1e-6
@@ -86,6 +94,11 @@ def to_z_up(points: np.ndarray, up_axis: str) -> np.ndarray:
     if up_axis == '+z':
         return points
     return points @ UP_AXES[up_axis].T
+
+
+# Each rotation of UP_AXES is a signed permutation: to_z_up(p)[..., i] = sign_i p[..., column_i].
+_PERMUTATIONS = {axis: tuple((int(np.argmax(np.abs(row))), float(row[np.argmax(np.abs(row))]))
+                             for row in rotation) for axis, rotation in UP_AXES.items()}
 
 
 @dataclass(frozen=True)
@@ -168,49 +181,12 @@ def _names(plan: _Plan, indices) -> str:
     return ' and '.join(repr(plan.layout.landmarks[i]) for i in indices)
 
 
-def _point(points: np.ndarray, indices: tuple) -> np.ndarray:
-    """The mean of landmarks ``indices``, (m, 3) (a view for one landmark: no copy)."""
-    if len(indices) == 1:
-        return points[:, indices[0]]
-    total = points[:, indices[0]] + points[:, indices[1]]
-    for index in indices[2:]:
-        total += points[:, index]
-    return total * (1.0 / len(indices))
+def check_points(points_m, plan: _Plan) -> np.ndarray:
+    """The points as a float array (m, K, 3) (one frame (K, 3) gets a leading 1).
 
-
-def _unit(vectors: np.ndarray, kind: str, reason: str, minimum: float) -> np.ndarray:
-    """``vectors`` (m, 3) made unit; a KeypointError for the first shorter than ``minimum``."""
-    norms = np.sqrt(np.einsum('ij,ij->i', vectors, vectors))
-    short = ~(norms >= minimum)
-    if short.any():
-        raise KeypointError(kind, reason, frame=int(np.argmax(short)))
-    return vectors / norms[:, None]
-
-
-def _direction(points, plan, start: tuple, end: tuple, segment: str) -> np.ndarray:
-    """Unit vectors from the landmarks ``start`` to ``end`` (averaged where several)."""
-    return _unit(_point(points, end) - _point(points, start), 'coincident',
-                 f'{segment}: landmarks {_names(plan, start)} and {_names(plan, end)} '
-                 'coincide (zero length)', MIN_SEGMENT)
-
-
-def _orthogonal(vectors: np.ndarray, axis: np.ndarray, reason: str) -> np.ndarray:
-    """Unit part of ``vectors`` orthogonal to the unit ``axis`` (both (m, 3))."""
-    scale = np.sqrt(np.einsum('ij,ij->i', vectors, vectors))
-    rest = vectors - np.einsum('ij,ij->i', vectors, axis)[:, None] * axis
-    norms = np.sqrt(np.einsum('ij,ij->i', rest, rest))
-    parallel = ~(norms >= MIN_ORTHOGONAL * scale) | ~(scale >= MIN_SEGMENT)
-    if parallel.any():
-        raise KeypointError('degenerate', reason, frame=int(np.argmax(parallel)))
-    return rest / norms[:, None]
-
-
-def _frame(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Rotation matrices (m, 3, 3) with columns x, y, z."""
-    return np.stack((x, y, z), axis=-1)
-
-
-def _check_points(points_m, plan: _Plan) -> np.ndarray:
+    Raises:
+        KeypointError: The array is not (m, K, 3) or (K, 3) for the plan's K landmarks.
+    """
     points = np.asarray(points_m, dtype=float)
     size = plan.layout.size
     if points.ndim == 2:
@@ -218,14 +194,157 @@ def _check_points(points_m, plan: _Plan) -> np.ndarray:
     if points.ndim != 3 or points.shape[1:] != (size, 3):
         raise KeypointError('count', f'layout {plan.layout.name} has {size} landmarks of 3 '
                             f'coordinates, got an array of shape {points.shape[-2:]}')
+    return points
+
+
+def _check_finite(points: np.ndarray, plan: _Plan) -> None:
+    """Raise KeypointError naming the first frame and landmark in use that is not finite."""
     if np.isfinite(points).all():
-        return points
+        return
     finite = np.isfinite(points[:, plan.used]).all(axis=2)
     if not finite.all():
         frame, column = np.argwhere(~finite)[0]
         name = plan.layout.landmarks[plan.used[column]]
         raise KeypointError('nan', f'landmark {name!r} is NaN or infinite', frame=int(frame))
-    return points
+
+
+def segment_vectors(points_m, plan: _Plan, up_axis: str = '+z', *,
+                    one_frame: Optional[bool] = None) -> tuple[Backend, BodyVectors]:
+    """The body's segments of m frames of keypoints, coordinate-major (module docstring).
+
+    Args:
+        points_m: Landmark positions, shape (m, K, 3) or (K, 3), in the plan's layout order.
+        plan: The layout's plan (:func:`plan_for`).
+        up_axis: The input's up direction, in its checked ``+z`` form (:func:`check_up_axis`).
+        one_frame: Build one frame as floats (:data:`~dula_deba_ros.inputs.vectors.FLOATS`);
+            None: where the input has one frame.
+
+    Returns:
+        ``(xp, body)``: the backend (floats, or rows of shape (m,): views of ``points_m``
+        where it is z up) and the segments.
+
+    Raises:
+        KeypointError: As :func:`geometry_from_keypoints`.
+    """
+    points = check_points(points_m, plan)
+    _check_finite(points, plan)
+    one_frame = len(points) == 1 if one_frame is None else one_frame
+    if one_frame:
+        xp = FLOATS
+        coordinates = points[0, plan.used].tolist()
+    else:
+        xp = ROWS
+        coordinates = [points[:, index].T for index in plan.used]
+    if up_axis == '+z':
+        rows = coordinates
+    else:
+        rows = [tuple(c[column] * sign for column, sign in _PERMUTATIONS[up_axis])
+                for c in coordinates]
+    landmarks = dict(zip(plan.used.tolist(), rows))
+
+    def at(indices: tuple):
+        """The mean of landmarks ``indices``."""
+        total = landmarks[indices[0]]
+        if len(indices) == 1:
+            return total
+        for index in indices[1:]:
+            other = landmarks[index]
+            total = (total[0] + other[0], total[1] + other[1], total[2] + other[2])
+        return scale(total, 1.0 / len(indices))
+
+    return xp, _segments(xp, at, plan)
+
+
+def _direction(xp: Backend, at, plan: _Plan, start: tuple, end: tuple, segment: str):
+    """The unit vector from the landmarks ``start`` to ``end`` (averaged where several)."""
+    head, tail = at(end), at(start)
+    # Written out (no helper calls): for one frame of floats, calls cost more than the maths.
+    x, y, z = head[0] - tail[0], head[1] - tail[1], head[2] - tail[2]
+    norm = xp.sqrt(x * x + y * y + z * z)
+    frame = xp.first_false(norm >= MIN_SEGMENT)
+    if frame is not None:
+        raise KeypointError('coincident', f'{segment}: landmarks {_names(plan, start)} and '
+                            f'{_names(plan, end)} coincide (zero length)', frame=frame)
+    return (x / norm, y / norm, z / norm)
+
+
+def _orthogonal(xp: Backend, vector, axis, reason):
+    """The unit part of ``vector`` orthogonal to the unit ``axis``; ``reason()`` if none."""
+    vx, vy, vz = vector
+    ax, ay, az = axis
+    length = xp.sqrt(vx * vx + vy * vy + vz * vz)
+    along = vx * ax + vy * ay + vz * az
+    x, y, z = vx - along * ax, vy - along * ay, vz - along * az
+    norm = xp.sqrt(x * x + y * y + z * z)
+    frame = xp.first_false((norm >= MIN_ORTHOGONAL * length) & (length >= MIN_SEGMENT))
+    if frame is not None:
+        raise KeypointError('degenerate', reason(), frame=frame)
+    return (x / norm, y / norm, z / norm)
+
+
+def _segments(xp: Backend, at, plan: _Plan) -> BodyVectors:
+    """Every segment of the body from the landmark means ``at(indices)``."""
+    limbs = plan.limbs
+    hips = (limbs['right']['hip'],), (limbs['left']['hip'],)
+    shoulders = plan.shoulders
+    if plan.thorax is not None:
+        trunk_z = _direction(xp, at, plan, plan.thorax[:1], plan.thorax[1:], 'thorax')
+    else:
+        trunk_z = _direction(xp, at, plan, hips[0] + hips[1], shoulders, 'trunk')
+    trunk_y = _orthogonal(xp, sub(at(shoulders[1:]), at(shoulders[:1])), trunk_z, lambda: (
+        f'trunk frame: the shoulders {_names(plan, shoulders)} lie on the trunk axis or '
+        'coincide'))
+    pelvis_y = _direction(xp, at, plan, hips[0], hips[1], 'pelvis')
+    pelvis_z = _orthogonal(xp, (0.0, 0.0, 1.0), pelvis_y, lambda: (
+        f'pelvis frame: the hips {_names(plan, hips[0] + hips[1])} are above one another'))
+    base = (plan.neck_base,) if plan.neck_base is not None else shoulders
+    head_axis = _direction(xp, at, plan, base, plan.head, 'neck')
+    head_frame = None
+    if plan.head_sides is not None:
+        head_y = _orthogonal(
+            xp, sub(at(plan.head_sides[1:]), at(plan.head_sides[:1])), head_axis, lambda: (
+                f'head frame: landmarks {_names(plan, plan.head_sides)} lie on the neck axis '
+                'or coincide'))
+        head_frame = (cross(head_y, head_axis), head_y, head_axis)
+    elif plan.head_front is not None:
+        head_x = _orthogonal(xp, sub(at((plan.head_front,)), at(base)), head_axis, lambda: (
+            f'head frame: landmark {_names(plan, (plan.head_front,))} lies on the neck axis'))
+        head_frame = (head_x, cross(head_axis, head_x), head_axis)
+    sides = {}
+    for side in SIDES:
+        roles = {role: (i,) for role, i in limbs[side].items()}
+        forearm = _direction(xp, at, plan, roles['elbow'], roles['wrist'], f'{side} forearm')
+        forearm_frame = hand_frame = None
+        if side in plan.hands:
+            forearm_frame, hand_frame = _hand_frames(xp, at, plan, side, roles['wrist'],
+                                                     forearm)
+        sides[side] = SideVectors(
+            upper_arm_axis=_direction(xp, at, plan, roles['shoulder'], roles['elbow'],
+                                      f'{side} upper arm'),
+            forearm_axis=forearm,
+            thigh_axis=_direction(xp, at, plan, roles['hip'], roles['knee'], f'{side} thigh'),
+            shank_axis=_direction(xp, at, plan, roles['knee'], roles['ankle'],
+                                  f'{side} shank'),
+            forearm_frame=forearm_frame, hand_frame=hand_frame)
+    return BodyVectors(trunk_frame=(cross(trunk_y, trunk_z), trunk_y, trunk_z),
+                       right=sides['right'], left=sides['left'],
+                       pelvis_frame=(cross(pelvis_y, pelvis_z), pelvis_y, pelvis_z),
+                       head_frame=head_frame,
+                       head_axis=None if head_frame is not None else head_axis)
+
+
+def _hand_frames(xp: Backend, at, plan: _Plan, side: str, wrist: tuple, forearm):
+    """The forearm's and the hand's frames of one side."""
+    distal, radial, ulnar = plan.hands[side]
+    hand_z = neg(_direction(xp, at, plan, wrist, distal, f'{side} hand'))
+    hand_x = _orthogonal(xp, sub(at(radial), at(ulnar)), hand_z, lambda: (
+        f'{side} hand frame: landmarks {_names(plan, ulnar + radial)} lie on the '
+        "hand's long axis or coincide"))
+    hand_y = cross(hand_z, hand_x)
+    forearm_z = neg(forearm)
+    forearm_y = _orthogonal(xp, hand_y, forearm_z, lambda: (
+        f"{side} forearm frame: the hand's palmar axis lies along the forearm"))
+    return (cross(forearm_y, forearm_z), forearm_y, forearm_z), (hand_x, hand_y, hand_z)
 
 
 def geometry_from_keypoints(points_m, layout: Union[str, Layout], *, up_axis: str = '+z',
@@ -251,68 +370,20 @@ def geometry_from_keypoints(points_m, layout: Union[str, Layout], *, up_axis: st
             left undefined; the message names the frame and the landmarks.
     """
     plan = plan_for(layout, neutral)
-    points = to_z_up(_check_points(points_m, plan), up_axis)
-    limbs = plan.limbs
-    hips = (limbs['right']['hip'],), (limbs['left']['hip'],)
-    if plan.thorax is not None:
-        trunk_z = _direction(points, plan, plan.thorax[:1], plan.thorax[1:], 'thorax')
-    else:
-        trunk_z = _direction(points, plan, hips[0] + hips[1], plan.shoulders, 'trunk')
-    trunk_y = _orthogonal(points[:, plan.shoulders[1]] - points[:, plan.shoulders[0]], trunk_z,
-                          f'trunk frame: the shoulders {_names(plan, plan.shoulders)} lie on '
-                          'the trunk axis or coincide')
-    trunk = _frame(np.cross(trunk_y, trunk_z), trunk_y, trunk_z)
-    pelvis_y = _direction(points, plan, hips[0], hips[1], 'pelvis')
-    vertical = np.broadcast_to(np.array([0.0, 0.0, 1.0]), pelvis_y.shape)
-    pelvis_z = _orthogonal(vertical, pelvis_y, f'pelvis frame: the hips '
-                           f'{_names(plan, hips[0] + hips[1])} are above one another')
-    pelvis = _frame(np.cross(pelvis_y, pelvis_z), pelvis_y, pelvis_z)
-    base = (plan.neck_base,) if plan.neck_base is not None else plan.shoulders
-    head_axis = _direction(points, plan, base, plan.head, 'neck')
-    head_frame = None
-    if plan.head_sides is not None:
-        right, left = plan.head_sides
-        head_y = _orthogonal(points[:, left] - points[:, right], head_axis,
-                             f'head frame: landmarks {_names(plan, plan.head_sides)} lie on '
-                             'the neck axis or coincide')
-        head_frame = _frame(np.cross(head_y, head_axis), head_y, head_axis)
-    elif plan.head_front is not None:
-        head_x = _orthogonal(points[:, plan.head_front] - _point(points, base), head_axis,
-                             f'head frame: landmark {_names(plan, (plan.head_front,))} lies on '
-                             'the neck axis')
-        head_frame = _frame(head_x, np.cross(head_axis, head_x), head_axis)
-    sides = {}
-    for side in SIDES:
-        roles = {role: (i,) for role, i in limbs[side].items()}
-        upper_arm = _direction(points, plan, roles['shoulder'], roles['elbow'],
-                               f'{side} upper arm')
-        forearm = _direction(points, plan, roles['elbow'], roles['wrist'], f'{side} forearm')
-        forearm_frame = hand_frame = None
-        if side in plan.hands:
-            forearm_frame, hand_frame = _hand_frames(points, plan, side, roles['wrist'],
-                                                     forearm)
-        sides[side] = SideGeometry(
-            upper_arm_axis=upper_arm, forearm_axis=forearm,
-            thigh_axis=_direction(points, plan, roles['hip'], roles['knee'], f'{side} thigh'),
-            shank_axis=_direction(points, plan, roles['knee'], roles['ankle'],
-                                  f'{side} shank'),
-            forearm_frame=forearm_frame, hand_frame=hand_frame)
-    geometry = BodyGeometry(trunk_frame=trunk, right=sides['right'], left=sides['left'],
-                            pelvis_frame=pelvis, head_frame=head_frame,
-                            head_axis=None if head_frame is not None else head_axis)
+    _, body = segment_vectors(points_m, plan, check_up_axis(up_axis), one_frame=False)
+
+    def frame(value):
+        return None if value is None else array_of_frames(value)
+
+    def side(part: SideVectors) -> SideGeometry:
+        return SideGeometry(*(array_of_vectors(getattr(part, name)) for name in (
+            'upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')),
+            forearm_frame=frame(part.forearm_frame), hand_frame=frame(part.hand_frame))
+
+    geometry = BodyGeometry(trunk_frame=array_of_frames(body.trunk_frame),
+                            right=side(body.right), left=side(body.left),
+                            pelvis_frame=array_of_frames(body.pelvis_frame),
+                            head_frame=frame(body.head_frame),
+                            head_axis=(None if body.head_axis is None
+                                       else array_of_vectors(body.head_axis)))
     return geometry, plan.determined.copy()
-
-
-def _hand_frames(points, plan: _Plan, side: str, wrist: tuple, forearm: np.ndarray):
-    """The forearm's and the hand's frames of one side, each (m, 3, 3)."""
-    distal, radial, ulnar = plan.hands[side]
-    hand_z = -_direction(points, plan, wrist, distal, f'{side} hand')
-    hand_x = _orthogonal(_point(points, radial) - _point(points, ulnar), hand_z,
-                         f'{side} hand frame: landmarks {_names(plan, ulnar + radial)} lie on '
-                         "the hand's long axis or coincide")
-    hand_y = np.cross(hand_z, hand_x)
-    forearm_z = -forearm
-    forearm_y = _orthogonal(hand_y, forearm_z, f"{side} forearm frame: the hand's palmar axis "
-                            'lies along the forearm')
-    hand = _frame(hand_x, hand_y, hand_z)
-    return _frame(np.cross(forearm_y, forearm_z), forearm_y, forearm_z), hand
