@@ -11,9 +11,8 @@ figure of the whole command.
   values parsed by ``np.array(text.split(), float)`` instead of the SWAR parser
   (``inputs/mvnx/decimals.py``).
 * ``mvnx_map``: segment poses to canonical angles (``mvnx_chunk``), per frame.
-* ``scoring``: the report's stages from memory (exact, surrogates, ``frames.csv``,
-  summaries, gradients), per frame; ``frames_csv`` with ``csv_text.csv_rows`` and with
-  ``csv.writer``.
+* ``scoring``: the report's stages from memory (exact, surrogates, ``frames.csv`` by
+  ``csv.writer``, summaries, gradients), per frame.
 * ``bag_read``: the JointState messages of a bag read as chunks, per message, with the
   slicing decoder (``JointStateDecoder``) and with rosbags' deserializer for every message.
 
@@ -25,8 +24,6 @@ sum`` without.
 Usage: ``python benchmarks/mechanisms.py [--repeats 10] [--rounds 3] [--keep DIR]``
 """
 import argparse
-import csv
-import io
 import json
 import os
 import pathlib
@@ -79,45 +76,31 @@ def mvnx_figures(path, frames: int, rounds: int) -> dict:
 
 
 def scoring_figures(path, rounds: int, out_dir) -> dict:
-    """CPU us per frame of each report stage fed from memory; frames.csv both ways."""
+    """CPU us per frame of each report stage fed from memory (the stage clock on CPU time)."""
     from dula_deba_ros.inputs.mvnx.reader import read_mvnx
     from dula_deba_ros.inputs.sources import RecordingChunk
-    from dula_deba_ros.report import build, frames_csv
-    from dula_deba_ros.threads import limited_threads
+    from dula_deba_ros.report import build
     from dula_deba_ros.surrogates.model import Surrogate
+    from dula_deba_ros.threads import limited_threads
     surrogates = {kind: Surrogate.shipped(kind) for kind in ('dula', 'deba')}
     recording = read_mvnx(path)
     chunks = [RecordingChunk(s, recording.time_s[s:s + 4096], recording.angles_deg[s:s + 4096])
               for s in range(0, len(recording.time_s), 4096)]
-    fast = frames_csv.csv_rows
     runs = {}
     clock = build.time.perf_counter
     build.time.perf_counter = time.process_time  # the stage clock counts CPU seconds
     try:
         with limited_threads(1):
             for _ in range(rounds):
-                for label, rows in (('csv_text', fast), ('csv_writer', csv_writer_rows)):
-                    frames_csv.csv_rows = rows
-                    result = build.report_chunks(
-                        iter(chunks), out_dir, name=str(path), kind='mvnx',
-                        options=build.ReportOptions(html=False), surrogates=surrogates)
-                    for stage, seconds in result.stage_s.items():
-                        if stage not in ('read', 'html'):
-                            key = stage if stage != 'frames_csv' else f'frames_csv_{label}'
-                            if stage != 'frames_csv' and label != 'csv_text':
-                                continue
-                            runs.setdefault(key, []).append(seconds / result.frames * 1e6)
+                result = build.report_chunks(
+                    iter(chunks), out_dir, name=str(path), kind='mvnx',
+                    options=build.ReportOptions(html=False), surrogates=surrogates)
+                for stage, seconds in result.stage_s.items():
+                    if stage not in ('read', 'html'):
+                        runs.setdefault(stage, []).append(seconds / result.frames * 1e6)
     finally:
         build.time.perf_counter = clock
-        frames_csv.csv_rows = fast
     return runs
-
-
-def csv_writer_rows(columns) -> bytes:
-    """Rows as ``csv.writer`` writes them (what ``csv_text.csv_rows`` replaces)."""
-    stream = io.StringIO()
-    csv.writer(stream, lineterminator='\n').writerows(zip(*(c.tolist() for c in columns)))
-    return stream.getvalue().encode('utf-8')
 
 
 def bag_figures(bag, frames: int, rounds: int) -> dict:
@@ -182,7 +165,7 @@ def main() -> int:
     load.append(os.getloadavg()[0])
     bag_read = medians(bag_figures(bag, frames, args.rounds))
     load.append(os.getloadavg()[0])
-    consumer = mvnx['map'] + sum(v for k, v in scoring.items() if k != 'frames_csv_csv_writer')
+    consumer = mvnx['map'] + sum(scoring.values())
     reader = mvnx['scan']
 
     def estimate(read_us, consume_us):
@@ -200,8 +183,6 @@ def main() -> int:
             'as_is': estimate(reader, consumer),
             'xml_reader': estimate(mvnx['xml'], consumer),
             'without_swar': estimate(mvnx['scan_without_swar'], consumer),
-            'csv_writer': estimate(reader, consumer - scoring['frames_csv_csv_text']
-                                   + scoring['frames_csv_csv_writer']),
             'bag': estimate(bag_read['decoder'], consumer - mvnx['map']),
             'bag_without_decoder': estimate(bag_read['rosbags_deserialize'],
                                             consumer - mvnx['map'])},

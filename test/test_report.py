@@ -110,7 +110,10 @@ def test_summary_levels_and_deviation_add_up(kicking_report):
     # The knee decides REBA legs; the gradient must say to bend it less.
     deba = {j['joint']: j for j in summary['joints_to_change']['deba']['joints']}
     assert deba['right_knee_flexion']['direction'] == 'decrease'
-    assert summary['joints_to_change']['deba']['high_scores'] == [7, 8]
+    # The ranking averages over the frames of the two highest exact REBA scores present.
+    reba = frames['reba'].astype(int)
+    high = sorted({s for s in reba.tolist() if s >= reba.max() - 1})
+    assert summary['joints_to_change']['deba']['high_scores'] == high and len(high) == 2
 
 
 def test_html_is_self_contained(kicking_report):

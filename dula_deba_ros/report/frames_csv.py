@@ -11,7 +11,6 @@ side rounded and clipped to the score range). With part scores, every RULA and R
 both sides follows (``rula_right_upper_arm``, ..., as ``dula-deba assess`` names them).
 """
 import csv
-import io
 import os
 import pathlib
 import tempfile
@@ -19,7 +18,6 @@ from typing import Mapping
 
 import numpy as np
 
-from dula_deba_ros.report.csv_text import csv_rows
 from dula_deba_ros.report.score_table import PART_COLUMNS
 
 FRAME_COLUMNS = (
@@ -68,9 +66,8 @@ def frame_columns(start: int, time_s: np.ndarray, rula_result, reba_result, dula
 class FramesCsvWriter:
     """Appends chunks of columns to a CSV file, made visible only by :meth:`commit`.
 
-    Rows are formatted by :func:`~dula_deba_ros.report.csv_text.csv_rows` (array operations,
-    the bytes ``csv.writer`` would write) in the caller's thread, so their cost is the
-    ``frames_csv`` stage's.
+    Rows are written by ``csv.writer`` (ints as ``str``, floats as ``repr``) in the caller's
+    thread, so their cost is the ``frames_csv`` stage's.
 
     Args:
         path: The CSV file to write (its folder must exist).
@@ -83,15 +80,14 @@ class FramesCsvWriter:
         self.columns = tuple(columns)
         handle, self.temporary = tempfile.mkstemp(prefix=f'.{self.path.name}.', suffix='.tmp',
                                                   dir=self.path.parent)
-        self.stream = os.fdopen(handle, 'wb')
-        header = io.StringIO()
-        csv.writer(header, lineterminator='\n').writerow(self.columns)
-        self.stream.write(header.getvalue().encode('utf-8'))
+        self.stream = os.fdopen(handle, 'w', newline='', encoding='utf-8')
+        self.writer = csv.writer(self.stream, lineterminator='\n')
+        self.writer.writerow(self.columns)
         self.rows = 0
 
     def write(self, columns: Mapping[str, np.ndarray]):
         """Append rows: ``columns`` maps every column name to an array of shape (m,)."""
-        self.stream.write(csv_rows([columns[name] for name in self.columns]))
+        self.writer.writerows(zip(*(columns[name].tolist() for name in self.columns)))
         self.rows += len(columns[self.columns[0]])
 
     def _finish(self):
