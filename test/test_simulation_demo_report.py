@@ -37,3 +37,21 @@ def test_report_files_are_written(tmp_path):
     report = (tmp_path / 'demo' / 'report.md').read_text()
     assert 'task completion time (s) | 1.0 | 1.5' in report
     assert 'rula risk reduction' in report
+
+
+def test_each_feedback_run_is_compared_with_the_run_without():
+    runs = {'without_feedback': record([6, 6, 4, 4, 4], [6.0] * 5, completion_s=2.0),
+            'with_feedback': record([6, 3, 3, 3, 3], [4.0] * 5, completion_s=3.0, clutches=1),
+            'continuous_feedback': record([6, 6, 2, 2, 2], [3.0] * 5, completion_s=2.5,
+                                          clutches=2)}
+    summary = summarize(runs)
+    comparison = summary['comparison']
+    assert comparison['rula_risk_reduction'] == pytest.approx(1 - 3.75 / 5.0)
+    # (6 + 6 + 2 + 2) / 4 = 4 against 5.
+    assert comparison['continuous_rula_risk_reduction'] == pytest.approx(0.2)
+    assert comparison['continuous_dula_risk_reduction'] == pytest.approx(0.5)
+    assert comparison['completion_time_ratio'] == 1.5
+    assert comparison['continuous_completion_time_ratio'] == 1.25
+    assert summary['continuous_feedback']['clutches'] == 2
+    # Without the run without feedback there is nothing to compare with.
+    assert 'comparison' not in summarize({'continuous_feedback': runs['continuous_feedback']})

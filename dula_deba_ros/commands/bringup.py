@@ -5,6 +5,7 @@ import sys
 
 PROG = 'dula-deba'
 TASKS = ('pick_and_place', 'valve_turning', 'welding')
+FEEDBACK_MODES = ('service', 'continuous')
 DEFAULT_OUT = 'out/teleop_demo'
 
 DESCRIPTION = """\
@@ -13,17 +14,23 @@ teleoperation cell (teleop_sim; or bag_replay with --replay), ergonomics_monitor
 posture_optimizer (optimize_posture service) and, with --record, bag_record. Runs until
 Ctrl-C. ROS parameters come from --params-file (by node name, as in config/*.yaml).
 
---demo instead runs the cell's task twice, without and with posture feedback (the cell asks
-optimize_posture every --feedback-period-s seconds and the operator accepts --acceptance of
-the suggestion), watches the monitor's RULA and DULA, and writes to --out: scores.png (RULA
-and DULA over time, both runs), summary.json and report.md (task completion times, mean
-scores, risk reduction)."""
+--feedback-mode continuous runs posture_optimizer in mode continuous (re-solving the newest
+posture at its rate_hz, warm-started) and the cell takes its newest recent suggestion every
+--feedback-period-s seconds instead of calling optimize_posture.
+
+--demo instead runs the cell's task without and then with posture feedback, once per feedback
+mode (default both: service, where the cell asks optimize_posture every --feedback-period-s
+seconds, and continuous), the operator accepting --acceptance of each suggestion; it watches
+the monitor's RULA and DULA and writes to --out: scores.png (RULA and DULA over time, every
+run), summary.json and report.md (task completion times, mean scores, risk reduction of each
+feedback mode)."""
 
 EPILOG = f"""\
 exit status: 0 done; 2 bad configuration; 130 interrupted.
 
 examples:
   {PROG} bringup --task welding --feedback-period-s 3
+  {PROG} bringup --task welding --feedback-period-s 1 --feedback-mode continuous
   {PROG} bringup --replay recording.mcap --record scored_bag
   {PROG} bringup --demo --task pick_and_place --out {DEFAULT_OUT}"""
 
@@ -39,6 +46,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--feedback-period-s', type=float, default=None,
                         help='ask for a posture this often, simulated s (default: 0, never; '
                              'the demo: 3)')
+    parser.add_argument('--feedback-mode', choices=FEEDBACK_MODES, default=None,
+                        help='service: the cell calls optimize_posture; continuous: the '
+                             'optimizer re-solves continuously (default: service; the demo: '
+                             'both, one run each)')
     parser.add_argument('--acceptance', type=float, default=1.0,
                         help='share of a suggestion the operator takes on, 0..1 (default: 1)')
     parser.add_argument('--time-scale', type=float, default=1.0,
@@ -77,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
     if args.demo:
         options = bringup.DemoOptions(
             task=args.task, acceptance=args.acceptance, time_scale=args.time_scale,
-            feedback_period_s=3.0 if args.feedback_period_s is None else args.feedback_period_s)
+            feedback_period_s=3.0 if args.feedback_period_s is None else args.feedback_period_s,
+            feedback_modes=(args.feedback_mode,) if args.feedback_mode else FEEDBACK_MODES)
         summary = bringup.run_demo(options, args.out, ros_args)
         print(json.dumps(summary, indent=2))
         print(f'{PROG}: report written to {args.out}/report.md', file=sys.stderr)
@@ -85,4 +97,5 @@ def run(args: argparse.Namespace) -> int:
     return bringup.run_bringup(
         replay=args.replay, record=args.record,
         record_topics=args.record_topic or ('human/joint_states', 'ergonomics/assessment'),
-        task=args.task, feedback_period_s=args.feedback_period_s or 0.0, args=ros_args)
+        task=args.task, feedback_period_s=args.feedback_period_s or 0.0,
+        feedback_mode=args.feedback_mode, args=ros_args)

@@ -2,9 +2,11 @@
 
 :func:`run_bringup` starts the simulated cell (or a bag replay), the ergonomics monitor, the
 posture optimizer and optionally a recorder, and spins them until Ctrl-C. :func:`run_demo`
-runs the cell's task twice, without and then with posture feedback (the cell asks
-``optimize_posture`` every ``feedback_period_s`` and accepts the answer), observes what the
-monitor publishes, and writes the comparison (:mod:`dula_deba_ros.simulation.demo_report`).
+runs the cell's task without and then with posture feedback, in each feedback mode (service:
+the cell asks ``optimize_posture`` every ``feedback_period_s`` and accepts the answer;
+continuous: the optimizer re-solves at its ``rate_hz`` and the cell accepts its newest posture
+that often), observes what the monitor publishes, and writes the comparison
+(:mod:`dula_deba_ros.simulation.demo_report`).
 Parameters from a ``--params-file`` apply by node name; the ones given here win.
 """
 from dataclasses import dataclass
@@ -37,6 +39,9 @@ class DemoObserver(Node):
         self.create_subscription(DiagnosticArray, 'ergonomics/assessment', self._on_assessment,
                                  1000)
         self.create_subscription(String, 'teleop/state', self._on_state, 1000)
+        self.solves = []  # optimizer/state of a continuous optimizer, parsed
+        self.create_subscription(String, 'optimizer/state',
+                                 lambda msg: self.solves.append(json.loads(msg.data)), 1000)
 
     def _on_assessment(self, msg: DiagnosticArray) -> None:
         values = {}
@@ -83,6 +88,7 @@ class DemoOptions:
         time_scale: Simulated seconds per second.
         rate_hz: Cell ticks per second.
         max_run_s: Longest wall-clock time of a run, s.
+        feedback_modes: The feedback runs after the one without: ``service``, ``continuous``.
     """
 
     task: str = 'pick_and_place'
@@ -91,6 +97,7 @@ class DemoOptions:
     time_scale: float = 1.0
     rate_hz: float = 50.0
     max_run_s: float = 120.0
+    feedback_modes: tuple = ('service', 'continuous')
 
 
 def _spin(executor, done, timeout_s: float) -> bool:
@@ -103,8 +110,8 @@ def _spin(executor, done, timeout_s: float) -> bool:
     return done()
 
 
-def _demo_run(options: DemoOptions, feedback: bool, dashboard=None):
-    """One run of the cell; return its RunRecord."""
+def _demo_run(options: DemoOptions, feedback: Optional[str], dashboard=None):
+    """One run of the cell with ``feedback`` (None, ``service``, ``continuous``); its record."""
     from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
     from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
     from dula_deba_ros.nodes.teleop_sim import TeleopSim
@@ -112,7 +119,8 @@ def _demo_run(options: DemoOptions, feedback: bool, dashboard=None):
     nodes = [DemoObserver(), ErgonomicsMonitor(parameter_overrides=overrides(
         {'methods': ['rula', 'dula'], 'markers': False}))]
     if feedback:
-        nodes.append(PostureOptimizer(parameter_overrides=overrides({'model': 'dula'})))
+        nodes.append(PostureOptimizer(parameter_overrides=overrides(
+            {'model': 'dula', 'mode': feedback})))
     try:
         for node in nodes:
             executor.add_node(node)
@@ -123,12 +131,15 @@ def _demo_run(options: DemoOptions, feedback: bool, dashboard=None):
             'task': options.task, 'time_scale': options.time_scale,
             'rate_hz': options.rate_hz, 'acceptance': options.acceptance,
             'feedback_period_s': options.feedback_period_s if feedback else 0.0,
+            'feedback_mode': feedback or 'service',
             'exit_when_done': True, 'wait_for_subscribers': len(nodes) - 1}))
         nodes.append(cell)
         executor.add_node(cell)
         _spin(executor, lambda: cell.finished, options.max_run_s)
         _spin(executor, lambda: False, 0.3)  # the last assessments
-        return nodes[0].record(options.task, cell.answers)
+        answers = cell.answers if feedback != 'continuous' else [
+            {**solve, 'success': solve['published']} for solve in nodes[0].solves]
+        return nodes[0].record(options.task, answers)
     finally:
         executor.shutdown()
         for node in reversed(nodes):
@@ -147,7 +158,7 @@ def _dashboard():
 
 
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
-    """Run the task without and with feedback and write the report; return its summary."""
+    """Run the task without and with each feedback and write the report; return its summary."""
     from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     rclpy.init(args=args)
@@ -155,8 +166,10 @@ def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None
     try:
         with limited_threads(1):
             dashboard = _dashboard()
-            runs = {'without_feedback': _demo_run(options, False, dashboard),
-                    'with_feedback': _demo_run(options, True, dashboard)}
+            runs = {'without_feedback': _demo_run(options, None, dashboard)}
+            for mode in options.feedback_modes:
+                name = 'with_feedback' if mode == 'service' else f'{mode}_feedback'
+                runs[name] = _demo_run(options, mode, dashboard)
     finally:
         if dashboard is not None:
             dashboard.close()
@@ -168,6 +181,7 @@ def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None
 def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
                 record_topics: Sequence[str] = ('human/joint_states', 'ergonomics/assessment'),
                 task: str = 'pick_and_place', feedback_period_s: float = 0.0,
+                feedback_mode: Optional[str] = None,
                 args: Optional[Sequence[str]] = None) -> int:
     """Run every node in one process until Ctrl-C; return the exit status.
 
@@ -177,6 +191,9 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
         record_topics: Topics to record.
         task: The cell's task type.
         feedback_period_s: How often the cell asks for a posture (0: never).
+        feedback_mode: ``service`` (the cell calls optimize_posture) or ``continuous`` (the
+            optimizer re-solves continuously; the cell takes its newest posture); None: as
+            the parameters say (default service).
         args: rclpy arguments (``--ros-args --params-file ...``).
     """
     from dula_deba_ros.nodes.bag_record import BagRecord
@@ -187,13 +204,16 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
     from dula_deba_ros.nodes.teleop_sim import TeleopSim
 
     from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
-    factories = [ErgonomicsMonitor, PostureOptimizer, ErgonomicsDashboard]
+    optimizer, cell = {}, {'task': task, 'feedback_period_s': feedback_period_s, 'loop': True}
+    if feedback_mode is not None:
+        optimizer['mode'] = cell['feedback_mode'] = feedback_mode
+    factories = [ErgonomicsMonitor, lambda: PostureOptimizer(parameter_overrides=overrides(
+        optimizer)), ErgonomicsDashboard]
     if replay:
         factories.append(lambda: BagReplay(parameter_overrides=overrides(
             {'bag': replay, 'exit_when_done': False})))
     else:
-        factories.append(lambda: TeleopSim(parameter_overrides=overrides(
-            {'task': task, 'feedback_period_s': feedback_period_s, 'loop': True})))
+        factories.append(lambda: TeleopSim(parameter_overrides=overrides(cell)))
     if record:
         factories.append(lambda: BagRecord(parameter_overrides=overrides(
             {'bag': record, 'topics': list(record_topics), 'exit_when_done': False})))

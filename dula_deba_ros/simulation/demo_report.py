@@ -1,12 +1,15 @@
-"""The live demo's report: the same task with and without posture feedback, compared. No ROS.
+"""The live demo's report: the same task without and with posture feedback, compared. No ROS.
 
 A run is what the monitor said while the simulated cell worked (:class:`RunRecord`: simulated
-time, RULA and DULA of every scored joint state, the cell's phase). :func:`summarize` computes
-per run the task completion time, the time-weighted mean RULA and DULA, the share of time at
-RULA action level 3 or more, the clutches, and between the runs the risk reduction
-``1 - mean_with / mean_without``. :func:`write_report` writes ``summary.json``,
-``scores.png`` (RULA and DULA over time, both runs; matplotlib's Agg canvas) and
-``report.md`` into a folder.
+time, RULA and DULA of every scored joint state, the cell's phase). The runs are
+``without_feedback``, ``with_feedback`` (the cell calls ``optimize_posture``) and
+``continuous_feedback`` (the optimizer re-solves continuously, the cell takes its newest
+posture). :func:`summarize` computes per run the task completion time, the time-weighted mean
+RULA and DULA, the share of time at RULA action level 3 or more, the clutches, and for each
+feedback run against the one without the risk reduction ``1 - mean_with / mean_without`` and
+the completion time ratio (keys prefixed ``continuous_`` for the continuous run).
+:func:`write_report` writes ``summary.json``, ``scores.png`` (RULA and DULA over time, every
+run; matplotlib's Agg canvas) and ``report.md`` into a folder.
 """
 from dataclasses import dataclass, field
 import json
@@ -15,9 +18,12 @@ import pathlib
 from matplotlib.figure import Figure
 import numpy as np
 
-RUNS = ('without_feedback', 'with_feedback')
+RUNS = ('without_feedback', 'with_feedback', 'continuous_feedback')
 LABELS = {'without_feedback': 'without posture feedback',
-          'with_feedback': 'with posture feedback'}
+          'with_feedback': 'with posture feedback (service)',
+          'continuous_feedback': 'with continuous posture feedback'}
+# Prefix of a feedback run's keys in the comparison.
+PREFIXES = {'with_feedback': '', 'continuous_feedback': 'continuous_'}
 
 
 @dataclass
@@ -33,7 +39,8 @@ class RunRecord:
         completion_s: Simulated time the task was done, s (None if it was not).
         clutches: Reconfigurations.
         suggestions: Optimal postures the operator received.
-        optimizations: JSON answers of optimize_posture, parsed.
+        optimizations: JSON answers of optimize_posture, parsed (continuous: one per solve,
+            ``success`` when it was published).
     """
 
     task: str
@@ -77,17 +84,21 @@ def run_summary(run: RunRecord) -> dict:
 
 
 def summarize(runs: dict) -> dict:
-    """Numbers of both runs and the comparison (risk reduction, extra time)."""
+    """Numbers of the runs and the comparison of each feedback run with the run without."""
     out = {name: run_summary(run) for name, run in runs.items()}
-    without, with_ = out.get('without_feedback'), out.get('with_feedback')
-    if without and with_ and without.get('samples') and with_.get('samples'):
-        comparison = {}
+    without = out.get('without_feedback')
+    comparison = {}
+    for name, prefix in PREFIXES.items():
+        with_ = out.get(name)
+        if not (without and with_ and without.get('samples') and with_.get('samples')):
+            continue
         for score in ('rula', 'dula'):
             before, after = without[f'mean_{score}'], with_[f'mean_{score}']
-            comparison[f'{score}_risk_reduction'] = round(1.0 - after / before, 3)
+            comparison[f'{prefix}{score}_risk_reduction'] = round(1.0 - after / before, 3)
         if without['completion_s'] and with_['completion_s']:
-            comparison['completion_time_ratio'] = round(
+            comparison[f'{prefix}completion_time_ratio'] = round(
                 with_['completion_s'] / without['completion_s'], 3)
+    if comparison:
         out['comparison'] = comparison
     return out
 
@@ -96,7 +107,8 @@ def scores_figure(runs: dict) -> Figure:
     """RULA (steps) and DULA (lines) over simulated time, one colour per run."""
     figure = Figure(figsize=(9, 6), dpi=100)
     axes = figure.subplots(2, 1, sharex=True)
-    colors = {'without_feedback': '#c62828', 'with_feedback': '#1565c0'}
+    colors = {'without_feedback': '#c62828', 'with_feedback': '#1565c0',
+              'continuous_feedback': '#2e7d32'}
     for name, run in runs.items():
         order = np.argsort(run.time_s, kind='stable')
         time_s = np.asarray(run.time_s, float)[order]
