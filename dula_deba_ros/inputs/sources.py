@@ -17,7 +17,6 @@ first
 """
 import csv
 from dataclasses import dataclass, field
-import io
 import os
 import pathlib
 import sys
@@ -28,7 +27,7 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
 from dula_deba_ros.inputs.csv.cells import parse_numbers
-from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+from dula_deba_ros.inputs.csv.postures import parse_posture_records
 from dula_deba_ros.inputs.joint_columns import check_neutral
 
 KINDS = ('mvnx', 'bag', 'csv')
@@ -203,16 +202,6 @@ def _progress_bar(total: Optional[int], unit: str, path, enabled: bool):
                 disable=not enabled, file=sys.stderr)
 
 
-def _line(cells: list) -> str:
-    """One CSV line of ``cells``; quoted by the csv module only where a cell needs it."""
-    line = ','.join(cells)
-    if line.count(',') == len(cells) - 1 and not any(c in line for c in '"\r\n'):
-        return line + '\n'
-    stream = io.StringIO()
-    csv.writer(stream, lineterminator='\n').writerow(cells)
-    return stream.getvalue()
-
-
 def _remapped(error: InputFileError, rows: list) -> InputFileError:
     """The error with chunk rows (1-based) turned back into file rows."""
     if isinstance(error, InputFileErrorGroup):
@@ -233,17 +222,18 @@ class _CsvChunker:
         if len(times) > 1:
             raise InputFileError(self.source, 'duplicate column', row=0, column=TIME_COLUMN)
         self.time_index = times[0] if times else None
-        self.header_line = _line([n for i, n in enumerate(header) if i != self.time_index])
+        self.header = [n for i, n in enumerate(header) if i != self.time_index]
 
     def parse(self, start: int, records: list) -> RecordingChunk:
         """Parse ``(row, cells)`` records (non-blank, right length) into a chunk."""
         rows = [row for row, _ in records]
         t = self.time_index
-        lines = [self.header_line] + [
-            _line(cells if t is None else cells[:t] + cells[t + 1:]) for _, cells in records]
+        cells = [self.header] + [
+            cells if t is None else cells[:t] + cells[t + 1:] for _, cells in records]
         try:
-            table = parse_posture_csv(lines, self.source, radians=self.options.radians,
-                                      neutral=self.options.neutral, range_of_motion=UNBOUNDED)
+            table = parse_posture_records(cells, self.source, radians=self.options.radians,
+                                          neutral=self.options.neutral,
+                                          range_of_motion=UNBOUNDED)
         except InputFileError as error:
             raise _remapped(error, rows) from None
         if t is None:

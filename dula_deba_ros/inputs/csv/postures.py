@@ -137,7 +137,19 @@ def parse_posture_csv(lines: Iterable[str], source: str, *, radians: bool = Fals
                       range_of_motion: Optional[RangeOfMotion] = None,
                       lenient: bool = False) -> PostureTable:
     """Parse posture CSV text (see :func:`read_posture_csv`); ``source`` names it in errors."""
-    records = csv.reader(lines)
+    return parse_posture_records(csv.reader(lines), source, radians=radians, neutral=neutral,
+                                 range_of_motion=range_of_motion, lenient=lenient)
+
+
+def parse_posture_records(records: Iterable[Sequence[str]], source: str, *,
+                          radians: bool = False, neutral: Sequence[str] = (),
+                          range_of_motion: Optional[RangeOfMotion] = None,
+                          lenient: bool = False) -> PostureTable:
+    """Parse posture CSV records (lists of cells, the header first) as :func:`parse_posture_csv`.
+
+    Rows are numbered as the records come (the header's row 0, then 1, 2, ...).
+    """
+    records = iter(records)
     header = _header(records, source)
     errors = []
     seen = set()
