@@ -53,5 +53,9 @@ def test_each_feedback_run_is_compared_with_the_run_without():
     assert comparison['completion_time_ratio'] == 1.5
     assert comparison['continuous_completion_time_ratio'] == 1.25
     assert summary['continuous_feedback']['clutches'] == 2
+    assert summary['with_feedback']['median_solve_ms'] is None  # no times in the answers
+    runs['continuous_feedback'].optimizations = [
+        {'success': True, 'time_s': t} for t in (0.004, 0.002, 0.009)]
+    assert summarize(runs)['continuous_feedback']['median_solve_ms'] == 4.0
     # Without the run without feedback there is nothing to compare with.
     assert 'comparison' not in summarize({'continuous_feedback': runs['continuous_feedback']})

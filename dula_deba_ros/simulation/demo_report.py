@@ -80,7 +80,14 @@ def run_summary(run: RunRecord) -> dict:
         'clutches': int(run.clutches), 'suggestions': int(run.suggestions),
         'optimizations': len(run.optimizations),
         'optimizations_succeeded': sum(1 for o in run.optimizations if o.get('success')),
+        'median_solve_ms': _median_ms([o.get('time_s') for o in run.optimizations]),
     }
+
+
+def _median_ms(times_s: list):
+    """Median of the solve times given (s), in ms; None if there are none."""
+    times_s = [t for t in times_s if t is not None]
+    return round(float(np.median(times_s)) * 1e3, 2) if times_s else None
 
 
 def summarize(runs: dict) -> dict:
@@ -149,7 +156,9 @@ def write_report(runs: dict, folder) -> dict:
     for key, label in (('completion_s', 'task completion time (s)'),
                        ('mean_rula', 'mean RULA'), ('mean_dula', 'mean DULA'),
                        ('share_rula_action_3_or_more', 'share of time at RULA >= 5'),
-                       ('clutches', 'clutches'), ('suggestions', 'suggestions')):
+                       ('clutches', 'clutches'), ('suggestions', 'suggestions'),
+                       ('optimizations', 'solves'),
+                       ('median_solve_ms', 'median solve time (ms)')):
         lines.append(f'| {label} | ' + ' | '.join(str(summary[n].get(key)) for n in runs) + ' |')
     for key, value in summary.get('comparison', {}).items():
         lines.append(f'\n{key.replace("_", " ")}: {value}')
