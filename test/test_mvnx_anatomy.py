@@ -240,3 +240,15 @@ def test_bad_segments_give_nan_rows_and_say_which():
     with pytest.raises(ConfigError, match='shoulder_reference'):
         mvn_body.canonical_from_segments(positions, quats, shoulder_reference='x')
     assert mvn_body.canonical_from_segments(positions[:0], quats[:0]).shape == (0, 22)
+
+
+def test_a_non_finite_origin_names_its_own_segment():
+    """A hand's origin NaN spoils the forearm's long axis: the hand is named, not the forearm."""
+    positions, quats = Body().arrays()
+    positions, quats = np.repeat(positions, 2, axis=0), np.repeat(quats, 2, axis=0)
+    positions[1, mvn_body.SEGMENT_INDEX['RightHand'], 2] = np.inf
+    angles = mvn_body.canonical_from_segments(positions, quats)
+    assert np.isfinite(angles[0]).all() and np.isnan(angles[1]).all()
+    assert mvn_body.describe_bad(positions, quats, 0) == ''
+    assert mvn_body.describe_bad(positions, quats, 1) == (
+        'segment RightHand (id 11): non-finite position')

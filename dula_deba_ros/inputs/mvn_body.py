@@ -33,8 +33,8 @@ origin.
 Bad poses. Arrays of the wrong shape raise :class:`~dula_deba_ros.exceptions.JointError`. A
 frame whose used segments hold a non-finite value, a quaternion of norm under
 :data:`MIN_QUAT_NORM` or coincident origins gives a row of NaN, so that one bad sample of a
-stream does not cost the others; :func:`bad_segments` says which segment of which frame, for the
-caller's message (the MVNX reader raises ``InputFileError`` naming both).
+stream does not cost the others; :func:`describe_bad` says which segment of a frame and why, for
+the caller's message (the MVNX reader raises ``InputFileError`` naming both).
 """
 from typing import Optional
 
@@ -72,11 +72,9 @@ SEGMENT_OFFSETS = {
     'RightForeArm': _rz(-90.0), 'RightHand': _rz(-90.0),
     'LeftForeArm': _rz(90.0), 'LeftHand': _rz(90.0),
 }
-# Segments whose frames the mapping uses, and those whose origins give the long axes.
+# Segments whose frames the mapping uses (the long axes come from the origins, _AXIS_PAIRS).
 FRAME_SEGMENTS = ('Pelvis', 'T8', 'Head') + tuple(
     f'{xs}{part}' for _, xs in SIDES for part in ('Shoulder', 'UpperArm', 'ForeArm', 'Hand'))
-AXIS_SEGMENTS = tuple(f'{xs}{part}' for _, xs in SIDES for part in (
-    'UpperArm', 'ForeArm', 'Hand', 'UpperLeg', 'LowerLeg', 'Foot'))
 _SHOULDER_JOINTS = ('shoulder_flexion', 'shoulder_abduction', 'shoulder_rotation')
 
 
@@ -107,67 +105,6 @@ def _unit_matrices(q: np.ndarray) -> np.ndarray:
     return out
 
 
-def quat_matrices(quats_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices of quaternions, normalized first.
-
-    Args:
-        quats_wxyz: Shape (..., 4), scalar first; rotating segment coordinates to global.
-
-    Returns:
-        Shape (..., 3, 3); NaN where a quaternion is shorter than :data:`MIN_QUAT_NORM`.
-    """
-    norm = np.linalg.norm(quats_wxyz, axis=-1, keepdims=True)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        return _unit_matrices(quats_wxyz / np.where(norm < MIN_QUAT_NORM, np.nan, norm))
-
-
-def bad_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> np.ndarray:
-    """Which segment poses the mapping cannot use.
-
-    Args:
-        positions_m: Segment origins, shape (m, 23, 3), metres, in :data:`SEGMENTS` order.
-        quats_wxyz: Segment orientations, shape (m, 23, 4).
-
-    Returns:
-        Shape (m, 23), True where a used segment has a non-finite value or a quaternion
-        shorter than :data:`MIN_QUAT_NORM`, or where a long axis's two origins coincide (the
-        proximal segment is flagged). Unused segments (L5, Toe, ...) are never flagged.
-    """
-    positions_m, quats_wxyz = _check_shapes(positions_m, quats_wxyz)
-    bad = np.zeros(positions_m.shape[:2], dtype=bool)
-    frames = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
-    quats = quats_wxyz[:, frames]
-    bad[:, frames] |= ~np.isfinite(quats).all(axis=2)
-    bad[:, frames] |= ~(np.linalg.norm(quats, axis=2) >= MIN_QUAT_NORM)
-    axes = [SEGMENT_INDEX[s] for s in AXIS_SEGMENTS]
-    bad[:, axes] |= ~np.isfinite(positions_m[:, axes]).all(axis=2)
-    for _, xs in SIDES:
-        for proximal, distal in (('UpperArm', 'ForeArm'), ('ForeArm', 'Hand'),
-                                 ('UpperLeg', 'LowerLeg'), ('LowerLeg', 'Foot')):
-            a, b = SEGMENT_INDEX[xs + proximal], SEGMENT_INDEX[xs + distal]
-            length = np.linalg.norm(positions_m[:, b] - positions_m[:, a], axis=1)
-            bad[:, a] |= ~(length >= MIN_AXIS_M)
-    return bad
-
-
-def describe_bad(positions_m: np.ndarray, quats_wxyz: np.ndarray, frame: int) -> str:
-    """Say what is wrong with frame ``frame`` (0-based row): the segments and why."""
-    reasons = []
-    for number in np.flatnonzero(bad_segments(positions_m[frame:frame + 1],
-                                              quats_wxyz[frame:frame + 1])[0]):
-        label, quat = SEGMENTS[number], quats_wxyz[frame, number]
-        if not np.isfinite(quat).all():
-            why = 'non-finite quaternion'
-        elif np.linalg.norm(quat) < MIN_QUAT_NORM:
-            why = 'zero-norm quaternion'
-        elif not np.isfinite(positions_m[frame, number]).all():
-            why = 'non-finite position'
-        else:
-            why = 'origin coincides with the distal segment origin (no long axis)'
-        reasons.append(f'segment {label} (id {number + 1}): {why}')
-    return '; '.join(reasons)
-
-
 _FRAME_COLUMNS = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
 _OFFSET_ROWS = [FRAME_SEGMENTS.index(s) for s in SEGMENT_OFFSETS]
 _OFFSETS = np.stack(list(SEGMENT_OFFSETS.values()))
@@ -179,19 +116,63 @@ _AXIS_PAIRS = [(SEGMENT_INDEX[xs + a], SEGMENT_INDEX[xs + b]) for _, xs in SIDES
 _PROXIMAL, _DISTAL = ([pair[k] for pair in _AXIS_PAIRS] for k in (0, 1))
 
 
-def _geometry(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
-    """The geometry of checked arrays, and per frame whether a used segment pose is bad.
+def _checked(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
+    """The used quaternions and long axes, their norms and whether each can be used.
 
-    One pass over the used segments: the quaternions' norms and the long axes' lengths give
-    both the normalization and the check of :func:`bad_segments` (a non-finite value makes its
-    norm or length non-finite), so that the mapping's hot path checks nothing twice.
+    A non-finite value makes its quaternion's norm or its axis's length non-finite, so these
+    two are the whole check (module docstring, "Bad poses").
+
+    Returns:
+        ``(quats, norm, good_quat, axes, length, good_axis)``: shapes (m, 11, 4), (m, 11),
+        (m, 11) for :data:`FRAME_SEGMENTS`; (m, 8, 3), (m, 8), (m, 8) for the long axes.
     """
-    quats = quats_wxyz[:, _FRAME_COLUMNS]  # (m, 11, 4)
+    quats = quats_wxyz[:, _FRAME_COLUMNS]
     norm = np.linalg.norm(quats, axis=-1)
-    good_quat = np.isfinite(norm) & (norm >= MIN_QUAT_NORM)
-    axes = positions_m[:, _DISTAL] - positions_m[:, _PROXIMAL]  # (m, 8, 3)
+    axes = positions_m[:, _DISTAL] - positions_m[:, _PROXIMAL]
     length = np.linalg.norm(axes, axis=-1)
-    good_axis = np.isfinite(length) & (length >= MIN_AXIS_M)
+    return (quats, norm, np.isfinite(norm) & (norm >= MIN_QUAT_NORM), axes, length,
+            np.isfinite(length) & (length >= MIN_AXIS_M))
+
+
+def describe_bad(positions_m: np.ndarray, quats_wxyz: np.ndarray, frame: int) -> str:
+    """Say what is wrong with frame ``frame`` (0-based row): the segments and why.
+
+    Args:
+        positions_m: Segment origins, shape (m, 23, 3), metres, in :data:`SEGMENTS` order.
+        quats_wxyz: Segment orientations, shape (m, 23, 4).
+        frame: The row.
+
+    Returns:
+        ``'segment T8 (id 5): zero-norm quaternion; ...'``, in segment order; ``''`` where the
+        frame's poses can be used.
+    """
+    positions_m, quats_wxyz = _check_shapes(positions_m, quats_wxyz)
+    rows = slice(frame, frame + 1)
+    quats, _, good_quat, _, _, good_axis = _checked(positions_m[rows], quats_wxyz[rows])
+    reasons = {}
+    for k in np.flatnonzero(~good_quat[0]):
+        finite = np.isfinite(quats[0, k]).all()
+        reasons[_FRAME_COLUMNS[k]] = 'zero-norm quaternion' if finite else 'non-finite quaternion'
+    for k in np.flatnonzero(~good_axis[0]):
+        proximal, distal = _PROXIMAL[k], _DISTAL[k]
+        for number in (proximal, distal):
+            if not np.isfinite(positions_m[frame, number]).all():
+                reasons.setdefault(number, 'non-finite position')
+                break
+        else:
+            reasons.setdefault(proximal, 'origin coincides with the distal segment origin '
+                                         '(no long axis)')
+    return '; '.join(f'segment {SEGMENTS[n]} (id {n + 1}): {reasons[n]}' for n in sorted(reasons))
+
+
+def _geometry(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
+    """The geometry of checked arrays, per frame whether a used pose is bad, the frames.
+
+    One pass over the used segments (:func:`_checked`): the quaternions' norms and the long
+    axes' lengths give both the normalization and the check, so that the mapping's hot path
+    checks nothing twice.
+    """
+    quats, norm, good_quat, axes, length, good_axis = _checked(positions_m, quats_wxyz)
     with np.errstate(invalid='ignore', divide='ignore'):
         frames = _unit_matrices(quats / np.where(good_quat, norm, np.nan)[..., None])
         axes = axes / np.where(good_axis, length, np.nan)[..., None]
@@ -219,7 +200,7 @@ def geometry_from_segments(positions_m: np.ndarray,
         quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), global.
 
     Returns:
-        The geometry; where a segment is bad (:func:`bad_segments`), its frame or axis is NaN.
+        The geometry; where a segment is bad (:func:`describe_bad`), its frame or axis is NaN.
 
     Raises:
         JointError: An array has the wrong shape.

@@ -5,9 +5,8 @@ so memory stays flat with the recording's length. Angles are as recorded, never 
 range of motion (the report counts the frames outside). Joints named neutral are 0 in every
 frame and need not be in the input.
 
-* MVNX (``.mvnx``): :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames`; times from the
-first
-  data frame.
+* MVNX (``.mvnx``): :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames`; times from
+  the first data frame.
 * Bags (a directory with ``metadata.yaml``, or a ``.mcap``/``.db3`` file):
   ``sensor_msgs/msg/JointState`` on one topic, canonical or human model joint names, radians;
   times are the header stamps (the bag time where a stamp is zero).
