@@ -66,7 +66,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         (SHARE_DIR, ['package.xml']),
         *_tree_data_files('models', MODEL_PATTERNS),
-        *_tree_data_files('config', ('*.yaml',)),
+        *_tree_data_files('config', ('*.yaml', '*.xml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -9,7 +9,10 @@ each namespace, so N % of the packets are lost each way (the kernel has no netem
 is the default DDS multicast discovery over the pair: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``,
 loopback up in each namespace, a multicast route on the veth, and Fast DDS on UDP only
 (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``; its shared-memory transport would carry the data
-between the namespaces past the link).
+between the namespaces past the link). Every process gets ``config/fastdds_lossy_link.xml`` as
+its Fast DDS default profile (reliable writers' heartbeat every 100 ms instead of 3 s, so a lost
+sample is resent within a tenth of a second); ``--dds-profile none`` runs with Fast DDS's own
+defaults.
 
 A probe process in each namespace listens: in A, the scores the monitor sends (over A's
 loopback) and the postures that arrive; in B, the scores that arrive, the postures sent and
@@ -19,7 +22,8 @@ completion, optimizations asked and answered, the service round trip p50/p99, sc
 received, and the messages in the bag against those bag_record says it received.
 
 Usage (root, iproute2 and nftables installed): ``python benchmarks/hosts.py [--loss 0 5 20]
-[--time-scale 1] [--feedback-period-s 2] [--service-timeout-s 2] [--service-retries 2]``.
+[--time-scale 1] [--feedback-period-s 2] [--service-timeout-s 2] [--service-retries 2]
+[--dds-profile FILE|none]``.
 """
 import argparse
 import contextlib
@@ -41,6 +45,7 @@ ADDRESSES = ('192.0.2.1/24', '192.0.2.2/24')  # TEST-NET-1 (RFC 5737): never rou
 SCORE_TOPICS = ('ergonomics/rula', 'ergonomics/reba')
 BAG_TOPICS = ('human/joint_states', *SCORE_TOPICS, 'optimal_posture')
 READY_TIMEOUT_S = 90.0
+LOSSY_LINK_PROFILE = REPO_ROOT / 'config' / 'fastdds_lossy_link.xml'
 
 
 def ensure_nftables() -> str:
@@ -126,11 +131,19 @@ class LinkedNamespaces:
         return ['ip', 'netns', 'exec', self.names[side], *command]
 
 
-def cell_environment(domain_id: int) -> dict:
-    """The environment of every process of the cell: subnet discovery, UDP only."""
+def cell_environment(domain_id: int, dds_profile=LOSSY_LINK_PROFILE) -> dict:
+    """The environment of every process of the cell: subnet discovery, UDP only.
+
+    Args:
+        domain_id: The ROS domain.
+        dds_profile: Fast DDS XML profile file; None: Fast DDS's defaults.
+    """
     env = dict(os.environ)
     env.update({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': str(domain_id),
                 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4', 'PYTHONUNBUFFERED': '1'})
+    env.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
+    if dds_profile is not None:
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(dds_profile)
     env.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='dula_deba_hosts_log_'))
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
     return env
@@ -215,7 +228,8 @@ def _percentile(values, q):
 def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
              time_scale: float = 1.0, feedback_period_s: float = 2.0,
              service_timeout_s: float = 2.0, service_retries: int = 2,
-             task_timeout_s: float = 300.0, domain_id: int = 42) -> dict:
+             task_timeout_s: float = 300.0, domain_id: int = 42,
+             dds_profile=LOSSY_LINK_PROFILE) -> dict:
     """One run of the cell across the two namespaces; return its figures.
 
     Args:
@@ -228,6 +242,7 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
         service_retries: teleop_sim's retries after a timeout.
         task_timeout_s: Longest wait for the task's end, s.
         domain_id: ROS domain (the namespaces are a network of their own).
+        dds_profile: Fast DDS XML profile of every process; None: Fast DDS's defaults.
 
     Returns:
         The run's figures (see the module docstring), with ``exit_status`` of every node.
@@ -235,7 +250,7 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
     from dula_deba_ros.inputs.bags.files import read_messages
 
     folder = pathlib.Path(tempfile.mkdtemp(prefix=f'dula_deba_hosts_{loss_percent}_'))
-    env = cell_environment(domain_id)
+    env = cell_environment(domain_id, dds_profile)
     bag = folder / 'bag'
     processes = {}
 
@@ -248,7 +263,8 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
         return [sys.executable, str(pathlib.Path(__file__).resolve()), '--probe', side,
                 str(folder / f'probe_{side}.json'), str(folder / 'ready')]
 
-    result = {'loss_percent_each_way': loss_percent}
+    result = {'loss_percent_each_way': loss_percent,
+              'dds_profile': None if dds_profile is None else pathlib.Path(dds_profile).name}
     with LinkedNamespaces(tag, loss_percent) as namespaces:
         try:
             start('ergonomics_monitor', 0, node_command('ergonomics_monitor', {}))
@@ -268,14 +284,14 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
             start('teleop_sim', 1, node_command('teleop_sim', {
                 'task': task, 'time_scale': time_scale, 'feedback_period_s': feedback_period_s,
                 'service_timeout_s': service_timeout_s, 'service_retries': service_retries,
-                'exit_when_done': True, 'wait_for_subscribers': 5}))
+                'exit_when_done': True, 'wait_for_subscribers': 5, 'wait_for_optimizer': True}))
             begin = time.monotonic()
             try:
                 teleop_status = processes['teleop_sim'].wait(timeout=task_timeout_s)
             except subprocess.TimeoutExpired:
                 teleop_status = None
             result['task_wall_s'] = round(time.monotonic() - begin, 1)
-            time.sleep(2.0)  # the last scores and retransmissions arrive
+            time.sleep(6.0)  # repairs of the last losses (two heartbeat periods of Fast DDS)
             crashed = {n: p.returncode for n, p in processes.items()
                        if n != 'teleop_sim' and p.poll() is not None}
         finally:
@@ -334,6 +350,8 @@ def main() -> int:
     parser.add_argument('--feedback-period-s', type=float, default=2.0)
     parser.add_argument('--service-timeout-s', type=float, default=2.0)
     parser.add_argument('--service-retries', type=int, default=2)
+    parser.add_argument('--dds-profile', default=str(LOSSY_LINK_PROFILE),
+                        help='Fast DDS XML profile of every node; "none": Fast DDS defaults')
     parser.add_argument('--probe', nargs=3, metavar=('SIDE', 'OUT', 'READY'),
                         help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -347,7 +365,8 @@ def main() -> int:
                              time_scale=args.time_scale,
                              feedback_period_s=args.feedback_period_s,
                              service_timeout_s=args.service_timeout_s,
-                             service_retries=args.service_retries))
+                             service_retries=args.service_retries,
+                             dds_profile=None if args.dds_profile == 'none' else args.dds_profile))
         load.append(round(os.getloadavg()[0], 2))
     print(json.dumps({'runs': runs, 'load_average_1min': load, 'cpus': os.cpu_count()},
                      indent=2))

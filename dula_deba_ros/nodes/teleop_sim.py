@@ -173,7 +173,8 @@ class TeleopSim(Node):
         self._waiting = values['wait_for_subscribers'] > 0
         self._waiting_for_optimizer = bool(values['wait_for_optimizer'])
         self.create_timer(1.0 / values['rate_hz'], self._tick)
-        self._publish(self.cell.state)
+        if not self._waiting:  # else the first tick after the wait publishes the start
+            self._publish(self.cell.state)
         self.get_logger().info(f'{values["task"]} at {values["rate_hz"]:g} Hz, x'
                                f'{values["time_scale"]:g} time, acceptance '
                                f'{values["acceptance"]:g}')
