@@ -21,7 +21,7 @@ directly.
 from dataclasses import dataclass
 import math
 import numbers
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -98,13 +98,14 @@ _TINY = 1e-12
 _NO_TWIST = (1.0, 0.0)
 
 
-@dataclass(frozen=True)
-class SideVectors:
+class SideVectors(NamedTuple):
     """:class:`SideGeometry` coordinate-major: vectors ``(x, y, z)`` and frames (columns).
 
     Each component is a row of shape (m,) or, for one frame, a float
     (:mod:`~dula_deba_ros.inputs.vectors`); the fields mean what :class:`SideGeometry`'s do,
-    and the long axes must be unit (:func:`joint_angles` makes a geometry's so).
+    and the long axes must be unit (:func:`joint_angles` makes a geometry's so). A named
+    tuple: immutable, and built in a fraction of a frozen dataclass' time (one frame costs
+    about 50 us in all).
     """
 
     upper_arm_axis: tuple
@@ -116,8 +117,7 @@ class SideVectors:
     hand_frame: Optional[tuple] = None
 
 
-@dataclass(frozen=True)
-class BodyVectors:
+class BodyVectors(NamedTuple):
     """:class:`BodyGeometry` coordinate-major (see :class:`SideVectors`)."""
 
     trunk_frame: tuple

@@ -101,7 +101,10 @@ def neg(a) -> tuple:
 
 def in_axes(frame, v) -> tuple:
     """``v`` in the axes of ``frame`` (``F^T v``: its dot with each column)."""
-    return (dot(frame[0], v), dot(frame[1], v), dot(frame[2], v))
+    (xx, xy, xz), (yx, yy, yz), (zx, zy, zz) = frame
+    vx, vy, vz = v
+    return (xx * vx + xy * vy + xz * vz, yx * vx + yy * vy + yz * vz,
+            zx * vx + zy * vy + zz * vz)
 
 
 def rows_of_vectors(array: np.ndarray) -> tuple:

@@ -240,24 +240,27 @@ def segment_vectors(points_m, plan: _Plan, up_axis: str = '+z', *,
     else:
         rows = [tuple(c[column] * sign for column, sign in _PERMUTATIONS[up_axis])
                 for c in coordinates]
-    landmarks = dict(zip(plan.used.tolist(), rows))
+    return xp, _segments(xp, _Means(zip(plan.used.tolist(), rows)), plan)
 
-    def at(indices: tuple):
-        """The mean of landmarks ``indices``."""
-        total = landmarks[indices[0]]
-        if len(indices) == 1:
-            return total
+
+class _Means(dict):
+    """Landmark index tuple to the mean of those landmarks, computed on first use."""
+
+    def __init__(self, rows):
+        super().__init__(((index,), row) for index, row in rows)
+
+    def __missing__(self, indices: tuple):
+        total = self[indices[:1]]
         for index in indices[1:]:
-            other = landmarks[index]
+            other = self[(index,)]
             total = (total[0] + other[0], total[1] + other[1], total[2] + other[2])
-        return scale(total, 1.0 / len(indices))
+        self[indices] = mean = scale(total, 1.0 / len(indices))
+        return mean
 
-    return xp, _segments(xp, at, plan)
 
-
-def _direction(xp: Backend, at, plan: _Plan, start: tuple, end: tuple, segment: str):
+def _direction(xp: Backend, means, plan: _Plan, start: tuple, end: tuple, segment: str):
     """The unit vector from the landmarks ``start`` to ``end`` (averaged where several)."""
-    head, tail = at(end), at(start)
+    head, tail = means[end], means[start]
     # Written out (no helper calls): for one frame of floats, calls cost more than the maths.
     x, y, z = head[0] - tail[0], head[1] - tail[1], head[2] - tail[2]
     norm = xp.sqrt(x * x + y * y + z * z)
@@ -282,48 +285,48 @@ def _orthogonal(xp: Backend, vector, axis, reason):
     return (x / norm, y / norm, z / norm)
 
 
-def _segments(xp: Backend, at, plan: _Plan) -> BodyVectors:
-    """Every segment of the body from the landmark means ``at(indices)``."""
+def _segments(xp: Backend, means, plan: _Plan) -> BodyVectors:
+    """Every segment of the body from the landmark means ``means[indices]``."""
     limbs = plan.limbs
     hips = (limbs['right']['hip'],), (limbs['left']['hip'],)
     shoulders = plan.shoulders
     if plan.thorax is not None:
-        trunk_z = _direction(xp, at, plan, plan.thorax[:1], plan.thorax[1:], 'thorax')
+        trunk_z = _direction(xp, means, plan, plan.thorax[:1], plan.thorax[1:], 'thorax')
     else:
-        trunk_z = _direction(xp, at, plan, hips[0] + hips[1], shoulders, 'trunk')
-    trunk_y = _orthogonal(xp, sub(at(shoulders[1:]), at(shoulders[:1])), trunk_z, lambda: (
+        trunk_z = _direction(xp, means, plan, hips[0] + hips[1], shoulders, 'trunk')
+    trunk_y = _orthogonal(xp, sub(means[shoulders[1:]], means[shoulders[:1]]), trunk_z, lambda: (
         f'trunk frame: the shoulders {_names(plan, shoulders)} lie on the trunk axis or '
         'coincide'))
-    pelvis_y = _direction(xp, at, plan, hips[0], hips[1], 'pelvis')
+    pelvis_y = _direction(xp, means, plan, hips[0], hips[1], 'pelvis')
     pelvis_z = _orthogonal(xp, (0.0, 0.0, 1.0), pelvis_y, lambda: (
         f'pelvis frame: the hips {_names(plan, hips[0] + hips[1])} are above one another'))
     base = (plan.neck_base,) if plan.neck_base is not None else shoulders
-    head_axis = _direction(xp, at, plan, base, plan.head, 'neck')
+    head_axis = _direction(xp, means, plan, base, plan.head, 'neck')
     head_frame = None
     if plan.head_sides is not None:
         head_y = _orthogonal(
-            xp, sub(at(plan.head_sides[1:]), at(plan.head_sides[:1])), head_axis, lambda: (
+            xp, sub(means[plan.head_sides[1:]], means[plan.head_sides[:1]]), head_axis, lambda: (
                 f'head frame: landmarks {_names(plan, plan.head_sides)} lie on the neck axis '
                 'or coincide'))
         head_frame = (cross(head_y, head_axis), head_y, head_axis)
     elif plan.head_front is not None:
-        head_x = _orthogonal(xp, sub(at((plan.head_front,)), at(base)), head_axis, lambda: (
+        head_x = _orthogonal(xp, sub(means[(plan.head_front,)], means[base]), head_axis, lambda: (
             f'head frame: landmark {_names(plan, (plan.head_front,))} lies on the neck axis'))
         head_frame = (head_x, cross(head_axis, head_x), head_axis)
     sides = {}
     for side in SIDES:
         roles = {role: (i,) for role, i in limbs[side].items()}
-        forearm = _direction(xp, at, plan, roles['elbow'], roles['wrist'], f'{side} forearm')
+        forearm = _direction(xp, means, plan, roles['elbow'], roles['wrist'], f'{side} forearm')
         forearm_frame = hand_frame = None
         if side in plan.hands:
-            forearm_frame, hand_frame = _hand_frames(xp, at, plan, side, roles['wrist'],
+            forearm_frame, hand_frame = _hand_frames(xp, means, plan, side, roles['wrist'],
                                                      forearm)
         sides[side] = SideVectors(
-            upper_arm_axis=_direction(xp, at, plan, roles['shoulder'], roles['elbow'],
+            upper_arm_axis=_direction(xp, means, plan, roles['shoulder'], roles['elbow'],
                                       f'{side} upper arm'),
             forearm_axis=forearm,
-            thigh_axis=_direction(xp, at, plan, roles['hip'], roles['knee'], f'{side} thigh'),
-            shank_axis=_direction(xp, at, plan, roles['knee'], roles['ankle'],
+            thigh_axis=_direction(xp, means, plan, roles['hip'], roles['knee'], f'{side} thigh'),
+            shank_axis=_direction(xp, means, plan, roles['knee'], roles['ankle'],
                                   f'{side} shank'),
             forearm_frame=forearm_frame, hand_frame=hand_frame)
     return BodyVectors(trunk_frame=(cross(trunk_y, trunk_z), trunk_y, trunk_z),
@@ -333,11 +336,11 @@ def _segments(xp: Backend, at, plan: _Plan) -> BodyVectors:
                        head_axis=None if head_frame is not None else head_axis)
 
 
-def _hand_frames(xp: Backend, at, plan: _Plan, side: str, wrist: tuple, forearm):
+def _hand_frames(xp: Backend, means, plan: _Plan, side: str, wrist: tuple, forearm):
     """The forearm's and the hand's frames of one side."""
     distal, radial, ulnar = plan.hands[side]
-    hand_z = neg(_direction(xp, at, plan, wrist, distal, f'{side} hand'))
-    hand_x = _orthogonal(xp, sub(at(radial), at(ulnar)), hand_z, lambda: (
+    hand_z = neg(_direction(xp, means, plan, wrist, distal, f'{side} hand'))
+    hand_x = _orthogonal(xp, sub(means[radial], means[ulnar]), hand_z, lambda: (
         f'{side} hand frame: landmarks {_names(plan, ulnar + radial)} lie on the '
         "hand's long axis or coincide"))
     hand_y = cross(hand_z, hand_x)
