@@ -230,8 +230,11 @@ def angles_deg_array(values: list, m: Optional[int],
     """
     if m is None:
         # One call for the 22 arctangents (an undetermined joint is atan2(0, 1) = 0).
-        pairs = np.array([(0.0, 1.0) if value is None else value for value in values]).T
-        out = np.arctan2(pairs[0], pairs[1])[None]
+        ys, xs = [0.0] * NUM_JOINTS, [1.0] * NUM_JOINTS
+        for index, value in enumerate(values):
+            if value is not None:
+                ys[index], xs[index] = value
+        out = np.arctan2(ys, xs).reshape(1, NUM_JOINTS)
     else:
         out = np.empty((m, NUM_JOINTS)) if out is None else out
         for index, value in enumerate(values):
