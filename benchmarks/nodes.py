@@ -29,8 +29,10 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
   and their first five, within the good ones' p99).
 * ``naive_peer_1khz``: 1 kHz for ``--naive-s`` seconds (60 by default; 0 skips it) while a plain
   rclpy subscriber in its own process (reliable, keep-last 10, the QoS users write, one
-  callback per message) listens to every score, assessment and gradient topic: messages the
-  driver sent against what that peer received on each topic (goal: all of them).
+  callback per message, ``rclpy.spin``) listens to every score and the assessment
+  (``--naive-gradients``: the two gradient topics too): messages the driver sent against what
+  that peer received on each topic (goal: all of them), the monitor's own count of what it
+  scored, and the machine's load during the run.
 
 Goals (issues 5 and 13): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB,
 service median <= 50 ms, bad messages within the good p99, the naive peer losing nothing.
@@ -384,20 +386,21 @@ def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path
 
 
 NAIVE_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 'deba')]
-                + [('ergonomics/assessment', DiagnosticArray)]
-                + [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')])
+                + [('ergonomics/assessment', DiagnosticArray)])
+NAIVE_GRADIENTS = [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')]
 BAD_POSITIONS = ('1e300', 'beyond_rom', 'nan', 'unknown_joint')
 
 
 def naive_peer_main() -> int:
-    """The naive peer (``--naive-peer``): count every message of NAIVE_TOPICS until SIGINT.
+    """The naive peer (``--naive-peer [--naive-gradients]``): count every message until SIGINT.
 
     A plain rclpy subscriber as a user writes one: reliable, keep-last 10, decoded messages,
     ``rclpy.spin``. Prints ``{topic: count}`` as JSON when interrupted.
     """
     rclpy.init()
     node = rclpy.create_node('naive_peer')
-    counts = {topic: 0 for topic, _ in NAIVE_TOPICS}
+    topics = NAIVE_TOPICS + (NAIVE_GRADIENTS if '--naive-gradients' in sys.argv else [])
+    counts = {topic: 0 for topic, _ in topics}
 
     def counter(topic):
         def count(_):
@@ -405,7 +408,7 @@ def naive_peer_main() -> int:
         return count
 
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    for topic, kind in NAIVE_TOPICS:
+    for topic, kind in topics:
         node.create_subscription(kind, topic, counter(topic), qos)
     try:
         rclpy.spin(node)
@@ -476,31 +479,44 @@ def bad_messages(driver: 'Driver', seconds: float) -> dict:
                                         and max(got_bad[:5]) <= good_p99)}
 
 
-def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path) -> dict:
+def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path,
+               gradients: bool = False) -> dict:
     """1 kHz with the naive peer listening: sent against received, per topic."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
     out = open(log_dir / 'naive_peer.json', 'w')
+    topics = NAIVE_TOPICS + (NAIVE_GRADIENTS if gradients else [])
     peer = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()),
-                             '--naive-peer'], env=env, stdout=out,
-                            stderr=open(log_dir / 'naive_peer.log', 'w'))
+                             '--naive-peer'] + (['--naive-gradients'] if gradients else []),
+                            env=env, stdout=out, stderr=open(log_dir / 'naive_peer.log', 'w'))
+    # What the monitor scored, counted by the driver (raw; the peer must get all of it).
+    scored = {'n': 0}
+    raw = driver.node.create_subscription(
+        DiagnosticArray, 'ergonomics/assessment',
+        lambda _: scored.__setitem__('n', scored['n'] + 1), QoSProfile(depth=5000), raw=True)
     end = time.monotonic() + 60.0
-    while not all(driver.node.count_subscribers(t) >= 1 for t, _ in NAIVE_TOPICS):
+    while not all(driver.node.count_subscribers(t) >= 1 for t, _ in topics):
         if time.monotonic() > end:
             raise RuntimeError('the naive peer did not appear')
         driver.spin_for(0.1)
     # The monitor looks up its listeners five times a second, and the peer's discovery of
     # the monitor's writers may lag ours: nothing is published until the run.
     driver.spin_for(2.0)
+    scored['n'] = 0
+    load = [round(os.getloadavg()[0], 2)]
     sent = driver.drive(1000.0, seconds)
+    load.append(round(os.getloadavg()[0], 2))
     driver.spin_for(3.0)
+    driver.node.destroy_subscription(raw)
     peer.send_signal(2)
     peer.wait(timeout=30)
     out.close()
     received = json.loads((log_dir / 'naive_peer.json').read_text())
-    return {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'received': received,
+    return {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'scored': scored['n'],
+            'received': received,
             'lost': {topic: max(0, sent - n) for topic, n in received.items()},
-            'peer_qos': 'reliable, keep-last 10, plain rclpy.spin'}
+            'peer_qos': 'reliable, keep-last 10, plain rclpy.spin',
+            'load_average_1min': load}
 
 
 def main() -> int:
@@ -513,6 +529,8 @@ def main() -> int:
     parser.add_argument('--service-calls', type=int, default=30)
     parser.add_argument('--naive-s', type=float, default=60.0,
                         help='seconds of the 1 kHz run with the naive peer (0: skip)')
+    parser.add_argument('--naive-gradients', action='store_true',
+                        help='the naive peer also listens to the two gradient topics')
     parser.add_argument('--bad-s', type=float, default=10.0,
                         help='seconds of the 100 Hz run with bad messages (0: skip)')
     parser.add_argument('--assessment-only', action='store_true',
@@ -548,7 +566,8 @@ def main() -> int:
         if args.bad_s > 0:
             result['bad_messages_100hz'] = bad_messages(driver, args.bad_s)
         if args.naive_s > 0:
-            result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir)
+            result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir,
+                                                   args.naive_gradients)
         result['service'] = service(driver, args.service_calls)
     finally:
         driver.executor.shutdown()

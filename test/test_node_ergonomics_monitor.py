@@ -230,14 +230,19 @@ def test_a_burst_is_scored_in_fewer_batches_every_message_answered_in_order(moni
     process, peer = monitor
     postures = random_postures(BURST, seed=5)
     indices = range(400, 400 + BURST)
+    before = {m: len(peer.scores[m]) for m in METHODS}
     for index, posture in zip(indices, postures):
         peer.send(index, CANONICAL_JOINTS, posture)
     peer.wait_for(indices, process)
+    peer.spin_until(lambda: all(len(peer.scores[m]) >= before[m] + BURST for m in METHODS),
+                    30.0, 'the scores of the burst', process)
     wanted = [key(stamp_of(i)) for i in indices]
     # The assessments arrived in the order sent (the dict keeps arrival order), each with
     # its own posture's scores.
     assert [k for k in peer.assessments if k in set(wanted)] == wanted
     exact = rula(np.rad2deg(postures)).score
+    # The RULA topic, in publishing order: the burst's scores in the order sent.
+    assert peer.scores['rula'][before['rula']:] == [float(x) for x in exact]
     batches = []
     for i, stamp in enumerate(wanted):
         got = statuses(peer.assessments[stamp])
