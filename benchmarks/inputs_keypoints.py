@@ -51,22 +51,24 @@ def keypoint_figures(frames: int = 100_000, repeats: int = 5) -> dict:
 
     Returns:
         Figures: ``batched_frames_per_s``, ``one_frame_ms`` (median and p99 of single calls),
-        the goals, and whether each is met.
+        the goals, whether each is met (wall time), and both figures in CPU time.
     """
     options = KeypointOptions(LAYOUT)
     points = _skeletons(frames)
     keypoint_angles_deg(points[:1000], options)
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         keypoint_angles_deg(points, options)
         rates.append(frames / (time.perf_counter() - start))
-    singles = []
+        cpu_rates.append(frames / (time.process_time() - cpu))
+    singles, cpu_singles = [], []
     for index in range(200 * repeats):
         frame = points[index % frames]
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         keypoint_angles_deg(frame, options)
         singles.append(time.perf_counter() - start)
+        cpu_singles.append(time.process_time() - cpu)
     singles_ms = np.array(singles[100:]) * 1e3
     batched = float(np.median(rates))
     one_ms = float(np.median(singles_ms))
@@ -82,6 +84,10 @@ def keypoint_figures(frames: int = 100_000, repeats: int = 5) -> dict:
         'one_frame_p99_ms': round(float(np.percentile(singles_ms, 99)), 4),
         'one_frame_goal_ms': ONE_FRAME_GOAL_MS,
         'one_frame_goal_met': one_ms <= ONE_FRAME_GOAL_MS,
+        # The same, in this process' CPU time: what a machine of its own would give (the load
+        # inflates wall time by the waits for a core, not the work).
+        'cpu_batched_frames_per_s': round(float(np.median(cpu_rates))),
+        'cpu_one_frame_ms': round(float(np.median(cpu_singles[100:])) * 1e3, 4),
     }
 
 

@@ -220,8 +220,7 @@ def segment_vectors(points_m, plan: _Plan, up_axis: str = '+z', *,
             None: where the input has one frame.
 
     Returns:
-        ``(xp, body)``: the backend (floats, or rows of shape (m,): views of ``points_m``
-        where it is z up) and the segments.
+        ``(xp, body)``: the backend (floats, or rows of shape (m,)) and the segments.
 
     Raises:
         KeypointError: As :func:`geometry_from_keypoints`.
@@ -234,7 +233,8 @@ def segment_vectors(points_m, plan: _Plan, up_axis: str = '+z', *,
         coordinates = points[0, plan.used].tolist()
     else:
         xp = ROWS
-        coordinates = [points[:, index].T for index in plan.used]
+        # One strided pass a landmark, then contiguous rows (landmarks are read several times).
+        coordinates = [np.ascontiguousarray(points[:, index].T) for index in plan.used]
     if up_axis == '+z':
         rows = coordinates
     else:
