@@ -199,8 +199,8 @@ def draw(results: dict, path: str) -> None:
         ax.set_xticks(ALPHAS)
         ax.grid(alpha=0.3)
     axes[0].legend(loc='best', fontsize='small')
-    figure.suptitle('Simulated teleoperation with posture feedback (SLSQP on DULA every 3 s; '
-                    'solid: service, dashed: continuous) against the acceptance alpha')
+    figure.suptitle('Posture feedback every 3 s (SLSQP on DULA) against the acceptance alpha; '
+                    'solid: service, dashed: continuous')
     figure.tight_layout()
     figure.savefig(path)
 

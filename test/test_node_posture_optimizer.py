@@ -139,8 +139,11 @@ class ContinuousPeer(OptimizerPeer):
         self.node.create_subscription(String, 'optimizer/state',
                                       lambda m: self.states.append(json.loads(m.data)), 100)
 
-    def stream(self, process, duration_s, rate_hz=50.0, first_sec=100):
+    def stream(self, process, duration_s, rate_hz=50.0, first_sec=100, until=None):
         """Publish a slowly moving posture at ``rate_hz`` for ``duration_s`` (wall clock).
+
+        With ``until``, publish until ``until()`` is true instead (failing after
+        ``duration_s``).
 
         Returns:
             The stamps sent, s.
@@ -150,7 +153,12 @@ class ContinuousPeer(OptimizerPeer):
         start, sent = time.monotonic(), []
         posture = default_start_rad()
         trunk = JOINT_INDEX['trunk_flexion']
-        while time.monotonic() - start < duration_s:
+        while until is None or not until():
+            if time.monotonic() - start > duration_s:
+                if until is None:
+                    break
+                raise AssertionError(f'timed out after {duration_s} s streaming postures:\n'
+                                     f'{process.output()}')
             i = len(sent)
             moving = posture.copy()
             moving[trunk] += 0.05 * np.sin(0.5 * i / rate_hz)
@@ -177,8 +185,7 @@ def test_continuous_mode_follows_the_posture_warm_started_and_the_service_stays(
         namespace='/continuous_test')
     peer = ContinuousPeer('/continuous_test')
     try:
-        sent = peer.stream(process, 0.5)
-        peer.spin_until(lambda: peer.states, 30.0, 'the first continuous solve', process)
+        sent = peer.stream(process, 60.0, until=lambda: peer.states)  # the first solve
         # The rate, once the first (cold) solve is done: 3 s of 50 Hz input.
         first = len(peer.states)
         began = time.monotonic()
@@ -220,8 +227,7 @@ def test_continuous_mode_publishes_nothing_past_its_deadline(ros_env, tmp_path):
         namespace='/continuous_late')
     peer = ContinuousPeer('/continuous_late')
     try:
-        peer.stream(process, 0.5)
-        peer.spin_until(lambda: len(peer.states) >= 5, 30.0, 'five solves', process)
+        peer.stream(process, 60.0, until=lambda: len(peer.states) >= 5)
         peer.spin_for(0.3)
     finally:
         peer.close()
@@ -285,8 +291,8 @@ def test_teleop_sim_with_continuous_feedback_completes_its_task(ros_env, tmp_pat
 
 def test_teleop_sim_takes_only_a_recent_suggestion_in_continuous_mode(ros_env, tmp_path):
     cell = NodeProcess(TELEOP, ros_env, tmp_path, {
-        'task': 'welding', 'feedback_mode': 'continuous', 'feedback_period_s': 0.0},
-        namespace='/cont_stale')
+        'task': 'welding', 'feedback_mode': 'continuous', 'feedback_period_s': 0.0,
+        'suggestion_max_age_s': 2.0, 'time_scale': 0.25}, namespace='/cont_stale')
     peer = Peer('cont_stale_peer', '/cont_stale')
     states = teleop_states(peer)
     publisher = peer.node.create_publisher(JointState, 'optimal_posture', LATCHED)
