@@ -15,7 +15,8 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import JointError, KeypointError
-from dula_deba_ros.inputs.anatomy import AnatomyOptions, angles_deg_array, angles_rad
+from dula_deba_ros.inputs.anatomy import AnatomyOptions
+from dula_deba_ros.inputs.anatomy_angles import angles_deg_array, angles_rad
 from dula_deba_ros.inputs.keypoints.geometry import (
     check_points, check_up_axis, plan_for, segment_vectors)
 from dula_deba_ros.inputs.keypoints.layouts import layout as layout_named

@@ -41,8 +41,8 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError, KeypointError
-from dula_deba_ros.inputs.anatomy import (BodyGeometry, BodyVectors, SideGeometry,
-                                          SideVectors)
+from dula_deba_ros.inputs.anatomy import BodyGeometry, SideGeometry
+from dula_deba_ros.inputs.anatomy_angles import BodyVectors, SideVectors
 from dula_deba_ros.inputs.joint_columns import check_neutral
 from dula_deba_ros.inputs.keypoints.layouts import Layout, layout as layout_named, SIDES
 from dula_deba_ros.inputs.vectors import (
