@@ -17,9 +17,10 @@ defaults.
 A probe process in each namespace listens: in A, the scores the monitor sends (over A's
 loopback) and the postures that arrive; in B, the scores that arrive, the postures sent and
 ``teleop/state`` (task progress, feedback requests, answers, timeouts, round trips). The cell
-starts once B sees the monitor's score topics with bag_record subscribed. Each run reports task
-completion, optimizations asked and answered, the service round trip p50/p99, scores sent and
-received, and the messages in the bag against those bag_record says it received.
+starts once both sides see the monitor's score topics with bag_record subscribed. Each run
+reports task completion, optimizations asked and answered, the service round trip p50/p99,
+scores sent and received, and the messages in the bag against those bag_record says it
+received.
 
 Usage (root, iproute2 and nftables installed): ``python benchmarks/hosts.py [--loss 0 5 20]
 [--time-scale 1] [--feedback-period-s 2] [--service-timeout-s 2] [--service-retries 2]
@@ -45,6 +46,7 @@ ADDRESSES = ('192.0.2.1/24', '192.0.2.2/24')  # TEST-NET-1 (RFC 5737): never rou
 SCORE_TOPICS = ('ergonomics/rula', 'ergonomics/reba')
 BAG_TOPICS = ('human/joint_states', *SCORE_TOPICS, 'optimal_posture')
 READY_TIMEOUT_S = 90.0
+SETTLE_S = 3.0
 LOSSY_LINK_PROFILE = REPO_ROOT / 'config' / 'fastdds_lossy_link.xml'
 
 
@@ -165,8 +167,9 @@ def probe(side: str, out_path: str, ready_path: str) -> int:
     """``--probe``: count what this namespace's side sends and receives until SIGINT; write JSON.
 
     Side A counts the monitor's scores (sent, on A's loopback) and the postures that arrive;
-    side B the scores that arrive, the postures sent, and ``teleop/state``. B writes
-    ``ready_path`` once it sees the monitor's score publishers and bag_record subscribed.
+    side B the scores that arrive, the postures sent, and ``teleop/state``. Each writes
+    ``ready_path`` once its side sees the score publishers and all three score listeners
+    (both probes and bag_record: A learns of B's two across the lossy link).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -194,13 +197,13 @@ def probe(side: str, out_path: str, ready_path: str) -> int:
                                  lambda m: states.append(json.loads(m.data)), reliable)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    ready = side != 'B'
+    ready = False
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
             if not ready and all(node.count_publishers(t) >= 1 for t in SCORE_TOPICS) and all(
                     node.count_subscribers(t) >= 3 for t in SCORE_TOPICS):
-                ready = True  # A's probe, B's probe and bag_record: every listener matched
+                ready = True
                 pathlib.Path(ready_path).write_text('ready')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -261,7 +264,7 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
 
     def probe_command(side):
         return [sys.executable, str(pathlib.Path(__file__).resolve()), '--probe', side,
-                str(folder / f'probe_{side}.json'), str(folder / 'ready')]
+                str(folder / f'probe_{side}.json'), str(folder / f'ready_{side}')]
 
     result = {'loss_percent_each_way': loss_percent,
               'dds_profile': None if dds_profile is None else pathlib.Path(dds_profile).name}
@@ -274,13 +277,16 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
                 'bag': str(bag), 'topics': list(BAG_TOPICS)}))
             start('probe_B', 1, probe_command('B'))
             begin = time.monotonic()
-            while not (folder / 'ready').exists():
+            while not all((folder / f'ready_{side}').exists() for side in 'AB'):
                 dead = [n for n, p in processes.items() if p.poll() is not None]
                 if dead or time.monotonic() - begin > READY_TIMEOUT_S:
                     raise RuntimeError(f'no discovery across the pair after '
                                        f'{time.monotonic() - begin:.0f} s (exited: {dead})')
                 time.sleep(0.1)
             result['discovery_s'] = round(time.monotonic() - begin, 2)
+            # The probes' participants have seen every endpoint; the nodes' own participants
+            # learn of them by their own (lossy) discovery traffic: give them a moment.
+            time.sleep(SETTLE_S)
             start('teleop_sim', 1, node_command('teleop_sim', {
                 'task': task, 'time_scale': time_scale, 'feedback_period_s': feedback_period_s,
                 'service_timeout_s': service_timeout_s, 'service_retries': service_retries,

@@ -1,9 +1,9 @@
 """``bag_record``: record topics into a ROS 2 bag (mcap or sqlite3) with rosbags.
 
-Each topic is subscribed to as soon as it appears in the ROS graph, with its publishers' type
-and a QoS they are all compatible with (reliable when every publisher is, else best effort);
-messages arrive as CDR bytes and are stamped with the receive time, as ``ros2 bag record``
-does. A writer thread writes them as they come
+Each topic is subscribed to as soon as it has a publisher in the ROS graph, with its
+publishers' type and a QoS they are all compatible with (reliable when every publisher is,
+else best effort); messages arrive as CDR bytes and are stamped with the receive time, as
+``ros2 bag record`` does. A writer thread writes them as they come
 (:class:`dula_deba_ros.inputs.bags.recording.BagWriter`).
 
 Flush policy: every ``flush_period_s`` (0.5 s by default) what was written is made durable
@@ -90,9 +90,13 @@ class BagRecord(Node):
         for topic in self._wanted:
             if topic in self._topic_subscriptions or not types.get(topic):
                 continue
-            msgtype = types[topic][0]
             infos = self.get_publishers_info_by_topic(topic)
-            reliable = bool(infos) and all(
+            if not infos:
+                # Only a subscriber so far: the publishers' QoS is not known yet (subscribing
+                # best effort now would lose every sample a lossy link drops).
+                continue
+            msgtype = types[topic][0]
+            reliable = all(
                 i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
             qos = QoSProfile(depth=self._values['qos_depth'], reliability=(
                 ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT))
