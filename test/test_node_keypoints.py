@@ -155,3 +155,27 @@ def test_bad_layout_exits_with_status_2(tmp_path):
                           parameters={'layout': 'openpose25'})
     assert process.wait(TIMEOUT_S) == 2
     assert "unknown keypoint layout 'openpose25'" in process.output()
+
+
+def test_angles_beyond_the_range_of_motion_are_rejected(tmp_path):
+    # Trunk extension of 75 deg lies 45 deg beyond the range's -30: more than the 30 deg margin.
+    far, _ = keypoints('mediapipe33', {'trunk_flexion': -75.0}, 30.0)
+    near, _ = keypoints('mediapipe33', {'trunk_flexion': -45.0}, 30.0)
+    process = NodeProcess(MODULE, subprocess_env(), tmp_path / 'node', namespace=NAMESPACE,
+                          parameters={'layout': 'mediapipe33', 'diagnostics_period_s': 0.1})
+    peer = KeypointPeer()
+    try:
+        peer.connect(process, near)
+        peer.publisher.publish(pose_array(far, 1))
+        peer.publisher.publish(pose_array(near, 2))
+        peer.spin_until(lambda: 2 in peer.states, TIMEOUT_S, 'the joint state', process)
+        peer.spin_until(lambda: int(peer.status['rejected_out_of_range']) >= 1, TIMEOUT_S,
+                        'the rejection counted', process)
+        assert 1 not in peer.states
+        assert 'trunk_flexion' in peer.status['last_problem']
+        assert abs(peer.states[2].position[JOINT_INDEX['trunk_flexion']]
+                   - np.deg2rad(-45.0)) < 1e-6
+        assert process.alive()
+    finally:
+        peer.close()
+        assert process.stop() == 0

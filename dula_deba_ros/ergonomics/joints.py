@@ -67,8 +67,8 @@ DEFAULT_RANGE_OF_MOTION_DEG = {
 
 # How far beyond its range of motion a live input's angle may lie before the message is
 # rejected, deg. Real motion capture exceeds the spec's ranges (the Xsens recording
-# kicking-003.mvnx by up to 19.8 deg: wrist deviation, elbows by 5 deg), so the margin leaves
-# 10 deg above that; a unit mistake (degrees sent as radians) multiplies an angle by 57 and
+# kicking-003.mvnx by up to 19.8 deg: wrist deviation; shoulder rotation by 7), so the margin
+# leaves 10 deg above that; a unit mistake (degrees sent as radians) multiplies an angle by 57 and
 # lands far outside: any joint above 3.7 "rad" (210 deg), a wrist deviation above 1.05.
 DEFAULT_ROM_MARGIN_DEG = 30.0
 # Spec ranges of the canonical joints in canonical order, radians (the live check's bounds).

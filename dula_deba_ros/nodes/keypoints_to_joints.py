@@ -23,7 +23,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.ergonomics.joints import (
+    CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError, KeypointError
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
@@ -34,7 +35,7 @@ INPUT_TOPIC = 'human/keypoints'
 OUTPUT_TOPIC = 'human/joint_states'
 DIAGNOSTICS_TOPIC = 'diagnostics'
 # The kinds of bad message, each counted on the diagnostics status.
-PROBLEMS = ('count', 'nan', 'coincident', 'degenerate', 'undetermined')
+PROBLEMS = ('count', 'nan', 'coincident', 'degenerate', 'undetermined', 'out_of_range')
 _NAMES = list(CANONICAL_JOINTS)
 
 
@@ -50,6 +51,9 @@ def parameter_specs() -> list:
                       list_of_str=True),
         ParameterSpec('frame_id', '', "frame_id of the joint states; empty: the keypoints' "
                       'frame_id'),
+        ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'a message with a joint beyond '
+                      'its range of motion by more than this is bad (not published), degrees; '
+                      '.inf: no check'),
         ParameterSpec('qos_depth', 100, 'depth of the sensor-data subscription queue',
                       read_only=True),
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
@@ -72,6 +76,7 @@ def options_of(values: dict) -> KeypointOptions:
     for name in ('error_throttle_s', 'diagnostics_period_s'):
         if not values[name] >= 0:
             raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
+    check_rom_margin(values['rom_margin_deg'])
     if not values['qos_depth'] > 0:
         raise ConfigError(f"parameter qos_depth must be > 0, got {values['qos_depth']}")
     return options
@@ -149,10 +154,16 @@ class KeypointsToJoints(Node):
         except JointError as error:
             self._reject('undetermined', str(error))
             return
+        angles_rad = np.deg2rad(angles_deg)
+        try:
+            check_range_of_motion(angles_rad, self._values['rom_margin_deg'])
+        except JointError as error:
+            self._reject('out_of_range', str(error))
+            return
         out = self._msg
         out.header.stamp = msg.header.stamp
         out.header.frame_id = self._values['frame_id'] or msg.header.frame_id
-        out.position = np.deg2rad(angles_deg).tolist()
+        out.position = angles_rad.tolist()
         self._pub.publish(out)
         self.published += 1
         self.processing_s = time.perf_counter() - start
