@@ -16,6 +16,7 @@ processing time and the bound port (``port`` 0 picks a free one). A malformed da
 bad sample publishes nothing: it is counted and logged (throttled); the node keeps running.
 """
 import array
+import select
 import socket
 import threading
 import time
@@ -112,7 +113,9 @@ class XsensStream(Node):
             self._socket.close()
             raise ConfigError(f'cannot receive on {values["bind_address"]}:{values["port"]}: '
                               f'{error.strerror or error}') from None
-        self._socket.settimeout(POLL_S)
+        # Non-blocking: the thread waits in select (POLL_S) and then drains the backlog without
+        # waiting (a socket with a timeout waits for readability even with MSG_DONTWAIT).
+        self._socket.setblocking(False)
         self.port = self._socket.getsockname()[1]
         self.decoder = StreamDecoder(values['character_id'])
         self._publisher = self.create_publisher(
@@ -154,10 +157,12 @@ class XsensStream(Node):
         """The receive thread: datagrams decoded, mapped and published as they arrive."""
         while not self._stop.is_set():
             try:
+                if not select.select([self._socket], [], [], POLL_S)[0]:
+                    continue
                 datagrams = [self._socket.recv(MAX_DATAGRAM)]
-            except socket.timeout:
+            except BlockingIOError:
                 continue
-            except OSError as error:
+            except (OSError, ValueError) as error:
                 if not self._stop.is_set():
                     self._problem(f'socket: {error}')
                     self._stop.wait(POLL_S)
