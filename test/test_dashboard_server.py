@@ -17,7 +17,7 @@ import aiohttp
 import pytest
 
 from dula_deba_ros.dashboard.server import (
-    DashboardConfig, DashboardServer, LatestFrame, make_config)
+    _Client, DashboardConfig, DashboardServer, LatestFrame, make_config)
 from dula_deba_ros.exceptions import ConfigError
 
 
@@ -165,7 +165,20 @@ def test_other_addresses_need_a_token_and_hosts_are_checked(feeder):
     assert asyncio.run(check())
 
 
-def _good_client_rate(port, duration_s, attack):
+async def _until_closed(ws, what, max_frames=60, timeout_s=5.0):
+    """Read ``ws`` until the server closes it; fail if it sends ``max_frames`` frames first."""
+    ends = (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED, aiohttp.WSMsgType.ERROR)
+    for _ in range(max_frames):
+        try:
+            msg = await asyncio.wait_for(ws.receive(), timeout_s)
+        except asyncio.TimeoutError:
+            pytest.fail(f'{what}: neither closed nor sent anything in {timeout_s} s')
+        if msg.type in ends:
+            return ws.close_code
+    pytest.fail(f'{what}: still open after {max_frames} frames (not closed by the server)')
+
+
+def _good_client_rate(port, duration_s, attack, attack_timeout_s=20.0):
     """Frames/s of a client on 127.0.0.1 while ``attack(port)`` (a coroutine) runs."""
     async def run():
         async with aiohttp.ClientSession() as session:
@@ -173,7 +186,10 @@ def _good_client_rate(port, duration_s, attack):
                 await _receive_for(ws, 0.3)
                 attacking = asyncio.ensure_future(attack(port))
                 frames = await _receive_for(ws, duration_s)
-                result = await attacking
+                try:
+                    result = await asyncio.wait_for(attacking, attack_timeout_s)
+                except asyncio.TimeoutError:
+                    pytest.fail(f'the attack did not end in {attack_timeout_s} s')
                 assert not ws.closed
         return len(frames) / duration_s, result
     return asyncio.run(run())
@@ -190,18 +206,10 @@ def test_garbage_senders_are_closed_and_others_not_slowed(feeder):
             for send in ('send_str', 'send_bytes'):
                 async with session.ws_connect(f'http://127.0.0.1:{port}/ws') as ws:
                     await getattr(ws, send)('x' * 10 if send == 'send_str' else os.urandom(10))
-                    while (await ws.receive(timeout=5.0)).type not in (
-                            aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
-                            aiohttp.WSMsgType.ERROR):
-                        pass
-                    codes.append(ws.close_code)
+                    codes.append(await _until_closed(ws, f'a client after {send}'))
             async with session.ws_connect(f'http://127.0.0.1:{port}/ws') as ws:
                 await ws.send_str('y' * 100_000)
-                while (await ws.receive(timeout=5.0)).type not in (
-                        aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
-                        aiohttp.WSMsgType.ERROR):
-                    pass
-                codes.append(ws.close_code)
+                codes.append(await _until_closed(ws, 'a client after 100 kB of text'))
         reader, writer = await asyncio.open_connection('127.0.0.1', port,
                                                        local_addr=('127.0.0.2', 0))
         writer.write(os.urandom(4096))
@@ -209,11 +217,49 @@ def test_garbage_senders_are_closed_and_others_not_slowed(feeder):
         writer.close()
         return codes, answer
     rate, (codes, answer) = _good_client_rate(f.server.port, 1.5, attack)
-    assert codes[:2] == [1008, 1008] and codes[2] in (1008, 1009), codes
+    # The oversized one is cut mid-message: the server's reset of a socket with unread bytes
+    # can discard its close frame (1009) before the client reads it, hence 1006 too.
+    assert codes[:2] == [1008, 1008] and codes[2] in (1006, 1008, 1009), codes
     assert answer.split(b' ')[1] == b'400' or answer == b''
     assert rate >= 12, rate
     stats = f.server.stats()
     assert stats['closed_garbage'] == 3 and stats['clients'] == 1
+
+
+def test_a_sender_whose_cancel_was_swallowed_still_stops():
+    """A sender told to stop ends at its next frame even if its cancel never arrived.
+
+    ``asyncio.wait_for`` (Python < 3.12) loses a cancel that lands as the send completes; the
+    socket's handler then waited on the sender forever and never closed a garbage sender.
+    """
+    class FakeSocket:
+        closed = False
+
+        def __init__(self):
+            self.texts = []
+
+        async def send_str(self, text):
+            self.texts.append(text)
+
+    async def check():
+        server = DashboardServer(DashboardConfig(port=0), dict)
+        ws = FakeSocket()
+        client = _Client(ws=ws, address='127.0.0.2', transport=None, outbox=LatestFrame())
+        sender = asyncio.get_running_loop().create_task(server._send(client))
+        client.outbox.offer('a')
+        for _ in range(100):
+            if ws.texts:
+                break
+            await asyncio.sleep(0.01)
+        client.stopping = True  # as the handler does; its cancel is "lost": not sent at all
+        client.outbox.offer('b')
+        try:
+            await asyncio.wait_for(asyncio.shield(sender), 2.0)
+        except asyncio.TimeoutError:
+            sender.cancel()
+            pytest.fail(f'the sender went on after being told to stop: sent {ws.texts}')
+        return ws.texts
+    assert asyncio.run(check()) == ['a']
 
 
 def test_a_hundred_sockets_are_refused_past_the_limit(feeder):

@@ -164,6 +164,7 @@ class _Client:
     transport: object
     outbox: LatestFrame
     reason: str = ''
+    stopping: bool = False
 
 
 class DashboardServer:
@@ -358,8 +359,14 @@ class DashboardServer:
                 elif ws.exception() is not None or not ws.closed:
                     client.reason = 'garbage'  # sent data, or a malformed frame
         finally:
+            # The flag, not the cancel alone, ends the sender: asyncio.wait_for (Python < 3.12)
+            # swallows a cancel that lands as the send completes, and a sender that lived on
+            # would hold this handler in the wait below, never closing a garbage sender.
+            client.stopping = True
             sender.cancel()
-            await asyncio.gather(sender, return_exceptions=True)
+            await asyncio.wait((sender,), timeout=1.0)
+            if sender.done() and not sender.cancelled() and sender.exception() is not None:
+                _LOG.warning('dashboard sender failed: %s', sender.exception())
             self._clients.discard(client)
             self.counts['sent'] += client.outbox.sent
             self.counts['dropped'] += client.outbox.dropped
@@ -379,11 +386,13 @@ class DashboardServer:
         loop = asyncio.get_running_loop()
         period_s, last_s = 1.0 / self.config.max_rate_hz, -float('inf')
         config = self.config
-        while not client.ws.closed:
+        while not (client.stopping or client.ws.closed):
             await client.outbox.wait()
             wait_s = last_s + period_s - loop.time()
             if wait_s > 0:
                 await asyncio.sleep(wait_s)
+            if client.stopping:
+                return
             # The newest frame, which may have come in while waiting.
             text = client.outbox.take()
             last_s = loop.time()
