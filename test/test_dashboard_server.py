@@ -223,7 +223,9 @@ def test_garbage_senders_are_closed_and_others_not_slowed(feeder):
     assert answer.split(b' ')[1] == b'400' or answer == b''
     assert rate >= 12, rate
     stats = f.server.stats()
-    assert stats['closed_garbage'] == 3 and stats['clients'] == 1
+    # The good client stayed open throughout (checked in _good_client_rate); it has closed
+    # by now, so the server's client count is not asserted here (0 or 1, a race).
+    assert stats['closed_garbage'] == 3
 
 
 def test_a_sender_whose_cancel_was_swallowed_still_stops():

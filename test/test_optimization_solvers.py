@@ -213,3 +213,17 @@ def test_solver_settings_are_checked(human):
         SlsqpSolver(SurrogateObjective(Surrogate.smooth('dula'), side='left'), human)
     with pytest.raises(ConfigError):
         CemSolver(ExactObjective('rula'), human, samples=1)
+
+
+def test_cem_elites_are_the_first_of_the_full_order():
+    # The partition-based choice equals the full lexicographic sort it replaces, ties and all.
+    from dula_deba_ros.optimization.cem import _first
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        n = int(rng.integers(5, 2000))
+        count = int(rng.integers(1, n + 3))
+        miss = np.where(rng.random(n) < 0.6, 0.0, rng.integers(1, 5, n) / 4.0)
+        ranks = rng.integers(1, 8, n) + rng.integers(0, 3, n) / 10.0
+        tie_break = rng.random(n)
+        want = np.lexsort((tie_break, np.where(miss > 0, 0.0, ranks), miss))[:count]
+        np.testing.assert_array_equal(_first(count, tie_break, miss, ranks), want)

@@ -47,6 +47,21 @@ def rotation_errors(rotation: np.ndarray, target: np.ndarray) -> tuple[np.ndarra
     return np.arccos(cos), -np.einsum('nij,nj->ni', rotation, local)
 
 
+def _first(count: int, tie_break: np.ndarray, miss: np.ndarray, ranks: np.ndarray):
+    """Indices of the ``count`` first postures by (miss, rank where feasible, tie break).
+
+    The order of ``np.lexsort((tie_break, np.where(miss > 0, 0, ranks), miss))[:count]``
+    (infeasible postures after every feasible one, by their miss), found by a partition and a
+    sort of the candidates only: a full sort of 10,000 keys took 3 ms an iteration.
+    """
+    key = np.where(miss > 0, ranks.max() + 1.0 + miss, ranks)
+    if count >= len(key):
+        return np.lexsort((tie_break, key))
+    kth = np.partition(key, count - 1)[count - 1]
+    candidates = np.flatnonzero(key <= kth)
+    return candidates[np.lexsort((tie_break[candidates], key[candidates]))[:count]]
+
+
 class CemSolver(PosturalSolver):
     """The cross-entropy method with projection onto the hand constraint.
 
@@ -161,9 +176,8 @@ class CemSolver(PosturalSolver):
                         best_posture = postures[first].copy()
                 # Elites: ties (common on exact scores' plateaus) broken at random, so that
                 # the Gaussian keeps the spread of a plateau instead of collapsing.
-                order = np.lexsort((rng.random(len(miss)), np.where(miss > 0, 0.0, ranks),
-                                    miss))
-                elites = postures[order[:self.elites]][:, free]
+                order = _first(self.elites, rng.random(len(miss)), miss, ranks)
+                elites = postures[order][:, free]
                 mean = (1 - self.smoothing) * mean + self.smoothing * elites.mean(axis=0)
                 std = np.maximum((1 - self.smoothing) * std
                                  + self.smoothing * elites.std(axis=0), self.min_std_rad)

@@ -138,7 +138,7 @@ def replay_mvnx(path, port: int, *, host: str = DEFAULT_HOST, rate: float = 1.0,
                 for row in range(len(chunk.time_ms)):
                     due = pass_start + frame * period_s
                     while not stop.is_set() and time.monotonic() < due:
-                        time.sleep(min(_MAX_SLEEP_S, due - time.monotonic()))
+                        time.sleep(max(0.0, min(_MAX_SLEEP_S, due - time.monotonic())))
                     if stop.is_set():
                         break
                     time_code = int(chunk.time_ms[row]) + offset_ms
