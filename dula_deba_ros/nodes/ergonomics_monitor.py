@@ -39,7 +39,7 @@ from dula_deba_ros.nodes.assessment import (
     status_name, StatusContent, SURROGATES)
 from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
 from dula_deba_ros.nodes.runner import (
-    declare, ParameterSpec, run_nodes, scoring_parameter_specs)
+    declare, ParameterSpec, run_nodes, scoring_parameter_specs, updated)
 from dula_deba_ros.nodes.skeleton_markers import skeleton_parameter_specs, SkeletonPublisher
 
 NODE_NAME = 'ergonomics_monitor'
@@ -233,10 +233,7 @@ class ErgonomicsMonitor(Node):
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the whole configuration stays valid."""
-        values = dict(self._values)
-        values.update({p.name: (list(p.value) if p.value is not None and
-                                p.type_.name == 'STRING_ARRAY' else p.value)
-                       for p in parameters})
+        values = updated(self._values, parameters)
         try:
             check_options(values)
             config = config_from_parameters(values)

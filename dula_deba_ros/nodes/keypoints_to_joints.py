@@ -28,7 +28,7 @@ from dula_deba_ros.ergonomics.joints import (
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError, KeypointError
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes, updated
 
 NODE_NAME = 'keypoints_to_joints'
 INPUT_TOPIC = 'human/keypoints'
@@ -124,10 +124,7 @@ class KeypointsToJoints(Node):
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the options stay valid."""
-        values = dict(self._values)
-        values.update({p.name: (list(p.value) if p.value is not None and
-                                p.type_.name == 'STRING_ARRAY' else p.value)
-                       for p in parameters})
+        values = updated(self._values, parameters)
         try:
             options = options_of(values)
         except DulaDebaError as error:

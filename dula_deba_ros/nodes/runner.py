@@ -81,6 +81,18 @@ def declare(node, specs: Sequence[ParameterSpec]) -> dict:
     return values
 
 
+def updated(values: dict, parameters) -> dict:
+    """A copy of ``values`` with ``parameters`` (rclpy Parameters being set) applied.
+
+    String lists read as lists, as :func:`declare` returns them.
+    """
+    out = dict(values)
+    out.update({p.name: (list(p.value) if p.value is not None
+                         and p.type_ == Parameter.Type.STRING_ARRAY else p.value)
+                for p in parameters})
+    return out
+
+
 def scoring_parameter_specs() -> list:
     """The ``task.*`` and ``thresholds.*`` parameters that every scoring node declares."""
     from dula_deba_ros.nodes.assessment import task_defaults, threshold_defaults
