@@ -8,7 +8,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from test_mvnx import KICKING, NS
+from test_mvnx import KICKING, NEUTRAL_POSITIONS, NS
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
 from dula_deba_ros.ergonomics.rula import rula
@@ -98,17 +98,7 @@ def test_segment_labels_and_ids():
 
 # A neutral body (MVN order): origins of hanging limbs; forearm and hand frames a quarter turn
 # from MVN's identity (palm forward) to the palms facing the thighs.
-STANDING = {
-    'Pelvis': (0, 0, 0.9), 'L5': (0, 0, 1.0), 'L3': (0, 0, 1.1), 'T12': (0, 0, 1.2),
-    'T8': (0, 0, 1.3), 'Neck': (0, 0, 1.45), 'Head': (0, 0, 1.55),
-    'RightShoulder': (0, -0.03, 1.4), 'RightUpperArm': (0, -0.18, 1.4),
-    'RightForeArm': (0, -0.18, 1.1), 'RightHand': (0, -0.18, 0.85),
-    'LeftShoulder': (0, 0.03, 1.4), 'LeftUpperArm': (0, 0.18, 1.4),
-    'LeftForeArm': (0, 0.18, 1.1), 'LeftHand': (0, 0.18, 0.85),
-    'RightUpperLeg': (0, -0.08, 0.9), 'RightLowerLeg': (0, -0.08, 0.5),
-    'RightFoot': (0, -0.08, 0.1), 'RightToe': (0.14, -0.08, 0.0),
-    'LeftUpperLeg': (0, 0.08, 0.9), 'LeftLowerLeg': (0, 0.08, 0.5),
-    'LeftFoot': (0, 0.08, 0.1), 'LeftToe': (0.14, 0.08, 0.0)}
+STANDING = NEUTRAL_POSITIONS
 PALM_IN = {'Right': Rotation.from_euler('z', 90, degrees=True),
            'Left': Rotation.from_euler('z', -90, degrees=True)}
 

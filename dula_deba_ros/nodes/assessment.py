@@ -25,6 +25,7 @@ from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import CheckpointError, ConfigError
+from dula_deba_ros.surrogates.encoding import VALUE_RANGE
 
 METHODS = ('rula', 'reba', 'dula', 'deba')
 SURROGATES = ('dula', 'deba')
@@ -37,8 +38,9 @@ _PARTS = {'rula': RULA_PARTS, 'reba': REBA_PARTS}
 # Key-value keys of the part scores, side by side: right.upper_arm, ..., left.score.
 _PART_KEYS = {m: tuple(f'{side}.{part}' for side in SIDES for part in parts)
               for m, parts in _PARTS.items()}
-# Highest score of each method's scale (RULA 7, REBA 15).
-_TOP = {'rula': 7, 'dula': 7, 'reba': 15, 'deba': 15}
+# Highest score of each method's scale (RULA 7, REBA 15), from the surrogates' value range.
+_TOP = {'rula': VALUE_RANGE['dula'][1], 'dula': VALUE_RANGE['dula'][1],
+        'reba': VALUE_RANGE['deba'][1], 'deba': VALUE_RANGE['deba'][1]}
 
 
 @dataclass(frozen=True)

@@ -29,13 +29,14 @@ from dula_deba_ros.report.moments import WorstMoments
 from dula_deba_ros.report.ranking import GradientRanking
 from dula_deba_ros.report.score_table import PART_COLUMNS
 from dula_deba_ros.report.series import DEVIATION_OFFSET, Envelope, Tally
+from dula_deba_ros.surrogates.encoding import VALUE_RANGE
 
 _LOG = logging.getLogger(__name__)
 
 # Series kept for the plots (Fig. 7 and 8 of the paper), in Envelope column order.
 SERIES = ('rula', 'dula_rounded', 'dula', 'reba', 'deba_rounded', 'deba',
           'dula_deviation', 'deba_deviation')
-SCORE_RANGES = {'dula': (1, 7), 'deba': (1, 15)}
+SCORE_RANGES = VALUE_RANGE
 EXACT_OF = {'dula': 'rula', 'deba': 'reba'}
 
 
