@@ -15,6 +15,7 @@ from dula_deba_ros.exceptions import ConfigError, JointError
 from dula_deba_ros.inputs import rotations
 from dula_deba_ros.inputs.anatomy import (AnatomyOptions, BodyGeometry, joint_angles,
                                           SideGeometry)
+from dula_deba_ros.inputs.vectors import ROWS
 
 S = np.diag([1.0, -1.0, 1.0])
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -348,7 +349,7 @@ def test_vectorized_equals_one_frame_at_a_time(frames, reference):
 
 def xsens_matrices(xyz_deg, signs):
     """Xsens joint angles (x, y, z) to rotation matrices in body axes (the MVNX convention)."""
-    isb = rotations.zxy_matrices((xyz_deg * signs)[:, [2, 0, 1]])
+    isb = Rotation.from_euler('ZXY', (xyz_deg * signs)[:, [2, 0, 1]], degrees=True).as_matrix()
     # body -> ISB axis change: ISB (x, y, z) = body (x, z, -y).
     change = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
     return change.T @ isb @ change
@@ -390,9 +391,12 @@ def test_agrees_with_the_mvnx_mapping_decompositions():
 def test_vertical_tilt_matches_the_mvnx_quaternion_tilt():
     rng = np.random.default_rng(8)
     quat = Rotation.random(50, random_state=rng)
-    pitch, roll = rotations.tilt_deg(quat.as_quat(scalar_first=True))
-    got = np.rad2deg(rotations.tilt_rad(quat.as_matrix()))
-    np.testing.assert_allclose(got, [pitch, roll], atol=1e-9)
+    _, pitch, roll = quat.as_euler('ZYX').T
+    m = quat.as_matrix()
+    got = rotations.tilt_of_entries(ROWS, m[:, 0, 0], m[:, 1, 0], m[:, 2, 0], m[:, 2, 1],
+                                    m[:, 2, 2])
+    np.testing.assert_allclose([np.arctan2(*got[0]), np.arctan2(*got[1])], [pitch, roll],
+                               atol=1e-12)
 
 
 def test_non_unit_axes_give_the_same_angles_and_zero_axes_give_nan_where_they_feed():

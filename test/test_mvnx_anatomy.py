@@ -88,9 +88,8 @@ def test_fewer_frames_outside_the_ranges_of_motion(kicking):
 def test_segment_labels_and_ids():
     """MVN order, ids 1..23; the file's <segments> list them alike."""
     assert mvn_body.N_SEGMENTS == 23 and len(set(mvn_body.SEGMENTS)) == 23
-    assert mvn_body.SEGMENT_IDS['Pelvis'] == 1 and mvn_body.SEGMENT_IDS['T8'] == 5
-    assert mvn_body.SEGMENT_IDS['RightForeArm'] == 10 and mvn_body.SEGMENT_IDS['LeftHand'] == 15
-    assert mvn_body.SEGMENT_IDS['LeftToe'] == 23
+    assert mvn_body.SEGMENT_INDEX['Pelvis'] == 0 and mvn_body.SEGMENT_INDEX['T8'] == 4
+    assert mvn_body.SEGMENT_INDEX['RightForeArm'] == 9 and mvn_body.SEGMENT_INDEX['LeftToe'] == 22
     root = ElementTree.parse(KICKING).getroot()
     assert tuple(s.get('label') for s in root.iter(NS + 'segment')) == mvn_body.SEGMENTS
     assert [int(s.get('id')) for s in root.iter(NS + 'segment')] == list(range(1, 24))

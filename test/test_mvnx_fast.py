@@ -1,9 +1,8 @@
-"""The fast MVNX path: array rotations equal scipy's, SWAR decimals equal float, scan used."""
+"""The fast MVNX path: SWAR decimals equal float, scan used."""
 import re
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 from test_mvnx import KICKING
 from test_mvnx_scan import assert_same, read_both
 
@@ -11,34 +10,7 @@ from dula_deba_ros.inputs.mvnx import reader as mvnx
 from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
-from dula_deba_ros.inputs.rotations import tilt_deg, zxy_angles_deg, zxy_matrices
 from dula_deba_ros.report.synthetic import repeat_mvnx
-
-NEEDS = mvnx.NEEDS
-
-
-@pytest.fixture(scope='module')
-def block():
-    return next(mvnx_xml.iter_frame_blocks(KICKING, 4096, NEEDS))
-
-
-def test_trunk_tilt_equals_scipy_on_the_recording(block):
-    t8 = block.segment_quats_wxyz[:, block.header.segment_names.index('T8')]
-    zyx = Rotation.from_quat(t8, scalar_first=True).as_euler('ZYX', degrees=True)
-    pitch, roll = tilt_deg(t8)
-    np.testing.assert_allclose(pitch, zyx[:, 1], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(roll, zyx[:, 2], rtol=0, atol=1e-9)
-    # Unnormalized quaternions are normalized first, as scipy does.
-    np.testing.assert_allclose(tilt_deg(3 * t8)[0], pitch, rtol=0, atol=1e-9)
-
-
-def test_euler_round_trip_and_scipy_matrices():
-    rng = np.random.default_rng(0)
-    zxy = rng.uniform([-180, -89, -180], [180, 89, 180], (2000, 3))
-    matrices = zxy_matrices(zxy)
-    expected = Rotation.from_euler('ZXY', zxy, degrees=True).as_matrix()
-    np.testing.assert_allclose(matrices, expected, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(zxy_angles_deg(matrices), zxy, rtol=0, atol=1e-9)
 
 
 def test_micro_decimals_equal_float_or_refuse():

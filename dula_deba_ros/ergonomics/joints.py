@@ -89,18 +89,6 @@ MIRROR_ORDER = np.array(
     + list(range(len(AXIAL_JOINTS), len(AXIAL_JOINTS) + len(SIDE_JOINTS))))
 
 
-def side_joint(side: str, joint: str) -> str:
-    """Return the canonical name of ``joint`` on ``side``, e.g. ``left_elbow_flexion``."""
-    if side not in SIDES:
-        raise JointError(f'unknown side {side!r}; expected one of {SIDES}')
-    return f'{side}_{joint}'
-
-
-def other_side(side: str) -> str:
-    """Return ``'left'`` for ``'right'`` and vice versa."""
-    return SIDES[1 - SIDES.index(side)]
-
-
 @dataclass(frozen=True)
 class RangeOfMotion:
     """Ranges of motion of the canonical joints, in degrees.

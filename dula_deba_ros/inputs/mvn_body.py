@@ -51,7 +51,6 @@ SEGMENTS = (
     'RightUpperLeg', 'RightLowerLeg', 'RightFoot', 'RightToe',
     'LeftUpperLeg', 'LeftLowerLeg', 'LeftFoot', 'LeftToe')
 N_SEGMENTS = len(SEGMENTS)
-SEGMENT_IDS = {label: number for number, label in enumerate(SEGMENTS, start=1)}
 SEGMENT_INDEX = {label: number for number, label in enumerate(SEGMENTS)}
 SIDES = (('right', 'Right'), ('left', 'Left'))
 SHOULDER_REFERENCES = ('trunk', 'shoulder_segment')
@@ -189,23 +188,6 @@ def _geometry(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
                                     head_frame=frame['Head'])
     bad = ~(good_quat.all(axis=1) & good_axis.all(axis=1))
     return geometry, bad, frame
-
-
-def geometry_from_segments(positions_m: np.ndarray,
-                           quats_wxyz: np.ndarray) -> anatomy.BodyGeometry:
-    """The body geometry of MVN segment poses (module docstring).
-
-    Args:
-        positions_m: Segment origins, shape (m, 23, 3), metres, global, :data:`SEGMENTS` order.
-        quats_wxyz: Segment orientations, shape (m, 23, 4), (w, x, y, z), global.
-
-    Returns:
-        The geometry; where a segment is bad (:func:`describe_bad`), its frame or axis is NaN.
-
-    Raises:
-        JointError: An array has the wrong shape.
-    """
-    return _geometry(*_check_shapes(positions_m, quats_wxyz))[0]
 
 
 def canonical_from_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray,

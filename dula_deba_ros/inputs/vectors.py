@@ -89,11 +89,6 @@ def scale(a, k) -> tuple:
     return (a[0] * k, a[1] * k, a[2] * k)
 
 
-def combine(a, ka, b, kb) -> tuple:
-    """``ka a + kb b``."""
-    return (a[0] * ka + b[0] * kb, a[1] * ka + b[1] * kb, a[2] * ka + b[2] * kb)
-
-
 def neg(a) -> tuple:
     """``-a``."""
     return (-a[0], -a[1], -a[2])
