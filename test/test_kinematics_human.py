@@ -156,13 +156,12 @@ def test_every_canonical_joint_moves_a_frame(human):
         assert max(moved) > 0.01, joint
 
 
-def test_mapping_round_trips_and_matches_the_model(human):
-    """Canonical -> q -> canonical, and joint_names agrees with the model by joint name."""
+def test_mapping_matches_the_model(human):
+    """q of canonical angles agrees with joint_names, by the model's joint names."""
     rng = np.random.default_rng(2)
     angles = rng.uniform(human.lower_rad, human.upper_rad, size=(4, NUM_JOINTS))
     q = human.q_from_canonical(angles)
     assert q.shape == (4, human.model.nq)
-    np.testing.assert_allclose(human.canonical_from_q(q), angles, atol=1e-12)
     np.testing.assert_allclose(q[1], human.q_from_canonical(angles[1]))
     by_name = {n: q[:, human.model.joints[human.model.getJointId(n)].idx_q]
                for n in HUMAN_MODEL_JOINTS}
@@ -259,7 +258,8 @@ def test_nominal_height_is_the_unscaled_model_stature(human):
 def test_bounds_are_the_default_ranges_in_radians(human):
     """Optimizer bounds are the spec ranges of motion, in radians."""
     for name, (lower, upper) in DEFAULT_RANGE_OF_MOTION_DEG.items():
-        assert tuple(human.bounds_rad[JOINT_INDEX[name]]) == pytest.approx(
+        index = JOINT_INDEX[name]
+        assert (human.lower_rad[index], human.upper_rad[index]) == pytest.approx(
             (np.deg2rad(lower), np.deg2rad(upper)))
 
 

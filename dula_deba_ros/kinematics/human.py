@@ -27,8 +27,7 @@ import pinocchio as pin
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.joint_names import (
-    CANONICAL_FROM_HUMAN_MATRIX, HUMAN_FROM_CANONICAL_MATRIX, HUMAN_MODEL_JOINTS,
-    HUMAN_OFFSETS_RAD)
+    HUMAN_FROM_CANONICAL_MATRIX, HUMAN_MODEL_JOINTS, HUMAN_OFFSETS_RAD)
 
 RIGHT_HAND_FRAME = 'right_palm'
 LEFT_HAND_FRAME = 'left_palm'
@@ -161,11 +160,6 @@ class HumanModel:
         """Upper limits of the canonical joints, shape (22,), radians."""
         return np.deg2rad(self.range_of_motion.upper_deg)
 
-    @property
-    def bounds_rad(self) -> np.ndarray:
-        """Ranges of motion as optimizer bounds, shape (22, 2): (lower, upper), radians."""
-        return np.stack([self.lower_rad, self.upper_rad], axis=-1)
-
     def frame_id(self, frame: str) -> int:
         """Return the Pinocchio id of ``frame``; raise ConfigError if the model lacks it."""
         if frame not in self._frame_ids:
@@ -188,20 +182,6 @@ class HumanModel:
             raise ConfigError(f'angles_rad must have shape (..., {NUM_JOINTS}), '
                               f'got {angles_rad.shape}')
         return self._q_neutral + angles_rad @ self._q_from_angles.T
-
-    def canonical_from_q(self, q: np.ndarray) -> np.ndarray:
-        """Map model configurations to canonical angles.
-
-        Args:
-            q: Configurations, shape (..., nq); the root and unmapped joints are ignored.
-
-        Returns:
-            Canonical postures, shape (..., 22), radians.
-        """
-        q = np.asarray(q, dtype=float)
-        if q.shape[-1:] != (self.model.nq,):
-            raise ConfigError(f'q must have shape (..., {self.model.nq}), got {q.shape}')
-        return (q[..., self._q_index] - HUMAN_OFFSETS_RAD) @ CANONICAL_FROM_HUMAN_MATRIX.T
 
     def _update(self, angles_rad: np.ndarray, jacobians: bool) -> None:
         """Run forward kinematics (and joint Jacobians) at one posture (22,)."""

@@ -41,7 +41,6 @@ SEGMENTS = _AXIAL_SEGMENTS + tuple(
     for side in SIDES for name, part, start, end in _SIDE_SEGMENTS)
 SEGMENT_NAMES = tuple(segment[0] for segment in SEGMENTS)
 PARTS = ('trunk', 'neck', 'legs', 'upper_arm', 'lower_arm', 'wrist')
-SIDED_PARTS = ('upper_arm', 'lower_arm', 'wrist')
 
 # (lowest, highest) part score: RULA steps 1-3, 9-11; REBA steps 1-3, 7-9 (spec sections 3-4).
 PART_RANGES = {

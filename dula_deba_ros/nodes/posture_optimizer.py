@@ -108,7 +108,7 @@ class PostureOptimizer(Node):
         self._latest = None
         self._received = self._solved = 0  # valid postures kept; the last one solved
         self.rejected = 0
-        self._since_latest, self._last_problem = 0, None
+        self._last_problem = None
         self._last_error_s = -float('inf')
         self.create_subscription(
             JointState, 'human/joint_states', self._on_joint_state,
@@ -131,7 +131,6 @@ class PostureOptimizer(Node):
             check_range_of_motion(posture, self._values['rom_margin_deg'])
         except JointError as error:
             self.rejected += 1
-            self._since_latest += 1
             self._last_problem = str(error)
             # Throttled here, not by rclpy (which inspects the caller's frame on every call).
             now = time.monotonic()
@@ -142,7 +141,7 @@ class PostureOptimizer(Node):
             return
         self._latest = (posture, msg.header.stamp)
         self._received += 1
-        self._since_latest, self._last_problem = 0, None
+        self._last_problem = None
 
     def _on_timer(self) -> None:
         """Continuous mode: solve the latest posture if it is new; publish it if in time."""

@@ -85,11 +85,6 @@ class OptimizationResult:
                 value.flags.writeable = False
                 object.__setattr__(self, name, value)
 
-    @property
-    def improvement(self) -> float:
-        """``exact_before - exact_after``: how much the exact score fell (> 0 is better)."""
-        return self.exact_before - self.exact_after
-
     def as_dict(self) -> dict:
         """Return the result as plain Python values (lists for arrays), for JSON."""
         out = {}

@@ -128,7 +128,6 @@ class GradientRanking:
         self.max_rows = int(max_rows)
         self.block = int(block)
         self.batch_rows = int(batch_rows)
-        self.high_frames = 0
         self.highest = 0
         shape = (MAX_SCORE, NUM_JOINTS)
         self.count = np.zeros(MAX_SCORE, dtype=np.int64)
@@ -178,7 +177,6 @@ class GradientRanking:
             return
         scores = np.concatenate(candidates.scores)
         rows = np.flatnonzero(scores >= self.highest - HIGH_MARGIN)
-        self.high_frames += len(rows)
         if len(rows) > self.max_rows:
             # Evenly spaced: neighbouring frames of a recording have nearly equal gradients.
             rows = rows[np.linspace(0, len(rows) - 1, self.max_rows).round().astype(int)]
