@@ -1,11 +1,10 @@
 """Gradient arrows on a stick figure of the human model, as in the paper's Fig. 9.
 
-The posture is drawn from the forward kinematics of
-:class:`~dula_deba_ros.kinematics.human.HumanModel` (world x forward, y left, z up), seen from
-the side (x, z) and from the front (y, z). The arrows show the surrogate's steepest descent:
-the joints are moved by ``-gradient``, scaled so the largest joint change is
-``step_deg``, and each body point's arrow runs from where it is to where that move takes it.
-Long arrows mark the body parts whose motion lowers the score most.
+The posture is the stick figure of :mod:`~dula_deba_ros.kinematics.skeleton` (world x
+forward, y left, z up), seen from the side (x, z) and from the front (y, z). The arrows show
+the surrogate's steepest descent: the joints are moved by ``-gradient``, scaled so the largest
+joint change is ``step_deg``, and each segment's end point gets an arrow from where it is to
+where that move takes it. Long arrows mark the body parts whose motion lowers the score most.
 """
 import functools
 from typing import Sequence
@@ -15,30 +14,16 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 
-SPINE = ('middle_pelvis', 'middle_abdomen', 'middle_thorax', 'middle_head', 'head_center')
-CHAINS = (SPINE,) + tuple(
-    chain for side in ('right', 'left') for chain in (
-        ('middle_thorax', f'{side}_clavicle', f'{side}_upperarm', f'{side}_lowerarm',
-         f'{side}_hand', f'{side}_palm'),
-        ('middle_pelvis', f'{side}_upperleg', f'{side}_lowerleg', f'{side}_foot')))
-POINTS = tuple(dict.fromkeys(name for chain in CHAINS for name in chain))
-# Points that get an arrow (the pelvis is the root and never moves).
-ARROW_POINTS = tuple(p for p in POINTS if p not in ('middle_pelvis', 'middle_abdomen'))
 ARROW_LENGTH_M = 0.35
 VIEWS = (('side', 0, 'x forward (m)'), ('front', 1, 'y left (m)'))
 
 
 @functools.lru_cache(maxsize=1)
-def human_model():
-    """The nominal human model, loaded once per process."""
+def skeleton_model():
+    """The stick figure of the nominal human model, loaded once per process."""
     from dula_deba_ros.kinematics.human import HumanModel
-    return HumanModel()
-
-
-def body_points(angles_rad: np.ndarray) -> np.ndarray:
-    """World positions of :data:`POINTS` at one posture, shape (len(POINTS), 3), metres."""
-    placements = human_model().forward_kinematics(np.asarray(angles_rad, float), POINTS)
-    return np.array([placements[name][:3, 3] for name in POINTS])
+    from dula_deba_ros.kinematics.skeleton import SkeletonModel
+    return SkeletonModel(HumanModel())
 
 
 def descent_step_rad(gradient: np.ndarray, step_deg: float = 20.0) -> np.ndarray:
@@ -61,21 +46,21 @@ def draw_gradient_arrows(axes: Sequence, angles_rad: np.ndarray, gradient: np.nd
         step_deg: Largest joint change the arrows show.
         color: Arrow colour.
     """
-    here = body_points(angles_rad)
-    there = body_points(np.asarray(angles_rad) + descent_step_rad(gradient, step_deg))
+    model = skeleton_model()
+    figure = model.figure(angles_rad)
+    # Every segment ends on its own point; those are the points that get an arrow (the pelvis,
+    # the root, never moves).
+    here = figure.end_m
+    there = model.figure(np.asarray(angles_rad) + descent_step_rad(gradient, step_deg)).end_m
     # The longest arrow is drawn ARROW_LENGTH_M long; the others in proportion.
     longest = np.linalg.norm(there - here, axis=1).max()
     arrow_scale = ARROW_LENGTH_M / longest if longest > 0 else 0.0
-    index = {name: i for i, name in enumerate(POINTS)}
-    arrows = [index[name] for name in ARROW_POINTS]
+    delta = (there - here) * arrow_scale
     for ax, (title, horizontal, label) in zip(axes, VIEWS):
-        for chain in CHAINS:
-            rows = [index[name] for name in chain]
-            ax.plot(here[rows, horizontal], here[rows, 2], '-o', color='0.25', lw=2.2, ms=3)
-        delta = (there - here) * arrow_scale
-        ax.quiver(here[arrows, horizontal], here[arrows, 2], delta[arrows, horizontal],
-                  delta[arrows, 2], angles='xy', scale_units='xy', scale=1, color=color,
-                  width=0.012)
+        ax.plot(np.stack([figure.start_m[:, horizontal], here[:, horizontal]]),
+                np.stack([figure.start_m[:, 2], here[:, 2]]), '-o', color='0.25', lw=2.2, ms=3)
+        ax.quiver(here[:, horizontal], here[:, 2], delta[:, horizontal], delta[:, 2],
+                  angles='xy', scale_units='xy', scale=1, color=color, width=0.012)
         ax.set_aspect('equal')
         ax.set_xlim(-0.8, 0.8)
         ax.set_ylim(-0.05, 2.15)
