@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.bands import maximum
+from dula_deba_ros.ergonomics.bands import as_int8, maximum, side_scores
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import JointError
@@ -294,27 +294,77 @@ class PostureBatch:
         return {name: array.reshape(self.shape) for name, array in arrays.items()}
 
 
-def score_postures(angles_deg, task, thresholds: Thresholds, method: str, task_scores,
-                   posture_task: tuple, shared_scores, side_scores) -> dict:
+class SideScores:
+    """Base of a side's frozen scores (``RulaSideScores``, ``RebaSideScores``)."""
+
+    def as_dict(self) -> dict:
+        """Return part name to array, in worksheet order."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+class BothSides:
+    """Base of a method's result over both sides (``RulaResult``, ``RebaResult``)."""
+
+    def side(self, side: str):
+        """Return the scores of ``'right'`` or ``'left'``."""
+        return getattr(self, SIDES[SIDES.index(side)])
+
+
+@dataclass(frozen=True)
+class Rules:
+    """One method's worksheet as the functions that score it (``rula.RULES``, ``reba.RULES``).
+
+    Attributes:
+        method: ``'rula'`` or ``'reba'``: the key of the task-only scores in ``task.memo``.
+        side_class: The frozen scores of one side, a :class:`SideScores`.
+        task_scores: ``f(task.encoded) -> {part: array}``, the scores of the task alone,
+            computed once per task.
+        posture_task: Names of the encoded task values the chunk scorers read.
+        shared_scores, side_scores: As in :meth:`PostureBatch.score`.
+    """
+
+    method: str
+    side_class: type
+    task_scores: object
+    posture_task: tuple
+    shared_scores: object
+    side_scores: object
+
+
+def score_side(rules: Rules, inputs: ErgonomicInputs, task, thresholds: Thresholds):
+    """One side's scores from its ergonomic inputs (the body of ``rula_side``, ``reba_side``).
+
+    Returns:
+        A ``rules.side_class``, int8 arrays over the broadcast batch shape.
+    """
+    fixed = rules.task_scores(task.encoded)
+    values = {**task.encoded, **fixed}
+    shared = rules.shared_scores(inputs, values, thresholds)
+    parts = {**fixed, **shared, **rules.side_scores(inputs, values, thresholds, shared)}
+    shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
+    return side_scores(rules.side_class, parts, shape)
+
+
+def score_postures(angles_deg, task, thresholds: Thresholds, rules: Rules) -> tuple:
     """Score a batch of postures with one method's rules (the body of ``rula`` and ``reba``).
 
     Args:
         angles_deg: Postures, shape (..., 22), degrees, canonical order.
         task: :class:`~dula_deba_ros.ergonomics.task.TaskParameters`.
         thresholds: Thresholds of spec section 2.
-        method: ``'rula'`` or ``'reba'``: the key of the task-only scores in ``task.memo``.
-        task_scores: ``f(task.encoded) -> {part: array}``, the scores of the task alone,
-            computed once per task.
-        posture_task: Names of the encoded task values the chunk scorers read.
-        shared_scores, side_scores: As in :meth:`PostureBatch.score`.
+        rules: The method's :class:`Rules`.
 
     Returns:
-        ``{side: {part: array}}`` of the batch shape, the task-only parts broadcast to it.
+        ``(right, left, score, worse_side)``: both sides' ``rules.side_class`` of the batch
+        shape (the task-only parts broadcast to it), the worse side's score and which side
+        that is (0 right, also on ties; 1 left), int8.
     """
-    fixed = task.memo((method, 'task_scores'), lambda: task_scores(task.encoded))
+    fixed = task.memo((rules.method, 'task_scores'), lambda: rules.task_scores(task.encoded))
     batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
-                                                  for name in posture_task}}, thresholds)
-    sides = batch.score(shared_scores, side_scores)
-    broadcast = task.memo((method, 'task_scores', batch.shape), lambda: {
+                                                  for name in rules.posture_task}}, thresholds)
+    sides = batch.score(rules.shared_scores, rules.side_scores)
+    broadcast = task.memo((rules.method, 'task_scores', batch.shape), lambda: {
         name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
-    return {side: {**broadcast, **sides[side]} for side in SIDES}
+    right, left = (rules.side_class(**{**broadcast, **sides[side]}) for side in SIDES)
+    return (right, left, np.maximum(right.score, left.score),
+            as_int8(left.score > right.score))

@@ -4,9 +4,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from dula_deba_ros.ergonomics.bands import (
-    as_int8, lower_arm_band, maximum, reba_risk_level, side_scores, table_lookup, upper_arm_band)
-from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, score_postures
-from dula_deba_ros.ergonomics.joints import SIDES
+    as_int8, lower_arm_band, maximum, reba_risk_level, table_lookup, upper_arm_band)
+from dula_deba_ros.ergonomics.inputs import (
+    BothSides, ErgonomicInputs, Rules, score_postures, score_side, SideScores)
 from dula_deba_ros.ergonomics.tables import REBA_TABLE_A, REBA_TABLE_B, REBA_TABLE_C
 from dula_deba_ros.ergonomics.task import REBA_LEGS, TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
@@ -18,7 +18,7 @@ _POSTURE_TASK = ('legs_code', 'shoulder_raised', 'arm_supported')
 
 
 @dataclass(frozen=True)
-class RebaSideScores:
+class RebaSideScores(SideScores):
     """Every intermediate REBA score of one side, int8 arrays over the batch shape.
 
     Group A (neck, trunk, legs) is the same for both sides; group B uses this side's arm.
@@ -57,16 +57,12 @@ class RebaSideScores:
     activity: np.ndarray
     score: np.ndarray
 
-    def as_dict(self) -> dict:
-        """Return part name to array, in worksheet order."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
 
 REBA_PARTS = tuple(f.name for f in fields(RebaSideScores))
 
 
 @dataclass(frozen=True)
-class RebaResult:
+class RebaResult(BothSides):
     """REBA of both sides and the worse one.
 
     Attributes:
@@ -86,10 +82,6 @@ class RebaResult:
     risk_level: np.ndarray
     thresholds: Thresholds
     task: TaskParameters
-
-    def side(self, side: str) -> RebaSideScores:
-        """Return the scores of ``'right'`` or ``'left'``."""
-        return getattr(self, SIDES[SIDES.index(side)])
 
 
 def reba_load_score(load_kg, shock):
@@ -148,6 +140,10 @@ def _arm_and_wrist(inputs, values, t, group_a) -> dict:
                 score_b=score_b, table_c=table_c, score=table_c + values['activity'])
 
 
+RULES = Rules('reba', RebaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
+              _arm_and_wrist)
+
+
 def reba_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
               thresholds: Thresholds = Thresholds()) -> RebaSideScores:
     """Score one side with REBA from its ergonomic inputs.
@@ -161,12 +157,7 @@ def reba_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
     Returns:
         Every intermediate score, int8 arrays over the broadcast batch shape.
     """
-    fixed = _task_scores(task.encoded)
-    values = {**task.encoded, **fixed}
-    group_a = _neck_trunk_legs(inputs, values, thresholds)
-    parts = {**fixed, **group_a, **_arm_and_wrist(inputs, values, thresholds, group_a)}
-    shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
-    return side_scores(RebaSideScores, parts, shape)
+    return score_side(RULES, inputs, task, thresholds)
 
 
 def reba(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
@@ -184,10 +175,6 @@ def reba(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    sides = score_postures(angles_deg, task, thresholds, 'reba', _task_scores, _POSTURE_TASK,
-                           _neck_trunk_legs, _arm_and_wrist)
-    right, left = (RebaSideScores(**sides[side]) for side in SIDES)
-    worse_side = as_int8(left.score > right.score)
-    score = np.maximum(right.score, left.score)
+    right, left, score, worse_side = score_postures(angles_deg, task, thresholds, RULES)
     return RebaResult(right=right, left=left, score=score, worse_side=worse_side,
                       risk_level=reba_risk_level(score), thresholds=thresholds, task=task)

@@ -4,9 +4,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from dula_deba_ros.ergonomics.bands import (
-    as_int8, lower_arm_band, maximum, rula_action_level, side_scores, table_lookup, upper_arm_band)
-from dula_deba_ros.ergonomics.inputs import ErgonomicInputs, score_postures
-from dula_deba_ros.ergonomics.joints import SIDES
+    as_int8, lower_arm_band, maximum, rula_action_level, table_lookup, upper_arm_band)
+from dula_deba_ros.ergonomics.inputs import (
+    BothSides, ErgonomicInputs, Rules, score_postures, score_side, SideScores)
 from dula_deba_ros.ergonomics.tables import RULA_TABLE_A, RULA_TABLE_B, RULA_TABLE_C
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
@@ -16,7 +16,7 @@ _POSTURE_TASK = ('shoulder_raised', 'arm_supported', 'trunk_supported')
 
 
 @dataclass(frozen=True)
-class RulaSideScores:
+class RulaSideScores(SideScores):
     """Every intermediate RULA score of one side, int8 arrays over the batch shape.
 
     Attributes:
@@ -55,16 +55,12 @@ class RulaSideScores:
     score_d: np.ndarray
     score: np.ndarray
 
-    def as_dict(self) -> dict:
-        """Return part name to array, in worksheet order."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
 
 RULA_PARTS = tuple(f.name for f in fields(RulaSideScores))
 
 
 @dataclass(frozen=True)
-class RulaResult:
+class RulaResult(BothSides):
     """RULA of both sides and the worse one.
 
     Attributes:
@@ -85,10 +81,6 @@ class RulaResult:
     action_level: np.ndarray
     thresholds: Thresholds
     task: TaskParameters
-
-    def side(self, side: str) -> RulaSideScores:
-        """Return the scores of ``'right'`` or ``'left'``."""
-        return getattr(self, SIDES[SIDES.index(side)])
 
 
 def rula_force_score(load_kg, load_mode_code, shock, paper_rule):
@@ -166,6 +158,10 @@ def _arm_and_wrist(inputs, values, t, group_b) -> dict:
                 wrist_twist=wrist_twist, table_a=table_a, score_c=score_c, score=score)
 
 
+RULES = Rules('rula', RulaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
+              _arm_and_wrist)
+
+
 def rula_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
               thresholds: Thresholds = Thresholds()) -> RulaSideScores:
     """Score one side with RULA from its ergonomic inputs.
@@ -178,12 +174,7 @@ def rula_side(inputs: ErgonomicInputs, task: TaskParameters = TaskParameters(),
     Returns:
         Every intermediate score, int8 arrays over the broadcast batch shape.
     """
-    fixed = _task_scores(task.encoded)
-    values = {**task.encoded, **fixed}
-    group_b = _neck_trunk_legs(inputs, values, thresholds)
-    parts = {**fixed, **group_b, **_arm_and_wrist(inputs, values, thresholds, group_b)}
-    shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
-    return side_scores(RulaSideScores, parts, shape)
+    return score_side(RULES, inputs, task, thresholds)
 
 
 def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
@@ -201,10 +192,6 @@ def rula(angles_deg: np.ndarray, task: TaskParameters = TaskParameters(),
     Returns:
         The result, arrays of shape (...).
     """
-    sides = score_postures(angles_deg, task, thresholds, 'rula', _task_scores, _POSTURE_TASK,
-                           _neck_trunk_legs, _arm_and_wrist)
-    right, left = (RulaSideScores(**sides[side]) for side in SIDES)
-    worse_side = as_int8(left.score > right.score)
-    score = np.maximum(right.score, left.score)
+    right, left, score, worse_side = score_postures(angles_deg, task, thresholds, RULES)
     return RulaResult(right=right, left=left, score=score, worse_side=worse_side,
                       action_level=rula_action_level(score), thresholds=thresholds, task=task)
