@@ -159,26 +159,6 @@ class TaskParameters:
         value = getattr(self, f'{name}_b')
         return getattr(self, name) if value is None else value
 
-    @property
-    def load_mode_code(self) -> np.ndarray:
-        """Index of ``load_mode`` in :data:`LOAD_MODES`, int8."""
-        return self.encoded['load_mode_code']
-
-    @property
-    def load_mode_code_b(self) -> np.ndarray:
-        """Index of the RULA group-B load mode in :data:`LOAD_MODES`, int8."""
-        return self.encoded['load_mode_code_b']
-
-    @property
-    def legs_code(self) -> np.ndarray:
-        """Index of ``legs`` in :data:`REBA_LEGS`, int8."""
-        return self.encoded['legs_code']
-
-    @property
-    def paper_force_rule(self) -> np.ndarray:
-        """True where ``force_rule`` is ``'paper'``."""
-        return self.encoded['paper_force_rule']
-
     @cached_property
     def encoded(self) -> Mapping[str, np.ndarray]:
         """The parameters as the scorers read them, computed once and cached; do not modify.

@@ -76,13 +76,14 @@ def joint_columns(kind: str) -> np.ndarray:
 
 def task_features(kind: str, task: TaskParameters, shape: tuple) -> np.ndarray:
     """Encode the task parameters, shape ``shape + (len(TASK_FEATURES[kind]),)``, float32."""
+    codes = task.encoded
     if check_kind(kind) == 'dula':
-        mode = task.load_mode_code
+        mode = codes['load_mode_code']
         columns = [task.shoulder_raised, task.arm_supported, task.legs_supported,
                    task.trunk_supported, task.muscle_use, task.load_kg, mode == 1, mode == 2,
-                   task.shock, task.paper_force_rule]
+                   task.shock, codes['paper_force_rule']]
     else:
-        legs = task.legs_code
+        legs = codes['legs_code']
         columns = [task.shoulder_raised, task.arm_supported, task.load_kg, task.shock,
                    legs == 3, legs == 2, task.coupling]
     return np.stack([np.broadcast_to(np.asarray(c, dtype=np.float32), shape) for c in columns],
