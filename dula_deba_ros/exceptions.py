@@ -1,30 +1,31 @@
 """The package's exceptions: one module, each error carrying the context that locates it.
 
-Every error pickles with its context (path, row, column, frame, ...), so that a reader in a
-worker process sends the error itself to its parent (:mod:`~dula_deba_ros.inputs.prefetch`),
-which raises it as the in-process reader would.
+Every error pickles with its context (path, row, column, frame, ...), so that it crosses a
+process boundary as itself.
 """
 from typing import Optional
 
 
-def _rebuilt(cls, args: tuple, kwargs: dict, state: dict):
-    """The error ``cls(*args, **kwargs)`` with ``state`` over its attributes (unpickling)."""
-    error = cls(*args, **kwargs)
+def _rebuilt(cls, args: tuple, state: dict):
+    """The error of class ``cls`` with ``args`` and the attributes ``state`` (unpickling)."""
+    error = cls.__new__(cls)
+    error.args = args
     error.__dict__.update(state)
     return error
+
+
+def _where(place: str, **context) -> str:
+    """``place`` followed by each context value that is not None, e.g. ``a.csv, row 3``."""
+    return place + ''.join(f', {name} {value}' for name, value in context.items()
+                           if value is not None)
 
 
 class DulaDebaError(Exception):
     """Base class of every error raised by dula_deba_ros."""
 
-    def _arguments(self) -> tuple:
-        """``(args, kwargs)`` that build this error again; the message by default."""
-        return self.args, {}
-
     def __reduce__(self):
-        """Pickle as the constructor's arguments (the context), plus any other attributes."""
-        args, kwargs = self._arguments()
-        return _rebuilt, (type(self), tuple(args), kwargs, dict(self.__dict__))
+        """Pickle as the message and every attribute (the context), without ``__init__``."""
+        return _rebuilt, (type(self), self.args, dict(self.__dict__))
 
 
 class JointError(DulaDebaError, ValueError):
@@ -56,15 +57,8 @@ class InputFileError(DulaDebaError):
         self.row = row
         self.column = column
         self.reason = reason
-        where = str(path)
-        if row is not None:
-            where += f', row {row}'
-        if column is not None:
-            where += f', column {column!r}'
+        where = _where(str(path), row=row, column=None if column is None else repr(column))
         super().__init__(f'{where}: {reason}')
-
-    def _arguments(self) -> tuple:
-        return (self.path, self.reason), {'row': self.row, 'column': self.column}
 
 
 class CheckpointError(DulaDebaError):
@@ -90,9 +84,6 @@ class InputFileErrorGroup(InputFileError):
         if self.total > 1:
             self.args = (f'{self.args[0]} (and {self.total - 1} more)',)
 
-    def _arguments(self) -> tuple:
-        return (self.errors,), {'total': self.total}
-
 
 class StreamError(DulaDebaError, ValueError):
     """A datagram of a live stream (the Xsens MVN network protocol) is malformed.
@@ -109,16 +100,8 @@ class StreamError(DulaDebaError, ValueError):
         self.reason = reason
         self.message_type = message_type
         self.sample_counter = sample_counter
-        where = 'datagram'
-        if message_type is not None:
-            where += f' MXTP{message_type}'
-        if sample_counter is not None:
-            where += f', sample {sample_counter}'
-        super().__init__(f'{where}: {reason}')
-
-    def _arguments(self) -> tuple:
-        return (self.reason,), {'message_type': self.message_type,
-                                'sample_counter': self.sample_counter}
+        where = 'datagram' + ('' if message_type is None else f' MXTP{message_type}')
+        super().__init__(f'{_where(where, sample=sample_counter)}: {reason}')
 
 
 class KeypointError(DulaDebaError, ValueError):
@@ -136,6 +119,3 @@ class KeypointError(DulaDebaError, ValueError):
         self.reason = reason
         self.frame = frame
         super().__init__(reason if frame is None else f'frame {frame}: {reason}')
-
-    def _arguments(self) -> tuple:
-        return (self.kind, self.reason), {'frame': self.frame}
