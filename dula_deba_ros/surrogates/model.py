@@ -64,6 +64,16 @@ class SurrogateResult:
     rounded: np.ndarray
 
 
+def sides_result(kind: str, right, left, gradient_right, gradient_left,
+                 gradient) -> SurrogateResult:
+    """The result of both sides' scores and gradients: the worse value and its rounding."""
+    value = np.where(left > right, left, right)
+    low, high = VALUE_RANGE[kind]
+    return SurrogateResult(right=right, left=left, value=value, gradient_right=gradient_right,
+                           gradient_left=gradient_left, gradient=gradient,
+                           rounded=np.clip(np.rint(value), low, high).astype(int))
+
+
 def _squeeze(result: SurrogateResult) -> SurrogateResult:
     """A result over a batch of one, (1,), as the result of a single posture, shape ()."""
     def one(array):
@@ -175,7 +185,8 @@ class Surrogate:
         return one_posture(self)
 
     def values_and_feature_gradients(self, x: np.ndarray, gradient: bool,
-                                     worse_of: Optional[np.ndarray] = None) -> tuple:
+                                     worse_of: Optional[np.ndarray] = None,
+                                     side: Optional[str] = None) -> tuple:
         """Values of encoded rows and the gradients the surrogate reports, by joint feature.
 
         Args:
@@ -184,6 +195,7 @@ class Surrogate:
             gradient: Also return the gradient (steering or own, per ``gradient_temperature``).
             worse_of: The activity score of each posture, (N,): the steering gradient of each
                 posture's worse side only (the other side's rows are 0). None: both sides.
+            side: ``'right'`` or ``'left'``: the steering gradient of that side only.
 
         Returns:
             (values (2 N,) float32, gradients (2 N, n_joints) per degree, float32, or None);
@@ -202,11 +214,13 @@ class Surrogate:
             values, grad = self._torch(x, own)
         if not gradient or own:
             return values, (None if grad is None else grad[:, :self.encoder.n_joints])
+        n = len(x) // 2
         rows = np.arange(len(x))
         if worse_of is not None:
-            n = len(x) // 2
             left = values[n:] + worse_of > values[:n] + worse_of
             rows = np.where(left, n + np.arange(n), np.arange(n))
+        elif side is not None:
+            rows = rows[n:] if side == 'left' else rows[:n]
         n_joints = self.encoder.n_joints
         grad = np.zeros((len(x), n_joints), dtype=np.float32)
         if len(x) <= SCALAR_STEERING_ROWS:
@@ -260,20 +274,14 @@ class Surrogate:
                 for i, side in enumerate(SIDES):
                     grads[i, part] = self.encoder.to_joints(grad_x[i], angles[part], side)
         right, left = values[0].reshape(shape), values[1].reshape(shape)
-        worse_left = left > right
-        value = np.where(worse_left, left, right)
-        low, high = VALUE_RANGE[self.kind]
         grad = gradient_right = gradient_left = None
         if gradient:
             gradient_right = grads[0].reshape(shape + (NUM_JOINTS,))
             gradient_left = grads[1].reshape(shape + (NUM_JOINTS,))
-            grad = np.where(worse_left[..., None], gradient_left, gradient_right)
+            grad = np.where((left > right)[..., None], gradient_left, gradient_right)
         if worse_only:
             gradient_right = gradient_left = None
-        return SurrogateResult(
-            right=right, left=left, value=value, gradient_right=gradient_right,
-            gradient_left=gradient_left, gradient=grad,
-            rounded=np.clip(np.rint(value), low, high).astype(int))
+        return sides_result(self.kind, right, left, gradient_right, gradient_left, grad)
 
     @property
     def n_features(self) -> int:

@@ -16,8 +16,7 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.surrogates.encoding import (
-    activity, clip_to_domain, task_features, VALUE_RANGE)
+from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
 
 GRADIENTS = ('both', 'worse', 'right', 'left', 'none')
 
@@ -68,39 +67,23 @@ class OnePosture:
             A :class:`~dula_deba_ros.surrogates.model.SurrogateResult` over a batch of one,
             shape (1,), as ``Surrogate.evaluate`` of a (1, 22) array gives.
         """
-        from dula_deba_ros.surrogates.model import SurrogateResult
+        from dula_deba_ros.surrogates.model import sides_result
         if gradient not in GRADIENTS:
             raise ConfigError(f'gradient must be one of {GRADIENTS}, got {gradient!r}')
         angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32).reshape(
             1, NUM_JOINTS))
         features, added = self._task_row(task)
         x = self.encoder.encode_both(angles_deg, features)
-        surrogate = self.surrogate
-        own = gradient != 'none' and surrogate.steering is None
-        values, grads_x = surrogate.network.value_and_gradient(x, own)
-        right, left = values[0] + added, values[1] + added
-        worse = 'left' if left > right else 'right'
-        sides = {'both': SIDES, 'worse': (worse,), 'right': ('right',), 'left': ('left',),
-                 'none': ()}[gradient]
-        grads: dict = {'right': None, 'left': None}
-        n_joints = self.encoder.n_joints
-        for side in sides:
-            row = SIDES.index(side)
-            if own:
-                partial = grads_x[row, :n_joints]
-            else:
-                partial = np.zeros(n_joints, dtype=np.float32)
-                found = surrogate.steering_one.value_and_gradient(x[row].tolist(), n_joints)[1]
-                for index, value in found.items():
-                    partial[index] = value
-            grads[side] = self.encoder.to_joints(partial[None], angles_deg, side)
-        value = max(right, left)
-        low, high = VALUE_RANGE[self.kind]
-        return SurrogateResult(
-            right=np.array([right]), left=np.array([left]), value=np.array([value]),
-            gradient_right=grads['right'], gradient_left=grads['left'],
-            gradient=None if gradient == 'none' else grads[worse],
-            rounded=np.clip(np.rint(np.array([value])), low, high).astype(int))
+        values, grads_x = self.surrogate.values_and_feature_gradients(
+            x, gradient != 'none', np.reshape(added, 1) if gradient == 'worse' else None,
+            gradient if gradient in SIDES else None)
+        right, left = values[:1] + added, values[1:] + added
+        worse = 'left' if left[0] > right[0] else 'right'
+        sides = {'both': SIDES, 'worse': (worse,), 'none': ()}.get(gradient, (gradient,))
+        grads = {side: self.encoder.to_joints(grads_x[i][None], angles_deg, side)
+                 if side in sides else None for i, side in enumerate(SIDES)}
+        return sides_result(self.kind, right, left, grads['right'], grads['left'],
+                            None if gradient == 'none' else grads[worse])
 
 
 def one_posture(surrogate) -> Optional[OnePosture]:
