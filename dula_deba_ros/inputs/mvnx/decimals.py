@@ -1,15 +1,10 @@
 """``%f`` decimals (``-?d.dddddd``) separated by single spaces, parsed with array operations.
 
-Xsens writes every value of a frame as ``%f``, one space between values. Parsing a million of
-them with ``float`` (``np.array(text.split(), float)``) takes about 0.4 s; here the text is
-copied once, padded, and read where its tokens end: each 8-byte word of the text holds at most
-one space (a token is 8-16 bytes), so the words with one give the token ends; one 16-byte load
-per token holds the 8 bytes ending at its point and the 8 from it, which are checked and
-converted there (SWAR: eight digits per word with three multiplications), and the sign is read
-from the token's first byte. Both integers stay below 2**53, so the one correctly rounded
-division is the correctly rounded decimal: the value ``float`` returns. Text in any other form
-(other whitespace, an exponent, other digit counts) is refused, and the caller reads it another
-way (the MVNX scanner hands the file to the XML reader).
+Xsens writes every value of a frame as ``%f``, one space between values. The report on the
+100-times MVNX file takes about 27 CPU us a frame with this parser and twice that with
+``np.fromstring(text, sep=' ')`` or ``np.array(text.split(), float)`` (``docs/speed.md``,
+``benchmarks/mvnx_values.py``): without it the 30,000 frames/s goal is not met. Text in
+another form is refused (None), and the MVNX scanner hands the file to the XML reader.
 """
 from typing import Optional
 

@@ -41,7 +41,6 @@ thigh. Values outside the ranges of motion are returned as recorded (see
 quaternion, coincident origins) raises ``InputFileError`` naming the frame and the segment,
 after the frames before it.
 """
-import dataclasses
 from dataclasses import dataclass
 import logging
 from typing import Iterator, Optional
@@ -149,7 +148,7 @@ def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> 
 
 
 def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int,
-                   parser: str = 'scan'):
+                   parser: str = 'scan', first_chunk_size: Optional[int] = None):
     """Raise ConfigError for an unknown reference or parser or a chunk size below 1."""
     if parser not in PARSERS:
         raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
@@ -158,8 +157,9 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
     if shoulder_reference not in SHOULDER_REFERENCES:
         raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
                           f'{SHOULDER_REFERENCES}')
-    if int(chunk_size) < 1:
-        raise ConfigError(f'chunk_size must be at least 1, got {chunk_size}')
+    for name, size in (('chunk_size', chunk_size), ('first_chunk_size', first_chunk_size)):
+        if size is not None and int(size) < 1:
+            raise ConfigError(f'{name} must be at least 1, got {size}')
 
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
@@ -178,8 +178,9 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
             element).
         first_chunk_size: Make the first chunks smaller: from this many frames, doubling up
-            to ``chunk_size`` (:func:`~dula_deba_ros.inputs.mvnx.scan.block_sizes`), so that the
-            first frames come sooner; from frame ``chunk_size`` on the chunks are as without.
+            to ``chunk_size`` (:func:`~dula_deba_ros.inputs.mvnx.xml_reader.block_ends`), so
+            that the first frames come sooner; from frame ``chunk_size`` on the chunks are as
+            without.
 
     Yields:
         :class:`MvnxChunk` in file order. On a bad frame or truncated XML, the frames read
@@ -193,15 +194,12 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference, progress=progress,
                                   parser=parser, first_chunk_size=first_chunk_size):
-        try:
-            yield mvnx_chunk(block, trunk_reference=trunk_reference,
-                             shoulder_reference=shoulder_reference)
-        except _BadFrame as bad:
-            if bad.row:
-                yield mvnx_chunk(_rows(block, slice(0, bad.row)),
-                                 trunk_reference=trunk_reference,
-                                 shoulder_reference=shoulder_reference)
-            raise bad.error from None
+        chunk, error = mvnx_chunk(block, trunk_reference=trunk_reference,
+                                  shoulder_reference=shoulder_reference)
+        if len(chunk.time_s):
+            yield chunk
+        if error is not None:
+            raise error
 
 
 def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
@@ -213,31 +211,10 @@ def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     Same arguments, blocks of the same frames and errors; the references are checked here
     and used by :func:`mvnx_chunk` (every block holds every segment's pose).
     """
-    _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
-    if first_chunk_size is not None and int(first_chunk_size) < 1:
-        raise ConfigError(f'first_chunk_size must be at least 1, got {first_chunk_size}')
-    if parser == 'scan':
-        yield from mvnx_scan.iter_frame_blocks(path, int(chunk_size), NEEDS, progress=progress,
-                                               first_chunk_size=first_chunk_size)
-    else:
-        yield from mvnx_scan.on_schedule(
-            mvnx_xml.iter_frame_blocks(path, int(chunk_size), NEEDS, progress=progress),
-            int(chunk_size), first_chunk_size)
-
-
-class _BadFrame(Exception):
-    """A block's frame whose segment poses cannot be used: its row and the error to raise."""
-
-    def __init__(self, row: int, error: InputFileError):
-        super().__init__(str(error))
-        self.row, self.error = row, error
-
-
-def _rows(block: mvnx_xml.FrameBlock, rows: slice) -> mvnx_xml.FrameBlock:
-    return dataclasses.replace(
-        block, time_s=block.time_s[rows], frame_index=block.frame_index[rows],
-        segment_quats_wxyz=block.segment_quats_wxyz[rows],
-        segment_positions_m=block.segment_positions_m[rows])
+    _check_options(trunk_reference, shoulder_reference, chunk_size, parser, first_chunk_size)
+    read = mvnx_scan.iter_frame_blocks if parser == 'scan' else mvnx_xml.iter_frame_blocks
+    yield from read(path, int(chunk_size), NEEDS, progress=progress,
+                    first_chunk_size=first_chunk_size)
 
 
 def _mvn_order(header: mvnx_xml.MvnxHeader) -> Optional[list]:
@@ -249,12 +226,12 @@ def _mvn_order(header: mvnx_xml.MvnxHeader) -> Optional[list]:
 
 
 def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
-               shoulder_reference: str = 'trunk') -> MvnxChunk:
+               shoulder_reference: str = 'trunk') -> tuple[MvnxChunk, Optional[InputFileError]]:
     """A block of :func:`iter_mvnx_blocks` with its canonical postures.
 
-    Raises:
-        InputFileError: A frame's segment poses cannot be used (the message names the frame
-            and the segment); :func:`iter_mvnx_frames` yields the frames before it first.
+    Returns:
+        The chunk, and None; or, where a frame's segment poses cannot be used, the chunk of the
+        frames before it and the error to raise (naming the frame and the segment).
     """
     positions, quats = block.segment_positions_m, block.segment_quats_wxyz
     order = _mvn_order(block.header)
@@ -264,15 +241,16 @@ def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
         positions, quats, anatomy.AnatomyOptions(trunk_reference=trunk_reference),
         shoulder_reference=shoulder_reference)
     bad = np.flatnonzero(np.isnan(angles).any(axis=1))
+    rows, error = slice(None), None
     if len(bad):
         row = int(bad[0])
         reason = mvn_body.describe_bad(positions, quats, row) or 'degenerate segment poses'
-        error = InputFileError(block.header.source,
-                               f'data frame {block.start + row}: {reason}')
-        raise _BadFrame(row, error)
-    return MvnxChunk(header=block.header, start=block.start, time_s=block.time_s,
-                     frame_index=block.frame_index, segment_positions_m=positions,
-                     segment_quats_wxyz=quats, angles_deg=angles)
+        error = InputFileError(block.header.source, f'data frame {block.start + row}: {reason}')
+        rows = slice(0, row)
+    chunk = MvnxChunk(header=block.header, start=block.start, time_s=block.time_s[rows],
+                      frame_index=block.frame_index[rows], segment_positions_m=positions[rows],
+                      segment_quats_wxyz=quats[rows], angles_deg=angles[rows])
+    return chunk, error
 
 
 def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical',

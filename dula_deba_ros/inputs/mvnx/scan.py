@@ -21,12 +21,10 @@ frame that lacks its end tag altogether (the next one's ends both); ``parser='xm
 :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_frames` reads a file strictly. Each block
 says which reader made it (:attr:`~dula_deba_ros.inputs.mvnx.xml_reader.FrameBlock.reader`).
 """
-import dataclasses
-import itertools
 import logging
 import os
 import re
-from typing import Iterable, Iterator, Optional
+from typing import Iterator, Optional
 from xml.etree import ElementTree
 
 import numpy as np
@@ -70,8 +68,7 @@ class _Scanner:
         self.data, self.pos, self.eof = bytearray(), 0, False
         self.parser = mvnx_xml._Parser(path, needs)
         self.header = None
-        self.count = self.start = 0
-        self.t0_ms = None
+        self.count = 0  # data frames found
         self.stamps, self.indices, self.quats, self.positions = [], [], [], []
         size = os.fstat(handle.fileno()).st_size
         self.read_bytes = min(max(size // 16, MIN_READ_BYTES), READ_BYTES)
@@ -101,7 +98,7 @@ class _Scanner:
         if self.parser.frames_elem is None:
             raise _Unusual('no <frames> before the first frame')
         try:
-            self.header = self.parser._make_header()
+            self.header = self.parser.header = self.parser._make_header()
         except InputFileError as error:
             raise _Unusual(f'header: {error}') from None
         self.pos = first
@@ -198,67 +195,20 @@ class _Scanner:
             _Unusual: A value is not a ``%f`` decimal.
         """
         m, n_segments = len(self.stamps), len(self.header.segment_names)
-        stamps_ms = np.array([float(stamp) for stamp in self.stamps])
-        if self.t0_ms is None:
-            self.t0_ms = stamps_ms[0]
         quats = parse_micro_decimals(b' '.join(self.quats))
         positions = parse_micro_decimals(b' '.join(self.positions))
         if quats is None or positions is None:
-            raise _Unusual(f'frames {self.start}..{self.start + m - 1}: values')
-        block = mvnx_xml.FrameBlock(
-            header=self.header, start=self.start, time_s=(stamps_ms - self.t0_ms) / 1000.0,
-            frame_index=np.array(self.indices, dtype=int),
-            segment_quats_wxyz=quats.reshape(m, n_segments, 4),
-            segment_positions_m=positions.reshape(m, n_segments, 3), reader='scan')
-        self.start = self.count
+            raise _Unusual(f'frames {self.parser.start}..{self.count - 1}: values')
+        block = self.parser.block(
+            np.array([float(stamp) for stamp in self.stamps]), self.indices,
+            quats.reshape(m, n_segments, 4), positions.reshape(m, n_segments, 3), reader='scan')
         self.stamps, self.indices, self.quats, self.positions = [], [], [], []
         return block
 
 
-def block_sizes(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
-    """Frames per block: ``chunk_size``; or from ``first_chunk_size``, doubling up to it.
-
-    The blocks before the first ``chunk_size`` frames double (``256, 256, 512, 1024, 2048``
-    for 4096), so that the first frames are ready sooner; after them every block ends at a
-    multiple of ``chunk_size``, as without the ramp.
-    """
-    done = 0
-    while done < chunk_size:
-        size = min(max(int(first_chunk_size or chunk_size), done, 1), chunk_size - done)
-        yield size
-        done += size
-    while True:
-        yield chunk_size
-
-
-def on_schedule(blocks: Iterable[mvnx_xml.FrameBlock], chunk_size: int,
-                first_chunk_size: Optional[int] = None,
-                skip: int = 0) -> Iterator[mvnx_xml.FrameBlock]:
-    """Blocks of ``chunk_size`` frames from frame ``skip`` on, cut as :func:`block_sizes` cuts."""
-    bounds = itertools.accumulate(block_sizes(chunk_size, first_chunk_size))
-    bound = next(bounds)
-    for block in blocks:
-        end = block.start + len(block.time_s)
-        at = max(block.start, skip)
-        while at < end:
-            while bound <= at:
-                bound = next(bounds)
-            stop = min(end, bound)
-            if at == block.start and stop == end:
-                yield block
-            else:
-                rows = slice(at - block.start, stop - block.start)
-                yield dataclasses.replace(
-                    block, start=at, time_s=block.time_s[rows],
-                    frame_index=block.frame_index[rows],
-                    segment_quats_wxyz=block.segment_quats_wxyz[rows],
-                    segment_positions_m=block.segment_positions_m[rows])
-            at = stop
-
-
 def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
              first_chunk_size: Optional[int]) -> Iterator[mvnx_xml.FrameBlock]:
-    """Scan blocks of data frames (sizes of :func:`block_sizes`).
+    """Scan blocks of data frames, cut at :func:`~dula_deba_ros.inputs.mvnx.xml_reader.block_ends`.
 
     Raises:
         _Unusual: The file departs from the layout the scanner reads.
@@ -267,21 +217,17 @@ def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
         handle = open(path, 'rb')
     except OSError:
         raise _Unusual('cannot open') from None
-    bar = None
     with handle:
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=os.fstat(handle.fileno()).st_size, unit='B', unit_scale=True,
-                       desc=os.path.basename(path))
+        bar = mvnx_xml.progress_bar(handle, path) if progress else None
         try:
             scanner = _Scanner(path, needs, handle, bar)
             scanner.read_header()
-            sizes = block_sizes(chunk_size, first_chunk_size)
-            size = next(sizes)
-            while scanner.next_frames(size - len(scanner.stamps)):
-                if len(scanner.stamps) >= size:
+            ends = mvnx_xml.block_ends(chunk_size, first_chunk_size)
+            end = next(ends)
+            while scanner.next_frames(end - scanner.count):
+                if scanner.count >= end:
                     yield scanner.flush()
-                    size = next(sizes)
+                    end = next(ends)
             if scanner.stamps:
                 yield scanner.flush()
             elif scanner.count == 0:
@@ -297,9 +243,8 @@ def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
     Same arguments, blocks and errors as
-    :func:`~dula_deba_ros.inputs.mvnx.xml_reader.iter_frame_blocks` (which reads the file
-    where this scanner stops; see the module docstring). ``first_chunk_size``: the first blocks
-    smaller (:func:`block_sizes`), the XML reader's cut alike.
+    :func:`~dula_deba_ros.inputs.mvnx.xml_reader.iter_frame_blocks`, which reads the file
+    from the first frame not yet yielded where this scanner stops (see the module docstring).
     """
     path = str(path)
     yielded = 0
@@ -310,8 +255,7 @@ def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
             yielded = block.start + len(block.time_s)
     except _Unusual as why:
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
-        yield from on_schedule(
-            mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress),
-            chunk_size, first_chunk_size, skip=yielded)
+        yield from mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress,
+                                              first_chunk_size=first_chunk_size, skip=yielded)
     finally:
         scanned.close()

@@ -10,8 +10,10 @@ frames whatever the recording's length. Tags are matched by local name, so MVNX 
 ``http://www.xsens.com/mvn/mvnx``) and namespace-less files read alike.
 """
 from dataclasses import dataclass
+import itertools
 import logging
-from typing import Iterator
+import os
+from typing import Iterator, Optional
 from xml.etree import ElementTree
 from xml.parsers.expat import errors as expat_errors
 
@@ -100,19 +102,34 @@ class FrameBlock:
     reader: str = 'xml'
 
 
+def block_ends(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
+    """Frame counts at which blocks end: multiples of ``chunk_size``, after a ramp.
+
+    With ``first_chunk_size`` the ends before ``chunk_size`` double from it (``256, 512,
+    1024, 2048`` for 4096), so that the first frames are ready sooner; from ``chunk_size`` on
+    every block ends at a multiple of it, as without the ramp.
+    """
+    end = int(first_chunk_size or chunk_size)
+    while end < chunk_size:
+        yield end
+        end *= 2
+    yield from itertools.count(chunk_size, chunk_size)
+
+
+def progress_bar(handle, path: str):
+    """A tqdm bar over the bytes of the open file ``handle``."""
+    from tqdm import tqdm
+    return tqdm(total=os.fstat(handle.fileno()).st_size, unit='B', unit_scale=True,
+                desc=os.path.basename(path))
+
+
 class _Source:
     """A binary file that notes end of file and can drive a tqdm bar over its bytes."""
 
     def __init__(self, handle, progress: bool, path: str):
         self.handle = handle
         self.eof = False
-        self.bar = None
-        if progress:
-            import os
-
-            from tqdm import tqdm
-            self.bar = tqdm(total=os.fstat(handle.fileno()).st_size, unit='B', unit_scale=True,
-                            desc=os.path.basename(path))
+        self.bar = progress_bar(handle, path) if progress else None
 
     def read(self, size: int = -1) -> bytes:
         data = self.handle.read(size)
@@ -132,16 +149,19 @@ def _local(tag: str) -> str:
 
 
 class _Parser:
-    """Event handler of one file: collects the header, then rows of data frames."""
+    """Event handler of one file: collects the header, then rows of data frames.
 
-    def __init__(self, path: str, needs: Needs):
+    Frames before frame ``skip`` are read and checked but not kept (the scanner yielded them).
+    """
+
+    def __init__(self, path: str, needs: Needs, skip: int = 0):
         self.path, self.needs = path, needs
         self.attrs = {}
         self.lists = {}
         self.frames_elem = None
         self.header = None
         self.count = 0
-        self.start = 0
+        self.start = self.skip = skip
         self.t0_ms = None
         self.rows = ([], [], [], [])
 
@@ -227,21 +247,32 @@ class _Parser:
         if self.t0_ms is None:
             self.t0_ms = stamp_ms
         index = elem.get('index', '')
-        for row, value in zip(self.rows, (
-                (stamp_ms - self.t0_ms) / 1000.0,
-                int(index) if index.lstrip('-').isdigit() else self.count, quats, positions)):
-            row.append(value)
+        if self.count >= self.skip:
+            for row, value in zip(self.rows, (
+                    stamp_ms, int(index) if index.lstrip('-').isdigit() else self.count,
+                    quats, positions)):
+                row.append(value)
         self.count += 1
 
-    def flush(self) -> FrameBlock:
-        times, indices, quats, positions = self.rows
+    def block(self, stamps_ms: np.ndarray, indices: list, quats: np.ndarray,
+              positions: np.ndarray, reader: str = 'xml') -> FrameBlock:
+        """The next block, from frame ``start``; times from the first data frame's.
+
+        ``stamps_ms`` (m,), ``quats`` (m, n_segments, 4), ``positions`` (m, n_segments, 3).
+        """
+        if self.t0_ms is None:
+            self.t0_ms = stamps_ms[0]
         block = FrameBlock(
-            header=self.header, start=self.start, time_s=np.array(times),
-            frame_index=np.array(indices, dtype=int), segment_quats_wxyz=np.stack(quats),
-            segment_positions_m=np.stack(positions))
-        self.start = self.count
-        self.rows = ([], [], [], [])
+            header=self.header, start=self.start, time_s=(stamps_ms - self.t0_ms) / 1000.0,
+            frame_index=np.array(indices, dtype=int), segment_quats_wxyz=quats,
+            segment_positions_m=positions, reader=reader)
+        self.start += len(stamps_ms)
         return block
+
+    def flush(self) -> FrameBlock:
+        stamps, indices, quats, positions = self.rows
+        self.rows = ([], [], [], [])
+        return self.block(np.array(stamps), indices, np.stack(quats), np.stack(positions))
 
     def xml_error(self, err: ElementTree.ParseError, at_eof: bool) -> InputFileError:
         line, column = err.position
@@ -262,8 +293,9 @@ def _is_float(token: str) -> bool:
     return True
 
 
-def iter_frame_blocks(path, chunk_size: int, needs: Needs, *,
-                      progress: bool = False) -> Iterator[FrameBlock]:
+def iter_frame_blocks(path, chunk_size: int, needs: Needs, *, progress: bool = False,
+                      first_chunk_size: Optional[int] = None,
+                      skip: int = 0) -> Iterator[FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames.
 
     Args:
@@ -271,6 +303,8 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *,
         chunk_size: Data frames per block.
         needs: Segments the caller needs.
         progress: Show a tqdm bar over the file's bytes.
+        first_chunk_size: Smaller first blocks, cut at :func:`block_ends`.
+        skip: Yield the frames from this data frame on (the scanner's hand-over).
 
     Yields:
         :class:`FrameBlock` in file order; before an error, the frames read before it.
@@ -284,15 +318,19 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *,
         handle = open(path, 'rb')
     except OSError as err:
         raise InputFileError(path, f'cannot open: {err.strerror}') from err
-    parser = _Parser(path, needs)
+    parser = _Parser(path, needs, skip)
+    ends = block_ends(chunk_size, first_chunk_size)
+    end = next(ends)
     failure, cause = None, None
     with handle:
         source = _Source(handle, progress, path)
         try:
             for event, elem in ElementTree.iterparse(source, events=('start', 'end')):
                 parser.handle(event, elem)
-                if len(parser.rows[0]) >= chunk_size:
-                    yield parser.flush()
+                if parser.count == end:
+                    end = next(ends)
+                    if parser.rows[0]:
+                        yield parser.flush()
         except ElementTree.ParseError as err:
             failure, cause = parser.xml_error(err, source.eof), err
         except InputFileError as err:
