@@ -45,10 +45,7 @@ def test_scalar_smooth_equals_the_torch_relaxation(kind, temperature):
     smooth = ScalarSmooth(kind, temperature)
     joints = len(JOINT_FEATURES[kind])
     for row, value_ref, grad_ref in zip(inputs, expected, expected_grad):
-        value, sparse = smooth.value_and_gradient(row, joints)
-        grad = np.zeros(joints)
-        for index, d in sparse.items():
-            grad[index] = d
+        value, grad = smooth.value_and_gradient(row, joints)
         assert value == pytest.approx(value_ref, abs=1e-7)
         np.testing.assert_allclose(grad, grad_ref[:joints], atol=1e-7)
 
@@ -69,7 +66,7 @@ def test_shaping_adds_the_group_scores_with_their_gradient(kind):
             down[index] -= step
             fd = (smooth.value_and_gradient(up, joints, 0.5)[0]
                   - smooth.value_and_gradient(down, joints, 0.5)[0]) / (2 * step)
-            assert grad.get(index, 0.0) == pytest.approx(fd, abs=1e-4)
+            assert grad[index] == pytest.approx(fd, abs=1e-4)
 
 
 @pytest.mark.parametrize('activation', ['silu', 'gelu', 'relu', 'tanh', 'softplus'])

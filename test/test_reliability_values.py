@@ -130,8 +130,8 @@ def test_smooth_modules_are_finite_on_encoded_inputs(features):
         n, joints = len(FEATURES[kind]), len(JOINT_FEATURES[kind])
         inputs = [float(v) for v in features[:joints]] + [0.0] * (n - joints)
         value, gradient = outcome(lambda: ScalarSmooth(kind, 2.0).value_and_gradient(
-            inputs, joints)) or (0.0, {})
-        assert math.isfinite(value) and finite(list(gradient.values())), kind
+            inputs, joints)) or (0.0, [])
+        assert math.isfinite(value) and finite(gradient), kind
         # The torch module works in float32: inputs beyond its range are clipped to it.
         x = torch.tensor(np.clip([inputs], -3.4e38, 3.4e38), dtype=torch.float32,
                          requires_grad=True)

@@ -56,10 +56,7 @@ def test_numpy_relaxation_shaping_equals_the_scalar_relaxation(kind):
         expected, partial = scalar.value_and_gradient(row.tolist(), n_joints, 0.25)
         # The scalar copy reads the edges as Python floats, this one as float32 buffers.
         assert value == pytest.approx(expected, abs=1e-6)
-        dense = np.zeros(n_joints)
-        for index, d in partial.items():
-            dense[index] = d
-        np.testing.assert_allclose(grad, dense, atol=1e-6)
+        np.testing.assert_allclose(grad, partial, atol=1e-6)
 
 
 @pytest.mark.parametrize('kind', KINDS)

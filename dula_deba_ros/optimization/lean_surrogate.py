@@ -44,18 +44,16 @@ class _LeanNet:
         if self.prior is not None:
             prior_value, prior_grad = self.prior.value_and_gradient(x.tolist(), self.n_joints)
             value += prior_value
-            for index, d in prior_grad.items():
-                grad[index] += d
+            grad[:self.n_joints] += prior_grad
         return value, grad
 
 
 def _smooth_function(smooth: ScalarSmooth, n_joints: int, n_features: int,
                      shaping: float) -> FeatureFunction:
     def function(x: np.ndarray) -> tuple:
-        value, sparse = smooth.value_and_gradient(x.tolist(), n_joints, shaping)
+        value, joint_grad = smooth.value_and_gradient(x.tolist(), n_joints, shaping)
         grad = np.zeros(n_features)
-        for index, d in sparse.items():
-            grad[index] = d
+        grad[:n_joints] = joint_grad
         return value, grad
 
     return function

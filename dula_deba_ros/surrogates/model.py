@@ -225,9 +225,7 @@ class Surrogate:
         grad = np.zeros((len(x), n_joints), dtype=np.float32)
         if len(x) <= SCALAR_STEERING_ROWS:
             for row, inputs in zip(rows.tolist(), x[rows].tolist()):
-                _, partial = self.steering_one.value_and_gradient(inputs, n_joints)
-                for index, value in partial.items():
-                    grad[row, index] = value
+                grad[row] = self.steering_one.value_and_gradient(inputs, n_joints)[1]
         else:
             grad[rows] = self.steering.value_and_gradient(x[rows])[1]
         return values, grad

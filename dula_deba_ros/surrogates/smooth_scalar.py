@@ -185,8 +185,8 @@ class ScalarSmooth:
                 7 up) the groups still show which way is better. 0 gives the relaxation itself.
 
         Returns:
-            ``(value, gradient)``: the smooth score and ``{feature index: d score / d
-            feature}`` (per degree) over the first ``joints`` features.
+            ``(value, gradient)``: the smooth score and d score / d feature (per degree) of
+            the first ``joints`` features, a list of floats.
         """
         f = dict(zip(self.features, inputs))
         arm = self._arm(f)
@@ -194,8 +194,11 @@ class ScalarSmooth:
             value, grad = self._rula(f, arm, shaping)
         else:
             value, grad = self._reba(f, arm, shaping)
-        index = self._index
-        return value, {index[name]: d for name, d in grad.items() if index[name] < joints}
+        dense = [0.0] * joints
+        for name, d in grad.items():
+            if self._index[name] < joints:
+                dense[self._index[name]] = d
+        return value, dense
 
     def _arm(self, f: dict) -> dict:
         """Soft steps both scores share: (value, derivative by its joint) of each."""
