@@ -10,36 +10,11 @@ adds ergonomic angles, foot contacts and empty ``index`` attributes on calibrati
 
 Mapping. The canonical joints come from the 23 segments' poses through the MVN body model
 (:mod:`dula_deba_ros.inputs.mvn_body`, the live stream's path too) and the anatomical
-definitions (:mod:`dula_deba_ros.inputs.anatomy`); ``docs/mvnx.md`` has the measurements.
-
-================================  ==========================================================
-``trunk_flexion / _lateral_bend`` T8 frame vs gravity, heading removed
-                                  (``trunk_reference='vertical'``, the default: the spec's
-                                  "trunk vs vertical"); or T8 vs Pelvis (``'pelvis'``)
-``trunk_rotation``                T8's twist vs the Pelvis frame
-``neck_*``                        Head frame vs T8 (flexion, lateral bend, rotation)
-``{side}_shoulder_flexion``       the upper-arm long axis (forearm origin - upper-arm
-``{side}_shoulder_abduction``     origin) vs T8 (``shoulder_reference='trunk'``); or vs the
-                                  MVN shoulder segment (``'shoulder_segment'``)
-``{side}_shoulder_rotation``      where the elbow is flexed (30 deg and more), the plane of the
-                                  upper-arm and forearm long axes; where it is straight (10 deg
-                                  and less), the upper-arm segment's twist; smoothstep between
-``{side}_elbow_flexion``          included angle of the upper-arm and forearm (hand origin -
-                                  forearm origin) long axes, 0 = straight
-``{side}_forearm_pronation``      the forearm frame's twist about its long axis vs the hinge
-                                  frame of the arm's plane (+ pronation)
-``{side}_wrist_flexion``          the Hand frame in the ForeArm frame (+ palmar flexion,
-``{side}_wrist_deviation``        + ulnar), independent of pronation
-``{side}_knee_flexion``           included angle of the thigh (lower-leg origin - upper-leg
-                                  origin) and shank (foot origin - lower-leg origin) axes
-================================  ==========================================================
-
-MVN's forearm and hand frames are the palm forward at identity; a fixed quarter turn
-(:data:`~dula_deba_ros.inputs.mvn_body.SEGMENT_OFFSETS`) makes them the spec's palm facing the
-thigh. Values outside the ranges of motion are returned as recorded (see
-:func:`outside_range_of_motion`). A frame whose segment poses cannot be used (a zero-norm
-quaternion, coincident origins) raises ``InputFileError`` naming the frame and the segment,
-after the frames before it.
+definitions (:mod:`dula_deba_ros.inputs.anatomy`); ``docs/mvnx.md`` has the table of each
+joint (and the references' options) and the measurements. Values outside the ranges of motion
+are returned as recorded (see :func:`outside_range_of_motion`). A frame whose segment poses
+cannot be used (a zero-norm quaternion, coincident origins) raises ``InputFileError`` naming
+the frame and the segment, after the frames before it.
 """
 from dataclasses import dataclass
 import logging
@@ -55,11 +30,8 @@ from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 
 _LOG = logging.getLogger(__name__)
 
-TRUNK_REFERENCES = anatomy.TRUNK_REFERENCES
-SHOULDER_REFERENCES = mvn_body.SHOULDER_REFERENCES
 # 'scan': the byte scanner (mvnx_scan), the XML reader where it stops; 'xml': the XML reader.
 PARSERS = ('scan', 'xml')
-NEEDS = mvnx_xml.Needs(segments=mvn_body.SEGMENTS)
 
 
 @dataclass(frozen=True)
@@ -152,11 +124,10 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
     """Raise ConfigError for an unknown reference or parser or a chunk size below 1."""
     if parser not in PARSERS:
         raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
-    if trunk_reference not in TRUNK_REFERENCES:
-        raise ConfigError(f'trunk_reference {trunk_reference!r} is not one of {TRUNK_REFERENCES}')
-    if shoulder_reference not in SHOULDER_REFERENCES:
+    anatomy.AnatomyOptions(trunk_reference=trunk_reference)  # checks it
+    if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
         raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
-                          f'{SHOULDER_REFERENCES}')
+                          f'{mvn_body.SHOULDER_REFERENCES}')
     for name, size in (('chunk_size', chunk_size), ('first_chunk_size', first_chunk_size)):
         if size is not None and int(size) < 1:
             raise ConfigError(f'{name} must be at least 1, got {size}')
@@ -213,7 +184,7 @@ def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     """
     _check_options(trunk_reference, shoulder_reference, chunk_size, parser, first_chunk_size)
     read = mvnx_scan.iter_frame_blocks if parser == 'scan' else mvnx_xml.iter_frame_blocks
-    yield from read(path, int(chunk_size), NEEDS, progress=progress,
+    yield from read(path, int(chunk_size), mvn_body.SEGMENTS, progress=progress,
                     first_chunk_size=first_chunk_size)
 
 

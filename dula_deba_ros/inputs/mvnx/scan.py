@@ -63,11 +63,10 @@ def _attributes(tag: bytes) -> dict:
 class _Scanner:
     """One scan of a file: the buffer, the header, the frames of the open block."""
 
-    def __init__(self, path: str, needs: mvnx_xml.Needs, handle, bar):
-        self.path, self.needs, self.handle, self.bar = path, needs, handle, bar
+    def __init__(self, path: str, segments: tuple, handle, bar):
+        self.handle, self.bar = handle, bar
         self.data, self.pos, self.eof = bytearray(), 0, False
-        self.parser = mvnx_xml._Parser(path, needs)
-        self.header = None
+        self.parser = mvnx_xml._Parser(path, segments)  # the header, and the blocks it makes
         self.count = 0  # data frames found
         self.stamps, self.indices, self.quats, self.positions = [], [], [], []
         size = os.fstat(handle.fileno()).st_size
@@ -98,7 +97,7 @@ class _Scanner:
         if self.parser.frames_elem is None:
             raise _Unusual('no <frames> before the first frame')
         try:
-            self.header = self.parser.header = self.parser._make_header()
+            self.parser.header = self.parser._make_header()
         except InputFileError as error:
             raise _Unusual(f'header: {error}') from None
         self.pos = first
@@ -126,8 +125,8 @@ class _Scanner:
         find, size, match = data.find, len(data), _XSENS_FRAME.match
         stamps, indices = self.stamps, self.indices
         quats, positions = self.quats, self.positions
-        n_quat = 4 * len(self.header.segment_names) - 1  # spaces between the values
-        n_position = 3 * len(self.header.segment_names) - 1
+        n_quat = 4 * len(self.parser.header.segment_names) - 1  # spaces between the values
+        n_position = 3 * len(self.parser.header.segment_names) - 1
         count = self.count
         try:
             while room > 0:
@@ -194,7 +193,7 @@ class _Scanner:
         Raises:
             _Unusual: A value is not a ``%f`` decimal.
         """
-        m, n_segments = len(self.stamps), len(self.header.segment_names)
+        m, n_segments = len(self.stamps), len(self.parser.header.segment_names)
         quats = parse_micro_decimals(b' '.join(self.quats))
         positions = parse_micro_decimals(b' '.join(self.positions))
         if quats is None or positions is None:
@@ -206,7 +205,7 @@ class _Scanner:
         return block
 
 
-def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
+def _scanned(path: str, chunk_size: int, segments: tuple, progress: bool,
              first_chunk_size: Optional[int]) -> Iterator[mvnx_xml.FrameBlock]:
     """Scan blocks of data frames, cut at :func:`~dula_deba_ros.inputs.mvnx.xml_reader.block_ends`.
 
@@ -220,7 +219,7 @@ def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
     with handle:
         bar = mvnx_xml.progress_bar(handle, path) if progress else None
         try:
-            scanner = _Scanner(path, needs, handle, bar)
+            scanner = _Scanner(path, segments, handle, bar)
             scanner.read_header()
             ends = mvnx_xml.block_ends(chunk_size, first_chunk_size)
             end = next(ends)
@@ -237,7 +236,7 @@ def _scanned(path: str, chunk_size: int, needs: mvnx_xml.Needs, progress: bool,
                 bar.close()
 
 
-def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
+def iter_frame_blocks(path, chunk_size: int, segments: tuple, *,
                       progress: bool = False,
                       first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
@@ -248,14 +247,14 @@ def iter_frame_blocks(path, chunk_size: int, needs: mvnx_xml.Needs, *,
     """
     path = str(path)
     yielded = 0
-    scanned = _scanned(path, chunk_size, needs, progress, first_chunk_size)
+    scanned = _scanned(path, chunk_size, segments, progress, first_chunk_size)
     try:
         for block in scanned:
             yield block
             yielded = block.start + len(block.time_s)
     except _Unusual as why:
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
-        yield from mvnx_xml.iter_frame_blocks(path, chunk_size, needs, progress=progress,
+        yield from mvnx_xml.iter_frame_blocks(path, chunk_size, segments, progress=progress,
                                               first_chunk_size=first_chunk_size, skip=yielded)
     finally:
         scanned.close()

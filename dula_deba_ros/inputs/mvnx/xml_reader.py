@@ -23,11 +23,6 @@ from dula_deba_ros.exceptions import InputFileError
 
 _LOG = logging.getLogger(__name__)
 
-# Version 4 renamed the shoulder-girdle joints; either name finds the same column.
-JOINT_ALIASES = {
-    'jRightT4Shoulder': 'jRightC7Shoulder', 'jRightC7Shoulder': 'jRightT4Shoulder',
-    'jLeftT4Shoulder': 'jLeftC7Shoulder', 'jLeftC7Shoulder': 'jLeftT4Shoulder',
-}
 SUPPORTED_VERSIONS = ('3', '4')
 # Expat errors that mean the document stopped early rather than being badly formed.
 _TRUNCATION_CODES = {expat_errors.codes[message] for message in (
@@ -56,25 +51,6 @@ class MvnxHeader:
     joint_names: tuple[str, ...]
     segment_names: tuple[str, ...]
     source: str = ''
-
-    def joint(self, name: str) -> int:
-        """Return the column of Xsens joint ``name`` (or its version 3/4 alias)."""
-        for candidate in (name, JOINT_ALIASES.get(name)):
-            if candidate in self.joint_names:
-                return self.joint_names.index(candidate)
-        raise KeyError(name)
-
-
-@dataclass(frozen=True)
-class Needs:
-    """What the caller needs from the file.
-
-    Attributes:
-        segments: Segments that ``<segments>`` must list (each frame's ``<orientation>`` and
-            ``<position>`` are read whole, every segment in file order).
-    """
-
-    segments: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -154,8 +130,8 @@ class _Parser:
     Frames before frame ``skip`` are read and checked but not kept (the scanner yielded them).
     """
 
-    def __init__(self, path: str, needs: Needs, skip: int = 0):
-        self.path, self.needs = path, needs
+    def __init__(self, path: str, segments: tuple, skip: int = 0):
+        self.path, self.segments = path, segments
         self.attrs = {}
         self.lists = {}
         self.frames_elem = None
@@ -207,7 +183,7 @@ class _Parser:
             'version', ''), subject=self.attrs['subject'].get('label', ''), frame_rate_hz=rate_hz,
             joint_names=self.lists.get('joints', ()), segment_names=self.lists['segments'],
             source=self.path)
-        missing = [name for name in self.needs.segments if name not in header.segment_names]
+        missing = [name for name in self.segments if name not in header.segment_names]
         if missing:
             raise self.error(f'<segments> lacks {missing}')
         return header
@@ -293,7 +269,7 @@ def _is_float(token: str) -> bool:
     return True
 
 
-def iter_frame_blocks(path, chunk_size: int, needs: Needs, *, progress: bool = False,
+def iter_frame_blocks(path, chunk_size: int, segments: tuple, *, progress: bool = False,
                       first_chunk_size: Optional[int] = None,
                       skip: int = 0) -> Iterator[FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames.
@@ -301,7 +277,7 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *, progress: bool = F
     Args:
         path: The ``.mvnx`` file.
         chunk_size: Data frames per block.
-        needs: Segments the caller needs.
+        segments: Segments that ``<segments>`` must list (all are read, in file order).
         progress: Show a tqdm bar over the file's bytes.
         first_chunk_size: Smaller first blocks, cut at :func:`block_ends`.
         skip: Yield the frames from this data frame on (the scanner's hand-over).
@@ -318,7 +294,7 @@ def iter_frame_blocks(path, chunk_size: int, needs: Needs, *, progress: bool = F
         handle = open(path, 'rb')
     except OSError as err:
         raise InputFileError(path, f'cannot open: {err.strerror}') from err
-    parser = _Parser(path, needs, skip)
+    parser = _Parser(path, segments, skip)
     ends = block_ends(chunk_size, first_chunk_size)
     end = next(ends)
     failure, cause = None, None
