@@ -36,7 +36,6 @@ DEFAULT_START_DEG = {
 # operator's hand there.
 FOLLOWER_HOME_RAD = np.array([0.0, 0.6, 0.0, -1.3, 0.0, 0.7, 0.0])
 LEADER_HOME_RAD = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.6, 0.0])
-PHASES = ('task', 'clutch', 'done')
 
 
 def default_start_rad() -> np.ndarray:

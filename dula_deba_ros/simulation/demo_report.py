@@ -18,7 +18,6 @@ import pathlib
 from matplotlib.figure import Figure
 import numpy as np
 
-RUNS = ('without_feedback', 'with_feedback', 'continuous_feedback')
 LABELS = {'without_feedback': 'without posture feedback',
           'with_feedback': 'with posture feedback (service)',
           'continuous_feedback': 'with continuous posture feedback'}

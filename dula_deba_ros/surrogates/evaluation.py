@@ -7,8 +7,6 @@ from dula_deba_ros.surrogates.encoding import SCORE_RANGE
 from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.sampling import balanced_sample, uniform_sample
 
-TEST_SETS = ('balanced', 'uniform')
-
 
 def make_test_sets(kind: str, n: int, seed: int, thresholds: Thresholds = Thresholds()) -> dict:
     """Held-out test sets: ``balanced`` (label-balanced, paper) and ``uniform`` (uniform ROM).
