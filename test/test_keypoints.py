@@ -17,8 +17,7 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
 from dula_deba_ros.exceptions import ConfigError, InputFileError, JointError, KeypointError
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 from dula_deba_ros.inputs.keypoints.files import iter_keypoint_rows, read_keypoint_file
-from dula_deba_ros.inputs.keypoints.geometry import (
-    determined_joints, geometry_from_keypoints, to_z_up, UP_AXES)
+from dula_deba_ros.inputs.keypoints.geometry import geometry_from_keypoints, plan_for, UP_AXES
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
 from dula_deba_ros.inputs.sources import iter_recording, SourceOptions
 
@@ -148,7 +147,6 @@ def test_native_axes_by_up_axis(up_axis):
     case = HAND_CASES[-1] | {'trunk_flexion': 25.0, 'neck_flexion': 15.0}
     points, _ = keypoints('mediapipe33', case, heading_deg=70.0)
     native = points @ UP_AXES[up_axis]  # the inverse rotation: native axes
-    np.testing.assert_allclose(to_z_up(native, up_axis), points, atol=1e-12)
     angles = keypoint_angles_deg(native, options('mediapipe33', up_axis=up_axis))
     np.testing.assert_allclose(angles[0], expected(case), atol=1e-6)
     for matrix in UP_AXES.values():
@@ -222,7 +220,7 @@ def test_unused_and_neutral_landmarks_may_be_nan():
     angles = keypoint_angles_deg(points, KeypointOptions('mediapipe33', neutral=left_hand))
     keep = [i for i, n in enumerate(CANONICAL_JOINTS) if n not in left_hand]
     np.testing.assert_allclose(angles[:, keep], good[:, keep], atol=1e-9)
-    assert not determined_joints('mediapipe33', left_hand)[JOINT_INDEX['neck_rotation']]
+    assert not plan_for('mediapipe33', left_hand).determined[JOINT_INDEX['neck_rotation']]
 
 
 def _write_csv(path, name, points, *, extra=None, times=True, ids=True):

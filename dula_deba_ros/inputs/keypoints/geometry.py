@@ -80,23 +80,7 @@ def check_up_axis(up_axis: str) -> str:
     return text
 
 
-def to_z_up(points: np.ndarray, up_axis: str) -> np.ndarray:
-    """Rotate points whose up direction is ``up_axis`` so that up is +z (a proper rotation).
-
-    Args:
-        points: Positions, shape (..., 3), in the tracker's axes.
-        up_axis: The tracker's up direction, e.g. ``'-y'`` for MediaPipe or the Kinect camera.
-
-    Returns:
-        The positions, shape (..., 3), z up (the same array where ``up_axis`` is ``+z``).
-    """
-    up_axis = check_up_axis(up_axis)
-    if up_axis == '+z':
-        return points
-    return points @ UP_AXES[up_axis].T
-
-
-# Each rotation of UP_AXES is a signed permutation: to_z_up(p)[..., i] = sign_i p[..., column_i].
+# Each rotation of UP_AXES is a signed permutation: (p @ R.T)[..., i] = sign_i p[..., column_i].
 _PERMUTATIONS = {axis: tuple((int(np.argmax(np.abs(row))), float(row[np.argmax(np.abs(row))]))
                              for row in rotation) for axis, rotation in UP_AXES.items()}
 
@@ -166,15 +150,6 @@ def plan_for(layout: Union[str, Layout], neutral=()) -> _Plan:
     if not isinstance(layout, Layout):
         raise ConfigError(f'layout must be a layout name or a Layout, not {type(layout)}')
     return _plan_of(layout, neutral)
-
-
-def determined_joints(layout: Union[str, Layout], neutral=()) -> np.ndarray:
-    """Which canonical joints ``layout`` determines, shape (22,) bool.
-
-    Joints in ``neutral`` whose whole part (head heading, one hand) is neutral are not built,
-    and read as undetermined.
-    """
-    return plan_for(layout, neutral).determined.copy()
 
 
 def _names(plan: _Plan, indices) -> str:
