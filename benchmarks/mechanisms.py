@@ -16,10 +16,9 @@ figure of the whole command.
 * ``bag_read``: the JointState messages of a bag read as chunks, per message, with the
   slicing decoder (``JointStateDecoder``) and with rosbags' deserializer for every message.
 
-``reader_process_us`` and ``consumer_process_us`` add up the work of the report's two
-processes (the reader worker reads; the consumer maps and scores), and ``two_core_estimate``
-is what an idle two-core machine would stream: ``1e6 / max(...)`` with the worker, ``1e6 /
-sum`` without.
+``read_us`` and ``consume_us`` add up the report's work per frame (reading; mapping and
+scoring), and ``one_process_estimate_frames_per_s`` is what one idle core would stream:
+``1e6 / (read_us + consume_us)``.
 
 Usage: ``python benchmarks/mechanisms.py [--repeats 10] [--rounds 3] [--keep DIR]``
 """
@@ -169,8 +168,7 @@ def main() -> int:
     reader = mvnx['scan']
 
     def estimate(read_us, consume_us):
-        return {'with_worker': round(1e6 / max(read_us, consume_us)),
-                'without_worker': round(1e6 / (read_us + consume_us))}
+        return round(1e6 / (read_us + consume_us))
 
     print(json.dumps({
         'unit': 'CPU microseconds per frame (median of rounds)',
@@ -178,8 +176,8 @@ def main() -> int:
         'load_average_1min': [round(x, 2) for x in load], 'cpu_count': os.cpu_count(),
         'mvnx_read': {k: v for k, v in mvnx.items() if k != 'map'},
         'mvnx_map': mvnx['map'], 'scoring': scoring, 'bag_read': bag_read,
-        'reader_process_us': reader, 'consumer_process_us': round(consumer, 2),
-        'two_core_estimate_frames_per_s': {
+        'read_us': reader, 'consume_us': round(consumer, 2),
+        'one_process_estimate_frames_per_s': {
             'as_is': estimate(reader, consumer),
             'xml_reader': estimate(mvnx['xml'], consumer),
             'without_swar': estimate(mvnx['scan_without_swar'], consumer),

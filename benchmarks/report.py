@@ -11,9 +11,9 @@ goal (issue 12) is held against ``goal.frames_per_s``: the median streaming rate
 ``--repeats`` runs of ``dula-deba report`` on the longest MVNX recording, parsing included
 (each streams for about a second, so one run moves with a passing hiccup of a shared machine;
 the command's end-to-end rate, interpreter start, imports and HTML included, stands beside
-it); the longest also runs with ``--no-worker`` (reading and scoring in one process). In
-this process, two stages are timed apart: the MVNX readers alone (byte scanner, XML reader;
-canonical angles included), and the report pipeline fed from memory (no parsing), per stage.
+it). In this process, two stages are timed apart: the MVNX readers alone (byte scanner, XML
+reader; canonical angles included), and the report pipeline fed from memory (no parsing), per
+stage.
 ``benchmarks/mechanisms.py`` says what each speed mechanism buys.
 
 Usage: ``python benchmarks/report.py [--sizes 1,10,100] [--threads 1] [--keep DIR]
@@ -143,9 +143,6 @@ def main() -> int:
                       '--no-progress', '--threads', str(args.threads)],
                      env)['streaming_frames_per_s'] for _ in range(max(args.repeats, 1) - 1)]
     command['streaming_frames_per_s_of_repeats'] = rates
-    runs[f'mvnx_x{max(sizes)}_no_worker'] = run_measured(
-        ['report', str(longest), '-o', str(folder / f'report_x{max(sizes)}_no_worker'),
-         '--no-progress', '--no-worker', '--threads', str(args.threads)], env)
     middle = folder / f'kicking_x{max(sizes)}.mvnx'
     bag = folder / 'kicking_bag'
     shutil.rmtree(bag, ignore_errors=True)

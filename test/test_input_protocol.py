@@ -1,15 +1,14 @@
-"""One error protocol across processes, one check_neutral, and the fast paths in use."""
+"""Package errors that pickle with their context, one check_neutral, the fast paths in use."""
 import pickle
 
 import numpy as np
 import pytest
-from test_mvnx import KICKING
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import (
     CheckpointError, ConfigError, InputFileError, InputFileErrorGroup, JointError, KeypointError,
     StreamError, TaskParameterError)
-from dula_deba_ros.inputs import joint_columns, joint_state, prefetch
+from dula_deba_ros.inputs import joint_columns, joint_state
 from dula_deba_ros.inputs.sources import SourceOptions
 
 ERRORS = [
@@ -37,40 +36,6 @@ def test_package_errors_pickle_with_their_context(error):
     if isinstance(error, InputFileErrorGroup):
         assert [str(e) for e in again.errors] == [str(e) for e in error.errors]
         assert again.total == 7 and again.row == 1 and again.column == 'x'
-
-
-def test_worker_errors_arrive_as_what_they_are(tmp_path):
-    """A row group, a config error and a plain OSError: the same type and message in here."""
-    rows = [','.join(('time_s',) + CANONICAL_JOINTS)]
-    rest = ',0' * (len(CANONICAL_JOINTS) - 1)
-    rows += [f'{i / 10},{"abc" if i in (3, 5) else i}{rest}' for i in range(8)]
-    path = tmp_path / 'bad.csv'
-    path.write_text('\n'.join(rows) + '\n')
-    with pytest.raises(InputFileErrorGroup) as caught:
-        list(prefetch.prefetched(path, SourceOptions(chunk_size=100), 'csv'))
-    assert [e.row for e in caught.value.errors] == [4, 6] and caught.value.total == 2
-    with pytest.raises(ConfigError, match='recording kind'):
-        list(prefetch.prefetched(path, SourceOptions(), 'wav'))
-    assert prefetch._sendable(OSError(5, 'gone')).errno == 5  # pickles: itself
-
-
-def test_unpicklable_worker_error_becomes_a_runtime_error_with_the_traceback():
-    class Local(Exception):  # a local class does not pickle
-        pass
-
-    try:
-        raise Local('deep inside')
-    except Local as error:
-        sent = prefetch._sendable(error)
-    assert type(sent) is RuntimeError and 'deep inside' in str(sent) and 'Traceback' in str(sent)
-
-
-def test_the_report_worker_reads_the_recording():
-    """The chunks come from the child process, not from a reader in this one."""
-    chunks = prefetch.prefetched(KICKING, SourceOptions(chunk_size=100), 'mvnx')
-    got = list(chunks)
-    assert chunks.received == len(got) == 6 and chunks.child.exitcode == 0
-    assert chunks.child.pid is not None and sum(len(c.time_s) for c in got) == 540
 
 
 def test_one_check_neutral_for_every_input():

@@ -49,6 +49,20 @@ def test_truncated_mvnx_names_the_place_and_leaves_no_csv(tmp_path, capsys):
     assert not list((tmp_path / 'out').glob('.frames.csv*'))
 
 
+def test_mvnx_bad_segment_pose_names_the_frame_after_the_frames_before_it(tmp_path, capsys):
+    """A zero quaternion in frame 2: its chunk of good frames first, then the error, exit 2."""
+    from test_mvnx import frame_xml, write_mvnx
+    frames = [frame_xml(), frame_xml(), frame_xml({'RightHand': (0, 0, 0, 0)})]
+    path = write_mvnx(tmp_path / 'zero.mvnx', frames)
+    chunks = iter_recording(path, SourceOptions())
+    assert len(next(chunks).time_s) == 2
+    with pytest.raises(InputFileError, match='data frame 2: segment RightHand'):
+        next(chunks)
+    err = error_of(path, capsys)
+    assert 'zero.mvnx: data frame 2: segment RightHand' in err and 'zero-norm' in err
+    assert not (tmp_path / 'out' / 'frames.csv').exists()
+
+
 def test_csv_bad_cell_names_the_file_row_across_chunks(tmp_path, capsys):
     """Row numbers are the file's, also in a later chunk; blank lines keep their numbers."""
     rows = good_rows(40)

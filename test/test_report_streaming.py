@@ -192,7 +192,7 @@ def test_report_does_not_depend_on_the_chunk_size(tmp_path):
     outputs = []
     for size in (4096, 135, 77):
         out = tmp_path / str(size)
-        build_report(kicking, out, source=SourceOptions(chunk_size=size, worker=False),
+        build_report(kicking, out, source=SourceOptions(chunk_size=size),
                      options=ReportOptions(html=False))
         with open(out / 'frames.csv', newline='') as stream:
             rows = list(csv.reader(stream))

@@ -25,9 +25,7 @@ Recordings: Xsens MVNX files (.mvnx), ROS 2 bags of sensor_msgs/JointState (a ba
 .mcap or .db3; canonical or human model joint names, radians) and posture CSV files (as
 'dula-deba assess' reads them, plus an optional time_s column). The recording is streamed in
 chunks: memory stays flat with its length. Angles are scored as recorded; frames outside the
-range of motion are counted in the report. Recordings of some 4,000 frames or more (MVNX
-32 MB, bags 4 MB, CSV 1 MB) are read in a worker process while the chunks already read are
-scored (--worker/--no-worker to choose)."""
+range of motion are counted in the report."""
 
 EPILOG = f"""\
 exit status: 0 written; 2 bad input (the message names the file and the frame, message or
@@ -90,10 +88,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='frames scored per chunk (default: 4096)')
     parser.add_argument('--threads', type=int, default=1, metavar='N',
                         help='torch and OpenBLAS threads for DULA and DEBA (default: 1)')
-    parser.add_argument('--worker', action=argparse.BooleanOptionalAction, default=None,
-                        help='read the recording in a worker process, overlapping parsing '
-                             'and scoring (default: for recordings of some 4,000 frames or '
-                             'more)')
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                         help='progress bar on stderr (default: when stderr is a terminal)')
     parser.add_argument('--title', default='', help='report title')
@@ -121,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
                            radians=args.radians, rate_hz=args.rate_hz,
                            trunk_reference=args.trunk_reference,
                            shoulder_reference=args.shoulder_reference, progress=progress,
-                           worker=args.worker, keypoints_layout=args.keypoints)
+                           keypoints_layout=args.keypoints)
     options = ReportOptions(task=task, task_source=args.task or 'task parameters',
                             thresholds=thresholds, parts=args.parts, max_points=args.max_points,
                             moments=args.moments, moment_window_s=args.moment_window,

@@ -50,9 +50,6 @@ class SourceOptions:
         trunk_reference: MVNX: ``'vertical'`` or ``'pelvis'``.
         shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
         progress: Show a tqdm bar on stderr.
-        worker: Read in a worker process while the chunks read are scored
-            (:mod:`~dula_deba_ros.inputs.prefetch`); None: for recordings of some 4,000
-            frames or more (MVNX files of 32 MB, bags of 4 MB, CSV files of 1 MB).
         first_chunk_size: MVNX: the first chunks are smaller, from this many frames doubling
             up to ``chunk_size`` (so that scoring starts sooner); None: all ``chunk_size``.
         keypoints_layout: CSV: the file holds 3D keypoints of this layout (``mediapipe33``,
@@ -67,7 +64,6 @@ class SourceOptions:
     trunk_reference: str = 'vertical'
     shoulder_reference: str = 'trunk'
     progress: bool = False
-    worker: Optional[bool] = None
     first_chunk_size: Optional[int] = 256
     keypoints_layout: Optional[str] = None
 
@@ -148,8 +144,14 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
     if kind not in KINDS:
         raise ConfigError(f'recording kind {kind!r} is not one of {KINDS}')
     if kind == 'mvnx':
-        for block in mvnx_blocks(path, options):
-            yield mvnx_recording_chunk(block, options)
+        from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
+        for chunk in iter_mvnx_frames(path, options.chunk_size,
+                                      trunk_reference=options.trunk_reference,
+                                      shoulder_reference=options.shoulder_reference,
+                                      progress=options.progress,
+                                      first_chunk_size=options.first_chunk_size):
+            yield RecordingChunk(chunk.start, chunk.time_s,
+                                 _neutralized(chunk.angles_deg, options.neutral))
     elif kind == 'bag':
         from dula_deba_ros.inputs.bags.chunks import iter_bag_chunks
         for start, time_s, angles_deg in iter_bag_chunks(path, options):
@@ -169,30 +171,6 @@ def _keypoint_chunks(path, options: SourceOptions) -> Iterator[RecordingChunk]:
         if time_s is None:
             time_s = (part.start + np.arange(len(part.rows))) / (options.rate_hz or 1.0)
         yield RecordingChunk(part.start, time_s, part.angles_deg)
-
-
-def mvnx_blocks(path, options: SourceOptions) -> Iterator:
-    """An MVNX file's frame blocks as read.
-
-    The blocks are :func:`~dula_deba_ros.inputs.mvnx.reader.iter_mvnx_blocks`'s.
-
-    :func:`mvnx_recording_chunk` makes each the chunk :func:`iter_recording` yields; the
-    report's reader worker sends the blocks, and the report maps them.
-    """
-    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_blocks
-    return iter_mvnx_blocks(path, options.chunk_size, trunk_reference=options.trunk_reference,
-                            shoulder_reference=options.shoulder_reference,
-                            progress=options.progress,
-                            first_chunk_size=options.first_chunk_size)
-
-
-def mvnx_recording_chunk(block, options: SourceOptions) -> RecordingChunk:
-    """The chunk of a block of :func:`mvnx_blocks`: canonical postures, neutral joints at 0."""
-    from dula_deba_ros.inputs.mvnx.reader import mvnx_chunk
-    chunk = mvnx_chunk(block, trunk_reference=options.trunk_reference,
-                       shoulder_reference=options.shoulder_reference)
-    return RecordingChunk(chunk.start, chunk.time_s,
-                          _neutralized(chunk.angles_deg, options.neutral))
 
 
 def _progress_bar(total: Optional[int], unit: str, path, enabled: bool):

@@ -6,7 +6,7 @@ report is drawn from: min/max envelopes of the score series, level and deviation
 worst moments, the gradient ranking over the worst frames and the range-of-motion counts. None
 of them grows with the recording's length, so neither does memory.
 """
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import json
 import logging
 import pathlib
@@ -22,7 +22,6 @@ from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.inputs.prefetch import prefetched, use_worker
 from dula_deba_ros.inputs.sources import iter_recording, recording_kind, SourceOptions
 from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns, FramesCsvWriter
 from dula_deba_ros.report.moments import WorstMoments
@@ -207,8 +206,7 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
     Args:
         path: An MVNX file, a bag, or a posture CSV file.
         out_dir: Folder for the outputs (created if missing).
-        source: How to read the recording (chunk size, topic, neutral joints, progress, in a
-            worker process or not, ...).
+        source: How to read the recording (chunk size, topic, neutral joints, progress, ...).
         options: What to compute and write.
         surrogates: ``'dula'`` and ``'deba'`` to a Surrogate; default the shipped models.
         kind: The recording kind; default from the path.
@@ -221,11 +219,7 @@ def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
             left behind.
     """
     kind = kind or recording_kind(path)
-    if use_worker(path, source.worker, kind):
-        # Started now: the worker starts up while the surrogates load.
-        chunks = prefetched(path, replace(source, worker=False), kind)
-    else:
-        chunks = iter_recording(path, source, kind=kind)
+    chunks = iter_recording(path, source, kind=kind)
     try:
         return report_chunks(chunks, out_dir, name=str(path), kind=kind,
                              neutral=source.neutral, options=options, surrogates=surrogates)
