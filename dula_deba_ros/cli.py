@@ -29,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--version', action='version', version=f'{PROG} {__version__}')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
-        importlib.import_module(f'dula_deba_ros.commands.{name}').add_parser(subparsers)
+        module = importlib.import_module(f'dula_deba_ros.commands.{name}')
+        module.add_parser(subparsers).set_defaults(run=module.run)
     return parser
 
 

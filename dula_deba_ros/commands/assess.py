@@ -102,7 +102,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='add the canonical joint angles (degrees) to the output')
     add_output_options(parser, default_format='csv')
     add_surrogate_options(parser)
-    parser.set_defaults(run=run)
     return parser
 
 

@@ -67,7 +67,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='run the task without and with feedback and write the report')
     parser.add_argument('--out', default=DEFAULT_OUT,
                         help=f'demo: folder of the report (default: {DEFAULT_OUT})')
-    parser.set_defaults(run=run)
     return parser
 
 

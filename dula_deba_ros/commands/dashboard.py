@@ -34,7 +34,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--ros-args', dest='ros_args', nargs=argparse.REMAINDER, default=[],
                         metavar='ARG', help='the rest goes to ROS 2, e.g. --ros-args -p '
                                             'max_rate_hz:=10')
-    parser.set_defaults(run=run)
     return parser
 
 

@@ -26,7 +26,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--train-fraction', type=float, default=0.8)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-progress', action='store_true')
-    parser.set_defaults(run=run)
     return parser
 
 

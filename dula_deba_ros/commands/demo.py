@@ -34,7 +34,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='write the sample as an input file for "assess" and exit')
     add_output_options(parser, default_format='text')
     add_surrogate_options(parser)
-    parser.set_defaults(run=run)
     return parser
 
 

@@ -78,7 +78,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='thresholds of spec section 2 to change (JSON object)')
     parser.add_argument('-o', '--output', metavar='FILE',
                         help='write the CSV to FILE (default: stdout); whole or not at all')
-    parser.set_defaults(run=run)
     return parser
 
 

@@ -6,15 +6,16 @@ last whole record, closes it, and rewrites ``metadata.yaml``, so that rosbags an
 read the bag (:func:`dula_deba_ros.inputs.bags.recording.recover_bag`). ``dula-deba report``
 and ``bag_replay`` read an unclosed bag without it.
 """
+import argparse
 
 
-def add_parser(subparsers) -> None:
+def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``recover`` subcommand."""
     parser = subparsers.add_parser(
         'recover', help='close a bag whose recorder was killed (in place)',
         description=__doc__.splitlines()[0].split(': ', 1)[1])
     parser.add_argument('bag', help='the bag directory')
-    parser.set_defaults(run=run)
+    return parser
 
 
 def run(args) -> int:

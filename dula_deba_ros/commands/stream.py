@@ -36,7 +36,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='also send the joint angles (type 20) of each frame')
     parser.add_argument('--character-id', type=int, default=0,
                         help='character id in the headers (default: 0)')
-    parser.set_defaults(run=run)
     return parser
 
 

@@ -42,7 +42,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--test-size', type=int, default=200_000,
                         help='postures in each held-out test set')
     parser.add_argument('--no-progress', action='store_true')
-    parser.set_defaults(run=run)
     return parser
 
 
