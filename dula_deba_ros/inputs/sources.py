@@ -50,8 +50,6 @@ class SourceOptions:
         trunk_reference: MVNX: ``'vertical'`` or ``'pelvis'``.
         shoulder_reference: MVNX: ``'trunk'`` or ``'shoulder_segment'``.
         progress: Show a tqdm bar on stderr.
-        first_chunk_size: MVNX: the first chunks are smaller, from this many frames doubling
-            up to ``chunk_size`` (so that scoring starts sooner); None: all ``chunk_size``.
         keypoints_layout: CSV: the file holds 3D keypoints of this layout (``mediapipe33``,
             ...; :mod:`~dula_deba_ros.inputs.keypoints.files`), not joint angles.
     """
@@ -64,15 +62,12 @@ class SourceOptions:
     trunk_reference: str = 'vertical'
     shoulder_reference: str = 'trunk'
     progress: bool = False
-    first_chunk_size: Optional[int] = 256
     keypoints_layout: Optional[str] = None
 
     def __post_init__(self):
-        """Validate the chunk sizes and rate; map neutral joints to canonical names."""
+        """Validate the chunk size and rate; map neutral joints to canonical names."""
         if int(self.chunk_size) < 1:
             raise ConfigError(f'chunk_size must be at least 1, got {self.chunk_size}')
-        if self.first_chunk_size is not None and int(self.first_chunk_size) < 1:
-            raise ConfigError(f'first_chunk_size must be at least 1, got {self.first_chunk_size}')
         if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ConfigError(f'rate_hz must be a positive number, got {self.rate_hz}')
         object.__setattr__(self, 'neutral', check_neutral(tuple(self.neutral)))
@@ -148,8 +143,7 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
         for chunk in iter_mvnx_frames(path, options.chunk_size,
                                       trunk_reference=options.trunk_reference,
                                       shoulder_reference=options.shoulder_reference,
-                                      progress=options.progress,
-                                      first_chunk_size=options.first_chunk_size):
+                                      progress=options.progress):
             yield RecordingChunk(chunk.start, chunk.time_s,
                                  _neutralized(chunk.angles_deg, options.neutral))
     elif kind == 'bag':
