@@ -58,8 +58,7 @@ def surrogate_columns(angles_deg: np.ndarray, task: TaskParameters, *, gradient:
                 grads[kind]['right'][part] = result.gradient_right
                 grads[kind]['left'][part] = result.gradient_left
     columns = {name: np.round(v, decimals) for name, v in values.items()}
-    for kind, by_side in grads.items():
-        for side, array in by_side.items():
-            for j, joint in enumerate(CANONICAL_JOINTS):
-                columns[f'{kind}_{side}_grad_{joint}'] = np.round(array[:, j], decimals)
+    if gradient:
+        stacked = np.concatenate([grads[kind][side] for kind in kinds for side in SIDES], axis=1)
+        columns.update(zip(gradient_column_names(kinds), np.round(stacked, decimals).T))
     return columns
