@@ -39,8 +39,10 @@ def test_hand_chain_equals_pinocchio(human, side):
         np.testing.assert_allclose(position[i], placement[:3, 3], atol=1e-6)
         np.testing.assert_allclose(rotation[i], placement[:3, :3], atol=1e-6)
         np.testing.assert_allclose(jacobian[i], expected[:3], atol=1e-6)
-    # Without the Jacobian: the same placements.
+    # Without the Jacobian: the same placements; the positions alone, from joint-major rows.
     np.testing.assert_allclose(chain.forward(angles)[0], position)
+    np.testing.assert_allclose(chain.positions(np.ascontiguousarray(angles.T)).T, position,
+                               rtol=0, atol=1e-12)
 
 
 def test_rotation_errors_give_the_angle_and_the_way_back():

@@ -180,6 +180,18 @@ def test_surrogates_lower_the_exact_score_with_the_hand_held(human):
     assert cem.hand_error_m <= 0.005
 
 
+def test_cem_holds_the_hand_orientation_too(human):
+    # With an orientation tolerance, CEM projects and scores with the hand's rotation as well.
+    config = ProblemConfig(orientation_tolerance_deg=10.0)
+    start = posture(trunk_flexion=35, neck_flexion=35, right_shoulder_flexion=70,
+                    right_shoulder_abduction=40, right_elbow_flexion=40, right_wrist_flexion=30)
+    result = CemSolver(ExactObjective('rula'), human, config, **SMALL_CEM).solve(start)
+    assert result.success, result.message
+    assert result.exact_after < result.exact_before
+    assert result.hand_error_m <= 0.005
+    assert result.orientation_error_rad <= np.deg2rad(10.0)
+
+
 def test_cem_is_seeded(human):
     start = posture(trunk_flexion=30, neck_flexion=30, right_shoulder_flexion=60)
     first = CemSolver(ExactObjective('reba'), human, seed=3, **SMALL_CEM).solve(start)

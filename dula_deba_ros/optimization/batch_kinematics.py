@@ -5,7 +5,10 @@ Jacobians); a CEM population of 10,000 postures would spend 50-150 ms a pass the
 position depends only on the joints of the chain from the pelvis to the hand, so this module
 reads that chain from the Pinocchio model once (joint placements, axes, the affine map from
 canonical angles to the model's coordinates) and composes it over a leading batch axis: about
-a dozen batched 3x3 products. ``test_optimization_kinematics`` checks it against Pinocchio.
+a dozen batched 3x3 products. Where only the hand's position is needed (CEM without an
+orientation tolerance), :meth:`HandChain.positions` turns a vector from the hand inward
+instead, on postures given joint-major. ``test_optimization_kinematics`` checks both against
+Pinocchio.
 
 Frames are the human model's (world: x forward, y left, z up; see
 :mod:`dula_deba_ros.kinematics.human`).
@@ -74,6 +77,44 @@ class HandChain:
         self.frame_translation = model.frames[frame_id].placement.translation.copy()
         self.frame_rotation = model.frames[frame_id].placement.rotation.copy()
 
+    def _sines_and_cosines(self, joint_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed sines and cosines of every chain joint, (m, N), from joint-major postures."""
+        # Joint coordinates of every chain joint at once, (m, N); sines in float32 (1e-7
+        # relative, 0.1 um at the hand), which numpy computes 15 times faster than float64.
+        q = (self.q_offsets[:, None] + self.q_rows @ joint_rows).astype(np.float32)
+        return (np.sin(q) * self.signs[:, None]).astype(float), np.cos(q).astype(float)
+
+    def positions(self, joint_rows: np.ndarray) -> np.ndarray:
+        """Hand positions only, of postures given joint-major (a row per canonical joint).
+
+        The hand is ``t_1 + P_1 R_1 (t_2 + P_2 R_2 (... (t_m + P_m R_m t_hand)))`` in the
+        root frame: composed from the hand inward, each joint turns a vector (two of its
+        coordinates) instead of a whole rotation matrix, a third of :meth:`forward`'s work.
+
+        Args:
+            joint_rows: Canonical postures, shape (22, N), radians: ``angles.T``.
+
+        Returns:
+            Positions, shape (3, N), m, world frame.
+        """
+        sines, cosines = self._sines_and_cosines(joint_rows)
+        vector = list(self.frame_translation)  # coordinates: scalars until a turn mixes them
+        for m in range(len(self.placements) - 1, -1, -1):
+            joint = self.placements[m]
+            # A turn about +-e_k by q: (v_i, v_j) -> (c v_i - s v_j, s v_i + c v_j).
+            i, j = joint['columns']
+            v_i, v_j = vector[i], vector[j]
+            vector[i] = cosines[m] * v_i - sines[m] * v_j
+            vector[j] = sines[m] * v_i + cosines[m] * v_j
+            if joint['turned']:
+                vector = [sum(joint['rotation'][a, b] * vector[b] for b in range(3))
+                          for a in range(3)]
+            if joint['moved']:
+                vector = [v + t if t else v for v, t in zip(vector, joint['translation'])]
+        n = joint_rows.shape[1]
+        vector = np.stack([np.broadcast_to(v, (n,)) for v in vector])
+        return self.root_translation[:, None] + self.root_rotation @ vector
+
     def forward(self, angles_rad: np.ndarray, jacobian: bool = False) -> tuple:
         """Hand positions (and position Jacobians) of a batch of postures.
 
@@ -87,11 +128,7 @@ class HandChain:
         """
         angles_rad = np.asarray(angles_rad, dtype=float)
         n = angles_rad.shape[0]
-        # Joint coordinates of every chain joint at once, (m, N); sines in float32 (1e-7
-        # relative, 0.1 um at the hand), which numpy computes 15 times faster than float64.
-        q = (self.q_offsets[:, None] + self.q_rows @ angles_rad.T).astype(np.float32)
-        sines = (np.sin(q) * self.signs[:, None]).astype(float)
-        cosines = np.cos(q).astype(float)
+        sines, cosines = self._sines_and_cosines(angles_rad.T)
         # Structure of arrays: rotation[a, b] and position[a] are (N,) rows, so that the
         # column operations below run on contiguous memory.
         rotation = np.repeat(self.root_rotation[:, :, None], n, axis=2)

@@ -47,19 +47,37 @@ def rotation_errors(rotation: np.ndarray, target: np.ndarray) -> tuple[np.ndarra
     return np.arccos(cos), -np.einsum('nij,nj->ni', rotation, local)
 
 
+def _smallest(count: int, values: np.ndarray) -> np.ndarray:
+    """Indices of the ``count`` smallest ``values``, in a stable order.
+
+    A partition, then a sort of the candidates only.
+    """
+    if count >= len(values):
+        return np.argsort(values, kind='stable')
+    kth = np.partition(values, count - 1)[count - 1]
+    candidates = np.flatnonzero(values <= kth)
+    return candidates[np.argsort(values[candidates], kind='stable')[:count]]
+
+
 def _first(count: int, tie_break: np.ndarray, miss: np.ndarray, ranks: np.ndarray):
     """Indices of the ``count`` first postures by (miss, rank where feasible, tie break).
 
     The order of ``np.lexsort((tie_break, np.where(miss > 0, 0, ranks), miss))[:count]``
-    (infeasible postures after every feasible one, by their miss), found by a partition and a
-    sort of the candidates only: a full sort of 10,000 keys took 3 ms an iteration.
+    (infeasible postures after every feasible one, by their miss), without sorting the
+    population by both keys (3 ms an iteration at 10,000): a sort of the keys alone finds the
+    key of the last one chosen; those below it are ordered, and of those on it (on a plateau
+    of the score, often most of the population) the ones with the smallest tie breaks are
+    chosen. (``np.partition`` found that key in 1 ms when most keys are equal, the sort in
+    0.1 ms.)
     """
     key = np.where(miss > 0, ranks.max() + 1.0 + miss, ranks)
     if count >= len(key):
         return np.lexsort((tie_break, key))
-    kth = np.partition(key, count - 1)[count - 1]
-    candidates = np.flatnonzero(key <= kth)
-    return candidates[np.lexsort((tie_break[candidates], key[candidates]))[:count]]
+    kth = np.sort(key)[count - 1]
+    below = np.flatnonzero(key < kth)
+    below = below[np.lexsort((tie_break[below], key[below]))]
+    tied = np.flatnonzero(key == kth)
+    return np.concatenate([below, tied[_smallest(count - len(below), tie_break[tied])]])
 
 
 class CemSolver(PosturalSolver):
@@ -111,16 +129,19 @@ class CemSolver(PosturalSolver):
         self.chain = HandChain(human, HAND_FRAMES[config.side])
 
     def _hand(self, postures: np.ndarray, constraint: HandConstraint) -> tuple:
-        """Hand errors of a population: position (N,) m, orientation (N,) rad or None."""
-        position, rotation, _ = self.chain.forward(postures)
-        error = np.linalg.norm(position - constraint.target_position_m, axis=-1)
-        angle = None
-        if constraint.orientation_tolerance_rad is not None:
-            angle = rotation_errors(rotation, constraint.target_rotation)[0]
-        return error, angle, position, rotation
+        """Hand errors of a joint-major population: position (N,) m, orientation (N,) rad or None.
+
+        Without an orientation tolerance, only the hand positions are computed.
+        """
+        if constraint.orientation_tolerance_rad is None:
+            position = self.chain.positions(postures)
+            return np.linalg.norm(position - constraint.target_position_m[:, None], axis=0), None
+        position, rotation, _ = self.chain.forward(postures.T)
+        return (np.linalg.norm(position - constraint.target_position_m, axis=-1),
+                rotation_errors(rotation, constraint.target_rotation)[0])
 
     def _project(self, postures: np.ndarray, constraint: HandConstraint, mean: np.ndarray):
-        """Chord-Newton steps of the population onto the hand target, in place."""
+        """Chord-Newton steps of a joint-major population onto the hand target, in place."""
         free = self.free_index
         state = constraint.state(mean)
         oriented = constraint.orientation_tolerance_rad is not None
@@ -128,59 +149,66 @@ class CemSolver(PosturalSolver):
         jacobian = jacobian[:, free]
         # The damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1, shared by the population.
         pseudo_inverse = dls_step(jacobian, np.eye(jacobian.shape[0]))
-        lower, upper = self.lower_rad[free], self.upper_rad[free]
+        lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]
+        target = constraint.target_position_m[:, None]
         for _ in range(self.projection_steps):
-            position, rotation, _ = self.chain.forward(postures)
-            error = constraint.target_position_m - position
             if oriented:
+                position, rotation, _ = self.chain.forward(postures.T)
                 error = np.concatenate(
-                    [error, rotation_errors(rotation, constraint.target_rotation)[1]], axis=-1)
-            postures[:, free] = np.clip(postures[:, free] + error @ pseudo_inverse.T, lower,
-                                        upper)
+                    [constraint.target_position_m - position,
+                     rotation_errors(rotation, constraint.target_rotation)[1]], axis=-1).T
+            else:
+                error = target - self.chain.positions(postures)
+            postures[free] = np.clip(postures[free] + pseudo_inverse @ error, lower, upper)
 
     def _optimize(self, initial_rad, constraint, clock: Clock):
         rng = np.random.default_rng(self.seed)
         free = self.free_index
-        lower, upper = self.lower_rad[free], self.upper_rad[free]
+        lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]
         start = initial_rad[free]
         mean, std = start.copy(), self.initial_std_rad.copy()
         best_posture = initial_rad
         best_key = (self.value(initial_rad), 0.0)
         tolerance = constraint.tolerance_m * INNER_TOLERANCE
         tolerance_rad = constraint.orientation_tolerance_rad
+        # The population joint-major, (22, N): a row per joint, so that every operation on
+        # a joint runs along contiguous memory; the held joints' rows never change.
+        postures = np.repeat(initial_rad[:, None], self.samples, axis=1)
         iterations = evaluations = 0
         status, message = STATUS_OPTIMAL, ''
         try:
             for iterations in range(1, self.iterations + 1):
                 clock.check()
-                postures = np.repeat(initial_rad[None], self.samples, axis=0)
-                postures[:, free] = np.clip(
-                    mean + std * rng.standard_normal((self.samples, len(free))), lower, upper)
-                postures[0] = best_posture  # elitism: the best stays in the population
+                postures[free] = np.clip(
+                    mean[:, None] + std[:, None] * rng.standard_normal((len(free), self.samples)),
+                    lower, upper)
+                postures[:, 0] = best_posture  # elitism: the best stays in the population
                 center = initial_rad.copy()
                 center[free] = mean
                 self._project(postures, constraint, center)
-                error, angle, _, _ = self._hand(postures, constraint)
+                error, angle = self._hand(postures, constraint)
                 miss = np.maximum(error - tolerance, 0.0) / tolerance
                 if angle is not None:
                     miss += np.maximum(angle - tolerance_rad, 0.0) / tolerance_rad
-                scores, ranks = self.objective.values_and_ranking(postures)
-                evaluations += len(postures)
-                change = np.linalg.norm(postures[:, free] - start, axis=-1)
-                feasible = np.flatnonzero(miss == 0)
-                if len(feasible):
+                scores, ranks = self.objective.values_and_ranking(postures.T)
+                evaluations += self.samples
+                feasible = miss == 0
+                if feasible.any():
                     # The best: lowest score, then the smallest change from the start.
-                    first = feasible[np.lexsort((change[feasible], scores[feasible]))[0]]
-                    if (scores[first], change[first]) < best_key:
-                        best_key = (scores[first], change[first])
-                        best_posture = postures[first].copy()
+                    lowest = np.flatnonzero(feasible & (scores == scores[feasible].min()))
+                    change = np.linalg.norm(postures[free[:, None], lowest] - start[:, None],
+                                            axis=0)
+                    nearest = np.argmin(change)
+                    if (scores[lowest[nearest]], change[nearest]) < best_key:
+                        best_key = (scores[lowest[nearest]], change[nearest])
+                        best_posture = postures[:, lowest[nearest]].copy()
                 # Elites: ties (common on exact scores' plateaus) broken at random, so that
                 # the Gaussian keeps the spread of a plateau instead of collapsing.
-                order = _first(self.elites, rng.random(len(miss)), miss, ranks)
-                elites = postures[order][:, free]
-                mean = (1 - self.smoothing) * mean + self.smoothing * elites.mean(axis=0)
+                order = _first(self.elites, rng.random(self.samples), miss, ranks)
+                elites = postures[free[:, None], order]
+                mean = (1 - self.smoothing) * mean + self.smoothing * elites.mean(axis=1)
                 std = np.maximum((1 - self.smoothing) * std
-                                 + self.smoothing * elites.std(axis=0), self.min_std_rad)
+                                 + self.smoothing * elites.std(axis=1), self.min_std_rad)
                 if np.all(std < self.stop_std_rad):
                     message = f'converged after {iterations} iterations'
                     break
