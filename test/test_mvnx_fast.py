@@ -122,7 +122,7 @@ def test_the_scanner_reads_the_real_file_itself(monkeypatch):
         raise AssertionError('the scanner handed the file to the XML reader')
 
     monkeypatch.setattr(mvnx_xml, 'iter_frame_blocks', refused)
-    blocks = list(mvnx.iter_mvnx_blocks(KICKING, 100, first_chunk_size=8))
+    blocks = list(mvnx.iter_mvnx_blocks(KICKING, 100))
     assert {block.reader for block in blocks} == {'scan'}
     assert sum(len(block.time_s) for block in blocks) == 540
     chunks = list(mvnx.iter_mvnx_frames(KICKING, 4096))

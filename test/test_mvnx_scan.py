@@ -36,23 +36,15 @@ def assert_same(both):
 
 @pytest.mark.parametrize('kwargs', [
     {'chunk_size': 100}, {'chunk_size': 4096},
-    {'chunk_size': 64, 'trunk_reference': 'pelvis', 'shoulder_reference': 'shoulder_segment'},
-    {'chunk_size': 200, 'first_chunk_size': 16}])
+    {'chunk_size': 64, 'trunk_reference': 'pelvis', 'shoulder_reference': 'shoulder_segment'}])
 def test_real_recording_reads_the_same(kwargs):
+    """Both readers cut chunk_size blocks (the last shorter) with the same values."""
     both = read_both(KICKING, **kwargs)
-    assert both['scan'][1] is None and sum(len(c.time_s) for c in both['scan'][0]) == 540
+    assert both['scan'][1] is None
+    size = kwargs['chunk_size']
+    assert [len(c.time_s) for c in both['scan'][0]] == [size] * (540 // size) + (
+        [540 % size] if 540 % size else [])
     assert_same(both)
-
-
-def test_first_chunks_double_up_to_the_chunk_size():
-    """first_chunk_size: 16, 16, 32, 64, then cut at multiples of 200; the same frames."""
-    plain = list(iter_mvnx_frames(KICKING, 200))
-    for kwargs in ({}, {'parser': 'xml'}):
-        ramped = list(iter_mvnx_frames(KICKING, 200, first_chunk_size=16, **kwargs))
-        assert [c.start for c in ramped] == [0, 16, 32, 64, 128, 200, 400]
-        for name in FIELDS[1:]:
-            np.testing.assert_array_equal(np.concatenate([getattr(c, name) for c in ramped]),
-                                          np.concatenate([getattr(c, name) for c in plain]))
 
 
 @pytest.mark.parametrize('fraction', [0.2, 0.5, 0.93, 0.99999])
@@ -88,10 +80,9 @@ def test_bad_real_recording_fails_alike_after_the_same_frames(tmp_path, change):
     at = data.index(old, at)
     path = tmp_path / 'bad.mvnx'
     path.write_bytes(data[:at] + new + data[at + len(old):])
-    both = read_both(path, chunk_size=64)
-    assert_same(both)
-    # With small first chunks, where the XML reader takes over amid them or after them.
-    assert_same(read_both(path, chunk_size=256, first_chunk_size=8))
+    assert_same(read_both(path, chunk_size=64))
+    # Blocks of another size: the XML reader takes over at another place within a block.
+    assert_same(read_both(path, chunk_size=256))
 
 
 @pytest.mark.parametrize('frames, kwargs', [

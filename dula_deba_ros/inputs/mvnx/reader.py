@@ -120,7 +120,7 @@ def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> 
 
 
 def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int,
-                   parser: str = 'scan', first_chunk_size: Optional[int] = None):
+                   parser: str = 'scan'):
     """Raise ConfigError for an unknown reference or parser or a chunk size below 1."""
     if parser not in PARSERS:
         raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
@@ -128,15 +128,13 @@ def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: in
     if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
         raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
                           f'{mvn_body.SHOULDER_REFERENCES}')
-    for name, size in (('chunk_size', chunk_size), ('first_chunk_size', first_chunk_size)):
-        if size is not None and int(size) < 1:
-            raise ConfigError(f'{name} must be at least 1, got {size}')
+    if int(chunk_size) < 1:
+        raise ConfigError(f'chunk_size must be at least 1, got {chunk_size}')
 
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan',
-                     first_chunk_size: Optional[int] = None) -> Iterator[MvnxChunk]:
+                     parser: str = 'scan') -> Iterator[MvnxChunk]:
     """Stream an MVNX file in chunks of data frames; memory stays flat with its length.
 
     Args:
@@ -148,10 +146,6 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
         parser: ``'scan'`` (fast: :mod:`~dula_deba_ros.inputs.mvnx.scan`, the same frames and
             errors on the files Xsens writes) or ``'xml'`` (the XML reader, which checks every
             element).
-        first_chunk_size: Make the first chunks smaller: from this many frames, doubling up
-            to ``chunk_size`` (:func:`~dula_deba_ros.inputs.mvnx.xml_reader.block_ends`), so
-            that the first frames come sooner; from frame ``chunk_size`` on the chunks are as
-            without.
 
     Yields:
         :class:`MvnxChunk` in file order. On a bad frame or truncated XML, the frames read
@@ -164,7 +158,7 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     """
     for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference, progress=progress,
-                                  parser=parser, first_chunk_size=first_chunk_size):
+                                  parser=parser):
         chunk, error = mvnx_chunk(block, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference)
         if len(chunk.time_s):
@@ -175,17 +169,15 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
 
 def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
-                     parser: str = 'scan',
-                     first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
+                     parser: str = 'scan') -> Iterator[mvnx_xml.FrameBlock]:
     """The frame blocks of :func:`iter_mvnx_frames` as read, before :func:`mvnx_chunk`.
 
     Same arguments, blocks of the same frames and errors; the references are checked here
     and used by :func:`mvnx_chunk` (every block holds every segment's pose).
     """
-    _check_options(trunk_reference, shoulder_reference, chunk_size, parser, first_chunk_size)
+    _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
     read = mvnx_scan.iter_frame_blocks if parser == 'scan' else mvnx_xml.iter_frame_blocks
-    yield from read(path, int(chunk_size), mvn_body.SEGMENTS, progress=progress,
-                    first_chunk_size=first_chunk_size)
+    yield from read(path, int(chunk_size), mvn_body.SEGMENTS, progress=progress)
 
 
 def _mvn_order(header: mvnx_xml.MvnxHeader) -> Optional[list]:

@@ -205,9 +205,9 @@ class _Scanner:
         return block
 
 
-def _scanned(path: str, chunk_size: int, segments: tuple, progress: bool,
-             first_chunk_size: Optional[int]) -> Iterator[mvnx_xml.FrameBlock]:
-    """Scan blocks of data frames, cut at :func:`~dula_deba_ros.inputs.mvnx.xml_reader.block_ends`.
+def _scanned(path: str, chunk_size: int, segments: tuple,
+             progress: bool) -> Iterator[mvnx_xml.FrameBlock]:
+    """Scan blocks of ``chunk_size`` data frames (the last may be shorter).
 
     Raises:
         _Unusual: The file departs from the layout the scanner reads.
@@ -221,12 +221,9 @@ def _scanned(path: str, chunk_size: int, segments: tuple, progress: bool,
         try:
             scanner = _Scanner(path, segments, handle, bar)
             scanner.read_header()
-            ends = mvnx_xml.block_ends(chunk_size, first_chunk_size)
-            end = next(ends)
-            while scanner.next_frames(end - scanner.count):
-                if scanner.count >= end:
+            while scanner.next_frames(chunk_size - len(scanner.stamps)):
+                if len(scanner.stamps) == chunk_size:
                     yield scanner.flush()
-                    end = next(ends)
             if scanner.stamps:
                 yield scanner.flush()
             elif scanner.count == 0:
@@ -237,8 +234,7 @@ def _scanned(path: str, chunk_size: int, segments: tuple, progress: bool,
 
 
 def iter_frame_blocks(path, chunk_size: int, segments: tuple, *,
-                      progress: bool = False,
-                      first_chunk_size: Optional[int] = None) -> Iterator[mvnx_xml.FrameBlock]:
+                      progress: bool = False) -> Iterator[mvnx_xml.FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames, fast.
 
     Same arguments, blocks and errors as
@@ -247,7 +243,7 @@ def iter_frame_blocks(path, chunk_size: int, segments: tuple, *,
     """
     path = str(path)
     yielded = 0
-    scanned = _scanned(path, chunk_size, segments, progress, first_chunk_size)
+    scanned = _scanned(path, chunk_size, segments, progress)
     try:
         for block in scanned:
             yield block
@@ -255,6 +251,6 @@ def iter_frame_blocks(path, chunk_size: int, segments: tuple, *,
     except _Unusual as why:
         _LOG.debug('%s: read by the XML reader after %d frames (%s)', path, yielded, why)
         yield from mvnx_xml.iter_frame_blocks(path, chunk_size, segments, progress=progress,
-                                              first_chunk_size=first_chunk_size, skip=yielded)
+                                              skip=yielded)
     finally:
         scanned.close()

@@ -10,10 +10,9 @@ frames whatever the recording's length. Tags are matched by local name, so MVNX 
 ``http://www.xsens.com/mvn/mvnx``) and namespace-less files read alike.
 """
 from dataclasses import dataclass
-import itertools
 import logging
 import os
-from typing import Iterator, Optional
+from typing import Iterator
 from xml.etree import ElementTree
 from xml.parsers.expat import errors as expat_errors
 
@@ -76,20 +75,6 @@ class FrameBlock:
     segment_quats_wxyz: np.ndarray
     segment_positions_m: np.ndarray
     reader: str = 'xml'
-
-
-def block_ends(chunk_size: int, first_chunk_size: Optional[int] = None) -> Iterator[int]:
-    """Frame counts at which blocks end: multiples of ``chunk_size``, after a ramp.
-
-    With ``first_chunk_size`` the ends before ``chunk_size`` double from it (``256, 512,
-    1024, 2048`` for 4096), so that the first frames are ready sooner; from ``chunk_size`` on
-    every block ends at a multiple of it, as without the ramp.
-    """
-    end = int(first_chunk_size or chunk_size)
-    while end < chunk_size:
-        yield end
-        end *= 2
-    yield from itertools.count(chunk_size, chunk_size)
 
 
 def progress_bar(handle, path: str):
@@ -270,17 +255,17 @@ def _is_float(token: str) -> bool:
 
 
 def iter_frame_blocks(path, chunk_size: int, segments: tuple, *, progress: bool = False,
-                      first_chunk_size: Optional[int] = None,
                       skip: int = 0) -> Iterator[FrameBlock]:
     """Parse an MVNX file into blocks of at most ``chunk_size`` data frames.
 
     Args:
         path: The ``.mvnx`` file.
-        chunk_size: Data frames per block.
+        chunk_size: Data frames per block; blocks end at its multiples (the last may be
+            shorter).
         segments: Segments that ``<segments>`` must list (all are read, in file order).
         progress: Show a tqdm bar over the file's bytes.
-        first_chunk_size: Smaller first blocks, cut at :func:`block_ends`.
-        skip: Yield the frames from this data frame on (the scanner's hand-over).
+        skip: Yield the frames from this data frame on (the scanner's hand-over, a multiple
+            of ``chunk_size``).
 
     Yields:
         :class:`FrameBlock` in file order; before an error, the frames read before it.
@@ -295,18 +280,14 @@ def iter_frame_blocks(path, chunk_size: int, segments: tuple, *, progress: bool 
     except OSError as err:
         raise InputFileError(path, f'cannot open: {err.strerror}') from err
     parser = _Parser(path, segments, skip)
-    ends = block_ends(chunk_size, first_chunk_size)
-    end = next(ends)
     failure, cause = None, None
     with handle:
         source = _Source(handle, progress, path)
         try:
             for event, elem in ElementTree.iterparse(source, events=('start', 'end')):
                 parser.handle(event, elem)
-                if parser.count == end:
-                    end = next(ends)
-                    if parser.rows[0]:
-                        yield parser.flush()
+                if len(parser.rows[0]) == chunk_size:
+                    yield parser.flush()
         except ElementTree.ParseError as err:
             failure, cause = parser.xml_error(err, source.eof), err
         except InputFileError as err:
