@@ -9,7 +9,7 @@ from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.kinematics.kuka import KukaModel
 from dula_deba_ros.kinematics.skeleton import (
-    kuka_chain_m, part_share, PARTS, risk_index, RISK_NAMES, SEGMENT_NAMES, segment_parts,
+    part_share, PARTS, risk_index, RISK_NAMES, SEGMENT_NAMES, segment_parts,
     SEGMENTS, SkeletonModel)
 
 
@@ -116,9 +116,9 @@ def test_kuka_chain_ends_at_the_flange():
     base[:3, 3] = [0.5, -0.2, 0.8]
     kuka = KukaModel.load(base=base)
     q = np.array([0.3, -0.5, 0.2, 1.1, -0.4, 0.6, 0.1])
-    points = kuka_chain_m(kuka, q)
+    points = kuka.chain_m(q)
     assert points.shape == (9, 3)
     np.testing.assert_allclose(points[0], base[:3, 3])
     np.testing.assert_allclose(points[-1], kuka.forward_kinematics(q)[:3, 3], atol=1e-12)
     with pytest.raises(ConfigError, match='shape'):
-        kuka_chain_m(kuka, np.zeros(6))
+        kuka.chain_m(np.zeros(6))

@@ -125,6 +125,17 @@ class KukaModel:
         """Return the world <- tool transform at joint angles ``q`` (7,), shape (4, 4), m."""
         return (self._base * self._tool_in_base(self._q(q))).homogeneous
 
+    def chain_m(self, q: np.ndarray) -> np.ndarray:
+        """Joint origins from the base to the flange, world frame, shape (9, 3), m.
+
+        The base, the seven joint origins and the tool frame at joint angles ``q`` (7,),
+        radians: the arm as a polyline.
+        """
+        tool = self._tool_in_base(self._q(q))
+        local = [np.zeros(3)] + [self.data.oMi[i].translation
+                                 for i in range(1, self.model.njoints)]
+        return np.array(local + [tool.translation]) @ self.base[:3, :3].T + self.base[:3, 3]
+
     def jacobian(self, q: np.ndarray,
                  reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED) -> np.ndarray:
         """Return the tool Jacobian, shape (6, 7): linear (m/rad) then angular rows.

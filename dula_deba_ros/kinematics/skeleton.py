@@ -1,4 +1,4 @@
-"""The human as a stick figure coloured by risk, and the KUKA arms as polylines; no ROS.
+"""The human as a stick figure coloured by risk; no ROS.
 
 Frame convention (one for every marker of the package): the human model's world frame of
 :mod:`dula_deba_ros.kinematics.human`, x forward, y left, z up (REP 103), the floor at z = 0
@@ -14,7 +14,6 @@ steps' ranges), binned into :data:`RISK_COLORS`: green below 1/4, yellow below 1
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.exceptions import ConfigError
@@ -144,24 +143,3 @@ class SkeletonModel:
         head_top = where['head_center'] + np.array([0.0, 0.0, 0.25 * self.human.scale])
         return Figure(start_m=np.array([where[seg[3]] for seg in SEGMENTS]),
                       end_m=np.array([where[seg[4]] for seg in SEGMENTS]), head_top_m=head_top)
-
-
-def kuka_chain_m(kuka, q: np.ndarray) -> np.ndarray:
-    """Joint origins of a KUKA arm from its base to its flange, world frame.
-
-    Args:
-        kuka: A :class:`~dula_deba_ros.kinematics.kuka.KukaModel` (its ``base`` places it).
-        q: Joint angles, shape (7,), radians.
-
-    Returns:
-        Points, shape (9, 3), m: the base, the seven joint origins, the tool frame.
-    """
-    q = np.asarray(q, dtype=float)
-    if q.shape != (kuka.model.nq,):
-        raise ConfigError(f'q must have shape ({kuka.model.nq},), got {q.shape}')
-    pin.forwardKinematics(kuka.model, kuka.data, q)
-    tool = pin.updateFramePlacement(kuka.model, kuka.data, kuka.model.getFrameId('lwr_tool'))
-    local = [np.zeros(3)] + [kuka.data.oMi[i].translation for i in range(1, kuka.model.njoints)]
-    local.append(tool.translation)
-    base = np.asarray(kuka.base, dtype=float)
-    return np.array(local) @ base[:3, :3].T + base[:3, 3]

@@ -32,7 +32,7 @@ from dula_deba_ros.ergonomics.bands import REBA_RISK_LEVELS, RULA_ACTION_LEVELS
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.skeleton import (
-    kuka_chain_m, PARTS, RISK_COLORS, segment_parts, SEGMENTS, SkeletonModel)
+    PARTS, RISK_COLORS, SEGMENT_NAMES, segment_parts, SEGMENTS, SkeletonModel)
 from dula_deba_ros.nodes.runner import ParameterSpec
 
 SKELETON_TOPIC = 'ergonomics/skeleton'
@@ -115,7 +115,7 @@ def figure_markers(figure, colors, stamp, frame_id: str, ns: str = 'skeleton',
         lines.points += [_point(start), _point(end)]
         lines.colors += [_color(rgba), _color(rgba)]
     lines.color = _color(colors[0])
-    head_index = [s[0] for s in SEGMENTS].index('head')
+    head_index = SEGMENT_NAMES.index('head')
     head = Marker(ns=ns, id=1, type=Marker.SPHERE, action=Marker.ADD)
     head.pose.position = _point(figure.end_m[head_index])
     head.scale.x = head.scale.y = head.scale.z = 0.2
@@ -262,9 +262,9 @@ class TeleopMarkers:
         """Publish the arms of a cell state (``leader_q``, ``follower_q``, target), if due."""
         if not self._gate.passes():
             return
-        markers = (arm_markers(kuka_chain_m(self._cell.leader, state.leader_q), 'leader',
+        markers = (arm_markers(self._cell.leader.chain_m(state.leader_q), 'leader',
                                LEADER_COLOR, stamp, self._frame_id)
-                   + arm_markers(kuka_chain_m(self._cell.follower, state.follower_q),
+                   + arm_markers(self._cell.follower.chain_m(state.follower_q),
                                  'follower', FOLLOWER_COLOR, stamp, self._frame_id))
         target = Marker(ns='target', id=0, type=Marker.SPHERE, action=Marker.ADD)
         target.pose.position = _point(state.follower_target_m)
