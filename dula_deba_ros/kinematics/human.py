@@ -225,11 +225,24 @@ class HumanModel:
             shape (6, 22), rows linear (m/rad) then angular (rad/rad), by the chain rule
             through the linear map of :mod:`~dula_deba_ros.kinematics.joint_names`.
         """
-        fid = self.frame_id(frame)
+        return self.placements_and_jacobians(angles_rad, (frame,), reference)[frame]
+
+    def placements_and_jacobians(self, angles_rad: np.ndarray, frames: Iterable[str],
+                                 reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED
+                                 ) -> dict:
+        """:meth:`placement_and_jacobian` of several frames, the joint Jacobians computed once.
+
+        Returns:
+            Frame name to ``(placement (4, 4), jacobian (6, 22))``.
+        """
+        ids = {name: self.frame_id(name) for name in frames}
         self._update(angles_rad, jacobians=True)
-        placement = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
-        jacobian = pin.getFrameJacobian(self.model, self.data, fid, reference)
-        return placement, jacobian[:, self._v_index] @ HUMAN_FROM_CANONICAL_MATRIX
+        out = {}
+        for name, fid in ids.items():
+            placement = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+            jacobian = pin.getFrameJacobian(self.model, self.data, fid, reference)
+            out[name] = placement, jacobian[:, self._v_index] @ HUMAN_FROM_CANONICAL_MATRIX
+        return out
 
     def frame_jacobian(self, angles_rad: np.ndarray, frame: str,
                        reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED) -> np.ndarray:

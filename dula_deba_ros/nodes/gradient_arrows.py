@@ -12,11 +12,9 @@ over the group (score per radian), ``scale_m * norm``, at most ``max_length_m``.
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from dula_deba_ros.ergonomics.joints import AXIAL_JOINTS, JOINT_INDEX, SIDES
 from dula_deba_ros.kinematics.human import HumanModel
-from dula_deba_ros.kinematics.joint_names import HUMAN_FROM_CANONICAL_MATRIX, HUMAN_MODEL_JOINTS
 
 # (group name, frame the group moves, canonical joints of the group).
 _AXIAL_GROUPS = (
@@ -60,12 +58,11 @@ class ArrowModel:
     """
 
     def __init__(self, human: HumanModel):
-        """Look up the frames and the velocity indices of the mapped model joints."""
+        """Check the frames; keep each group's canonical joint indices."""
         self.human = human
-        model = human.model
-        self._frames = [human.frame_id(frame) for _, frame, _ in GROUPS]
-        v_index = [model.joints[model.getJointId(name)].idx_v for name in HUMAN_MODEL_JOINTS]
-        self._v_index = np.array(v_index)
+        self._frames = [frame for _, frame, _ in GROUPS]
+        for frame in self._frames:
+            human.frame_id(frame)
         self._columns = [np.array([JOINT_INDEX[j] for j in joints]) for _, _, joints in GROUPS]
 
     def arrows(self, angles_rad: np.ndarray, gradient: np.ndarray, *, scale_m: float = 0.05,
@@ -97,16 +94,11 @@ class ArrowModel:
         Returns:
             Name to its :class:`Arrows`.
         """
-        human = self.human
-        q = human.q_from_canonical(np.asarray(angles_rad, dtype=float))
-        pin.computeJointJacobians(human.model, human.data, q)  # also forward kinematics
-        points = []
-        for fid, columns in zip(self._frames, self._columns):
-            start = pin.updateFramePlacement(human.model, human.data, fid).translation.copy()
-            linear = pin.getFrameJacobian(human.model, human.data, fid,
-                                          pin.LOCAL_WORLD_ALIGNED)[:3, self._v_index]
-            # d(point)/d(canonical angles) by the chain rule through the affine joint map.
-            points.append((start, linear @ HUMAN_FROM_CANONICAL_MATRIX[:, columns], columns))
+        found = self.human.placements_and_jacobians(np.asarray(angles_rad, dtype=float),
+                                                    self._frames)
+        # Each point and d(point)/d(the group's canonical angles).
+        points = [(found[frame][0][:3, 3], found[frame][1][:3, columns], columns)
+                  for frame, columns in zip(self._frames, self._columns)]
         out = {}
         for name, gradient in gradients.items():
             gradient = np.asarray(gradient, dtype=float)
