@@ -53,7 +53,7 @@ def random_frames(layout: str, count: int, seed: int) -> np.ndarray:
 
 
 def native(points: np.ndarray, up_axis: str) -> np.ndarray:
-    """z-up points as a tracker with ``up_axis`` up gives them (the inverse rotation of ``UP_AXES``)."""
+    """z-up points as a tracker with ``up_axis`` up gives them (inverse of ``UP_AXES``)."""
     return points @ UP_AXES[up_axis]
 
 

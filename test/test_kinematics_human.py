@@ -157,7 +157,7 @@ def test_every_canonical_joint_moves_a_frame(human):
 
 
 def test_mapping_matches_the_model(human):
-    """q of canonical angles agrees with joint_names, by the model's joint names."""
+    """The configuration of canonical angles agrees with joint_names, joint by joint."""
     rng = np.random.default_rng(2)
     angles = rng.uniform(human.lower_rad, human.upper_rad, size=(4, NUM_JOINTS))
     q = human.q_from_canonical(angles)
