@@ -160,6 +160,11 @@ class TaskParameters:
         return getattr(self, name) if value is None else value
 
     @cached_property
+    def array_fields(self) -> tuple:
+        """Names of the parameters given per posture (arrays); () where all are scalars."""
+        return tuple(f.name for f in fields(self) if np.ndim(getattr(self, f.name)) > 0)
+
+    @cached_property
     def encoded(self) -> Mapping[str, np.ndarray]:
         """The parameters as the scorers read them, computed once and cached; do not modify.
 

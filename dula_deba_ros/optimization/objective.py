@@ -54,10 +54,9 @@ def check_side(side: str) -> str:
 
 def check_scalar_task(task: TaskParameters) -> TaskParameters:
     """Return ``task`` if every field is a scalar (one posture is optimized at a time)."""
-    arrays = [name for name, value in vars(task).items()
-              if value is not None and np.ndim(value) > 0]
-    if arrays:
-        raise ConfigError(f'optimization needs scalar task parameters; arrays: {arrays}')
+    if task.array_fields:
+        raise ConfigError('optimization needs scalar task parameters; arrays: '
+                          f'{list(task.array_fields)}')
     return task
 
 

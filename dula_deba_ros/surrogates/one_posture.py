@@ -14,7 +14,7 @@ from typing import Optional
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
-from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
+from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
 
@@ -44,9 +44,7 @@ class OnePosture:
     def applies(self, angles_rad: np.ndarray, task: TaskParameters) -> bool:
         """Whether :meth:`__call__` serves this input: one posture (1, 22) and a scalar task."""
         return (np.shape(angles_rad) in ((NUM_JOINTS,), (1, NUM_JOINTS))
-                and task.memo('scalar_task', lambda: all(
-                    np.ndim(getattr(task, name)) == 0 for name in FIELD_NAMES
-                    if getattr(task, name) is not None)))
+                and not task.array_fields)
 
     def _task_row(self, task: TaskParameters):
         """(task features (n_task,) float32, activity float32), cached per task."""
