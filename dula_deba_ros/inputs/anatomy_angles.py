@@ -124,11 +124,8 @@ def _axial(xp: Backend, body: BodyVectors, options: 'AnatomyOptions', values: li
     vertical = options.trunk_reference == 'vertical'
     pelvis = body.pelvis_frame
     if pelvis is not None:
-        # The trunk in the pelvis' axes (R = P^T T, R[i, j] = P_i . T_j); spine signs as in the
-        # MVNX mapping: flexion is -z.
-        z, x, y = rotations.zxy_of_entries(
-            xp, dot(pelvis[0], trunk[2]), dot(pelvis[1], trunk[2]), dot(pelvis[2], trunk[2]),
-            dot(pelvis[1], trunk[0]), dot(pelvis[1], trunk[1]))
+        # The trunk in the pelvis' axes; spine signs as in the MVNX mapping: flexion is -z.
+        z, x, y = rotations.zxy_relative(xp, pelvis, trunk)
         values[_AXIAL['trunk_rotation']] = y
         if not vertical:
             values[_AXIAL['trunk_flexion']] = _negative(z)
@@ -141,9 +138,7 @@ def _axial(xp: Backend, body: BodyVectors, options: 'AnatomyOptions', values: li
         values[_AXIAL['trunk_lateral_bend']] = roll
     head = body.head_frame
     if head is not None:
-        z, x, y = rotations.zxy_of_entries(
-            xp, dot(trunk[0], head[2]), dot(trunk[1], head[2]), dot(trunk[2], head[2]),
-            dot(trunk[1], head[0]), dot(trunk[1], head[1]))
+        z, x, y = rotations.zxy_relative(xp, trunk, head)
         values[_AXIAL['neck_rotation']] = y
     elif body.head_axis is not None:
         axis = in_axes(trunk, body.head_axis)

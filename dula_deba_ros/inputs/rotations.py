@@ -12,7 +12,7 @@ Intrinsic Z-X-Y with angles (a, b, c) is ``R = Rz(a) Rx(b) Ry(c)``::
 
 so ``b = atan2(R21, hypot(R01, R11))``, ``a = atan2(-R01, R11)``, ``c = atan2(-R20, R22)``.
 """
-from dula_deba_ros.inputs.vectors import hypot
+from dula_deba_ros.inputs.vectors import dot, hypot
 
 
 # Below this cos(x angle) an intrinsic Z-X-Y decomposition is in gimbal lock (its y axis lies on
@@ -53,22 +53,25 @@ def zxy_swing(xp, y_axis):
     return (sin_a, cos_a), (-ky, cb), (ca, 0.0, sa), (-sa * ky, -cb, ca * ky)
 
 
-def zxy_of_entries(xp, r02, r12, r22, r10, r11):
-    """Intrinsic Z-X-Y angles (ISB axes) of a rotation given in body axes, from five entries.
+def zxy_relative(xp, parent, child):
+    """Intrinsic Z-X-Y angles (ISB axes) of frame ``child`` in the axes of frame ``parent``.
 
-    The ISB matrix is ``C R C^T`` with ``C`` the body-to-ISB axis change; its entries used by
-    the decomposition above are body entries: ``a = atan2(-R02, R22)``,
-    ``b = atan2(-R12, hypot(R02, R22))``, ``c = atan2(R10, R11)``.
+    The rotation is ``R = P^T C`` (``R[i, j] = P_i . C_j``), in body axes; the ISB matrix is
+    ``C R C^T`` with ``C`` the body-to-ISB axis change, and the entries the decomposition above
+    uses are body entries: ``a = atan2(-R02, R22)``, ``b = atan2(-R12, hypot(R02, R22))``,
+    ``c = atan2(R10, R11)``.
 
     Args:
-        xp: The :class:`~dula_deba_ros.inputs.vectors.Backend` of the entries.
-        r02, r12, r22, r10, r11: Entries ``R[i, j]`` of the rotation (body axes: x anterior,
-            y left, z up), floats or rows of shape (m,).
+        xp: The :class:`~dula_deba_ros.inputs.vectors.Backend` of the components.
+        parent, child: Frames (their three axes, body axes: x anterior, y left, z up), each
+            axis a coordinate-major vector (floats or rows of shape (m,)).
 
     Returns:
         ``(a, b, c)`` as arctangent pairs ``(y, x)``.
     """
-    return (-r02, r22), (-r12, hypot(xp, r02, r22)), (r10, r11)
+    r02, r12, r22 = dot(parent[0], child[2]), dot(parent[1], child[2]), dot(parent[2], child[2])
+    return ((-r02, r22), (-r12, hypot(xp, r02, r22)),
+            (dot(parent[1], child[0]), dot(parent[1], child[1])))
 
 
 def tilt_of_entries(xp, r00, r10, r20, r21, r22):
