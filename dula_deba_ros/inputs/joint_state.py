@@ -16,13 +16,11 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import JointError
 from dula_deba_ros.kinematics.joint_names import (
-    HUMAN_MODEL_JOINTS, human_to_canonical, MAPPING_TABLE, UNMAPPED_HUMAN_JOINTS)
+    CANONICAL_OF_HUMAN, HUMAN_MODEL_JOINTS, human_to_canonical, UNMAPPED_HUMAN_JOINTS)
 
 NAME_SETS = ('canonical', 'human')
 _CANONICAL = frozenset(CANONICAL_JOINTS)
 _HUMAN = frozenset(HUMAN_MODEL_JOINTS) | frozenset(UNMAPPED_HUMAN_JOINTS)
-# Human model joint to the canonical joint it gives (spec section 1).
-CANONICAL_OF_HUMAN = {row.model_joint: row.canonical for row in MAPPING_TABLE}
 
 
 def check_neutral(neutral: Iterable[str]) -> tuple[str, ...]:

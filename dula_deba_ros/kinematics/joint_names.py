@@ -132,7 +132,8 @@ for _i, _row in enumerate(MAPPING_TABLE):
 for _array in (HUMAN_OFFSETS_RAD, HUMAN_FROM_CANONICAL_MATRIX, CANONICAL_FROM_HUMAN_MATRIX):
     _array.flags.writeable = False
 
-_CANONICAL_OF = {row.model_joint: row.canonical for row in MAPPING_TABLE}
+# Human model joint to the canonical joint it gives (spec section 1).
+CANONICAL_OF_HUMAN = {row.model_joint: row.canonical for row in MAPPING_TABLE}
 
 
 def _stack(values: Mapping[str, ArrayLike], names: tuple[str, ...], fill: np.ndarray
@@ -185,12 +186,12 @@ def human_to_canonical(values: Mapping[str, ArrayLike], *, neutral: Iterable[str
         raise JointError(f'human model joints without a canonical joint: {unmapped} '
                          '(pass strict=False to ignore them)')
     missing = [name for name in HUMAN_MODEL_JOINTS
-               if name not in names and _CANONICAL_OF[name] not in neutral]
+               if name not in names and CANONICAL_OF_HUMAN[name] not in neutral]
     if missing:
         raise JointError(f'missing human model joints (name their canonical joints neutral '
                          f'to assume 0): {missing}')
-    model = _stack({n: v for n, v in values.items() if n in _CANONICAL_OF}, HUMAN_MODEL_JOINTS,
-                   HUMAN_OFFSETS_RAD)
+    model = _stack({n: v for n, v in values.items() if n in CANONICAL_OF_HUMAN},
+                   HUMAN_MODEL_JOINTS, HUMAN_OFFSETS_RAD)
     canonical = (model - HUMAN_OFFSETS_RAD) @ CANONICAL_FROM_HUMAN_MATRIX.T
     return {name: canonical[..., index] for index, name in enumerate(CANONICAL_JOINTS)}
 
