@@ -41,11 +41,9 @@ from dula_deba_ros.nodes.optimizer_core import (
     build_continuous, build_solver, continuous_state, failure, MODELS, MODES, SOLVERS, summary)
 from dula_deba_ros.nodes.runner import (
     declare, ParameterSpec, run_nodes, scoring_parameter_specs)
-from dula_deba_ros.nodes.skeleton_markers import GhostPublisher
+from dula_deba_ros.nodes.skeleton_markers import GhostPublisher, LATCHED_QOS
 
 NODE_NAME = 'posture_optimizer'
-OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def parameter_specs() -> list:
@@ -116,7 +114,7 @@ class PostureOptimizer(Node):
                        durability=DurabilityPolicy.VOLATILE,
                        history=HistoryPolicy.KEEP_LAST, depth=5))
         self._publisher = self.create_publisher(JointState, 'optimal_posture',
-                                                OPTIMAL_POSTURE_QOS)
+                                                LATCHED_QOS)
         self.create_service(Trigger, 'optimize_posture', self._on_optimize)
         if self._continuous is not None:
             self._state = self.create_publisher(String, 'optimizer/state', 10)

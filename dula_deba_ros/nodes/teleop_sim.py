@@ -33,7 +33,6 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pinocchio as pin
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
@@ -43,8 +42,10 @@ from dula_deba_ros.exceptions import ConfigError, DulaDebaError
 from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
+from dula_deba_ros.nodes.optimizer_core import MODES as FEEDBACK_MODES
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
-from dula_deba_ros.nodes.skeleton_markers import teleop_marker_parameter_specs, TeleopMarkers
+from dula_deba_ros.nodes.skeleton_markers import (
+    LATCHED_QOS, teleop_marker_parameter_specs, TeleopMarkers)
 from dula_deba_ros.simulation.cell import CellConfig
 from dula_deba_ros.simulation.human_motion import MotionConfig
 from dula_deba_ros.simulation.tasks import TASK_TYPES
@@ -52,11 +53,8 @@ from dula_deba_ros.simulation.teleop_cell import TeleopCell
 
 NODE_NAME = 'teleop_sim'
 NAME_SETS = ('canonical', 'human')
-FEEDBACK_MODES = ('service', 'continuous')
 # The first request for posture feedback, simulated s (the optimizer needs a posture first).
 FIRST_FEEDBACK_S = 0.5
-OPTIMAL_POSTURE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PARAMETERS = (
     ParameterSpec('task', 'pick_and_place', f'task type, one of {TASK_TYPES}', read_only=True),
@@ -156,7 +154,7 @@ class TeleopSim(Node):
         self._progress = self.create_publisher(Float64, 'teleop/progress', 10)
         self._state = self.create_publisher(String, 'teleop/state', 10)
         self._optimal_subscription = self.create_subscription(
-            JointState, 'optimal_posture', self._on_optimal, OPTIMAL_POSTURE_QOS)
+            JointState, 'optimal_posture', self._on_optimal, LATCHED_QOS)
         self.create_service(SetBool, 'teleop/clutch', self._on_clutch)
         self.create_service(Trigger, 'teleop/reset', self._on_reset)
         self._optimizer = self.create_client(Trigger, 'optimize_posture')
