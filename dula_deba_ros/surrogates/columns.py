@@ -5,25 +5,25 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, SIDES
 from dula_deba_ros.ergonomics.task import TaskParameters
+from dula_deba_ros.surrogates.encoding import KINDS
 from dula_deba_ros.surrogates.model import Surrogate
 
-SURROGATE_KINDS = ('dula', 'deba')
 CHUNK = 8192
 
 
-def value_column_names(kinds: Sequence[str] = SURROGATE_KINDS) -> tuple:
+def value_column_names(kinds: Sequence[str] = KINDS) -> tuple:
     """``dula``, ``dula_right``, ``dula_left``, then the same for DEBA."""
     return tuple(name for kind in kinds for name in (kind, f'{kind}_right', f'{kind}_left'))
 
 
-def gradient_column_names(kinds: Sequence[str] = SURROGATE_KINDS) -> tuple:
+def gradient_column_names(kinds: Sequence[str] = KINDS) -> tuple:
     """``dula_right_grad_trunk_flexion``, ...: score per radian, per side and joint."""
     return tuple(f'{kind}_{side}_grad_{joint}' for kind in kinds for side in SIDES
                  for joint in CANONICAL_JOINTS)
 
 
 def surrogate_columns(angles_deg: np.ndarray, task: TaskParameters, *, gradient: bool = False,
-                      kinds: Sequence[str] = SURROGATE_KINDS, surrogates: dict = None,
+                      kinds: Sequence[str] = KINDS, surrogates: dict = None,
                       decimals: int = 4) -> dict:
     """Score postures with the shipped DULA/DEBA, in chunks.
 
