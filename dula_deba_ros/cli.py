@@ -9,10 +9,9 @@ import sys
 from typing import Optional, Sequence
 
 from dula_deba_ros import __version__
-from dula_deba_ros.commands import COMMANDS
+from dula_deba_ros.commands import COMMANDS, PROG
 from dula_deba_ros.exceptions import DulaDebaError, InputFileErrorGroup
 
-PROG = 'dula-deba'
 EXIT_BAD_INPUT = 2
 EXIT_OUTPUT_FAILED = 1
 EXIT_INTERRUPTED = 130

@@ -7,5 +7,6 @@ the parser's ``run`` default. A new subcommand is one module here and one name i
 building the parser stays fast.
 """
 
+PROG = 'dula-deba'
 COMMANDS = ('assess', 'demo', 'dataset', 'train', 'convert', 'report', 'optimize', 'bringup',
             'recover', 'stream', 'dashboard')

@@ -4,6 +4,7 @@ import json
 import sys
 from typing import Mapping, Optional
 
+from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.summary import summary_lines
 from dula_deba_ros.ergonomics.reba import reba, RebaResult
 from dula_deba_ros.ergonomics.rula import rula, RulaResult
@@ -14,7 +15,6 @@ from dula_deba_ros.inputs.csv.postures import PostureTable, read_posture_csv
 from dula_deba_ros.report.score_table import (
     format_csv, format_json, format_text, output_table, score_columns, write_text_atomic)
 
-PROG = 'dula-deba'
 MAX_LISTED_ROWS = 50
 FORMATS = {'csv': format_csv, 'json': format_json, 'text': format_text}
 

@@ -3,7 +3,8 @@ import argparse
 import json
 import sys
 
-PROG = 'dula-deba'
+from dula_deba_ros.commands import PROG
+
 TASKS = ('pick_and_place', 'valve_turning', 'welding')
 FEEDBACK_MODES = ('service', 'continuous')
 DEFAULT_OUT = 'out/teleop_demo'

@@ -1,7 +1,8 @@
 """``dula-deba dashboard``: the ``ergonomics_dashboard`` node, served for a browser."""
 import argparse
 
-PROG = 'dula-deba'
+from dula_deba_ros.commands import PROG
+
 
 DESCRIPTION = """\
 Serve the live ergonomics dashboard: a read-only web page showing the monitor's RULA, REBA,

@@ -4,10 +4,10 @@ import csv
 import io
 import sys
 
+from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.assess import joint_list, load_task, load_thresholds
 from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
-PROG = 'dula-deba'
 TARGET_COLUMNS = ('target_x_m', 'target_y_m', 'target_z_m')
 
 DESCRIPTION = """\

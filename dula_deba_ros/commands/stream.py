@@ -8,9 +8,8 @@ port to try the live path without a suit.
 """
 import argparse
 
+from dula_deba_ros.commands import PROG
 from dula_deba_ros.inputs.xsens_stream import DEFAULT_HOST, DEFAULT_PORT
-
-PROG = 'dula-deba'
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
