@@ -4,8 +4,8 @@ import json
 import sys
 
 from dula_deba_ros.commands import PROG
+from dula_deba_ros.simulation.tasks import TASK_TYPES
 
-TASKS = ('pick_and_place', 'valve_turning', 'welding')
 FEEDBACK_MODES = ('service', 'continuous')
 DEFAULT_OUT = 'out/teleop_demo'
 
@@ -42,7 +42,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         'bringup', help='run every ROS 2 node in one process, or the live demo',
         description=DESCRIPTION, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--task', choices=TASKS, default='pick_and_place',
+    parser.add_argument('--task', choices=TASK_TYPES, default='pick_and_place',
                         help='task of the simulated cell (default: pick_and_place)')
     parser.add_argument('--feedback-period-s', type=float, default=None,
                         help='ask for a posture this often, simulated s (default: 0, never; '
