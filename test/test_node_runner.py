@@ -3,6 +3,7 @@
 Each case runs a small node through ``run_nodes`` in its own process (as ``ros2 run`` would)
 and checks the exit status and the log.
 """
+import re
 import subprocess
 import sys
 import textwrap
@@ -11,6 +12,7 @@ import pytest
 
 NODE = textwrap.dedent("""
     import sys
+    import time
     from rclpy.node import Node
     from dula_deba_ros.exceptions import ConfigError, JointError
     from dula_deba_ros.nodes.runner import run_nodes
@@ -24,17 +26,28 @@ NODE = textwrap.dedent("""
             if CASE == 'config':
                 raise ConfigError('parameter frame_rate must be > 0, got -1')
             self.calls = 0
+            self.spuns = 0
+            if CASE == 'period':
+                self.spin_period_s = 0.1
+                self.start_s = time.monotonic()
             self.create_timer(0.01, self.tick)
 
         def tick(self):
             self.calls += 1
-            if self.calls >= 25:
+            if CASE == 'period':
+                if time.monotonic() - self.start_s >= 1.0:
+                    print('calls', self.calls, 'spun', self.spuns, flush=True)
+                    self.finished = True
+            elif self.calls >= 25:
                 print('calls', self.calls, flush=True)
                 self.finished = True
             elif CASE == 'bug':
                 raise RuntimeError(f'boom {self.calls}')
             elif CASE == 'package' and self.calls == 3:
                 raise JointError('unknown joints: [tail]')
+
+        def spun(self):
+            self.spuns += 1
 
 
     raise SystemExit(run_nodes([Failing], []))
@@ -69,3 +82,15 @@ def test_an_error_escaping_a_callback_is_logged_with_its_traceback_and_the_node_
     if case == 'bug':
         # 24 failures from one line within a second: logged once (throttled).
         assert done.stderr.count('unexpected error in a callback') == 1
+
+
+def test_a_node_with_a_spin_period_wakes_once_per_period(ros_env):
+    """A 100 Hz timer in a node spun every 0.1 s runs about 10 times a second, not 100."""
+    done = run_case('period', ros_env)
+    assert done.returncode == 0, done.stderr
+    found = re.search(r'calls (\d+) spun (\d+)', done.stdout)
+    assert found, done.stdout + done.stderr
+    calls, spuns = int(found.group(1)), int(found.group(2))
+    # About 10 periods in the second (fewer when the machine is busy); spun() after each.
+    assert 4 <= calls <= 12, (calls, spuns)
+    assert calls - 1 <= spuns <= calls + 1, (calls, spuns)

@@ -15,8 +15,12 @@ and never scores:
   (MarkerArray), both transient local: the suggested posture;
 * ``teleop/state`` (std_msgs/String, JSON): the cell's phase, progress and task error.
 
-Callbacks only keep the newest serialized message of each topic (``raw`` subscriptions); a
-frame deserializes what changed when it is built, so 100 Hz of input costs a copy per message.
+Intake is decimated too: every subscription keeps only the newest message (depth 1, ``raw``:
+the serialized bytes), and the executor wakes once per frame period (``spin_period_s``, see
+:func:`dula_deba_ros.nodes.runner.run_nodes`), not once per message: each wake-up takes at
+most the newest message of each topic and, when one came, tells the server once. A frame
+deserializes what changed when it is built, so 100 Hz of input costs at most 30 copies a
+second per topic.
 A message that cannot be read is counted and logged (throttled), never fatal. Publishes
 ``ergonomics/dashboard_status`` (DiagnosticArray, every ``status_period_s``): clients, frames
 sent and dropped, connections refused or closed and why.
@@ -65,13 +69,13 @@ PARAMETERS = (
                   read_only=True),
 )
 
-# Topic, message type, QoS (depth or profile), and the frame field it feeds.
+# Topic, message type, QoS (depth 1: the newest wins), and the frame field it feeds.
 _TOPICS = (
-    ('ergonomics/assessment', DiagnosticArray, 10, 'assessment'),
-    ('ergonomics/skeleton', MarkerArray, 5, 'skeleton'),
+    ('ergonomics/assessment', DiagnosticArray, 1, 'assessment'),
+    ('ergonomics/skeleton', MarkerArray, 1, 'skeleton'),
     ('ergonomics/suggested_skeleton', MarkerArray, LATCHED_QOS, 'ghost'),
     ('optimal_posture', JointState, LATCHED_QOS, 'suggested'),
-    ('teleop/state', String, 10, 'teleop'),
+    ('teleop/state', String, 1, 'teleop'),
 )
 
 
@@ -97,10 +101,11 @@ class ErgonomicsDashboard(Node):
         self._raw = {}
         self._parsed = {}
         self._lock = threading.Lock()
+        self._fresh = False
         self.bad_messages = 0
         self._last_error_s = -float('inf')
         topics = _TOPICS + ((f'ergonomics/{values["gradient_method"]}_gradient', JointState,
-                             10, 'gradient'),)
+                             1, 'gradient'),)
         self._types = {field: kind for _, kind, _, field in topics}
         for topic, kind, qos, field in topics:
             self.create_subscription(kind, topic, lambda raw, f=field: self._keep(f, raw),
@@ -110,13 +115,21 @@ class ErgonomicsDashboard(Node):
         self.server = DashboardServer(config, self._snapshot)
         self.url = self.server.start()
         self.create_timer(values['status_period_s'], self._publish_status)
+        # run_nodes wakes once per frame period (then calls spun()), not once per message.
+        self.spin_period_s = 1.0 / config.max_rate_hz
         # The address goes to stdout as well as the log: `make demo` and a shell show it.
         print(f'ergonomics_dashboard: open {self.url}', flush=True)
         self.get_logger().info(f'serving the dashboard on {self.url}')
 
     def _keep(self, field: str, raw: bytes) -> None:
         self._raw[field] = raw
-        self.server.notify()
+        self._fresh = True
+
+    def spun(self) -> None:
+        """After a wake-up's callbacks: tell the server once if a message came."""
+        if self._fresh:
+            self._fresh = False
+            self.server.notify()
 
     def _parse(self, field: str):
         """The newest message of ``field`` as frame content (cached until a new one comes)."""

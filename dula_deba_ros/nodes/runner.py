@@ -18,6 +18,11 @@ keeps scoring the messages that work. A node may end the run
 itself (a bag that has played): it sets its ``finished`` attribute, and its ``exit_status``
 attribute, if any, becomes the process's. A node's ``close()`` (stop and join its threads) is
 called before it is destroyed.
+
+A node that only shows the newest data at a fixed rate (the dashboard) sets a
+``spin_period_s`` attribute: the executor then wakes once per period instead of once per
+message, runs every callback ready then (its subscriptions keep the newest message: depth 1),
+and calls the node's ``spun()``, if any, after them.
 """
 from dataclasses import dataclass
 import gc
@@ -30,7 +35,7 @@ from typing import Callable, Optional, Sequence
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.parameter import Parameter
 
 from dula_deba_ros.exceptions import DulaDebaError
@@ -156,9 +161,24 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         gc.freeze()
         errors = CallbackErrors(nodes[0].get_logger() if nodes else
                                 rclpy.logging.get_logger('dula_deba_ros'))
+        period_s = min((n.spin_period_s for n in nodes if getattr(n, 'spin_period_s', 0)),
+                       default=0.0)
+        next_s = time.monotonic()
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
             try:
-                executor.spin_once(timeout_sec=0.1)
+                if not period_s:
+                    executor.spin_once(timeout_sec=0.1)
+                    continue
+                spin_ready(executor)
+                for node in nodes:
+                    if hasattr(node, 'spun'):
+                        node.spun()
+                next_s += period_s
+                now = time.monotonic()
+                if next_s > now:
+                    time.sleep(next_s - now)
+                else:  # fell behind: keep the period from now on, no burst to catch up
+                    next_s = now
             except (KeyboardInterrupt, ExternalShutdownException):
                 raise
             except Exception as error:  # noqa: B902 (the callback boundary: log, stay up)
@@ -175,6 +195,19 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def spin_ready(executor) -> int:
+    """Run every callback of ``executor`` that is ready now, without waiting; return how many."""
+    count = 0
+    while True:
+        try:
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+        except TimeoutException:
+            return count
+        handler()
+        count += 1
+        handler.result()  # raises what the callback raised
 
 
 class CallbackErrors:
