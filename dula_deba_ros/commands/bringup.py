@@ -4,9 +4,9 @@ import json
 import sys
 
 from dula_deba_ros.commands import PROG
+from dula_deba_ros.nodes.optimizer_core import MODES as FEEDBACK_MODES
 from dula_deba_ros.simulation.tasks import TASK_TYPES
 
-FEEDBACK_MODES = ('service', 'continuous')
 DEFAULT_OUT = 'out/teleop_demo'
 
 DESCRIPTION = """\
