@@ -1,17 +1,5 @@
-"""The package's exceptions: one module, each error carrying the context that locates it.
-
-Every error pickles with its context (path, row, column, frame, ...), so that it crosses a
-process boundary as itself.
-"""
+"""The package's exceptions: one module, each error carrying the context that locates it."""
 from typing import Optional
-
-
-def _rebuilt(cls, args: tuple, state: dict):
-    """The error of class ``cls`` with ``args`` and the attributes ``state`` (unpickling)."""
-    error = cls.__new__(cls)
-    error.args = args
-    error.__dict__.update(state)
-    return error
 
 
 def _where(place: str, **context) -> str:
@@ -22,10 +10,6 @@ def _where(place: str, **context) -> str:
 
 class DulaDebaError(Exception):
     """Base class of every error raised by dula_deba_ros."""
-
-    def __reduce__(self):
-        """Pickle as the message and every attribute (the context), without ``__init__``."""
-        return _rebuilt, (type(self), self.args, dict(self.__dict__))
 
 
 class JointError(DulaDebaError, ValueError):
