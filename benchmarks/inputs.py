@@ -12,8 +12,8 @@ Sections (``--sections``, default all):
   publish p50/p99 from its diagnostics. Goal (issue 11): p99 <= 2 ms.
 * ``xsens_decode_map``: decoding MVN pose datagrams (23 segments) and mapping them to the 22
   canonical joints, samples per second: one datagram at a time through ``StreamDecoder.feed``
-  and the mapping of one sample (the node's path), and a batch (``decode_pose_batch`` and one
-  mapping call). Goal (issue 11): >= 20,000 samples/s.
+  and the mapping of one sample, and a backlog as the node takes it (each datagram through
+  ``StreamDecoder.feed``, the samples mapped in one call). Goal (issue 11): >= 20,000 samples/s.
 * ``keypoints``: 3D keypoints (MediaPipe's 33 landmarks) to the 22 canonical joints, batched
   frames per second and one frame's time (``benchmarks/inputs_keypoints.py``). Goals (issue
   11): >= 200,000 frames/s batched, <= 0.1 ms for one frame.
@@ -172,10 +172,10 @@ def xsens_decode_map(args) -> dict:
     feed_s = best(feed_all)
     map_one_s = best(lambda: [canonical_deg(s.pose.positions_m[None], s.pose.quats_wxyz[None])
                               for s in samples[:one]])
-    _, _, batch_positions, batch_quats = protocol.decode_pose_batch(datagrams)
-    batch_decode_s = best(lambda: protocol.decode_pose_batch(datagrams))
-    batch_map_s = best(lambda: canonical_deg(batch_positions, batch_quats))
-    batch_total = n / (batch_decode_s + batch_map_s)
+    # A backlog as the node maps it: the decoded samples stacked and mapped in one call.
+    batch_map_s = best(lambda: canonical_deg(np.stack([s.pose.positions_m for s in samples]),
+                                             np.stack([s.pose.quats_wxyz for s in samples])))
+    batch_total = n / (feed_s + batch_map_s)
     return {
         'samples': n, 'segments': 23, 'joints': 22,
         'one_at_a_time': {'decode_per_s': round(n / feed_s),
@@ -183,7 +183,7 @@ def xsens_decode_map(args) -> dict:
                           'decode_and_map_per_s': round(1.0 / (feed_s / n + map_one_s / one)),
                           'decode_us': round(feed_s / n * 1e6, 1),
                           'map_us': round(map_one_s / one * 1e6, 1)},
-        'batched': {'decode_per_s': round(n / batch_decode_s),
+        'batched': {'decode_per_s': round(n / feed_s),
                     'map_per_s': round(n / batch_map_s),
                     'decode_and_map_per_s': round(batch_total)},
         'goal_per_s': 20000, 'goal_met': bool(batch_total >= 20000),

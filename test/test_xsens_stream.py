@@ -207,23 +207,6 @@ def test_every_mvn_joint_connects_adjacent_segments():
         assert 1 <= parent < child <= 23
 
 
-def test_batch_decode_equals_one_at_a_time():
-    datagrams = [_datagram(sample=s, seed=s, time_code_ms=4 * s) for s in range(20)]
-    counters, times, positions, quats = protocol.decode_pose_batch(datagrams)
-    np.testing.assert_array_equal(counters, np.arange(20))
-    np.testing.assert_array_equal(times, 4 * np.arange(20))
-    for index, datagram in enumerate(datagrams):
-        pose = protocol.decode_pose(datagram[24:], protocol.parse_header(datagram))
-        np.testing.assert_array_equal(positions[index], pose.positions_m)
-        np.testing.assert_array_equal(quats[index], pose.quats_wxyz)
-    datagrams[7] = _set_record(datagrams[7], 4, quat=[np.nan, 0, 0, 1])
-    with pytest.raises(StreamError, match=r'datagram 7 of the batch: .*segment 5 \(T8\) is not'):
-        protocol.decode_pose_batch(datagrams)
-    datagrams[7] = b'MXTQ' + datagrams[8][4:]
-    with pytest.raises(StreamError, match='datagram 7 of the batch: .*wrong magic'):
-        protocol.decode_pose_batch(datagrams)
-
-
 MVNX = pathlib.Path(__file__).resolve().parents[2] / 'shared' / 'data' / 'xsens' / \
     'kicking-003.mvnx'
 

@@ -197,55 +197,6 @@ def decode_pose(payload, header: Header) -> Pose:
     return Pose(positions, quats)
 
 
-def decode_pose_batch(datagrams) -> tuple:
-    """Decode many single-datagram type-02 samples of the 23 body segments at once.
-
-    The vectorized path for a backlog or a benchmark: the same checks as :func:`parse_header`
-    and :func:`decode_pose` on every datagram, in a few array operations.
-
-    Args:
-        datagrams: Sequence of datagrams, each the 24-byte header and 23 segments in id order
-            (the Network Streamer's usual datagram: no props or fingers, not split).
-
-    Returns:
-        ``(sample_counters (n,), time_codes_ms (n,), positions_m (n, 23, 3),
-        quats_wxyz (n, 23, 4))``.
-
-    Raises:
-        StreamError: A datagram is not of that form or is malformed; the message names the
-            first such datagram's index in ``datagrams`` (decode it alone for the details).
-    """
-    size = HEADER_SIZE + NUM_SEGMENTS * POSE_RECORD.itemsize
-    lengths = np.fromiter((len(d) for d in datagrams), dtype=np.int64, count=len(datagrams))
-    if np.any(lengths != size):
-        raise StreamError(f'datagram {int(np.flatnonzero(lengths != size)[0])} of the batch '
-                          f'is not a {size}-byte pose of {NUM_SEGMENTS} segments')
-    raw = np.frombuffer(b''.join(datagrams), dtype=np.uint8).reshape(-1, size)
-    expected = np.frombuffer(encode_header(POSE_QUATERNION, 0, 0, True, NUM_SEGMENTS,
-                                           size - HEADER_SIZE), dtype=np.uint8)
-    # Every byte of the header but the counters, time code, character and segment counts.
-    fixed = np.r_[0:6, 10:12, 20:24]
-    words = raw.view('>i4')
-    floats = raw[:, HEADER_SIZE:].view('>f4').reshape(-1, NUM_SEGMENTS, 8)[:, :, 1:]
-    values = floats.astype(np.float64)
-    norm_sq = np.einsum('nij,nij->ni', values[:, :, 3:], values[:, :, 3:])
-    bad = (np.any(raw[:, fixed] != expected[fixed], axis=1)
-           | np.any(words[:, 6::8] != _BODY_IDS, axis=1)
-           | ~np.isfinite(values).all(axis=(1, 2))
-           | np.any(np.abs(norm_sq - 1.0) > 2.0 * QUAT_NORM_TOLERANCE, axis=1))
-    if bad.any():
-        index = int(np.flatnonzero(bad)[0])
-        try:
-            decode_pose(datagrams[index][HEADER_SIZE:], parse_header(datagrams[index]))
-            reason = 'is not a single-datagram pose of the 23 body segments in id order'
-        except StreamError as error:
-            reason = str(error)
-        raise StreamError(f'datagram {index} of the batch: {reason}')
-    counters = raw[:, 6:10].copy().view('>u4')[:, 0].astype(np.int64)
-    time_codes = raw[:, 12:16].copy().view('>u4')[:, 0].astype(np.int64)
-    return counters, time_codes, values[:, :, :3], values[:, :, 3:]
-
-
 def _body_rows(ids: np.ndarray, header: Header, context: dict) -> np.ndarray:
     """Rows of the 23 body segments in id order, from records in any order, props and fingers."""
     # Props (ids from 24) and finger segments follow the body (section 2.5.1, table 2).
