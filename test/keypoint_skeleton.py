@@ -14,6 +14,8 @@ the upper arm ``Ry(-elbow_flexion) Rz(s pronation)``; hand in the forearm
 """
 import numpy as np
 
+from dula_deba_ros.inputs import anatomy
+from dula_deba_ros.inputs.keypoints.geometry import check_up_axis, plan_for, segment_vectors
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
 
 SIGN = {'right': 1.0, 'left': -1.0}
@@ -144,3 +146,33 @@ def keypoints(layout_name: str, posture: dict, heading_deg: float = 0.0):
     points, frames = body(posture, heading_deg)
     names = LAYOUTS[layout_name].landmarks
     return np.array([points[body_point_of(layout_name, n)] for n in names]), frames
+
+
+def geometry_from_keypoints(points_m, layout, *, up_axis='+z', neutral=()):
+    """The segments the keypoint input builds, as a BodyGeometry of arrays, and ``determined``.
+
+    ``(geometry, determined)``: the segments of :func:`segment_vectors` (numpy rows) as the
+    arrays :func:`~dula_deba_ros.inputs.anatomy.joint_angles` takes, and which of the 22
+    canonical joints the layout determines.
+    """
+    plan = plan_for(layout, neutral)
+    _, body = segment_vectors(points_m, plan, check_up_axis(up_axis), one_frame=False)
+
+    def vector(value):
+        return None if value is None else np.stack(value, axis=-1)
+
+    def frame(value):
+        # Columns are the axes: matrix[:, i, j] is axis j's coordinate i.
+        return None if value is None else np.stack([vector(axis) for axis in value], axis=-1)
+
+    def side(part):
+        return anatomy.SideGeometry(
+            *(vector(getattr(part, name)) for name in (
+                'upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')),
+            forearm_frame=frame(part.forearm_frame), hand_frame=frame(part.hand_frame))
+
+    geometry = anatomy.BodyGeometry(
+        trunk_frame=frame(body.trunk_frame), right=side(body.right), left=side(body.left),
+        pelvis_frame=frame(body.pelvis_frame), head_frame=frame(body.head_frame),
+        head_axis=vector(body.head_axis))
+    return geometry, plan.determined.copy()

@@ -8,7 +8,7 @@ import io
 import json
 import sys
 
-from keypoint_skeleton import keypoints
+from keypoint_skeleton import geometry_from_keypoints, keypoints
 import numpy as np
 import pytest
 
@@ -17,7 +17,7 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
 from dula_deba_ros.exceptions import ConfigError, InputFileError, JointError, KeypointError
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 from dula_deba_ros.inputs.keypoints.files import iter_keypoint_rows, read_keypoint_file
-from dula_deba_ros.inputs.keypoints.geometry import geometry_from_keypoints, plan_for, UP_AXES
+from dula_deba_ros.inputs.keypoints.geometry import plan_for, UP_AXES
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
 from dula_deba_ros.inputs.sources import iter_recording, SourceOptions
 
@@ -185,7 +185,7 @@ def test_bad_keypoints_name_the_problem():
     mp = LAYOUTS['mediapipe33']
     points = _frames('mediapipe33')
     with pytest.raises(KeypointError, match='mediapipe33 has 33 landmarks') as error:
-        geometry_from_keypoints(points[:, :32], 'mediapipe33')
+        keypoint_angles_deg(points[:, :32], options('mediapipe33'))
     assert error.value.kind == 'count'
     bad = points.copy()
     bad[2, mp.index('left_elbow'), 1] = np.nan

@@ -8,7 +8,7 @@ the array route (``geometry_from_keypoints`` then ``joint_angles``), and on dege
 """
 import math
 
-from keypoint_skeleton import keypoints
+from keypoint_skeleton import geometry_from_keypoints, keypoints
 import numpy as np
 import pytest
 
@@ -17,7 +17,7 @@ from dula_deba_ros.exceptions import KeypointError
 from dula_deba_ros.inputs import anatomy
 from dula_deba_ros.inputs.keypoints import angles as keypoint_angles
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
-from dula_deba_ros.inputs.keypoints.geometry import geometry_from_keypoints, UP_AXES
+from dula_deba_ros.inputs.keypoints.geometry import UP_AXES
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
 from dula_deba_ros.inputs.vectors import FLOATS, ROWS
 

@@ -112,14 +112,3 @@ def rows_of_frames(array: np.ndarray) -> tuple:
     """(m, 3, 3) matrices as a frame: its columns, each a vector of contiguous (m,) rows."""
     rows = np.ascontiguousarray(array.reshape(len(array), 9).T)
     return tuple((rows[j], rows[3 + j], rows[6 + j]) for j in range(3))
-
-
-def array_of_vectors(vector) -> np.ndarray:
-    """A vector of (m,) rows as an (m, 3) array."""
-    return np.stack(vector, axis=-1)
-
-
-def array_of_frames(frame) -> np.ndarray:
-    """A frame of (m,) rows as (m, 3, 3) matrices whose columns are its axes."""
-    m = len(frame[0][0])
-    return np.stack([frame[j][i] for i in range(3) for j in range(3)], axis=-1).reshape(m, 3, 3)

@@ -1,10 +1,11 @@
 """Body-segment geometry from 3D keypoints: the trunk, pelvis, head, arm, leg and hand segments.
 
-:func:`geometry_from_keypoints` turns m frames of one layout's K landmarks into the
-:class:`~dula_deba_ros.inputs.anatomy.BodyGeometry` from which
-:func:`~dula_deba_ros.inputs.anatomy.joint_angles` computes the canonical angles (one definition
-of each joint whatever the sensor). Frames are rotation matrices whose columns are the anatomical
-axes (x anterior, y left, z up as in the neutral posture), in the input's global frame, z up:
+:func:`segment_vectors` turns m frames of one layout's K landmarks into the body's segments
+(:class:`~dula_deba_ros.inputs.anatomy_angles.BodyVectors`) from which
+:func:`~dula_deba_ros.inputs.anatomy_angles.angles_rad` computes the canonical angles (one
+definition of each joint whatever the sensor). Frames are rotation matrices whose columns are
+the anatomical axes (x anterior, y left, z up as in the neutral posture), in the input's global
+frame, z up:
 
 * trunk: z from the hips' centre to the shoulders' centre (or along the thorax where the layout
   has thoracic landmarks: Xsens T8 to Neck, the MVNX path's thorax); y from the right shoulder
@@ -24,9 +25,7 @@ axes (x anterior, y left, z up as in the neutral posture), in the input's global
   forearm's y-z plane; so the hand's y carries the forearm's pronation.
 
 The segments are built coordinate-major (:mod:`~dula_deba_ros.inputs.vectors`), once for both
-a batch (numpy rows) and one frame (floats): :func:`segment_vectors` gives them to
-:func:`~dula_deba_ros.inputs.anatomy.angles_rad` directly, :func:`geometry_from_keypoints` packs
-them as a :class:`~dula_deba_ros.inputs.anatomy.BodyGeometry`.
+a batch (numpy rows) and one frame (floats).
 
 Bad input raises :class:`~dula_deba_ros.exceptions.KeypointError` naming the frame and the
 landmarks: a wrong landmark count, NaN or infinite coordinates of a landmark in use, coincident
@@ -41,12 +40,10 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError, KeypointError
-from dula_deba_ros.inputs.anatomy import BodyGeometry, SideGeometry
 from dula_deba_ros.inputs.anatomy_angles import BodyVectors, SideVectors
 from dula_deba_ros.inputs.joint_columns import check_neutral
 from dula_deba_ros.inputs.keypoints.layouts import Layout, layout as layout_named, SIDES
-from dula_deba_ros.inputs.vectors import (
-    array_of_frames, array_of_vectors, Backend, cross, FLOATS, neg, ROWS, scale, sub)
+from dula_deba_ros.inputs.vectors import Backend, cross, FLOATS, neg, ROWS, scale, sub
 
 # Segments shorter than this (input units: metres, or millimetres for the Kinect) are zero.
 MIN_SEGMENT = 1e-6
@@ -198,7 +195,8 @@ def segment_vectors(points_m, plan: _Plan, up_axis: str = '+z', *,
         ``(xp, body)``: the backend (floats, or rows of shape (m,)) and the segments.
 
     Raises:
-        KeypointError: As :func:`geometry_from_keypoints`.
+        KeypointError: Wrong landmark count, a NaN landmark, coincident landmarks or a frame
+            left undefined; the message names the frame and the landmarks.
     """
     points = check_points(points_m, plan)
     _check_finite(points, plan)
@@ -323,45 +321,3 @@ def _hand_frames(xp: Backend, means, plan: _Plan, side: str, wrist: tuple, forea
     forearm_y = _orthogonal(xp, hand_y, forearm_z, lambda: (
         f"{side} forearm frame: the hand's palmar axis lies along the forearm"))
     return (cross(forearm_y, forearm_z), forearm_y, forearm_z), (hand_x, hand_y, hand_z)
-
-
-def geometry_from_keypoints(points_m, layout: Union[str, Layout], *, up_axis: str = '+z',
-                            neutral=()) -> tuple[BodyGeometry, np.ndarray]:
-    """Build the body's segments from m frames of keypoints (see the module docstring).
-
-    Args:
-        points_m: Landmark positions, shape (m, K, 3) or (K, 3), in the layout's order; metres
-            (the angles do not depend on the unit), any heading, up along ``up_axis``.
-        layout: A layout name (``mediapipe33``, ``coco17``, ``h36m17``, ``kinect32``,
-            ``xsens23``) or a :class:`~dula_deba_ros.inputs.keypoints.layouts.Layout`.
-        up_axis: The input's up direction (``+z``; ``-y`` for MediaPipe world landmarks and
-            the Kinect camera).
-        neutral: Joints the caller scores at 0: a part all of whose joints are neutral (the
-            head's heading, one hand) is not built, so its landmarks may be NaN.
-
-    Returns:
-        ``(geometry, determined)``: the :class:`BodyGeometry` of the m frames, and which of the
-        22 canonical joints it determines, shape (22,) bool.
-
-    Raises:
-        KeypointError: Wrong landmark count, a NaN landmark, coincident landmarks or a frame
-            left undefined; the message names the frame and the landmarks.
-    """
-    plan = plan_for(layout, neutral)
-    _, body = segment_vectors(points_m, plan, check_up_axis(up_axis), one_frame=False)
-
-    def frame(value):
-        return None if value is None else array_of_frames(value)
-
-    def side(part: SideVectors) -> SideGeometry:
-        return SideGeometry(*(array_of_vectors(getattr(part, name)) for name in (
-            'upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')),
-            forearm_frame=frame(part.forearm_frame), hand_frame=frame(part.hand_frame))
-
-    geometry = BodyGeometry(trunk_frame=array_of_frames(body.trunk_frame),
-                            right=side(body.right), left=side(body.left),
-                            pelvis_frame=array_of_frames(body.pelvis_frame),
-                            head_frame=frame(body.head_frame),
-                            head_axis=(None if body.head_axis is None
-                                       else array_of_vectors(body.head_axis)))
-    return geometry, plan.determined.copy()
