@@ -147,7 +147,8 @@ def xsens_latency(args) -> dict:
 def xsens_decode_map(args) -> dict:
     """MVN samples decoded and mapped per second (module docstring)."""
     from dula_deba_ros.inputs.xsens_stream import protocol
-    from dula_deba_ros.inputs.xsens_stream.decoder import canonical_deg, StreamDecoder
+    from dula_deba_ros.inputs.mvn_body import canonical_from_segments as canonical_deg
+    from dula_deba_ros.inputs.xsens_stream.decoder import StreamDecoder
 
     positions, quats = _kicking_segments()
     repeat = max(1, args.samples // len(positions))

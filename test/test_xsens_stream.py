@@ -181,10 +181,10 @@ def test_joint_angles_matched_by_segment_pair():
             + extra.tobytes())
     decoder = StreamDecoder()
     assert decoder.feed(data) is None
-    got = decoder.last_joint_angles
-    assert set(got.angles_deg) == set(angles) and got.unmatched == 1
-    np.testing.assert_allclose(got.angles_deg['jRightElbow'], angles['jRightElbow'])
     assert decoder.counts.joint_angle_samples == 1
+    got = protocol.decode_joint_angles(data[24:], protocol.parse_header(data))
+    assert set(got) == set(angles)
+    np.testing.assert_allclose(got['jRightElbow'], angles['jRightElbow'])
 
 
 @pytest.mark.parametrize('record, reason', [
@@ -239,14 +239,16 @@ def test_stream_command_sends_the_recording(receiver, capsys):
     assert 'sent 540 samples (1080 datagrams)' in capsys.readouterr().err
     decoder = StreamDecoder()
     samples = _receive(receiver, decoder, 540)
-    decoder.feed(receiver.recv(65535))  # the last frame's joint angles follow its pose
+    last = receiver.recv(65535)  # the last frame's joint angles follow its pose
+    decoder.feed(last)
     assert [s.sample_counter for s in samples] == list(range(540))
     assert [s.time_code_ms for s in samples] == list(np.round(recording.time_s * 1000))
     positions = np.stack([s.pose.positions_m for s in samples])
     np.testing.assert_allclose(positions, recording.segment_positions_m, atol=1e-6)
     assert decoder.counts.joint_angle_samples == 540
     # The file's jointAngle of the last frame, matched back to its joint by the segments.
-    assert set(decoder.last_joint_angles.angles_deg) == set(protocol.JOINT_NAMES)
+    assert set(protocol.decode_joint_angles(last[24:], protocol.parse_header(last))) == set(
+        protocol.JOINT_NAMES)
 
 
 def test_stream_loop_keeps_counting(receiver):

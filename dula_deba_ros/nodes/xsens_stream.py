@@ -32,7 +32,7 @@ from dula_deba_ros.ergonomics.joints import (
     CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
 from dula_deba_ros.inputs import mvn_body
-from dula_deba_ros.inputs.xsens_stream.decoder import canonical_deg, StreamDecoder
+from dula_deba_ros.inputs.xsens_stream.decoder import StreamDecoder
 from dula_deba_ros.inputs.xsens_stream.protocol import DEFAULT_PORT
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
 
@@ -149,7 +149,7 @@ class XsensStream(Node):
         positions = np.zeros((1, 23, 3))
         positions[..., 2] = np.linspace(0.0, 1.7, 23)
         try:
-            canonical_deg(positions, quats)
+            mvn_body.canonical_from_segments(positions, quats)
         except DulaDebaError:
             pass
 
@@ -200,7 +200,7 @@ class XsensStream(Node):
             return
         positions = np.stack([s.pose.positions_m for s in samples])
         quats = np.stack([s.pose.quats_wxyz for s in samples])
-        angles_rad = np.radians(canonical_deg(positions, quats))
+        angles_rad = np.radians(mvn_body.canonical_from_segments(positions, quats))
         for row, (sample, when) in enumerate(zip(samples, times)):
             try:
                 stamp = None

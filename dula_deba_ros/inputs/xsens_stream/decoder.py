@@ -14,8 +14,8 @@ counts a receiver reports:
 * ``malformed``: datagrams that :mod:`.protocol` rejects;
 * ``ignored_types``: datagrams of message types other than 02 and 20, by type;
 * ``other_characters``: datagrams of another character id;
-* ``joint_angle_samples``: type-20 samples decoded (kept in ``last_joint_angles``; the
-  canonical angles come from the segments, :func:`canonical_deg`).
+* ``joint_angle_samples``: type-20 samples decoded and checked (not kept: the canonical angles
+  come from the segments, :func:`dula_deba_ros.inputs.mvn_body.canonical_from_segments`).
 
 A sample split over several datagrams (datagram counter 0, 1, ..., the last with bit 0x80) is
 complete when all of them are in; they may arrive in any order. At most
@@ -23,8 +23,6 @@ complete when all of them are in; they may arrive in any order. At most
 """
 from dataclasses import dataclass, field
 from typing import Optional
-
-import numpy as np
 
 from dula_deba_ros.exceptions import StreamError
 from dula_deba_ros.inputs.xsens_stream import protocol
@@ -102,7 +100,6 @@ class StreamDecoder:
         """Start with no samples and every count 0."""
         self.character_id = int(character_id)
         self.counts = StreamCounts()
-        self.last_joint_angles: Optional[protocol.JointAngles] = None
         self._newest = None
         self._missing = set()
         self._pending = {}
@@ -137,7 +134,7 @@ class StreamDecoder:
         if payload is None:
             return None
         if kind == protocol.JOINT_ANGLES:
-            self.last_joint_angles = protocol.decode_joint_angles(payload, header)
+            protocol.decode_joint_angles(payload, header)
             self.counts.joint_angle_samples += 1
             return None
         pose = protocol.decode_pose(payload, header)
@@ -205,20 +202,3 @@ class StreamDecoder:
         self._newest = sample
         self._missing.clear()
         return True
-
-
-def canonical_deg(positions_m: np.ndarray, quats_wxyz: np.ndarray, options=None) -> np.ndarray:
-    """Canonical postures of MVN samples, through the MVNX reader's segment mapping.
-
-    Args:
-        positions_m: Segment origins, shape (m, 23, 3), metres.
-        quats_wxyz: Segment orientations, shape (m, 23, 4).
-        options: The mapping's options (:mod:`dula_deba_ros.inputs.mvn_body`); None: defaults.
-
-    Returns:
-        Postures, shape (m, 22), degrees (canonical joint order).
-    """
-    from dula_deba_ros.inputs import mvn_body
-    if options is None:
-        return mvn_body.canonical_from_segments(positions_m, quats_wxyz)
-    return mvn_body.canonical_from_segments(positions_m, quats_wxyz, options)

@@ -218,22 +218,13 @@ def _body_rows(ids: np.ndarray, header: Header, context: dict) -> np.ndarray:
     return rows
 
 
-@dataclass(frozen=True)
-class JointAngles:
-    """The joint-angle records of one type-20 sample, matched to MVN joints.
-
-    Attributes:
-        angles_deg: MVN joint name to its (x, y, z) rotation, degrees, for the records whose
-            segments an MVN joint connects (:data:`JOINT_SEGMENTS`).
-        unmatched: Records whose segment pair is no MVN joint (MVN's ergonomic joints, say).
-    """
-
-    angles_deg: dict
-    unmatched: int
-
-
-def decode_joint_angles(payload, header: Header) -> JointAngles:
+def decode_joint_angles(payload, header: Header) -> dict:
     """Decode the joined payload of one type-20 sample.
+
+    Returns:
+        MVN joint name to its (x, y, z) rotation, degrees, for the records whose segments an MVN
+        joint connects (:data:`JOINT_SEGMENTS`); other records (MVN's ergonomic joints, say)
+        are skipped.
 
     Raises:
         StreamError: A connection names a segment id outside 1..23 (or the props and finger
@@ -245,7 +236,7 @@ def decode_joint_angles(payload, header: Header) -> JointAngles:
                           f'{JOINT_RECORD.itemsize}-byte joints', **context)
     records = np.frombuffer(payload, dtype=JOINT_RECORD)
     highest = NUM_SEGMENTS + 1 + header.props + header.finger_segments
-    angles, unmatched = {}, 0
+    angles = {}
     for record in records:
         pair = (int(record['parent']) >> 8, int(record['child']) >> 8)
         for segment in pair:
@@ -258,11 +249,9 @@ def decode_joint_angles(payload, header: Header) -> JointAngles:
             raise StreamError(f'joint angle of segments {pair} is not finite: '
                               f'{values.tolist()}', **context)
         name = JOINT_BY_SEGMENT_IDS.get(pair)
-        if name is None:
-            unmatched += 1
-        else:
+        if name is not None:
             angles[name] = values
-    return JointAngles(angles, unmatched)
+    return angles
 
 
 def encode_header(message_type: str, sample_counter: int, datagram_index: int, last: bool,
