@@ -103,7 +103,8 @@ def test_keypoints_to_joint_states(tmp_path):
         assert ("coincident: right forearm: landmarks 'right_elbow' and 'right_wrist'"
                 in peer.status['last_problem'])
         # The log is throttled: the first bad message's error, not the next two.
-        assert 'has 33 landmarks, the message 32; not published' in process.output()
+        assert ('has 33 landmarks of 3 coordinates, got an array of shape (32, 3); not '
+                'published' in process.output())
         assert 'coincide' not in process.output()
         assert process.alive()
     finally:

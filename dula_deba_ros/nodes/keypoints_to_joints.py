@@ -96,7 +96,6 @@ class KeypointsToJoints(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._values = declare(self, parameter_specs())
         self._options = options_of(self._values)
-        self._size = LAYOUTS[self._options.layout].size
         if self._options.undetermined:
             self.get_logger().warning(
                 f'layout {self._options.layout} cannot determine '
@@ -141,9 +140,6 @@ class KeypointsToJoints(Node):
         """Convert ``msg`` and publish its joint state, or count and log why not."""
         start = time.perf_counter()
         try:
-            if len(msg.poses) != self._size:
-                raise KeypointError('count', f'layout {self._options.layout} has '
-                                    f'{self._size} landmarks, the message {len(msg.poses)}')
             angles_deg = keypoint_angles_deg(points_of(msg)[None], self._options)[0]
         except KeypointError as error:
             self._reject(error.kind, error.reason)
