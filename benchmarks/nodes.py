@@ -1,8 +1,9 @@
 """Latency, drops, memory and service round trip of the nodes, printed as JSON.
 
 Starts ``ergonomics_monitor`` (all four methods, gradients and markers, its defaults) and
-``posture_optimizer`` as separate processes, like ``ros2 run``, on this machine's loopback in a
-domain of their own, and drives them from a peer node in this process (its own context and
+``posture_optimizer`` (for the service run only, unless ``--optimizer-throughout``; not in the
+soak) as separate processes, like ``ros2 run``, on this machine's loopback in a domain of their
+own, and drives them from a peer node in this process (its own context and
 SingleThreadedExecutor), as the node tests do. In the 100 Hz run the peer listens to every
 output (the score, gradient and marker topics counted as raw bytes), so the monitor publishes
 all of them, as when a lab plots the scores and shows the arrows (``--assessment-only``: the
@@ -34,6 +35,15 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
   that peer received on each topic (goal: all of them), the monitor's own count of what it
   scored, and the machine's load during the run.
 
+The 1 kHz runs (naive peer, soak) report where each message went (``stages``): sent by the
+driver; taken by the monitor (its own counts, from its input status) and so lost at its input,
+split into what the middleware reported lost before the monitor's queue (``message_lost``
+events) and what its keep-last queue overwrote; scored and published on each topic; received
+by each reader, its loss split the same way (before its history, or overwritten in it). And
+the CPU each process used over the run (``cpu_percent_of_one_core``: 100 is one core, the
+machine has ``machine_capacity``; ``others``: every other process on the machine), and the
+monitor's CPU milliseconds per posture.
+
 Goals (issues 5 and 13): p99 <= 5 ms at 100 Hz, no drops at 1 kHz, memory growth < 5 MB,
 service median <= 50 ms, bad messages within the good p99, the naive peer losing nothing.
 Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30] [--naive-s 60]
@@ -45,6 +55,7 @@ import json
 import os
 import pathlib
 import platform
+import signal
 import struct
 import subprocess
 import sys
@@ -61,6 +72,7 @@ from builtin_interfaces.msg import Time  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
+from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
@@ -90,12 +102,132 @@ def start(module: str, log_dir: pathlib.Path, *parameters: str) -> subprocess.Po
     return subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
 
 
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_s(pid: int) -> float:
+    """CPU time (user + system) a process has used so far, s (Linux /proc)."""
+    try:
+        fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return float('nan')
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def machine_busy_s() -> float:
+    """CPU time every process on the machine has used so far, s (all cores, /proc/stat)."""
+    fields = [int(v) for v in pathlib.Path('/proc/stat').read_text().split('\n')[0].split()[1:]]
+    return (sum(fields[:8]) - fields[3] - fields[4]) / CLOCK_TICKS
+
+
+class CpuMeter:
+    """CPU used by each of the benchmark's processes and by the whole machine over a run.
+
+    ``percent()`` gives percent of one core per process (the machine has ``os.cpu_count()``
+    cores, so 100 * cores is all of it) and ``others`` (everything else on the machine: the
+    other engineers' jobs), so a figure says whether the processes had the CPU they needed.
+    """
+
+    def __init__(self, pids: dict):
+        """Start measuring ``{name: pid}``."""
+        self.pids = dict(pids)
+        self.start_s = time.monotonic()
+        self.start = {name: cpu_s(pid) for name, pid in self.pids.items()}
+        self.start_machine = machine_busy_s()
+
+    def percent(self) -> dict:
+        """Percent of one core used by each process since the start, and by the others."""
+        elapsed = time.monotonic() - self.start_s
+        used = {name: cpu_s(pid) - self.start[name] for name, pid in self.pids.items()}
+        machine = machine_busy_s() - self.start_machine
+        out = {name: round(100.0 * v / elapsed, 1) for name, v in used.items()}
+        out['others'] = round(100.0 * (machine - sum(used.values())) / elapsed, 1)
+        out['machine_capacity'] = 100 * os.cpu_count()
+        self.used_s = used
+        return out
+
+    def ms_per(self, name: str, count: int) -> float:
+        """CPU milliseconds ``name`` used per item of ``count`` (after :meth:`percent`)."""
+        return round(1e3 * self.used_s[name] / count, 3) if count else float('nan')
+
+
 def rss_mb(pid: int) -> float:
     """Resident set size of a process, MB (Linux /proc)."""
     for line in pathlib.Path(f'/proc/{pid}/status').read_text().splitlines():
         if line.startswith('VmRSS:'):
             return int(line.split()[1]) / 1024.0
     return float('nan')
+
+
+class AssessmentTally:
+    """A raw ``ergonomics/assessment`` callback: counts them, keeps the last one's bytes.
+
+    The monitor's input status in each assessment carries its own counts (``scored N joint
+    states``, ``rejected``, ``lost``: what the middleware reported lost on its input), so the
+    last assessment of a run tells how many postures the monitor took and scored.
+    """
+
+    def __init__(self):
+        """Nothing counted yet."""
+        self.count, self.last = 0, None
+
+    def __call__(self, data: bytes):
+        """Count one assessment (raw bytes)."""
+        self.count += 1
+        self.last = data
+
+    def monitor_counts(self) -> dict:
+        """The monitor's own counts as of the last assessment: scored, rejected, lost."""
+        counts = {'scored': 0, 'rejected': 0, 'lost': 0}
+        if self.last is not None:
+            for status in deserialize_message(self.last, DiagnosticArray).status:
+                if status.name == 'ergonomics: input':
+                    values = {kv.key: kv.value for kv in status.values}
+                    counts = {'scored': int(status.message.split()[1]),
+                              'rejected': int(values['rejected']),
+                              'lost': int(values.get('lost', 0))}
+        return counts
+
+    def reset(self) -> dict:
+        """Start counting a run; return the monitor's counts so far."""
+        self.count = 0
+        return self.monitor_counts()
+
+
+def monitor_counts(driver: 'Driver') -> tuple:
+    """Ask the monitor for its counts: probes until one is answered; (counts, probes sent).
+
+    Subscribes only while asking, so that no reader of the driver's costs CPU during a run.
+    """
+    tally = AssessmentTally()
+    subscription = driver.node.create_subscription(
+        DiagnosticArray, 'ergonomics/assessment', tally, QoSProfile(depth=100), raw=True)
+    probes, end = 0, time.monotonic() + 60.0
+    while tally.last is None:
+        if time.monotonic() > end:
+            raise RuntimeError('the monitor did not answer a probe')
+        driver.publish()
+        probes += 1
+        driver.spin_for(0.2)
+    driver.spin_for(1.0)  # the answers of every probe sent
+    driver.node.destroy_subscription(subscription)
+    return tally.monitor_counts(), probes
+
+
+def stages(sent: int, before: dict, after: dict) -> dict:
+    """Where a run's postures went, from the driver to the monitor's writers.
+
+    ``before`` and ``after``: the monitor's own counts (:meth:`AssessmentTally.monitor_counts`)
+    at the run's start and end.
+    """
+    scored = after['scored'] - before['scored']
+    taken = scored + after['rejected'] - before['rejected']
+    reported = after['lost'] - before['lost']
+    return {'sent_by_driver': sent, 'taken_by_monitor': taken,
+            'monitor_input_lost': sent - taken,
+            'monitor_input_lost_before_its_history': reported,
+            'monitor_input_overwritten_in_its_queue': sent - taken - reported,
+            'scored': scored, 'published_per_topic': scored}
 
 
 class Driver:
@@ -289,29 +421,42 @@ def soak_listener(out_path: str) -> int:
     rclpy.init()
     node = rclpy.create_node('soak_listener')
     counts = {topic: 0 for topic, _ in OTHER_TOPICS}
+    lost = {topic: 0 for topic, _ in OTHER_TOPICS}
 
     def counter(topic):
         def count(_):
             counts[topic] += 1
         return count
 
+    def loss(topic):
+        return lambda status: lost.__setitem__(topic, status.total_count)
+
     for topic, kind in OTHER_TOPICS:
-        node.create_subscription(kind, topic, counter(topic), QoSProfile(depth=5000), raw=True)
+        # No default QoS event handlers (the executor visits each on every wait).
+        node.create_subscription(kind, topic, counter(topic), QoSProfile(depth=5000), raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(
+                                     message_lost=loss(topic), use_default_callbacks=False))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    # SIGUSR1: the counts so far to FILE.start (the driver's mark of the run's start). Python
+    # runs a signal handler between bytecodes, so the wait has a timeout.
+    signal.signal(signal.SIGUSR1, lambda *_: pathlib.Path(out_path + '.start').write_text(
+        json.dumps(counts)))
     try:
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
-        pathlib.Path(out_path).write_text(json.dumps(counts))
+        pathlib.Path(out_path).write_text(json.dumps({'received': counts,
+                                                      'middleware_lost': lost}))
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
 
-def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path) -> dict:
+def soak(driver: Driver, seconds: float, processes: dict, log_dir: pathlib.Path) -> dict:
     """``--soak``: 1 kHz for ``seconds`` with every output listened to (issue 13 item 7).
 
     The driver times every assessment (stamp to arrival, on the raw bytes); a listener process
@@ -323,12 +468,15 @@ def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path
         [sys.executable, str(pathlib.Path(__file__).resolve()), '--soak-listener',
          str(counts_path)], env=dict(os.environ), stdout=open(log_dir / 'soak.log', 'w'),
         stderr=subprocess.STDOUT)
-    arrivals = []  # (arrival since start s, latency ms) of every assessment
+    arrivals = []  # latency (ns) of every assessment
+    tally = AssessmentTally()
+    monitor_pid = processes['monitor']
 
     def on_assessment(data):
         now_ns = time.time_ns()
         sec, nanosec = STAMP.unpack_from(data, 4)
         arrivals.append(now_ns - (sec * 1_000_000_000 + nanosec))
+        tally.last = data
 
     driver.node.destroy_subscription(driver.decoding)
     for subscription in driver.others:
@@ -341,12 +489,30 @@ def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path
         if time.monotonic() > end or listener.poll() is not None:
             raise RuntimeError('the soak listener did not subscribe')
         driver.spin_for(0.1)
+
+    def settle():
+        """Until the monitor has published its backlog (no assessment for a second)."""
+        end, seen = time.monotonic() + 60.0, -1
+        while seen != len(arrivals) and time.monotonic() < end:
+            seen = len(arrivals)
+            driver.spin_for(1.0)
     driver.drive(1000.0, 2.0)  # warm-up with every topic published
-    driver.spin_for(2.0)
+    settle()
+    start_path = pathlib.Path(str(counts_path) + '.start')
+    listener.send_signal(signal.SIGUSR1)
+    end = time.monotonic() + 30.0
+    while not start_path.exists():
+        if time.monotonic() > end or listener.poll() is not None:
+            raise RuntimeError('the soak listener did not give its counts')
+        driver.spin_for(0.1)
+    driver.spin_for(0.2)
+    at_start = json.loads(start_path.read_text())
     arrivals.clear()
+    before = tally.reset()
     rss = [round(rss_mb(monitor_pid), 2)]
     sent, minutes = 0, []
     load = [round(os.getloadavg()[0], 2)]
+    cpu = CpuMeter(processes | {'listener': listener.pid})
     start_ns = time.time_ns()
     for minute in range(int(np.ceil(seconds / 60.0))):
         first = len(arrivals)
@@ -354,11 +520,22 @@ def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path
         minutes.append((first, len(arrivals)))
         rss.append(round(rss_mb(monitor_pid), 2))
         load.append(round(os.getloadavg()[0], 2))
-    driver.spin_for(3.0)
+    cpu_percent = cpu.percent()
+    settle()
+    driver.spin_for(0.5)
     listener.send_signal(2)
     listener.wait(timeout=30)
-    counts = json.loads(counts_path.read_text())
+    answer = json.loads(counts_path.read_text())
+    counts = {topic: n - at_start[topic] for topic, n in answer['received'].items()}
     driver.node.destroy_subscription(raw)
+    counted = stages(sent, before, tally.monitor_counts())
+    counted['assessments_received_by_driver'] = len(arrivals)
+    counted['monitor_cpu_ms_per_posture'] = cpu.ms_per('monitor', counted['taken_by_monitor'])
+    counted['listener'] = {topic: {
+        'received': n, 'lost_before_its_history': answer['middleware_lost'][topic],
+        'lost_in_its_history': counted['published_per_topic'] - n
+        - answer['middleware_lost'][topic]}
+        for topic, n in counts.items() if topic != 'ergonomics/markers'}
     latencies = np.array(arrivals, dtype=float) * 1e-6
 
     def p99(span):
@@ -378,6 +555,7 @@ def soak(driver: Driver, seconds: float, monitor_pid: int, log_dir: pathlib.Path
         'latency_p99_ms_per_minute': [p99(m) for m in minutes],
         'latency_median_ms': round(float(np.median(latencies)), 3),
         'first_minute_p99_ms': first_p99, 'last_minute_p99_ms': last_p99,
+        'stages': counted, 'cpu_percent_of_one_core': cpu_percent,
         'load_average_1min_per_minute': load,
         'elapsed_s': round((time.time_ns() - start_ns) * 1e-9, 1),
         'met': {'drops': all(v == 0 for v in dropped.values()),
@@ -401,20 +579,27 @@ def naive_peer_main() -> int:
     node = rclpy.create_node('naive_peer')
     topics = NAIVE_TOPICS + (NAIVE_GRADIENTS if '--naive-gradients' in sys.argv else [])
     counts = {topic: 0 for topic, _ in topics}
+    # What the middleware reports lost before this reader's history (a gap in the writer's
+    # sequence numbers): the rest of a loss is the reader's own keep-last 10 overwriting.
+    lost = {topic: 0 for topic, _ in topics}
 
     def counter(topic):
         def count(_):
             counts[topic] += 1
         return count
 
+    def loss(topic):
+        return lambda status: lost.__setitem__(topic, status.total_count)
+
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     for topic, kind in topics:
-        node.create_subscription(kind, topic, counter(topic), qos)
+        node.create_subscription(kind, topic, counter(topic), qos, event_callbacks=(
+            SubscriptionEventCallbacks(message_lost=loss(topic))))
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
-    print(json.dumps(counts), flush=True)
+    print(json.dumps({'received': counts, 'middleware_lost': lost}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
@@ -479,21 +664,20 @@ def bad_messages(driver: 'Driver', seconds: float) -> dict:
                                         and max(got_bad[:5]) <= good_p99)}
 
 
-def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path,
+def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processes: dict,
                gradients: bool = False) -> dict:
     """1 kHz with the naive peer listening: sent against received, per topic."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
+    # What the monitor scored (and so published on every topic the peer listens to) is the
+    # monitor's own count, asked before the peer exists and after it is gone: no reader of
+    # the driver's takes CPU during the run.
+    before, _ = monitor_counts(driver)
     out = open(log_dir / 'naive_peer.json', 'w')
     topics = NAIVE_TOPICS + (NAIVE_GRADIENTS if gradients else [])
     peer = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()),
                              '--naive-peer'] + (['--naive-gradients'] if gradients else []),
                             env=env, stdout=out, stderr=open(log_dir / 'naive_peer.log', 'w'))
-    # What the monitor scored, counted by the driver (raw; the peer must get all of it).
-    scored = {'n': 0}
-    raw = driver.node.create_subscription(
-        DiagnosticArray, 'ergonomics/assessment',
-        lambda _: scored.__setitem__('n', scored['n'] + 1), QoSProfile(depth=5000), raw=True)
     end = time.monotonic() + 60.0
     while not all(driver.node.count_subscribers(t) >= 1 for t, _ in topics):
         if time.monotonic() > end:
@@ -502,19 +686,31 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path,
     # The monitor looks up its listeners five times a second, and the peer's discovery of
     # the monitor's writers may lag ours: nothing is published until the run.
     driver.spin_for(2.0)
-    scored['n'] = 0
     load = [round(os.getloadavg()[0], 2)]
+    cpu = CpuMeter(processes | {'naive_peer': peer.pid})
     sent = driver.drive(1000.0, seconds)
+    cpu_percent = cpu.percent()
     load.append(round(os.getloadavg()[0], 2))
     driver.spin_for(3.0)
-    driver.node.destroy_subscription(raw)
     peer.send_signal(2)
     peer.wait(timeout=30)
     out.close()
-    received = json.loads((log_dir / 'naive_peer.json').read_text())
-    return {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'scored': scored['n'],
+    after, probes = monitor_counts(driver)
+    after['scored'] -= probes
+    answer = json.loads((log_dir / 'naive_peer.json').read_text())
+    received = answer['received']
+    counts = stages(sent, before, after)
+    counts['monitor_cpu_ms_per_posture'] = cpu.ms_per('monitor', counts['taken_by_monitor'])
+    published = counts['published_per_topic']
+    counts['naive_peer'] = {topic: {
+        'received': n, 'lost': published - n,
+        'lost_before_its_history': answer['middleware_lost'][topic],
+        'overwritten_in_its_keep_last_10': published - n - answer['middleware_lost'][topic]}
+        for topic, n in received.items()}
+    return {'rate_hz': 1000, 'seconds': seconds, 'sent': sent, 'scored': counts['scored'],
             'received': received,
             'lost': {topic: max(0, sent - n) for topic, n in received.items()},
+            'stages': counts, 'cpu_percent_of_one_core': cpu_percent,
             'peer_qos': 'reliable, keep-last 10, plain rclpy.spin',
             'load_average_1min': load}
 
@@ -536,6 +732,9 @@ def main() -> int:
     parser.add_argument('--assessment-only', action='store_true',
                         help='subscribe to ergonomics/assessment only (the monitor then skips '
                         'its other topics)')
+    parser.add_argument('--optimizer-throughout', action='store_true',
+                        help='posture_optimizer runs from the start (it keeps the newest '
+                        'posture during every run); by default it starts for the service run')
     parser.add_argument('--soak', type=float, metavar='SECONDS',
                         help='only the soak: 1 kHz for SECONDS, every output listened to')
     parser.add_argument('--soak-listener', metavar='FILE', help=argparse.SUPPRESS)
@@ -545,14 +744,24 @@ def main() -> int:
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
     load_before = os.getloadavg()[0]
     monitor = start('ergonomics_monitor', log_dir)
-    optimizer = start('posture_optimizer', log_dir, 'model:=dula')
+    # The optimizer takes every joint state to keep the newest, about a third of a core at
+    # 1 kHz on this machine (measured: 31 %): by default it runs for the service run only
+    # (and not in the soak), so that the 1 kHz runs measure the monitor and its readers.
+    nodes = [monitor]
+    processes = {'monitor': monitor.pid, 'driver': os.getpid()}
+
+    def start_optimizer():
+        nodes.append(start('posture_optimizer', log_dir, 'model:=dula'))
+        processes['optimizer'] = nodes[-1].pid
+    if args.optimizer_throughout and not args.soak:
+        start_optimizer()
     driver = Driver(args.assessment_only)
     try:
         driver.connect()
         driver.drive(100.0, 2.0)  # warm-up
         driver.spin_for(0.5)
         if args.soak:
-            result = {'soak_1khz': soak(driver, args.soak, monitor.pid, log_dir),
+            result = {'soak_1khz': soak(driver, args.soak, processes, log_dir),
                       'machine': {'cpus': os.cpu_count(), 'platform': platform.platform(),
                                   'load_average_1min_before': round(load_before, 2)}}
             print(json.dumps(result, indent=2))
@@ -566,16 +775,19 @@ def main() -> int:
         if args.bad_s > 0:
             result['bad_messages_100hz'] = bad_messages(driver, args.bad_s)
         if args.naive_s > 0:
-            result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir,
+            result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir, processes,
                                                    args.naive_gradients)
+        if len(nodes) == 1:
+            start_optimizer()
         result['service'] = service(driver, args.service_calls)
+        result['optimizer_during_1khz_runs'] = bool(args.optimizer_throughout)
     finally:
         driver.executor.shutdown()
         driver.node.destroy_node()
         rclpy.try_shutdown(context=driver.context)
-        for process in (monitor, optimizer):
+        for process in nodes:
             process.send_signal(2)
-        statuses = [process.wait(timeout=30) for process in (monitor, optimizer)]
+        statuses = [process.wait(timeout=30) for process in nodes]
     result['goals'] = {
         'latency_p99_ms': [result['latency_100hz']['p99_ms'], GOALS['latency_p99_ms']],
         'dropped': [result['drops_1khz']['dropped'], GOALS['drops']],

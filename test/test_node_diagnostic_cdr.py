@@ -1,14 +1,21 @@
-"""DiagnosticArrays written directly as CDR read back as the message rclpy would serialize."""
+"""Messages written directly as CDR read back as the message rclpy would serialize.
+
+DiagnosticArrays (the assessment), the gradient JointStates and the Float64 scores.
+"""
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.nodes.assessment import (
     Assessor, error_statuses, MonitorConfig, StatusContent)
 from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
-from dula_deba_ros.nodes.monitor_messages import HARDWARE_ID
+from dula_deba_ros.nodes.ergonomics_monitor import _CDR_LE, _FLOAT64_CDR
+from dula_deba_ros.nodes.monitor_messages import GradientBuilder, HARDWARE_ID
 
 
 def random_statuses(rng):
@@ -79,3 +86,21 @@ def test_a_mismatch_is_detected():
 def test_levels(level):
     got = check(DiagnosticSerializer(), [StatusContent('n', level, 'm', ())], 0, 0)
     assert got.status[0].level == bytes([level])
+
+
+def test_gradient_and_score_bytes_read_back_as_their_messages():
+    builder = GradientBuilder()
+    assert builder.cdr is not None
+    rng = np.random.default_rng(3)
+    for sec, nanosec in ((0, 0), (1_700_000_000, 999_999_999), (-5, 17)):
+        angles, gradient = rng.normal(0, 1, 22), rng.normal(0, 10, 22)
+        got = deserialize_message(builder.cdr(angles, gradient, Time(sec=sec, nanosec=nanosec)),
+                                  JointState)
+        assert (got.header.stamp.sec, got.header.stamp.nanosec) == (sec, nanosec)
+        assert list(got.name) == list(CANONICAL_JOINTS) and not got.header.frame_id
+        assert list(got.position) == angles.tolist() and list(got.effort) == gradient.tolist()
+        assert len(got.velocity) == 0
+    for value in (0.0, -1.25, 7.0, 1e-300, float('inf')):
+        data = _FLOAT64_CDR.pack(_CDR_LE, value)
+        assert deserialize_message(data, Float64).data == value
+        assert data == serialize_message(Float64(data=value))

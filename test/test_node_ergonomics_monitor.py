@@ -249,6 +249,8 @@ def test_a_burst_is_scored_in_fewer_batches_every_message_answered_in_order(moni
         assert int(got['ergonomics: rula'][2]['score']) == exact[i]
         inputs = got['ergonomics: input'][2]
         batches.append((int(inputs['batches']), int(inputs['batch'])))
+        # Every message came: the middleware reported none lost on the input.
+        assert inputs['lost'] == '0', inputs
     # Fewer batches than messages; a batch's size is how many of the burst carry its number.
     numbers = [number for number, _ in batches]
     assert len(set(numbers)) < BURST, batches
@@ -298,7 +300,8 @@ def test_parameters_side_task_neutral_joints_and_runtime_changes(ros_env, tmp_pa
     process = NodeProcess(MODULE, ros_env, tmp_path, {
         'side': 'left', 'task.load_kg': 12.0, 'methods': ['rula', 'dula'],
         'neutral_joints': ['neck_rotation', 'trunk_rotation'], 'markers': False,
-        # The assessment as a message here (the other tests get it as direct CDR bytes).
+        # The assessment, scores and gradients as messages here (the other tests get them as
+        # direct CDR bytes).
         'assessment_as_cdr': False},
         namespace='/parameter_test')
     peer = MonitorPeer('monitor_parameter_peer', '/parameter_test')

@@ -8,7 +8,8 @@ and ``ergonomics/deba_gradient`` (sensor_msgs/JointState: canonical names, ``pos
 posture, ``effort`` the gradient in score per radian), and ``ergonomics/markers``
 (visualization_msgs/MarkerArray, gradient arrows; at most ``markers_max_rate_hz``, for the
 newest message). A bad message publishes no scores: the statuses go to ERROR and say why, and
-a throttled error is logged; the node keeps running.
+a throttled error is logged; the node keeps running. The input status counts what was scored
+and rejected, and what the middleware reported lost before the node's queue (``lost``).
 
 Messages that queue up while one is scored are taken together and scored as one batch (the
 scoring core is vectorized), so the node keeps up with rates above its single-message speed:
@@ -16,11 +17,13 @@ the subscription's callback only queues a message, and a guard condition scores 
 the subscription has nothing more to give (public rclpy only; see :meth:`_on_backlog`).
 """
 from collections import deque
+import struct
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -58,6 +61,11 @@ MAX_OUTPUT_INTERVAL_S = 0.01
 # the longest gap a reader can fall behind (a burst of MAX_BATCH, a descheduled reader, a
 # lost datagram awaiting its NACK); keep-last 1000 covers a second of the advertised rate.
 OUTPUT_DEPTH = 1000
+# std_msgs/Float64 as CDR bytes (the encapsulation header, then the little-endian double):
+# rclpy's conversion of the message took 8-14 us of each 40-50 us publish. Checked against the
+# middleware at start-up, as the assessment's bytes are.
+_FLOAT64_CDR = struct.Struct('<4sd')
+_CDR_LE = b'\x00\x01\x00\x00'
 OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE,
                         history=HistoryPolicy.KEEP_LAST, depth=OUTPUT_DEPTH)
@@ -102,9 +110,10 @@ def parameter_specs() -> list:
                       '.inf: no check'),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
                       'up five times a second)'),
-        ParameterSpec('assessment_as_cdr', True, 'publish the assessment as CDR bytes written '
-                      'directly (checked against the middleware at start-up; false: as a '
-                      'message, which rclpy converts in about 0.2 ms more)', read_only=True),
+        ParameterSpec('assessment_as_cdr', True, 'publish the assessment, the scores and the '
+                      'gradients as CDR bytes written directly (each checked against the '
+                      'middleware at start-up; false: as messages, which rclpy converts in '
+                      'about 0.2 ms more)', read_only=True),
     ]
     return specs
 
@@ -146,15 +155,20 @@ class ErgonomicsMonitor(Node):
             from dula_deba_ros.nodes.gradient_arrows import ArrowModel
             self._arrow_model = ArrowModel(HumanModel(self._values['human_height_m']))
         # A batch publishes up to MAX_BATCH messages on each topic at once: the writers keep a
-        # second of them until delivered (OUTPUT_QOS).
-        self._assessment_pub = self.create_publisher(
-            DiagnosticArray, 'ergonomics/assessment', OUTPUT_QOS)
-        self._score_pubs = {m: self.create_publisher(Float64, f'ergonomics/{m}', OUTPUT_QOS)
-                            for m in config.methods}
-        self._gradient_pubs = {m: self.create_publisher(JointState, f'ergonomics/{m}_gradient',
-                                                        OUTPUT_QOS)
+        # second of them until delivered (OUTPUT_QOS). No QoS event handlers on the writers:
+        # rclpy adds two to each by default (incompatible QoS and type warnings, which the
+        # reader's side logs too), and the executor visits every handler on every wait; the
+        # monitor's fourteen took half of each wait's CPU (113 against 49-66 us) at one or two
+        # waits per posture.
+        events = PublisherEventCallbacks(use_default_callbacks=False)
+
+        def publisher(kind, topic, qos=OUTPUT_QOS):
+            return self.create_publisher(kind, topic, qos, event_callbacks=events)
+        self._assessment_pub = publisher(DiagnosticArray, 'ergonomics/assessment')
+        self._score_pubs = {m: publisher(Float64, f'ergonomics/{m}') for m in config.methods}
+        self._gradient_pubs = {m: publisher(JointState, f'ergonomics/{m}_gradient')
                                for m in config.methods if m in SURROGATES}
-        self._marker_pub = self.create_publisher(MarkerArray, 'ergonomics/markers', 10)
+        self._marker_pub = publisher(MarkerArray, 'ergonomics/markers', 10)
         self._skeleton = SkeletonPublisher(self, self._values, config.methods, getattr(
             self._arrow_model, 'human', None))
         self._diagnostics = messages.DiagnosticBuilder()
@@ -170,8 +184,14 @@ class ErgonomicsMonitor(Node):
                                    'bytes do not read back on this middleware)')
             self._cdr = None
         self._gradients = {m: messages.GradientBuilder() for m in self._gradient_pubs}
+        as_cdr = self._values['assessment_as_cdr']
+        if not as_cdr:
+            for builder in self._gradients.values():
+                builder.cdr = None
         self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
         self._score_msg = Float64()
+        self._score_cdr = as_cdr and _FLOAT64_CDR.pack(_CDR_LE, -1.25) == serialize_message(
+            Float64(data=-1.25))
         # Topics nobody subscribes to are not published (publishing costs about 0.1 ms a
         # message); who listens is looked up a few times a second, not for every message.
         self._listened = set()
@@ -189,7 +209,12 @@ class ErgonomicsMonitor(Node):
         qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE,
                          history=HistoryPolicy.KEEP_LAST, depth=self._values['qos_depth'])
-        self._sub = self.create_subscription(JointState, INPUT_TOPIC, self._on_joint_state, qos)
+        # Joint states the middleware reports lost before this node could take them (a gap
+        # in the writer's sequence numbers: best effort, or gone from the writer's history).
+        self.input_lost = 0
+        self._sub = self.create_subscription(
+            JointState, INPUT_TOPIC, self._on_joint_state, qos,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_input_lost))
         self._last_markers_s = -np.inf
         self._last_error_s, self._errors_skipped = -np.inf, 0
         rate = self._values['output_max_rate_hz']
@@ -257,6 +282,9 @@ class ErgonomicsMonitor(Node):
         # The input status says which outputs go out (key-value 'published').
         self._published = ' '.join(p.topic_name.rsplit('/', 1)[-1] for p in self._all_publishers
                                    if p in self._listened)
+
+    def _on_input_lost(self, status) -> None:
+        self.input_lost = status.total_count
 
     def _on_joint_state(self, msg: JointState) -> None:
         """Queue ``msg``; the guard condition scores the queue (:meth:`_on_backlog`)."""
@@ -386,15 +414,20 @@ class ErgonomicsMonitor(Node):
                 status_name('input'), OK, f'scored {self.scored + index + 1} joint states',
                 (('processing_ms', f'{elapsed_s * 1e3:.3f}'), ('batch', str(batch)),
                  ('batches', str(self.batches)), ('rejected', str(self.rejected)),
-                 ('published', self._published)))]
+                 ('lost', str(self.input_lost)), ('published', self._published)))]
             self._publish_statuses(statuses, stamp)
         for method, publisher in self._score_pubs.items():
             if publisher in listened:
-                self._score_msg.data = float(assessment.score(method)[index])
-                publisher.publish(self._score_msg)
+                score = float(assessment.score(method)[index])
+                if self._score_cdr:
+                    publisher.publish(_FLOAT64_CDR.pack(_CDR_LE, score))
+                else:
+                    self._score_msg.data = score
+                    publisher.publish(self._score_msg)
         for method, publisher in self._gradient_pubs.items():
             if publisher in listened:
-                publisher.publish(self._gradients[method].build(
+                builder = self._gradients[method]
+                publisher.publish((builder.cdr or builder.build)(
                     assessment.angles_rad[index], assessment.gradient(method)[index], stamp))
 
     def _publish_statuses(self, statuses, stamp) -> None:

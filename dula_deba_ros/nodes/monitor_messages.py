@@ -8,9 +8,13 @@ At 1 kHz building a hundred key-values per message is a large share of the monit
 the values (publishing serializes a message at once, so reusing it is safe).
 """
 import array
+import struct
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -22,6 +26,7 @@ HARDWARE_ID = 'human'
 # Arrow colours (RGBA) per surrogate, as in the paper's figures: DULA orange, DEBA violet.
 ARROW_COLORS = {'dula': (1.0, 0.5, 0.0, 1.0), 'deba': (0.6, 0.2, 0.9, 1.0)}
 _CANONICAL_NAMES = list(CANONICAL_JOINTS)
+_STAMP = struct.Struct('<iI')
 
 
 class DiagnosticBuilder:
@@ -56,11 +61,19 @@ class DiagnosticBuilder:
 
 
 class GradientBuilder:
-    """Builds the gradient JointStates (canonical names), reusing one message."""
+    """Builds the gradient JointStates (canonical names), reusing one message.
+
+    :meth:`cdr` gives the same message as CDR bytes, for publishing raw: only the stamp and
+    the two arrays change from one message to the next, so the bytes are a template that
+    ``serialize_message`` wrote once (the 22 names), with those three overwritten; rclpy's
+    conversion of the names took a fifth of each publish. ``cdr`` is None where the template's
+    bytes do not read back as the message on this middleware (checked at construction).
+    """
 
     def __init__(self):
-        """Create the message with the canonical names."""
+        """Create the message with the canonical names, and the CDR template."""
         self._msg = JointState(name=_CANONICAL_NAMES)
+        self.cdr = self._cdr if self._make_template() else None
 
     def build(self, angles_rad, gradient, stamp) -> JointState:
         """Return the JointState: posture (rad) as position, gradient (score/rad) as effort."""
@@ -69,6 +82,35 @@ class GradientBuilder:
         msg.position = array.array('d', angles_rad.astype(float).tobytes())
         msg.effort = array.array('d', gradient.astype(float).tobytes())
         return msg
+
+    def _make_template(self) -> bool:
+        """Locate the stamp and the arrays in serialized bytes; whether they read back."""
+        n = len(_CANONICAL_NAMES)
+        position, effort = np.arange(1.0, n + 1.0) / 7.0, -np.arange(1.0, n + 1.0) / 9.0
+        stamp = Time(sec=1234567, nanosec=7654321)
+        data = serialize_message(self.build(position, effort, stamp))
+        marks = [data.find(_STAMP.pack(stamp.sec, stamp.nanosec)),
+                 data.find(position.astype('<f8').tobytes()),
+                 data.find(effort.astype('<f8').tobytes())]
+        if min(marks) < 0:
+            return False
+        self._template, self._marks = bytearray(data), marks
+        check = self._cdr(position[::-1], effort[::-1], Time(sec=5, nanosec=6))
+        got = deserialize_message(check, JointState)
+        return (list(got.name) == _CANONICAL_NAMES and got.header.stamp.sec == 5
+                and got.header.stamp.nanosec == 6 and len(got.velocity) == 0
+                and list(got.position) == position[::-1].tolist()
+                and list(got.effort) == effort[::-1].tolist())
+
+    def _cdr(self, angles_rad, gradient, stamp) -> bytes:
+        """The JointState of :meth:`build` as CDR bytes."""
+        data = self._template
+        at_stamp, at_position, at_effort = self._marks
+        _STAMP.pack_into(data, at_stamp, stamp.sec, stamp.nanosec)
+        size = 8 * len(_CANONICAL_NAMES)
+        data[at_position:at_position + size] = np.asarray(angles_rad, dtype='<f8').tobytes()
+        data[at_effort:at_effort + size] = np.asarray(gradient, dtype='<f8').tobytes()
+        return bytes(data)
 
 
 class MarkerBuilder:
