@@ -97,23 +97,13 @@ class _Header:
 
     def _numbers(self, cells: list, rows: np.ndarray, column: str, required: bool):
         """One coordinate column; empty cells are NaN, which a used landmark may not be."""
-        try:
-            values = np.array(cells, dtype=float)
-        except ValueError:
-            values = np.full(len(cells), np.nan)
-            for index, cell in enumerate(cells):
-                if cell.strip():
-                    try:
-                        values[index] = float(cell)
-                    except ValueError:
-                        raise InputFileError(self.source, f'not a number: {cell!r}',
-                                             row=int(rows[index]), column=column) from None
-        if required:
-            bad = ~np.isfinite(values)
-            if bad.any():
-                index = int(np.argmax(bad))
-                raise InputFileError(self.source, 'empty, NaN or infinite, and the layout uses '
-                                     'this landmark', row=int(rows[index]), column=column)
+        values, problems = parse_numbers(cells)
+        for index, reason in problems:
+            if reason.startswith('not a number'):
+                raise InputFileError(self.source, reason, row=int(rows[index]), column=column)
+        if required and problems:
+            raise InputFileError(self.source, 'empty, NaN or infinite, and the layout uses '
+                                 'this landmark', row=int(rows[problems[0][0]]), column=column)
         return values
 
 
