@@ -38,11 +38,11 @@ from typing import Optional, Union
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS, SIDES
 from dula_deba_ros.exceptions import ConfigError, KeypointError
 from dula_deba_ros.inputs.anatomy_angles import BodyVectors, SideVectors
 from dula_deba_ros.inputs.joint_columns import check_neutral
-from dula_deba_ros.inputs.keypoints.layouts import Layout, layout as layout_named, SIDES
+from dula_deba_ros.inputs.keypoints.layouts import Layout, layout as layout_named
 from dula_deba_ros.inputs.vectors import Backend, cross, FLOATS, neg, ROWS, scale, sub
 
 # Segments shorter than this (input units: metres, or millimetres for the Kinect) are zero.

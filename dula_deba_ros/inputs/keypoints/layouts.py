@@ -14,9 +14,8 @@ poses, or a keypoint file's column triples) and says which landmark plays which 
 from dataclasses import dataclass, field
 from typing import Mapping, Optional
 
+from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.exceptions import ConfigError
-
-SIDES = ('right', 'left')
 
 MEDIAPIPE33 = (
     'nose', 'left_eye_inner', 'left_eye', 'left_eye_outer', 'right_eye_inner', 'right_eye',
