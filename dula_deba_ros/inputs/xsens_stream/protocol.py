@@ -160,7 +160,8 @@ def decode_pose(payload, header: Header) -> Pose:
     """Decode the joined payload of one type-02 sample (all its datagrams, in order).
 
     Args:
-        payload: The records, ``n * 32`` bytes.
+        payload: The records, ``n * 32`` bytes (datagrams :func:`parse_header` accepted hold
+            whole records).
         header: A header of the sample (for the prop and finger counts and the error context).
 
     Returns:
@@ -170,17 +171,14 @@ def decode_pose(payload, header: Header) -> Pose:
         StreamError: A segment id that is no segment, a body segment twice or missing, or a
             position or quaternion that is NaN, infinite or (quaternion) not of unit norm.
     """
-    context = {'message_type': header.message_type, 'sample_counter': header.sample_counter}
-    if len(payload) % POSE_RECORD.itemsize:
-        raise StreamError(f'payload of {len(payload)} bytes is no whole number of '
-                          f'{POSE_RECORD.itemsize}-byte segments', **context)
+    context, highest = _sample(header)
     # One record is 8 big-endian words: the id (i32), then 7 floats (f32).
     ids = np.frombuffer(payload, dtype='>i4')[::8]
     floats = np.frombuffer(payload, dtype='>f4').reshape(-1, 8)
     if len(ids) == NUM_SEGMENTS and np.array_equal(ids, _BODY_IDS):
         values = floats[:, 1:].astype(np.float64)  # the usual case: the body, in id order
     else:
-        values = floats[_body_rows(ids, header, context), 1:].astype(np.float64)
+        values = floats[_body_rows(ids, highest, context), 1:].astype(np.float64)
     if not np.isfinite(values).all():
         index, column = (int(k[0]) for k in np.nonzero(~np.isfinite(values)))
         name = 'position' if column < 3 else 'quaternion'
@@ -197,10 +195,17 @@ def decode_pose(payload, header: Header) -> Pose:
     return Pose(positions, quats)
 
 
-def _body_rows(ids: np.ndarray, header: Header, context: dict) -> np.ndarray:
+def _sample(header: Header) -> tuple:
+    """The error context of a sample's header, and the highest segment id it may name.
+
+    Props (ids from 24) and finger segments follow the body (section 2.5.1, table 2).
+    """
+    return ({'message_type': header.message_type, 'sample_counter': header.sample_counter},
+            NUM_SEGMENTS + 1 + header.props + header.finger_segments)
+
+
+def _body_rows(ids: np.ndarray, highest: int, context: dict) -> np.ndarray:
     """Rows of the 23 body segments in id order, from records in any order, props and fingers."""
-    # Props (ids from 24) and finger segments follow the body (section 2.5.1, table 2).
-    highest = NUM_SEGMENTS + 1 + header.props + header.finger_segments
     bad = (ids < 1) | (ids > highest)
     if bad.any():
         raise StreamError(f'unknown segment id {int(ids[bad][0])} (segments are 1..'
@@ -230,12 +235,8 @@ def decode_joint_angles(payload, header: Header) -> dict:
         StreamError: A connection names a segment id outside 1..23 (or the props and finger
             segments), or an angle is not finite.
     """
-    context = {'message_type': header.message_type, 'sample_counter': header.sample_counter}
-    if len(payload) % JOINT_RECORD.itemsize:
-        raise StreamError(f'payload of {len(payload)} bytes is no whole number of '
-                          f'{JOINT_RECORD.itemsize}-byte joints', **context)
+    context, highest = _sample(header)
     records = np.frombuffer(payload, dtype=JOINT_RECORD)
-    highest = NUM_SEGMENTS + 1 + header.props + header.finger_segments
     angles = {}
     for record in records:
         pair = (int(record['parent']) >> 8, int(record['child']) >> 8)
