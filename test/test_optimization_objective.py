@@ -18,7 +18,6 @@ from dula_deba_ros.optimization.objective import (
 from dula_deba_ros.surrogates.encoding import encode, JOINT_FEATURES
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 TASKS = {'dula': TaskParameters(load_kg=3.0, muscle_use=True),
@@ -35,19 +34,6 @@ def torch_value_and_grad(module, inputs):
     out = module.double()(x)
     (grad,) = torch.autograd.grad(out.sum(), x)
     return out.detach().numpy(), grad.numpy()
-
-
-@pytest.mark.parametrize('kind', ['dula', 'deba'])
-@pytest.mark.parametrize('temperature', [0.5, 3.0, 30.0])
-def test_scalar_smooth_equals_the_torch_relaxation(kind, temperature):
-    inputs = encode(kind, postures_deg(200), TASKS[kind]).astype(float)
-    expected, expected_grad = torch_value_and_grad(SmoothErgonomics(kind, temperature), inputs)
-    smooth = ScalarSmooth(kind, temperature)
-    joints = len(JOINT_FEATURES[kind])
-    for row, value_ref, grad_ref in zip(inputs, expected, expected_grad):
-        value, grad = smooth.value_and_gradient(row, joints)
-        assert value == pytest.approx(value_ref, abs=1e-7)
-        np.testing.assert_allclose(grad, grad_ref[:joints], atol=1e-7)
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])
@@ -70,13 +56,12 @@ def test_shaping_adds_the_group_scores_with_their_gradient(kind):
 
 
 @pytest.mark.parametrize('activation', ['silu', 'gelu', 'relu', 'tanh', 'softplus'])
-@pytest.mark.parametrize('prior', [None, 4.0])
-def test_lean_network_equals_torch(activation, prior):
+def test_lean_network_equals_torch(activation):
     torch.manual_seed(0)
     kind = 'dula'
     features = JOINT_FEATURES[kind]
     config = SurrogateConfig(kind=kind, hidden=(16, 8), activation=activation,
-                             band_features=True, band_temperature=2.0, prior_temperature=prior,
+                             band_features=True, band_temperature=2.0,
                              edges=((0, 20.0, 1.0), (3, 45.0, 1.0), (8, -15.0, 1.0)))
     n = config.n_inputs
     net = SurrogateNet(config, offset=torch.full((n,), 10.0), scale=torch.full((n,), 40.0))

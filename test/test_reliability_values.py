@@ -2,7 +2,7 @@
 
 Property-based (hypothesis) over extreme finite inputs: +-1e300, the largest floats, subnormals,
 zeros, and batches mixing them with ordinary angles. For each scorer -- exact RULA and REBA, the
-smooth relaxation (torch and plain floats), the DULA/DEBA surrogates (batch, one posture, own and
+smooth relaxation (numpy and plain floats), the DULA/DEBA surrogates (batch, one posture, own and
 steering gradients), the optimization objectives and the monitor's assessment -- the result is
 finite, or the call raises the package's own error.
 """
@@ -12,7 +12,6 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 import numpy as np
 import pytest
-import torch
 
 from dula_deba_ros.ergonomics import NUM_JOINTS, reba, rula
 from dula_deba_ros.ergonomics.joints import check_range_of_motion, DEFAULT_ROM_MARGIN_DEG
@@ -21,7 +20,7 @@ from dula_deba_ros.nodes.assessment import Assessor, MonitorConfig
 from dula_deba_ros.optimization.objective import make_objective
 from dula_deba_ros.surrogates.encoding import FEATURES, JOINT_FEATURES
 from dula_deba_ros.surrogates.model import Surrogate
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 EXTREMES = (1e300, -1e300, 1.7976931348623157e308, -1.7976931348623157e308, 5e-324, -5e-324,
@@ -132,13 +131,9 @@ def test_smooth_modules_are_finite_on_encoded_inputs(features):
         value, gradient = outcome(lambda: ScalarSmooth(kind, 2.0).value_and_gradient(
             inputs, joints)) or (0.0, [])
         assert math.isfinite(value) and finite(gradient), kind
-        # The torch module works in float32: inputs beyond its range are clipped to it.
-        x = torch.tensor(np.clip([inputs], -3.4e38, 3.4e38), dtype=torch.float32,
-                         requires_grad=True)
-        out = outcome(lambda: SmoothErgonomics(kind, 2.0)(x))
+        out = outcome(lambda: SmoothGradient(kind, 2.0).value_and_gradient(np.array([inputs])))
         if out is not None:
-            (grad,) = torch.autograd.grad(out.sum(), x)
-            assert finite(out.detach().numpy(), grad.numpy()), kind
+            assert finite(*out), kind
 
 
 @SETTINGS

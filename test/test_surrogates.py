@@ -14,7 +14,7 @@ from dula_deba_ros.surrogates.metrics import agreement
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateConfig
 from dula_deba_ros.surrogates.sampling import balanced_sample, uniform_postures
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 from dula_deba_ros.surrogates.training import build_model, train, TrainConfig
 
 # The floor (the paper, on its label-balanced test set): accuracy and lowest
@@ -97,6 +97,15 @@ def test_checkpoint_errors_name_the_problem(tmp_path):
     torch.save(wrong, tmp_path / 'wrong.pt')
     with pytest.raises(CheckpointError, match='do not fit'):
         ckpt.load_checkpoint(tmp_path / 'wrong.pt')
+    # The smooth-relaxation prior is gone: such a checkpoint is refused by name; one saved
+    # with the field set to None (the shipped models) still loads.
+    torch.save(dict(payload, config={**payload['config'], 'prior_temperature': None}),
+               tmp_path / 'unset.pt')
+    ckpt.load_checkpoint(tmp_path / 'unset.pt')
+    torch.save(dict(payload, config={**payload['config'], 'prior_temperature': 4.0}),
+               tmp_path / 'prior.pt')
+    with pytest.raises(CheckpointError, match='prior.pt: .*prior_temperature'):
+        ckpt.load_checkpoint(tmp_path / 'prior.pt')
 
 
 def posture_rad(rng, n):
@@ -203,7 +212,7 @@ def test_shipped_models_on_the_joint_level_api(kind):
 @pytest.mark.parametrize('kind', ['dula', 'deba'])
 def test_smooth_relaxation_is_exact_away_from_band_edges(kind):
     sample = balanced_sample(kind, np.random.default_rng(9), 20_000)
-    smooth = SmoothErgonomics(kind, temperature_deg=0.002)
+    smooth = SmoothGradient(kind, temperature_deg=0.002)
     predicted = predict(smooth, sample.inputs)
     high = 7 if kind == 'dula' else 12
     assert agreement(predicted, sample.labels, 1, high)['accuracy'] > 0.998
@@ -216,7 +225,7 @@ def test_smooth_relaxation_on_whole_degree_edges_follows_the_spec():
     for kind in ('dula', 'deba'):
         x = encode(kind, angles, task)
         exact = labels(kind, angles, task)
-        predicted = predict(SmoothErgonomics(kind, 0.002), x)
+        predicted = predict(SmoothGradient(kind, 0.002), x)
         high = 7 if kind == 'dula' else 12
         assert agreement(predicted, exact, 1, high)['accuracy'] > 0.999
 

@@ -1,4 +1,4 @@
-"""The side encoder and the numpy paths of the surrogates equal their torch references."""
+"""The side encoder and the numpy paths of the surrogates equal their references."""
 import numpy as np
 import pytest
 import torch
@@ -10,7 +10,6 @@ from dula_deba_ros.surrogates.fast import NumpyNet
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.sampling import uniform_postures
 from dula_deba_ros.surrogates.side_encoder import side_encoder
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 from dula_deba_ros.surrogates.smooth_numpy import BLOCK_ROWS, SmoothGradient
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
@@ -26,37 +25,39 @@ def encoded(kind, n, seed, scale=0.5):
 
 @pytest.mark.parametrize('kind', KINDS)
 @pytest.mark.parametrize('temperature', [2.0, 20.0])
-def test_numpy_relaxation_equals_torch_autograd(kind, temperature):
-    # float64: the same function to rounding; more rows than a block (blocks joined in order).
-    x = encoded(kind, BLOCK_ROWS + 300, 1)
-    module = SmoothErgonomics(kind, temperature).double()
-    xt = torch.from_numpy(x.astype(np.float64)).requires_grad_(True)
-    out = module(xt)
-    (reference,) = torch.autograd.grad(out.sum(), xt)
+def test_numpy_relaxation_gradient_is_the_derivative_of_its_value(kind, temperature):
+    # Central differences in float64; more rows than a block (blocks joined in order).
+    x = encoded(kind, BLOCK_ROWS + 300, 1).astype(np.float64)
+    relaxation = SmoothGradient(kind, temperature)
     n_joints = len(JOINT_FEATURES[kind])
-    relaxation = SmoothGradient(module, n_joints)
-    value, grad = relaxation.value_and_gradient(x.astype(np.float64))
-    np.testing.assert_allclose(value, out.detach().numpy(), atol=1e-12)
-    np.testing.assert_allclose(grad, reference.numpy()[:, :n_joints], atol=1e-12)
+    value, grad = relaxation.value_and_gradient(x)
     assert (np.abs(grad) > 1e-3).mean() > 0.05
-    value32, grad32 = relaxation.value_and_gradient(x)
+    eps = 1e-6
+    for j in range(n_joints):
+        step = np.zeros_like(x)
+        step[:, j] = eps
+        numeric = (relaxation.value_and_gradient(x + step)[0]
+                   - relaxation.value_and_gradient(x - step)[0]) / (2 * eps)
+        np.testing.assert_allclose(grad[:, j], numeric, atol=1e-6)
+    value32, grad32 = relaxation.value_and_gradient(x.astype(np.float32))
     assert value32.dtype == grad32.dtype == np.float32
     np.testing.assert_allclose(value32, value, atol=2e-5)
     np.testing.assert_allclose(grad32, grad, atol=2e-5)
 
 
 @pytest.mark.parametrize('kind', KINDS)
-def test_numpy_relaxation_shaping_equals_the_scalar_relaxation(kind):
-    x = encoded(kind, 40, 2).astype(np.float64)
+@pytest.mark.parametrize('temperature', [0.5, 3.0, 30.0])
+@pytest.mark.parametrize('shaping', [0.0, 0.25])
+def test_scalar_relaxation_equals_the_numpy_relaxation(kind, temperature, shaping):
+    x = encoded(kind, 1000, 2).astype(np.float64)
     n_joints = len(JOINT_FEATURES[kind])
-    relaxation = SmoothGradient(SmoothErgonomics(kind, 6.0), n_joints)
-    scalar = ScalarSmooth(kind, 6.0)
-    values, grads = relaxation.value_and_gradient(x, shaping=0.25)
+    values, grads = SmoothGradient(kind, temperature).value_and_gradient(x, shaping)
+    scalar = ScalarSmooth(kind, temperature)
     for row, value, grad in zip(x, values, grads):
-        expected, partial = scalar.value_and_gradient(row.tolist(), n_joints, 0.25)
-        # The scalar copy reads the edges as Python floats, this one as float32 buffers.
-        assert value == pytest.approx(expected, abs=1e-6)
-        np.testing.assert_allclose(grad, partial, atol=1e-6)
+        expected, partial = scalar.value_and_gradient(row.tolist(), n_joints, shaping)
+        assert value == pytest.approx(expected, abs=1e-9)
+        np.testing.assert_allclose(grad, partial, atol=1e-9)
+    assert (np.abs(grads) > 1e-3).mean() > 0.02
 
 
 @pytest.mark.parametrize('kind', KINDS)

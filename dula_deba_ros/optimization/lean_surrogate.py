@@ -4,48 +4,33 @@ SLSQP asks for one value and one gradient at a time, a few hundred times a solve
 forward and backward of one posture costs milliseconds in operator dispatch; this module copies
 the network's weights into numpy (:mod:`~dula_deba_ros.surrogates.fast`, backward by hand) and
 scores the smooth relaxation with :mod:`~dula_deba_ros.surrogates.smooth_scalar`, for tens to
-hundreds of microseconds. It understands the package's modules: the smooth relaxation
-(``SmoothErgonomics``) and ``SurrogateNet`` (scaled inputs, soft band features, a ReLU, SiLU,
-GELU, Softplus or Tanh MLP, an optional smooth-relaxation prior); for any other module
-:func:`lean_module` returns None and the caller falls back to torch.
+hundreds of microseconds. It understands the package's surrogates: the smooth relaxation
+(``SmoothGradient``) and ``SurrogateNet`` (scaled inputs, soft band features, a ReLU, SiLU,
+GELU, Softplus or Tanh MLP); for any other module :func:`lean_module` returns None and the
+caller falls back to torch.
 
-A temperature given here replaces the smooth relaxation's (for a network, its prior's): the
-optimizers' continuation solves on softer versions of the same surrogate first.
+A temperature given here replaces the smooth relaxation's: the optimizers' continuation solves
+on softer versions of the same surrogate first.
 """
 from typing import Callable, Optional
 
 import numpy as np
-import torch
 
 from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
 from dula_deba_ros.surrogates.network import SurrogateNet
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 # value_and_gradient(features (n,), float64) -> (value, d value / d features (n,)).
 FeatureFunction = Callable[[np.ndarray], tuple]
 
 
-class _LeanNet:
-    """A network's value and input gradient for one encoded input, in float64.
+def _net_function(net: NumpyNet) -> FeatureFunction:
+    def function(x: np.ndarray) -> tuple:
+        values, grads = net.value_and_gradient(np.asarray(x, dtype=np.float64)[None])
+        return float(values[0]), grads[0]
 
-    The network is :class:`~dula_deba_ros.surrogates.fast.NumpyNet`'s copy; a smooth prior is
-    added with the scalar relaxation.
-    """
-
-    def __init__(self, net: SurrogateNet, prior: Optional[ScalarSmooth], n_joints: int):
-        self.net = NumpyNet(net, dtype=np.float64, without_prior=True)
-        self.prior = prior
-        self.n_joints = n_joints
-
-    def __call__(self, x: np.ndarray) -> tuple:
-        values, grads = self.net.value_and_gradient(np.asarray(x, dtype=np.float64)[None])
-        value, grad = float(values[0]), grads[0]
-        if self.prior is not None:
-            prior_value, prior_grad = self.prior.value_and_gradient(x.tolist(), self.n_joints)
-            value += prior_value
-            grad[:self.n_joints] += prior_grad
-        return value, grad
+    return function
 
 
 def _smooth_function(smooth: ScalarSmooth, n_joints: int, n_features: int,
@@ -59,15 +44,14 @@ def _smooth_function(smooth: ScalarSmooth, n_joints: int, n_features: int,
     return function
 
 
-def lean_module(module: torch.nn.Module, n_joints: int, temperature_deg: Optional[float] = None,
+def lean_module(module, n_joints: int, temperature_deg: Optional[float] = None,
                 shaping: float = 0.0) -> Optional[FeatureFunction]:
     """Return a numpy value-and-gradient function of a surrogate module, or None.
 
     Args:
-        module: ``SmoothErgonomics`` or ``SurrogateNet``; anything else gives None.
+        module: ``SmoothGradient`` or ``SurrogateNet``; anything else gives None.
         n_joints: How many leading encoded features are joints (they get a gradient).
-        temperature_deg: Replaces the temperature of the smooth relaxation, or of a network's
-            prior; None keeps the module's own.
+        temperature_deg: Replaces the temperature of the smooth relaxation; None keeps its own.
         shaping: For the smooth relaxation: weight of its group scores added to the value
             (``ScalarSmooth.value_and_gradient``); networks take none.
 
@@ -75,19 +59,12 @@ def lean_module(module: torch.nn.Module, n_joints: int, temperature_deg: Optiona
         ``function(features (n,)) -> (value, gradient (n,))``, degrees and kg as encoded, or
         None if the module is not one this module can copy.
     """
-    if isinstance(module, SmoothErgonomics):
+    if isinstance(module, SmoothGradient):
         smooth = ScalarSmooth(module.kind, temperature_deg or module.temperature_deg,
                               module.thresholds)
         return _smooth_function(smooth, n_joints, len(smooth.features), shaping)
-    if shaping:
+    if shaping or not isinstance(module, SurrogateNet):
         return None
-    if isinstance(module, SurrogateNet):
-        if module.config.activation not in NUMPY_ACTIVATIONS:
-            return None
-        prior = None
-        if module.prior is not None:
-            prior = ScalarSmooth(module.prior.kind,
-                                 temperature_deg or module.prior.temperature_deg,
-                                 module.prior.thresholds)
-        return _LeanNet(module, prior, n_joints)
-    return None
+    if module.config.activation not in NUMPY_ACTIVATIONS:
+        return None
+    return _net_function(NumpyNet(module, dtype=np.float64))

@@ -14,7 +14,6 @@ gradient there. The softer stages are the smooth relaxation of the same score at
 ``continuation_deg`` temperatures, shaped: plus ``shaping`` times the sum of its two group
 scores (Tables A and B), which fall wherever any body part improves.
 """
-import copy
 from typing import Optional, Sequence
 
 import numpy as np
@@ -31,9 +30,8 @@ from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.names import MODELS
 from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
 from dula_deba_ros.surrogates.model import Surrogate
-from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.side_encoder import side_encoder
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
+from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 
 EXACT_KINDS = ('rula', 'reba')
 # Temperatures (deg) of the continuation stages before the surrogate itself, and the weight of
@@ -166,26 +164,9 @@ class ExactObjective(PostureObjective):
         return scores, scores + (parts.table_a.astype(float) + parts.table_b) / _GROUP_SUM_LIMIT
 
 
-def _with_temperature(module: torch.nn.Module, temperature_deg: Optional[float]):
-    """Return ``module`` with its smooth relaxation (or prior) at ``temperature_deg``."""
-    if temperature_deg is None:
-        return module
-    if isinstance(module, SmoothErgonomics):
-        return SmoothErgonomics(module.kind, temperature_deg, module.thresholds)
-    # A deep copy: a shallow one would share the submodule dict, and so the original's prior.
-    softened = copy.deepcopy(module)
-    softened.prior = SmoothErgonomics(module.prior.kind, temperature_deg,
-                                      module.prior.thresholds)
-    return softened
-
-
-def _own_temperature(module: torch.nn.Module) -> Optional[float]:
-    """The temperature continuation can soften: the relaxation's or a network's prior's."""
-    if isinstance(module, SmoothErgonomics):
-        return module.temperature_deg
-    if isinstance(module, SurrogateNet) and module.prior is not None:
-        return module.prior.temperature_deg
-    return None
+def _own_temperature(module) -> Optional[float]:
+    """The temperature continuation can soften: the smooth relaxation's (others: None)."""
+    return module.temperature_deg if isinstance(module, SmoothGradient) else None
 
 
 class SurrogateObjective(PostureObjective):
@@ -195,8 +176,8 @@ class SurrogateObjective(PostureObjective):
         surrogate: The surrogate (``Surrogate.shipped``, ``Surrogate.smooth``, ...).
         task: Task parameters (scalars); DEBA's value includes the activity score.
         side: The task side.
-        temperature_deg: Score the surrogate's smooth relaxation (a network's prior) at this
-            temperature instead of its own; None keeps its own.
+        temperature_deg: Score the smooth relaxation at this temperature instead of its own;
+            None keeps its own.
         continuation_deg: Temperatures of the softer stages of :meth:`continuation`; those
             not above the surrogate's own are dropped.
         shaping: Weight of the group scores in the softer stages.
@@ -225,13 +206,15 @@ class SurrogateObjective(PostureObjective):
         self.continuation_deg = tuple(float(t) for t in continuation_deg)
         self.shaping = float(shaping)
         self.stage_shaping = float(stage_shaping)
-        if self.stage_shaping and not isinstance(surrogate.module, SmoothErgonomics):
+        if self.stage_shaping and own is None:
             raise ConfigError('stage_shaping applies to the smooth relaxation only')
         own = temperature_deg if temperature_deg is not None else own
         self.name = surrogate.name + (
             f'@{own:g}deg' if temperature_deg is not None or self.stage_shaping else '') + (
             f'+{self.stage_shaping:g}groups' if self.stage_shaping else '')
-        self._module = _with_temperature(surrogate.module, temperature_deg)
+        module = surrogate.module
+        self._module = module if temperature_deg is None else SmoothGradient(
+            module.kind, temperature_deg, module.thresholds)
         kind = surrogate.kind
         self._encoder = side_encoder(kind)
         self._n_joints = self._encoder.n_joints
@@ -267,7 +250,7 @@ class SurrogateObjective(PostureObjective):
         return float(out), grad.double().numpy()
 
     def values(self, angles_rad: np.ndarray) -> np.ndarray:
-        """Surrogate values, shape (N, 22) radians -> (N,), one batched torch forward."""
+        """Surrogate values, shape (N, 22) radians -> (N,), one batched forward."""
         if self.stage_shaping:
             return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
         angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32))
@@ -275,6 +258,8 @@ class SurrogateObjective(PostureObjective):
         x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
         x[:, :self._n_joints] = joints
         x[:, self._n_joints:] = self._tasks32
+        if isinstance(self._module, SmoothGradient):
+            return self._module.value_and_gradient(x)[0].astype(float) + self._activity
         with torch.no_grad():
             out = self._module(torch.from_numpy(x))
         return out.double().numpy() + self._activity

@@ -82,15 +82,20 @@ def load_checkpoint(path) -> tuple:
         (model in eval mode, thresholds, payload).
 
     Raises:
-        CheckpointError: See :func:`read_checkpoint`; also weights that do not fit the config.
+        CheckpointError: See :func:`read_checkpoint`; also weights that do not fit the config,
+            or a network with a smooth-relaxation prior (``prior_temperature``, no longer
+            supported).
     """
     payload = read_checkpoint(path)
     config = dict(payload['config'])
+    if config.pop('prior_temperature', None) is not None:
+        raise CheckpointError(f'{path}: a network with a smooth-relaxation prior '
+                              '(prior_temperature) is no longer supported')
     config['hidden'] = tuple(config['hidden'])
     config['edges'] = tuple(tuple(e) for e in config.get('edges', ()))
     thresholds = Thresholds(**payload['thresholds'])
     try:
-        model = SurrogateNet(SurrogateConfig(**config), thresholds=thresholds)
+        model = SurrogateNet(SurrogateConfig(**config))
         model.load_state_dict(payload['state_dict'])
     except (TypeError, RuntimeError, ValueError) as error:
         raise CheckpointError(f'{path}: weights do not fit the config ({error})') from None

@@ -17,8 +17,13 @@ def make_test_sets(kind: str, n: int, seed: int, thresholds: Thresholds = Thresh
             'uniform': uniform_sample(kind, np.random.default_rng([seed, 8]), n, thresholds)}
 
 
-def predict(module: torch.nn.Module, inputs: np.ndarray, batch: int = 65536) -> np.ndarray:
-    """Continuous outputs of ``module`` on encoded inputs (n, n_in), float32 (n,)."""
+def predict(module, inputs: np.ndarray, batch: int = 65536) -> np.ndarray:
+    """Continuous outputs of ``module`` on encoded inputs (n, n_in), float32 (n,).
+
+    ``module`` is a torch module or the smooth relaxation (``smooth_numpy.SmoothGradient``).
+    """
+    if not isinstance(module, torch.nn.Module):
+        return module.value_and_gradient(inputs)[0]
     tensors = list(module.parameters()) + list(module.buffers())
     device = tensors[0].device if tensors else torch.device('cpu')
     out = []
@@ -29,7 +34,7 @@ def predict(module: torch.nn.Module, inputs: np.ndarray, batch: int = 65536) -> 
     return np.concatenate(out) if out else np.zeros(0, dtype=np.float32)
 
 
-def score_test_sets(module: torch.nn.Module, kind: str, n: int = 200_000, seed: int = 1000,
+def score_test_sets(module, kind: str, n: int = 200_000, seed: int = 1000,
                     thresholds: Thresholds = Thresholds(), sets: dict = None) -> dict:
     """Accuracy, lowest confusion diagonal and confusion matrix per test set.
 

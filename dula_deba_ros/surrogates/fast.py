@@ -62,17 +62,13 @@ class NumpyNet:
     Args:
         module: A :class:`network.SurrogateNet` with an activation in :data:`ACTIVATIONS`.
         dtype: Arithmetic precision.
-        without_prior: Copy only the MLP of a network with a smooth-relaxation prior (the
-            caller adds the prior); otherwise such a network is refused.
     """
 
-    def __init__(self, module, dtype=np.float32, without_prior: bool = False):
+    def __init__(self, module, dtype=np.float32):
         """Copy the weights of ``module`` as arrays of ``dtype``, folded as above."""
         config = module.config
-        if config.activation not in ACTIVATIONS or (module.prior is not None
-                                                    and not without_prior):
-            raise ConfigError('the numpy path needs a network without a prior and an '
-                              f'activation in {sorted(ACTIVATIONS)}')
+        if config.activation not in ACTIVATIONS:
+            raise ConfigError(f'the numpy path needs an activation in {sorted(ACTIVATIONS)}')
         self.activation = ACTIVATIONS[config.activation]
         self.relu = config.activation == 'relu'
         self.n_inputs = n = config.n_inputs

@@ -7,7 +7,7 @@ value is the network's REBA Score C plus the activity score, comparable with REB
 Steering gradient: the exact scores are flat inside each band, and so is any surrogate that
 matches them to 99.9 %; its gradient is nearly zero inside bands and spikes at band edges. A
 :class:`Surrogate` therefore reports, by default, the gradient of the smooth relaxation of the
-same worksheet at ``gradient_temperature_deg`` (2 deg, :mod:`.smooth`), which points toward
+same worksheet at ``gradient_temperature_deg`` (2 deg, :mod:`.smooth_numpy`), which points toward
 lower bands from inside a band, beside the network's value. ``gradient_temperature_deg=None``
 gives the model's own gradient, the derivative of the reported value.
 """
@@ -29,7 +29,6 @@ from dula_deba_ros.surrogates.encoding import (
 from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
 from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.side_encoder import side_encoder
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
@@ -90,7 +89,8 @@ class Surrogate:
 
     Args:
         kind: ``'dula'`` or ``'deba'``.
-        module: A torch module mapping encoded inputs (..., n_features) to scores (...).
+        module: A torch module mapping encoded inputs (..., n_features) to scores (...), or
+            the smooth relaxation (:class:`~.smooth_numpy.SmoothGradient`).
         name: Label for reports (``'dula'``, ``'soft'``, ...).
         thresholds: The thresholds the module was made for.
         gradient_temperature_deg: Temperature of the steering gradient's relaxation, deg;
@@ -99,38 +99,34 @@ class Surrogate:
     Attributes:
         encoder: The :class:`~.side_encoder.SideEncoder` of ``kind``.
         network: The module's numpy copy (:class:`~.fast.NumpyNet`), or None (the smooth
-            relaxation, a network with a prior: torch or :attr:`relaxation` score those).
-        relaxation: The numpy relaxation of a ``SmoothErgonomics`` module, else None.
+            relaxation, other modules: :attr:`relaxation` or torch score those).
+        relaxation: The module if it is the smooth relaxation, else None.
         steering: The steering gradient's relaxation for batches (numpy), or None.
         steering_one: The same for a few rows (plain floats), or None.
     """
 
-    def __init__(self, kind: str, module: torch.nn.Module, name: str = '',
+    def __init__(self, kind: str, module, name: str = '',
                  thresholds: Thresholds = Thresholds(),
                  gradient_temperature_deg: Optional[float] = 2.0):
-        """Wrap ``module``; it is put in eval mode."""
+        """Wrap ``module``; a torch module is put in eval mode."""
         self.kind = check_kind(kind)
         if gradient_temperature_deg is not None and not gradient_temperature_deg > 0:
             raise ConfigError('gradient_temperature_deg must be > 0 or None, '
                               f'got {gradient_temperature_deg}')
         self.gradient_temperature_deg = gradient_temperature_deg
-        self.module = module.eval()
+        self.relaxation = module if isinstance(module, SmoothGradient) else None
+        if self.relaxation is None:
+            module.eval().requires_grad_(False)
+        self.module = module
         self.name = name or kind
         self.thresholds = thresholds
-        for p in self.module.parameters():
-            p.requires_grad_(False)
         self.encoder = side_encoder(kind)
-        n_joints = self.encoder.n_joints
         # Trained networks and the smooth relaxation run in numpy; anything else in torch.
         self.network = (NumpyNet(module) if isinstance(module, SurrogateNet)
-                        and module.prior is None and module.config.activation in NUMPY_ACTIVATIONS
-                        else None)
-        self.relaxation = (SmoothGradient(module, n_joints)
-                           if isinstance(module, SmoothErgonomics) else None)
+                        and module.config.activation in NUMPY_ACTIVATIONS else None)
         self.steering = self.steering_one = None
         if gradient_temperature_deg is not None:
-            steer = SmoothErgonomics(kind, gradient_temperature_deg, thresholds)
-            self.steering = SmoothGradient(steer, n_joints)
+            self.steering = SmoothGradient(kind, gradient_temperature_deg, thresholds)
             self.steering_one = ScalarSmooth(kind, gradient_temperature_deg, thresholds)
 
     @classmethod
@@ -152,7 +148,7 @@ class Surrogate:
                thresholds: Thresholds = Thresholds(),
                gradient_temperature_deg: Optional[float] = None) -> 'Surrogate':
         """The analytic smooth relaxation at ``temperature_deg`` (its own gradient by default)."""
-        return cls(kind, SmoothErgonomics(kind, temperature_deg, thresholds),
+        return cls(kind, SmoothGradient(kind, temperature_deg, thresholds),
                    f'soft-{kind}', thresholds, gradient_temperature_deg)
 
     def evaluate(self, angles_rad: np.ndarray, task: TaskParameters = TaskParameters(), *,

@@ -5,10 +5,8 @@ from typing import Optional
 import torch
 from torch import nn
 
-from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import check_kind, FEATURES
-from dula_deba_ros.surrogates.smooth import SmoothErgonomics
 
 ACTIVATIONS = {'relu': nn.ReLU, 'silu': nn.SiLU, 'gelu': nn.GELU, 'softplus': nn.Softplus,
                'tanh': nn.Tanh}
@@ -33,9 +31,6 @@ class SurrogateConfig:
         band_temperature: Softness of those steps in each feature's unit (deg; 0.1 kg for
             loads); learnable per edge when ``learn_temperature``.
         learn_temperature: Whether each edge's temperature is trained.
-        prior_temperature: If set, the output is the smooth relaxation
-            (``smooth.SmoothErgonomics`` at this temperature, deg) plus the MLP, whose last
-            layer starts at zero: a structured network that learns a residual.
         edges: The band edges (filled in by ``training.build_model``).
     """
 
@@ -45,7 +40,6 @@ class SurrogateConfig:
     band_features: bool = False
     band_temperature: float = 1.0
     learn_temperature: bool = True
-    prior_temperature: Optional[float] = None
     edges: tuple = field(default=(), compare=False)
 
     def __post_init__(self):
@@ -59,8 +53,6 @@ class SurrogateConfig:
         if self.activation not in ACTIVATIONS:
             raise ConfigError(f'unknown activation {self.activation!r}; '
                               f'expected one of {sorted(ACTIVATIONS)}')
-        if self.prior_temperature is not None and not self.prior_temperature > 0:
-            raise ConfigError(f'prior_temperature must be > 0, got {self.prior_temperature}')
         if not self.band_temperature > 0:
             raise ConfigError(f'band_temperature must be > 0, got {self.band_temperature}')
         object.__setattr__(self, 'edges', tuple(tuple(float(v) for v in e)
@@ -87,12 +79,10 @@ class SurrogateNet(nn.Module):
     """
 
     def __init__(self, config: SurrogateConfig, offset: torch.Tensor = None,
-                 scale: torch.Tensor = None, thresholds: Thresholds = Thresholds()):
+                 scale: torch.Tensor = None):
         """Build the layers; ``offset``/``scale`` (n_inputs,) normalize the raw inputs."""
         super().__init__()
         self.config = config
-        self.prior = (None if config.prior_temperature is None else
-                      SmoothErgonomics(config.kind, config.prior_temperature, thresholds))
         n_in = config.n_inputs
         self.register_buffer('offset', torch.zeros(n_in) if offset is None
                              else torch.as_tensor(offset, dtype=torch.float32))
@@ -115,9 +105,6 @@ class SurrogateNet(nn.Module):
             layers += [nn.Linear(width, hidden), ACTIVATIONS[config.activation]()]
             width = hidden
         layers.append(nn.Linear(width, 1))
-        if self.prior is not None:
-            nn.init.zeros_(layers[-1].weight)
-            nn.init.zeros_(layers[-1].bias)
         self.mlp = nn.Sequential(*layers)
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
@@ -131,5 +118,4 @@ class SurrogateNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Return the continuous score, (..., n_in) -> (...)."""
-        out = self.mlp(self.features(x)).squeeze(-1)
-        return out if self.prior is None else out + self.prior(x)
+        return self.mlp(self.features(x)).squeeze(-1)

@@ -35,8 +35,7 @@ class OnePosture:
     def __init__(self, surrogate):
         """Keep the surrogate's encoder, network and steering relaxation."""
         if surrogate.network is None:
-            raise ConfigError(f'{surrogate.name}: one-posture scoring needs a trained network '
-                              'without a prior')
+            raise ConfigError(f'{surrogate.name}: one-posture scoring needs a trained network')
         self.surrogate = surrogate
         self.kind = surrogate.kind
         self.encoder = surrogate.encoder

@@ -1,15 +1,105 @@
-"""The smooth relaxation's value and joint gradient for a batch, in numpy, backward by hand.
+"""The smooth relaxation of RULA and REBA Score C (beyond the paper), batched in numpy.
 
-The same function as :class:`~dula_deba_ros.surrogates.smooth.SmoothErgonomics` (its step
-table, shifts, clamps and multilinear table interpolation; ``test_surrogates`` holds value and
-gradient equal to torch's autograd). It is the steering gradient of a batch: torch's autograd
-of the relaxation spends most of its time in small gather and scatter kernels, while here
-every soft step is one row of a (steps, rows) array, the step sums are one matrix product and
-the chain rule runs over blocks of rows small enough to stay in the CPU cache.
+Every band rule ``x > e`` becomes a soft step ``sigmoid((x - e - d) / T)`` with temperature
+``T`` (degrees; tenths of kg for loads) and every table lookup a multilinear interpolation at
+the (continuous) part scores. Away from band edges every step is 0 or 1 to within
+``sigmoid(-distance / T)``, the part scores are integers and the interpolation returns the
+table's cell, so the rounded value equals the exact score by construction. The shift ``d`` of
+three temperatures (at most a quarter degree or 0.025 kg) puts inputs exactly on an edge on
+the side the spec gives them (edges belong to the lower band, except ``30 <= knee`` and the
+``2 <=``, ``5 <=`` kg loads). It takes the same encoded inputs as DULA/DEBA
+(``encoding.encode``), so it is a drop-in surrogate with a per-joint gradient everywhere.
+
+This module is the relaxation's one definition: its soft steps are :func:`step_coefficients`,
+which :class:`SmoothGradient` (a batch, here) and :class:`~.smooth_scalar.ScalarSmooth` (one
+posture in plain floats) read. Here every soft step is one row of a (steps, rows) array, the
+step sums are one matrix product and the chain rule runs over blocks of rows small enough to
+stay in the CPU cache.
 """
 import numpy as np
 
-from dula_deba_ros.surrogates.smooth import MAX_SHIFT_UNITS, SHIFT_TEMPERATURES
+from dula_deba_ros.ergonomics import tables
+from dula_deba_ros.ergonomics.thresholds import Thresholds
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.surrogates.encoding import check_kind, FEATURES, JOINT_FEATURES
+
+# Shift of each soft step into the band its edge does not hold: three temperatures (so an
+# input exactly on the edge gets a step of sigmoid(-3) = 0.05), at most a quarter unit.
+SHIFT_TEMPERATURES = 3.0
+MAX_SHIFT_UNITS = 0.25
+# Soft ``abs(x) > threshold``: the steps ``name+`` and ``name-``.
+TWO_SIDED = ('rot', 'dev', 'twist', 'neck_twist', 'neck_side', 'trunk_twist', 'trunk_side')
+
+
+def _step_table(kind: str, t: Thresholds) -> list:
+    """(step, feature, sign, edge, unit, edge held by the upper band) of every soft step.
+
+    The step is soft ``sign * x > edge`` (``>=`` when held), spec sections 2-4.
+    """
+    steps = [
+        ('ua>20', 'right_shoulder_flexion', 1, 20.0, 1.0, False),
+        ('ua>45', 'right_shoulder_flexion', 1, 45.0, 1.0, False),
+        ('ua>90', 'right_shoulder_flexion', 1, 90.0, 1.0, False),
+        ('ua<-20', 'right_shoulder_flexion', -1, 20.0, 1.0, False),
+        ('la<60', 'right_elbow_flexion', -1, -60.0, 1.0, False),
+        ('la>100', 'right_elbow_flexion', 1, 100.0, 1.0, False),
+        ('abducted', 'right_shoulder_abduction', 1, t.abduction_deg, 1.0, False),
+        ('w>15', 'right_wrist_flexion', 1, 15.0, 1.0, False),
+        ('w<-15', 'right_wrist_flexion', -1, 15.0, 1.0, False),
+        ('w>n', 'right_wrist_flexion', 1, t.wrist_neutral_deg, 1.0, False),
+        ('w<-n', 'right_wrist_flexion', -1, t.wrist_neutral_deg, 1.0, False),
+        ('n>10', 'neck_flexion', 1, 10.0, 1.0, False),
+        ('n>20', 'neck_flexion', 1, 20.0, 1.0, False),
+        ('n<-e', 'neck_flexion', -1, t.neck_extension_deg, 1.0, False),
+        ('t>u', 'trunk_flexion', 1, t.trunk_upright_deg, 1.0, False),
+        ('t<-u', 'trunk_flexion', -1, t.trunk_upright_deg, 1.0, False),
+        ('t>20', 'trunk_flexion', 1, 20.0, 1.0, False),
+        ('t<-20', 'trunk_flexion', -1, 20.0, 1.0, False),
+        ('t>60', 'trunk_flexion', 1, 60.0, 1.0, False),
+        ('load>=2', 'load_kg', 1, 2.0, 0.1, True),
+        ('load>=5', 'load_kg', 1, 5.0, 0.1, True),
+        ('load>10', 'load_kg', 1, 10.0, 0.1, False),
+    ]
+    for name, feature, threshold in zip(TWO_SIDED, (
+            'right_shoulder_rotation', 'right_wrist_deviation', 'right_forearm_pronation',
+            'neck_rotation', 'neck_lateral_bend', 'trunk_rotation', 'trunk_lateral_bend'), (
+            t.arm_rotation_deg, t.wrist_deviation_deg, t.wrist_twist_deg, t.neck_twist_deg,
+            t.neck_side_bend_deg, t.trunk_twist_deg, t.trunk_side_bend_deg)):
+        steps += [(f'{name}+', feature, 1, threshold, 1.0, False),
+                  (f'{name}-', feature, -1, threshold, 1.0, False)]
+    if kind == 'deba':
+        steps += [('k>=30', 'knee_flexion', 1, 30.0, 1.0, True),
+                  ('k>60', 'knee_flexion', 1, 60.0, 1.0, False)]
+    return [row for row in steps if row[1] in FEATURES[kind]]
+
+
+def step_coefficients(kind: str, temperature_deg: float,
+                      thresholds: Thresholds = Thresholds()) -> dict:
+    """Every soft step of the relaxation as ``sigmoid(scale * x[feature] + offset)``.
+
+    Args:
+        kind: ``'dula'`` (RULA) or ``'deba'`` (REBA Score C).
+        temperature_deg: Softness of the band steps, degrees (loads: tenths of this, kg).
+        thresholds: Thresholds of spec section 2.
+
+    Returns:
+        Step name to ``(feature index, scale, offset)``, Python ints and floats, in the
+        order of the step table.
+
+    Raises:
+        ConfigError: A temperature that is not > 0, or an unknown kind.
+    """
+    if not temperature_deg > 0:
+        raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
+    index = {name: i for i, name in enumerate(FEATURES[check_kind(kind)])}
+    out = {}
+    for name, feature, sign, edge, unit, held in _step_table(kind, thresholds):
+        temperature = float(temperature_deg) * unit
+        shift = min(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * unit)
+        out[name] = (index[feature], sign / temperature,
+                     -(edge + (-shift if held else shift)) / temperature)
+    return out
+
 
 # Rows per block: the (steps, rows) arrays of a block stay in the L2 cache.
 BLOCK_ROWS = 4096
@@ -58,34 +148,36 @@ class _Table:
 
 
 def _clamp(x: np.ndarray, low: float, high: float) -> tuple:
-    """``torch.clamp`` and its derivative (1 where ``low <= x <= high``)."""
+    """Clamp ``x`` to ``[low, high]``, and its derivative (1 where ``low <= x <= high``)."""
     return np.minimum(np.maximum(x, low), high), (x >= low) & (x <= high)
 
 
 class SmoothGradient:
-    """Value and joint-feature gradient of a :class:`SmoothErgonomics` over encoded rows.
+    """Smooth RULA grand score (``kind='dula'``) or REBA Score C (``kind='deba'``) of one side.
+
+    Value and joint-feature gradient over encoded rows, :meth:`value_and_gradient`.
 
     Args:
-        module: The relaxation (its kind, temperature, thresholds and step table).
-        n_joints: How many leading features are joints (they get a gradient).
+        kind: ``'dula'`` (RULA) or ``'deba'`` (REBA Score C).
+        temperature_deg: Softness of the band steps, degrees (loads: tenths of this, kg).
+        thresholds: Thresholds of spec section 2.
     """
 
-    def __init__(self, module, n_joints: int):
-        """Read the step table and the RULA/REBA tables of ``module``."""
-        self.kind = module.kind
-        self.n_joints = n_joints
-        self.index = module.index
-        self.steps = module.steps
-        unit = module.step_unit.numpy().astype(float)
-        temperature = module.temperature_deg * unit
-        shift = np.minimum(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * unit)
-        sign = module.step_sign.numpy().astype(float)
-        # sigmoid(z) = (1 + tanh(z / 2)) / 2 with z = (sign x - edge - shift held) / T.
-        self._scale = sign / temperature / 2
-        self._offset = -(module.step_edge.numpy() + shift * module.step_held.numpy()
-                         ) / temperature / 2
-        self.feature = module.step_feature.numpy()
-        self._tables = {name: getattr(module, name.lower()).numpy() for name in (
+    def __init__(self, kind: str, temperature_deg: float, thresholds: Thresholds = Thresholds()):
+        """Build the step table (:func:`step_coefficients`) as arrays."""
+        coefficients = step_coefficients(kind, temperature_deg, thresholds)
+        self.kind = kind
+        self.temperature_deg = float(temperature_deg)
+        self.thresholds = thresholds
+        self.n_joints = n_joints = len(JOINT_FEATURES[kind])
+        self.index = {name: i for i, name in enumerate(FEATURES[kind])}
+        self.steps = {name: i for i, name in enumerate(coefficients)}
+        feature, scale, offset = zip(*coefficients.values())
+        # sigmoid(z) = (1 + tanh(z / 2)) / 2.
+        self._scale = np.array(scale) / 2
+        self._offset = np.array(offset) / 2
+        self.feature = np.array(feature)
+        self._tables = {name: getattr(tables, name) for name in (
             'RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A', 'REBA_TABLE_B',
             'REBA_TABLE_C')}
         # Step sums: rows of ``sums @ steps`` are the linear parts of the part scores.
@@ -102,8 +194,7 @@ class SmoothGradient:
         self._cache = {}
 
     def _sum_names(self) -> dict:
-        pair = {name: (f'{name}+', f'{name}-') for name in (
-            'rot', 'dev', 'twist', 'neck_twist', 'neck_side', 'trunk_twist', 'trunk_side')}
+        pair = {name: (f'{name}+', f'{name}-') for name in TWO_SIDED}
         if self.kind == 'dula':
             return {
                 'upper_arm': ('ua>20', 'ua>45', 'ua>90', 'ua<-20', 'abducted'),

@@ -1,13 +1,13 @@
 """The smooth relaxation of one posture in plain Python floats, with its gradient.
 
-The same function as :class:`dula_deba_ros.surrogates.smooth.SmoothErgonomics` (same soft
-steps, shifts, clamps and multilinear table interpolation; ``test_optimization_objective``
-checks value and gradient against it), written for one posture at a time: an optimizer calls
-it a few hundred times a solve, and a torch forward and backward of the relaxation costs about
-3,000 operator dispatches (several ms), while these float operations take tens of
-microseconds. The gradient is the chain rule written out: each part score is a sum of soft
-steps of one to three joints, each table lookup a multilinear interpolation with its partial
-derivatives, and the grand score a lookup of the two group scores.
+The same function as :class:`~dula_deba_ros.surrogates.smooth_numpy.SmoothGradient` (the
+soft steps of its :func:`~dula_deba_ros.surrogates.smooth_numpy.step_coefficients`, the same
+clamps and multilinear table interpolation; ``test_surrogates_fast`` holds values and
+gradients equal), written for one posture at a time: an optimizer calls it a few hundred times
+a solve, and these float operations take tens of microseconds. The gradient is the chain rule
+written out: each part score is a sum of soft steps of one to three joints, each table lookup a
+multilinear interpolation with its partial derivatives, and the grand score a lookup of the two
+group scores.
 """
 import itertools
 import math
@@ -15,25 +15,17 @@ from typing import Sequence
 
 from dula_deba_ros.ergonomics import tables
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.surrogates.encoding import check_kind, FEATURES
-from dula_deba_ros.surrogates.smooth import MAX_SHIFT_UNITS, SHIFT_TEMPERATURES
+from dula_deba_ros.surrogates.encoding import FEATURES
+from dula_deba_ros.surrogates.smooth_numpy import step_coefficients
 
 
 def _clamp(x: float, low: float, high: float) -> tuple[float, float]:
-    """``torch.clamp`` and its derivative: 1 where ``low <= x <= high``, else 0."""
+    """Clamp ``x`` to ``[low, high]``, and its derivative: 1 inside, else 0."""
     if x < low:
         return low, 0.0
     if x > high:
         return high, 0.0
     return x, 1.0
-
-
-def _sigmoid(z: float) -> float:
-    if z >= 0:
-        return 1.0 / (1.0 + math.exp(-z))
-    e = math.exp(z)
-    return e / (1.0 + e)
 
 
 def _lerp2(v: list, f0: float, f1: float) -> float:
@@ -74,7 +66,7 @@ _GRADIENTS = {2: _grad2, 3: _grad3, 4: _grad4}
 
 
 def _interpolate(table, scores: Sequence[float]) -> tuple[float, list]:
-    """Multilinear interpolation at continuous 1-based scores, as ``smooth.interpolate``.
+    """Multilinear interpolation at continuous 1-based scores, as ``smooth_numpy._Table``.
 
     Args:
         table: ``(cells, dimensions)`` of :func:`_table`.
@@ -137,41 +129,32 @@ class ScalarSmooth:
     """
 
     def __init__(self, kind: str, temperature_deg: float, thresholds: Thresholds = Thresholds()):
-        """Store the settings; raise ConfigError for a temperature that is not > 0."""
-        if not temperature_deg > 0:
-            raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
-        self.kind = check_kind(kind)
+        """Read the soft steps; raise ConfigError for a temperature that is not > 0."""
+        # Step name to (scale, offset): the step is sigmoid(scale * x + offset).
+        self._steps = {name: (scale, offset) for name, (_, scale, offset)
+                       in step_coefficients(kind, temperature_deg, thresholds).items()}
+        self.kind = kind
         self.temperature_deg = float(temperature_deg)
         self.thresholds = thresholds
         self.features = FEATURES[kind]
         self._index = {name: i for i, name in enumerate(self.features)}
-        # The common soft step (degrees, the edge in the lower band): 1 / T and the shift.
-        self._inverse = 1.0 / self.temperature_deg
-        self._shift = min(SHIFT_TEMPERATURES * self.temperature_deg, MAX_SHIFT_UNITS)
 
-    def _step(self, x: float, edge: float) -> tuple[float, float]:
-        """Soft ``x > edge`` and its derivative by ``x``."""
-        z = (x - edge - self._shift) * self._inverse
+    def _step(self, name: str, x: float) -> tuple[float, float]:
+        """Soft step ``name`` at ``x`` and its derivative by ``x``."""
+        scale, offset = self._steps[name]
+        z = x * scale + offset
         if z >= 0:
             s = 1.0 / (1.0 + math.exp(-z))
         else:
             e = math.exp(z)
             s = e / (1.0 + e)
-        return s, s * (1.0 - s) * self._inverse
+        return s, s * (1.0 - s) * scale
 
-    def _soft(self, x: float, edge: float, unit: float = 1.0, holds_edge: bool = False
-              ) -> float:
-        """Soft ``x > edge`` (``x >= edge`` when ``holds_edge``) in ``unit``, value only."""
-        temperature = self.temperature_deg * unit
-        shift = min(SHIFT_TEMPERATURES * temperature, MAX_SHIFT_UNITS * unit)
-        shift = -shift if holds_edge else shift
-        return _sigmoid((x - edge - shift) / temperature)
-
-    def _beyond(self, x: float, threshold: float) -> tuple[float, float]:
-        """Soft ``abs(x) > threshold`` and its derivative by ``x``."""
-        p, dp = self._step(x, threshold)
-        m, dm = self._step(-x, threshold)
-        return p + m, dp - dm
+    def _pair(self, x: float, plus: str, minus: str) -> tuple[float, float]:
+        """The sum of two soft steps at ``x`` (say ``abs(x) > threshold``), its derivative."""
+        p, dp = self._step(plus, x)
+        m, dm = self._step(minus, x)
+        return p + m, dp + dm
 
     def value_and_gradient(self, inputs: Sequence[float], joints: int, shaping: float = 0.0
                            ) -> tuple[float, dict]:
@@ -202,43 +185,40 @@ class ScalarSmooth:
 
     def _arm(self, f: dict) -> dict:
         """Soft steps both scores share: (value, derivative by its joint) of each."""
-        t = self.thresholds
+        step, pair = self._step, self._pair
         a = f['right_shoulder_flexion']
-        s20, d20 = self._step(a, 20)
-        s45, d45 = self._step(a, 45)
-        s90, d90 = self._step(a, 90)
-        back, dback = self._step(-a, 20)
+        s20, d20 = step('ua>20', a)
+        s45, d45 = step('ua>45', a)
+        s90, d90 = step('ua>90', a)
+        back, dback = step('ua<-20', a)
         e = f['right_elbow_flexion']
-        bent, dbent = self._step(60 - e, 0)
-        over, dover = self._step(e, 100)
-        n = f['neck_flexion']
-        extended, dextended = self._step(-n, t.neck_extension_deg)
+        bent, dbent = step('la<60', e)
+        over, dover = step('la>100', e)
         return {
-            'upper_arm_band': (1.0 + s20 + s45 + s90 + back, d20 + d45 + d90 - dback),
-            'lower_arm_band': (1.0 + bent + over, dover - dbent),
-            'rotated': self._beyond(f['right_shoulder_rotation'], t.arm_rotation_deg),
-            'abducted': self._step(f['right_shoulder_abduction'], t.abduction_deg),
-            'deviated': self._beyond(f['right_wrist_deviation'], t.wrist_deviation_deg),
-            'twisted_wrist': self._beyond(f['right_forearm_pronation'], t.wrist_twist_deg),
-            'neck_twist': self._beyond(f['neck_rotation'], t.neck_twist_deg),
-            'neck_side': self._beyond(f['neck_lateral_bend'], t.neck_side_bend_deg),
-            'trunk_twist': self._beyond(f['trunk_rotation'], t.trunk_twist_deg),
-            'trunk_side': self._beyond(f['trunk_lateral_bend'], t.trunk_side_bend_deg),
-            'extended': (extended, -dextended),
+            'upper_arm_band': (1.0 + s20 + s45 + s90 + back, d20 + d45 + d90 + dback),
+            'lower_arm_band': (1.0 + bent + over, dover + dbent),
+            'rotated': pair(f['right_shoulder_rotation'], 'rot+', 'rot-'),
+            'abducted': step('abducted', f['right_shoulder_abduction']),
+            'deviated': pair(f['right_wrist_deviation'], 'dev+', 'dev-'),
+            'twisted_wrist': pair(f['right_forearm_pronation'], 'twist+', 'twist-'),
+            'neck_twist': pair(f['neck_rotation'], 'neck_twist+', 'neck_twist-'),
+            'neck_side': pair(f['neck_lateral_bend'], 'neck_side+', 'neck_side-'),
+            'trunk_twist': pair(f['trunk_rotation'], 'trunk_twist+', 'trunk_twist-'),
+            'trunk_side': pair(f['trunk_lateral_bend'], 'trunk_side+', 'trunk_side-'),
+            'extended': step('n<-e', f['neck_flexion']),
         }
 
     def _force(self, f: dict) -> float:
         """Soft RULA force/load score; the task features are constants here."""
         load = f['load_kg']
-        over_2 = self._soft(load, 2.0, 0.1, holds_edge=True)
-        over_10 = self._soft(load, 10.0, 0.1)
+        over_2 = self._step('load>=2', load)[0]
+        over_10 = self._step('load>10', load)[0]
         sustained = f['load_static'] + f['load_repeated']
         heavy = 3 - f['paper_rule'] * (1 - sustained)
         force = over_2 * (1 - over_10) * (1 + sustained) + over_10 * heavy
         return f['shock'] * 3 + (1 - f['shock']) * force
 
     def _rula(self, f: dict, c: dict, shaping: float) -> tuple[float, dict]:
-        t = self.thresholds
         band, dband = c['upper_arm_band']
         abducted, dabducted = c['abducted']
         upper_arm, pass_ua = _clamp(band + f['shoulder_raised'] + abducted
@@ -247,8 +227,8 @@ class ScalarSmooth:
         rotated, drotated = c['rotated']
         lower_arm, pass_la = _clamp(lower_band + rotated, 1, 3)
         w = f['right_wrist_flexion']
-        w_neutral, dw_neutral = self._beyond(w, t.wrist_neutral_deg)
-        w_15, dw_15 = self._beyond(w, 15.0)
+        w_neutral, dw_neutral = self._pair(w, 'w>n', 'w<-n')
+        w_15, dw_15 = self._pair(w, 'w>15', 'w<-15')
         deviated, ddeviated = c['deviated']
         wrist, pass_wr = _clamp(1.0 + w_neutral + w_15 + deviated, 1, 4)
         twisted, dtwisted = c['twisted_wrist']
@@ -257,17 +237,17 @@ class ScalarSmooth:
         extra = f['muscle_use'] + self._force(f)
         n = f['neck_flexion']
         extended, dextended = c['extended']
-        n_10, dn_10 = self._step(n, 10)
-        n_20, dn_20 = self._step(n, 20)
+        n_10, dn_10 = self._step('n>10', n)
+        n_20, dn_20 = self._step('n>20', n)
         flexed = 1.0 + n_10 + n_20
         neck_twist, dneck_twist = c['neck_twist']
         neck_side, dneck_side = c['neck_side']
         neck, pass_neck = _clamp(extended * 4.0 + (1.0 - extended) * flexed + neck_twist
                                  + neck_side, 1, 6)
         tr = f['trunk_flexion']
-        upright, dupright = self._beyond(tr, t.trunk_upright_deg)
-        tr_20, dtr_20 = self._step(tr, 20)
-        tr_60, dtr_60 = self._step(tr, 60)
+        upright, dupright = self._pair(tr, 't>u', 't<-u')
+        tr_20, dtr_20 = self._step('t>20', tr)
+        tr_60, dtr_60 = self._step('t>60', tr)
         supported = f['trunk_supported']
         trunk_twist, dtrunk_twist = c['trunk_twist']
         trunk_side, dtrunk_side = c['trunk_side']
@@ -304,9 +284,7 @@ class ScalarSmooth:
         return value + shaping * (table_a + table_b), grad
 
     def _reba(self, f: dict, c: dict, shaping: float) -> tuple[float, dict]:
-        t = self.thresholds
-        n = f['neck_flexion']
-        n_20, dn_20 = self._step(n, 20)
+        n_20, dn_20 = self._step('n>20', f['neck_flexion'])
         extended, dextended = c['extended']
         neck_twist, dneck_twist = c['neck_twist']
         neck_side, dneck_side = c['neck_side']
@@ -314,24 +292,23 @@ class ScalarSmooth:
         neck, pass_neck = _clamp(1.0 + 1.0 - (1.0 - n_20) * (1.0 - extended)
                                  + 1.0 - (1.0 - neck_twist) * (1.0 - neck_side), 1, 3)
         tr = f['trunk_flexion']
-        upright, dupright = self._beyond(tr, t.trunk_upright_deg)
-        forward, dforward = self._step(tr, 20)
-        backward, dbackward = self._step(-tr, 20)
-        tr_60, dtr_60 = self._step(tr, 60)
+        upright, dupright = self._pair(tr, 't>u', 't<-u')
+        forward, dforward = self._step('t>20', tr)
+        backward, dbackward = self._step('t<-20', tr)
+        tr_60, dtr_60 = self._step('t>60', tr)
         trunk_twist, dtrunk_twist = c['trunk_twist']
         trunk_side, dtrunk_side = c['trunk_side']
         trunk, pass_trunk = _clamp(
             1.0 + upright + 1.0 - (1.0 - forward) * (1.0 - backward) + tr_60
             + 1.0 - (1.0 - trunk_twist) * (1.0 - trunk_side), 1, 5)
         k = f['knee_flexion']
-        k_60, dk_60 = self._step(k, 60)
-        k_30 = self._soft(k, 30, holds_edge=True)
-        dk_30 = k_30 * (1.0 - k_30) * self._inverse
+        k_60, dk_60 = self._step('k>60', k)
+        k_30, dk_30 = self._step('k>=30', k)
         knee_add = k_30 * (1.0 - k_60) + 2.0 * k_60
         standing = 1 - f['legs_sitting']
         legs, pass_legs = _clamp(1.0 + f['legs_unilateral'] + standing * knee_add, 1, 4)
         load = f['load_kg']
-        load_score = (self._soft(load, 5.0, 0.1, holds_edge=True) + self._soft(load, 10.0, 0.1)
+        load_score = (self._step('load>=5', load)[0] + self._step('load>10', load)[0]
                       + f['shock'])
         band, dband = c['upper_arm_band']
         abducted, dabducted = c['abducted']
@@ -340,7 +317,7 @@ class ScalarSmooth:
                                     + f['shoulder_raised'] - f['arm_supported'], 1, 6)
         lower_band, dlower_band = c['lower_arm_band']
         lower_arm, pass_la = _clamp(lower_band, 1, 2)
-        w_15, dw_15 = self._beyond(f['right_wrist_flexion'], 15.0)
+        w_15, dw_15 = self._pair(f['right_wrist_flexion'], 'w>15', 'w<-15')
         deviated, ddeviated = c['deviated']
         twisted, dtwisted = c['twisted_wrist']
         wrist, pass_wr = _clamp(1.0 + w_15 + 1.0 - (1.0 - deviated) * (1.0 - twisted), 1, 3)
@@ -362,7 +339,7 @@ class ScalarSmooth:
             'neck_rotation': g_neck * (1.0 - neck_side) * dneck_twist,
             'neck_lateral_bend': g_neck * (1.0 - neck_twist) * dneck_side,
             'trunk_flexion': g_trunk * (dupright + (1.0 - backward) * dforward
-                                        - (1.0 - forward) * dbackward + dtr_60),
+                                        + (1.0 - forward) * dbackward + dtr_60),
             'trunk_rotation': g_trunk * (1.0 - trunk_side) * dtrunk_twist,
             'trunk_lateral_bend': g_trunk * (1.0 - trunk_twist) * dtrunk_side,
             'knee_flexion': g_a * da_legs * pass_legs * standing * (

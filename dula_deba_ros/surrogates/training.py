@@ -100,7 +100,7 @@ def build_model(config: SurrogateConfig, thresholds: Thresholds = Thresholds()) 
         config = SurrogateConfig(**{**config.as_dict(), 'hidden': config.hidden,
                                     'edges': tuple(band_edges(config.kind, thresholds))})
     offset, scale = input_normalization(config.kind)
-    return SurrogateNet(config, offset, scale, thresholds)
+    return SurrogateNet(config, offset, scale)
 
 
 def _device(name: str) -> torch.device:
