@@ -17,7 +17,7 @@ import aiohttp
 import pytest
 
 from dula_deba_ros.dashboard.server import (
-    _Client, DashboardConfig, DashboardServer, LatestFrame, make_config)
+    _Client, DashboardConfig, DashboardServer, LatestFrame, make_config, slot_wait)
 from dula_deba_ros.exceptions import ConfigError
 
 
@@ -115,6 +115,19 @@ def test_latest_frame_keeps_only_the_newest():
         await asyncio.wait_for(outbox.wait(), 1.0)
         return outbox.take(), outbox.take(), outbox.sent, outbox.dropped
     assert asyncio.run(check()) == ('9', None, 1, 9)
+
+
+def test_frames_are_paced_on_a_fixed_grid():
+    """One frame per slot of the period; a late frame does not push the next ones back."""
+    period_s, slot = 0.1, -1
+    wait_s, slot = slot_wait(0.15, period_s, slot)  # late in slot 1: at once
+    assert (wait_s, slot) == (0.0, 1)
+    wait_s, slot = slot_wait(0.2, period_s, slot)  # slot 2 starts: at once, not at 0.25
+    assert (wait_s, slot) == (0.0, 2)
+    wait_s, slot = slot_wait(0.21, period_s, slot)  # slot 2 taken: wait for slot 3
+    assert slot == 3 and abs(wait_s - 0.09) < 1e-9
+    wait_s, slot = slot_wait(0.95, period_s, slot)  # after a pause: at once
+    assert (wait_s, slot) == (0.0, 9)
 
 
 def test_token_guards_the_page_and_the_socket(feeder):

@@ -5,8 +5,9 @@ Routes: ``GET /`` the page (HTML with its CSS and JavaScript inlined from ``stat
 route that changes anything; what a client sends on the WebSocket closes its connection.
 
 Frames: the owner calls :meth:`DashboardServer.notify` (any thread) when new data arrives;
-the server then calls the owner's ``snapshot()`` at most ``max_rate_hz`` times a second (in
-the server's thread), encodes the dict as JSON once, and offers the text to every client.
+the server then calls the owner's ``snapshot()`` at most once per slot of ``1 / max_rate_hz``
+(:func:`slot_wait`; in the server's thread), encodes the dict as JSON once, and offers the
+text to every client, each sent at most once per slot as well.
 A client holds only the newest frame it has not sent yet (:class:`LatestFrame`): a frame
 replaced before it went out is dropped, never queued, so a slow client gets fresh frames at
 its own pace and never slows the others.
@@ -119,6 +120,21 @@ def page_html() -> str:
     css = (STATIC_DIR / 'dashboard.css').read_text()
     script = (STATIC_DIR / 'dashboard.js').read_text()
     return html.replace('/*DASHBOARD_CSS*/', css).replace('/*DASHBOARD_JS*/', script)
+
+
+def slot_wait(now_s: float, period_s: float, last_slot: int) -> tuple:
+    """When an event at ``now_s`` may happen: at most one per slot ``[k, k + 1) * period_s``.
+
+    The slots are a fixed grid of ``time.monotonic()`` (the loop's clock), so an event that
+    came late does not push the later ones back: a pace measured from the last event drifts
+    behind a producer paced on the same period (the dashboard node's wake-ups, on this grid)
+    by the worst delay seen, and then shows data that much older.
+
+    Returns:
+        ``(wait_s, slot)``: how long to wait (0: now) and the slot taken.
+    """
+    slot = max(int(now_s // period_s), last_slot + 1)
+    return max(0.0, slot * period_s - now_s), slot
 
 
 class LatestFrame:
@@ -282,14 +298,13 @@ class DashboardServer:
     async def _broadcast(self) -> None:
         """Build a frame when notified, at most ``max_rate_hz`` times a second."""
         loop = asyncio.get_running_loop()
-        period_s, last_s = 1.0 / self.config.max_rate_hz, -float('inf')
+        period_s, slot = 1.0 / self.config.max_rate_hz, -1
         while True:
             await self._dirty.wait()
-            wait_s = last_s + period_s - loop.time()
+            wait_s, slot = slot_wait(loop.time(), period_s, slot)
             if wait_s > 0:
                 await asyncio.sleep(wait_s)
             self._dirty.clear()
-            last_s = loop.time()
             try:
                 frame = self._snapshot()
             except Exception:  # noqa: B902 - a bad message must not stop the dashboard
@@ -384,18 +399,17 @@ class DashboardServer:
     async def _send(self, client: _Client) -> None:
         """Send the client's newest frame, at most ``max_rate_hz`` a second, until closed."""
         loop = asyncio.get_running_loop()
-        period_s, last_s = 1.0 / self.config.max_rate_hz, -float('inf')
+        period_s, slot = 1.0 / self.config.max_rate_hz, -1
         config = self.config
         while not (client.stopping or client.ws.closed):
             await client.outbox.wait()
-            wait_s = last_s + period_s - loop.time()
+            wait_s, slot = slot_wait(loop.time(), period_s, slot)
             if wait_s > 0:
                 await asyncio.sleep(wait_s)
             if client.stopping:
                 return
             # The newest frame, which may have come in while waiting.
             text = client.outbox.take()
-            last_s = loop.time()
             buffered = client.transport.get_write_buffer_size() if client.transport else 0
             try:
                 if buffered > config.max_buffer_bytes:

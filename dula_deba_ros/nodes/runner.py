@@ -22,7 +22,9 @@ called before it is destroyed.
 A node that only shows the newest data at a fixed rate (the dashboard) sets a
 ``spin_period_s`` attribute: the executor then wakes once per period instead of once per
 message, runs every callback ready then (its subscriptions keep the newest message: depth 1),
-and calls the node's ``spun()``, if any, after them.
+and calls the node's ``spun()``, if any, after them. The wake-ups are on the multiples of the
+period of ``time.monotonic()``, the grid the dashboard's server paces its frames on
+(:func:`dula_deba_ros.dashboard.server.slot_wait`).
 """
 from dataclasses import dataclass
 import gc
@@ -163,7 +165,7 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
                                 rclpy.logging.get_logger('dula_deba_ros'))
         period_s = min((n.spin_period_s for n in nodes if getattr(n, 'spin_period_s', 0)),
                        default=0.0)
-        next_s = time.monotonic()
+        next_s = time.monotonic() // period_s * period_s if period_s else 0.0
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
             try:
                 if not period_s:
@@ -177,8 +179,8 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
                 now = time.monotonic()
                 if next_s > now:
                     time.sleep(next_s - now)
-                else:  # fell behind: keep the period from now on, no burst to catch up
-                    next_s = now
+                else:  # fell behind: back on the grid from now on, no burst to catch up
+                    next_s = now // period_s * period_s
             except (KeyboardInterrupt, ExternalShutdownException):
                 raise
             except Exception as error:  # noqa: B902 (the callback boundary: log, stay up)
