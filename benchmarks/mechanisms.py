@@ -13,8 +13,8 @@ figure of the whole command.
 * ``mvnx_map``: segment poses to canonical angles (``mvnx_chunk``), per frame.
 * ``scoring``: the report's stages from memory (exact, surrogates, ``frames.csv`` by
   ``csv.writer``, summaries, gradients), per frame.
-* ``bag_read``: the JointState messages of a bag read as chunks (rosbags' deserializer for
-  every message), per message.
+* ``bag_read``: the JointState messages of a bag read as chunks, per message, with the
+  slicing decoder (``JointStateDecoder``) and with rosbags' deserializer for every message.
 
 ``read_us`` and ``consume_us`` add up the report's work per frame (reading; mapping and
 scoring), and ``one_process_estimate_frames_per_s`` is what one idle core would stream:
@@ -103,13 +103,30 @@ def scoring_figures(path, rounds: int, out_dir) -> dict:
 
 
 def bag_figures(bag, frames: int, rounds: int) -> dict:
-    """CPU us per message of the bag's chunks."""
-    from dula_deba_ros.inputs.bags import chunks
+    """CPU us per message of the bag's chunks, with the slicing decoder and without it."""
+    from dula_deba_ros.inputs.bags import chunks, files
     from dula_deba_ros.inputs.sources import SourceOptions
+    decoder = files.JointStateDecoder
+
+    class Plain:
+        def __init__(self, deserialize, most=16):
+            self.deserialize = deserialize
+
+        def __call__(self, raw):
+            return self.deserialize(raw, files.JOINT_STATE)
+
+    runs = {'decoder': [], 'rosbags_deserialize': []}
     options = SourceOptions()
-    return {'rosbags_deserialize': [cpu_us(
-        lambda: sum(len(t) for _, t, _ in chunks.iter_bag_chunks(bag, options)), frames)
-        for _ in range(rounds)]}
+    for _ in range(rounds):
+        for label, kind in (('decoder', decoder), ('rosbags_deserialize', Plain)):
+            files.JointStateDecoder = kind
+            try:
+                runs[label].append(cpu_us(
+                    lambda: sum(len(t) for _, t, _ in chunks.iter_bag_chunks(bag, options)),
+                    frames))
+            finally:
+                files.JointStateDecoder = decoder
+    return runs
 
 
 def medians(runs: dict) -> dict:
@@ -164,7 +181,9 @@ def main() -> int:
             'as_is': estimate(reader, consumer),
             'xml_reader': estimate(mvnx['xml'], consumer),
             'without_swar': estimate(mvnx['scan_without_swar'], consumer),
-            'bag': estimate(bag_read['rosbags_deserialize'], consumer - mvnx['map'])},
+            'bag': estimate(bag_read['decoder'], consumer - mvnx['map']),
+            'bag_without_decoder': estimate(bag_read['rosbags_deserialize'],
+                                            consumer - mvnx['map'])},
     }, indent=2))
     return 0
 

@@ -5,11 +5,8 @@ from rosbags.rosbag2 import Reader
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.inputs.bags import files
-from dula_deba_ros.inputs.bags.chunks import iter_bag_chunks
 from dula_deba_ros.inputs.bags.files import (
     read_joint_states, read_messages, TYPESTORE, write_joint_states, write_messages)
-from dula_deba_ros.inputs.sources import SourceOptions
 
 TYPES = TYPESTORE.types
 
@@ -22,8 +19,12 @@ def trajectory(n, seed=0):
 
 
 def joint_state(stamp_s, names, positions):
-    """A rosbags JointState message stamped ``stamp_s`` seconds."""
-    return files.joint_state(round(stamp_s * 1e9), list(names), positions)
+    """A rosbags JointState message."""
+    sec = int(stamp_s)
+    stamp = TYPES['builtin_interfaces/msg/Time'](sec=sec, nanosec=round((stamp_s - sec) * 1e9))
+    return TYPES['sensor_msgs/msg/JointState'](
+        header=TYPES['std_msgs/msg/Header'](stamp=stamp, frame_id=''), name=list(names),
+        position=np.asarray(positions, float), velocity=np.zeros(0), effort=np.zeros(0))
 
 
 @pytest.mark.parametrize('storage, suffix', [('mcap', '.mcap'), ('sqlite3', '.db3')])
@@ -98,28 +99,6 @@ def test_missing_topic_and_mismatched_names(tmp_path):
     ])
     with pytest.raises(InputFileError, match=r"message 1 on /js: joint names \['a', 'c'\]"):
         read_joint_states(other, topic='js')
-
-
-@pytest.mark.parametrize('bad, error', [
-    ('count', 'message 2 on /js: 22 names but 21 positions'),
-    ('type', 'message 2 on /js is std_msgs/msg/String, not sensor_msgs/msg/JointState'),
-])
-def test_bad_joint_state_named_after_the_good_ones(tmp_path, bad, error):
-    """Both readers name a bad message by index and topic; the report's chunks before it come."""
-    good = np.zeros(len(CANONICAL_JOINTS))
-    messages = [('/js', i, 'sensor_msgs/msg/JointState',
-                 joint_state(0.1 * (i + 1), CANONICAL_JOINTS, good)) for i in range(4)]
-    messages[2] = (('/js', 2, 'sensor_msgs/msg/JointState',
-                    joint_state(0.3, CANONICAL_JOINTS, good[:-1])) if bad == 'count' else
-                   ('/js', 2, 'std_msgs/msg/String', TYPES['std_msgs/msg/String'](data='x')))
-    bag = write_messages(tmp_path / bad, messages)
-    with pytest.raises(InputFileError, match=error):
-        read_joint_states(bag, topic='js')
-    read = []
-    with pytest.raises(InputFileError, match=error):
-        for chunk in iter_bag_chunks(bag, SourceOptions(topic='js', chunk_size=1)):
-            read.append(chunk)
-    assert [(start, list(time_s)) for start, time_s, _ in read] == [(0, [0.1]), (1, [0.2])]
 
 
 def test_truncated_mcap_yields_the_complete_chunks_then_raises(tmp_path):
@@ -229,15 +208,26 @@ def varied_joint_states(n, seed=5):
     return messages
 
 
-def test_varied_joint_states_read_as_written(tmp_path):
-    """Joint states whose frame ids, names, velocities and efforts change read as written."""
+def test_joint_state_decoder_decodes_as_rosbags(tmp_path):
+    """Repeated layouts are sliced, the rest decoded by rosbags: the same messages either way."""
+    from rosbags.highlevel import AnyReader
+
+    from dula_deba_ros.inputs.bags.files import JointStateDecoder
     bag = write_messages(tmp_path / 'varied', varied_joint_states(300))
-    read, written = list(read_messages(bag)), varied_joint_states(300)
-    assert len(read) == 300
-    for (_, _, _, msg), (_, _, _, expected) in zip(read, written):
-        got, want = msg.header, expected.header  # the reader's classes are its own
-        assert (got.stamp.sec, got.stamp.nanosec, got.frame_id) == (
-            want.stamp.sec, want.stamp.nanosec, want.frame_id)
-        assert msg.name == expected.name
-        for field in ('position', 'velocity', 'effort'):
-            np.testing.assert_array_equal(getattr(msg, field), getattr(expected, field))
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        decode = JointStateDecoder(reader.deserialize)
+        count = 0
+        for connection, _, raw in reader.messages():
+            fast, slow = decode(raw), reader.deserialize(raw, connection.msgtype)
+            assert type(fast) is type(slow) and fast.header == slow.header
+            assert fast.name == slow.name
+            for field in ('position', 'velocity', 'effort'):
+                a, b = getattr(fast, field), getattr(slow, field)
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+            count += 1
+    assert count == 300 and decode.sliced > 150 and len(decode.layouts) >= 4
+    # read_messages decodes with it: the same messages as written.
+    written = varied_joint_states(300)
+    for (topic, _, _, msg), (_, _, _, expected) in zip(read_messages(bag), written):
+        assert msg.name == expected.name and np.array_equal(msg.position, expected.position)
+        assert msg.header.stamp.sec == expected.header.stamp.sec

@@ -14,7 +14,7 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
 from dula_deba_ros.exceptions import InputFileError, JointError
-from dula_deba_ros.inputs.bags.files import iter_joint_states, qualified_topic
+from dula_deba_ros.inputs.bags.files import JOINT_STATE, qualified_topic, read_messages
 from dula_deba_ros.inputs.joint_state import canonical_posture
 
 
@@ -30,7 +30,7 @@ def message_count(path, topic: str) -> Optional[int]:
 
 
 class _Chunk:
-    """Messages gathered for one chunk: where, time, names and positions of each."""
+    """Messages gathered for one chunk: times and (name-list key, positions) per message."""
 
     def __init__(self, path: str, neutral: tuple):
         self.path, self.neutral = path, neutral
@@ -38,9 +38,12 @@ class _Chunk:
         self.clear()
 
     def clear(self):
-        self.wheres, self.times, self.keys, self.positions = [], [], [], []
+        self.times, self.keys, self.positions, self.indices = [], [], [], []
 
-    def add(self, where: str, time_s: float, names: tuple, positions: np.ndarray):
+    def add(self, index: int, topic: str, msg, timestamp_ns: int):
+        where = f'message {index} on {topic}'
+        names = tuple(msg.name)
+        position = np.asarray(msg.position, dtype=float)
         if names not in self.layouts:
             try:
                 _, name_set = canonical_posture(names, np.zeros(len(names)),
@@ -48,12 +51,17 @@ class _Chunk:
             except JointError as error:
                 raise InputFileError(self.path, f'{where}: {error}') from None
             self.layouts[names] = name_set
-        self.wheres.append(where)
-        self.times.append(time_s)
+        if len(position) != len(names):
+            raise InputFileError(self.path, f'{where}: {len(names)} names but '
+                                 f'{len(position)} positions')
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        self.times.append((stamp_ns or timestamp_ns) * 1e-9)
         self.keys.append(names)
-        self.positions.append(positions)
+        self.positions.append(position)
+        self.indices.append(index)
 
-    def angles_deg(self) -> np.ndarray:
+    def angles_deg(self, topic: str) -> np.ndarray:
         """The chunk's postures, shape (m, 22), degrees; raises on a non-finite position."""
         groups = {}
         for row, names in enumerate(self.keys):
@@ -64,8 +72,9 @@ class _Chunk:
             bad = ~np.isfinite(positions)
             if bad.any():
                 row, column = np.argwhere(bad)[0]
-                raise InputFileError(self.path, f'{self.wheres[rows[row]]}: position of '
-                                     f'{names[column]} is not finite ({positions[row, column]})')
+                raise InputFileError(self.path, f'message {self.indices[rows[row]]} on {topic}: '
+                                     f'position of {names[column]} is not finite '
+                                     f'({positions[row, column]})')
             out[rows] = np.rad2deg(self._canonical_rad(names, positions))
         return out
 
@@ -104,13 +113,19 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
     start = 0
     with tqdm(total=total, unit='msg', unit_scale=True, desc=os.path.basename(str(path)),
               disable=not options.progress, file=sys.stderr) as bar:
-        for message in iter_joint_states(path, topic):
-            chunk.add(*message)
+        for index, (name, timestamp_ns, msgtype, msg) in enumerate(
+                read_messages(path, [topic])):
+            if msgtype != JOINT_STATE:
+                raise InputFileError(str(path), f'message {index} on {name} is {msgtype}, '
+                                     f'not {JOINT_STATE}')
+            chunk.add(index, name, msg, timestamp_ns)
             if len(chunk.keys) == options.chunk_size:
-                yield start, np.array(chunk.times), chunk.angles_deg()
+                yield start, np.array(chunk.times), chunk.angles_deg(topic)
                 bar.update(len(chunk.keys))
                 start += len(chunk.keys)
                 chunk.clear()
         if chunk.keys:
-            yield start, np.array(chunk.times), chunk.angles_deg()
+            yield start, np.array(chunk.times), chunk.angles_deg(topic)
             bar.update(len(chunk.keys))
+        elif start == 0:
+            raise InputFileError(str(path), f'topic {topic} has no messages')

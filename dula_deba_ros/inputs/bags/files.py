@@ -17,6 +17,7 @@ truncated: :class:`InputFileError` says how many messages were read. An sqlite3 
 """
 import logging
 import pathlib
+import struct
 from typing import Iterable, Iterator, Optional
 
 import numpy as np
@@ -125,23 +126,18 @@ def write_joint_states(path, time_s, names, positions_rad, *, topic: str = 'huma
     if not np.all(np.isfinite(positions_rad)):
         row = int(np.flatnonzero(~np.isfinite(positions_rad).all(axis=1))[0])
         raise ConfigError(f'positions_rad row {row} is not finite')
-    stamps_ns = np.round(time_s * 1e9).astype(np.int64).tolist()
-    return write_messages(path, ((topic, stamp_ns, JOINT_STATE,
-                                  joint_state(stamp_ns, names, row, frame_id))
-                                 for stamp_ns, row in zip(stamps_ns, positions_rad)),
-                          storage=storage)
-
-
-def joint_state(stamp_ns: int, names: list, positions_rad, frame_id: str = ''):
-    """Return a rosbags JointState of positions at ``stamp_ns``, velocity and effort empty."""
     types = TYPESTORE.types
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    return types[JOINT_STATE](
-        header=types['std_msgs/msg/Header'](
-            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
-            frame_id=frame_id),
-        name=names, position=np.array(positions_rad, dtype=float), velocity=np.zeros(0),
-        effort=np.zeros(0))
+    stamps_ns = np.round(time_s * 1e9).astype(np.int64)
+
+    def messages():
+        for stamp_ns, row in zip(stamps_ns, positions_rad):
+            stamp = types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 10**9),
+                                                         nanosec=int(stamp_ns % 10**9))
+            yield topic, int(stamp_ns), JOINT_STATE, types[JOINT_STATE](
+                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
+                name=names, position=row.copy(), velocity=np.zeros(0), effort=np.zeros(0))
+
+    return write_messages(path, messages(), storage=storage)
 
 
 def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
@@ -193,10 +189,14 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
     connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
     count = 0
     stream = reader.messages(connections=connections)
+    joint_states = JointStateDecoder(reader.deserialize)
     while True:
         try:
             connection, timestamp_ns, raw = next(stream)
-            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.msgtype == JOINT_STATE:
+                msg = joint_states(raw)
+            else:
+                msg = reader.deserialize(raw, connection.msgtype)
         except StopIteration:
             return
         except Exception as err:  # any failure of the storage or decoder
@@ -206,35 +206,133 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
         count += 1
 
 
-def iter_joint_states(path, topic: str = 'human/joint_states') -> Iterator[tuple]:
-    """Iterate over a topic of ``sensor_msgs/msg/JointState``, each message checked.
+_CDR_LE = b'\x00\x01\x00\x00'  # encapsulation header: CDR, little endian
+_ARRAYS = ('position', 'velocity', 'effort')
+
+
+class _Layout:
+    """Where the fields of JointState CDR bytes of one layout lie, checked against rosbags.
+
+    ``fixed``: (start, bytes) of everything but the stamp and the float arrays (lengths,
+    names, padding); a message with the same length and these bytes has the same names,
+    frame id and array lengths, and its floats at ``arrays`` (offset, count each).
+    """
+
+    def __init__(self, raw: bytes, frame_id: str, names: list, arrays: list, end: int):
+        self.frame_id, self.names, self.arrays = frame_id, names, arrays
+        cuts = [(0, 4), (12, arrays[0][0])]
+        for (offset, count), (following, _) in zip(arrays, arrays[1:] + [(end, 0)]):
+            cuts.append((offset + 8 * count, following))
+        cuts.append((end, len(raw)))
+        self.fixed = [(a, raw[a:b]) for a, b in cuts if b > a]
+
+    @classmethod
+    def of(cls, raw: bytes, msg) -> Optional['_Layout']:
+        """The layout of ``raw`` if parsing it gives exactly ``msg`` (rosbags' decoding)."""
+        if raw[:4] != _CDR_LE:
+            return None
+        for pad_empty in (True, False):
+            try:
+                layout = cls._parse(raw, pad_empty)
+            except (struct.error, UnicodeDecodeError, ValueError):
+                continue
+            if layout is not None and layout._decodes_as(raw, msg):
+                # rosbags' classes for this reader (it may build its own from the bag).
+                layout.types = type(msg), type(msg.header), type(msg.header.stamp)
+                return layout
+        return None
+
+    @classmethod
+    def _parse(cls, raw: bytes, pad_empty: bool) -> Optional['_Layout']:
+        """Parse by the CDR rules (alignment from the byte after the encapsulation header)."""
+        def align(at, size):
+            return 4 + -(-(at - 4) // size) * size
+
+        def string(at):
+            at = align(at, 4)
+            (length,) = struct.unpack_from('<I', raw, at)
+            if length < 1 or raw[at + 3 + length] != 0:
+                raise ValueError('not a CDR string')
+            return raw[at + 4:at + 3 + length].decode('utf-8'), at + 4 + length
+
+        frame_id, at = string(12)
+        at = align(at, 4)
+        (count,) = struct.unpack_from('<I', raw, at)
+        at += 4
+        names = []
+        for _ in range(count):
+            name, at = string(at)
+            names.append(name)
+        arrays = []
+        for _ in _ARRAYS:
+            at = align(at, 4)
+            (count,) = struct.unpack_from('<I', raw, at)
+            at += 4
+            if count or pad_empty:
+                at = align(at, 8)
+            arrays.append((at, count))
+            at += 8 * count
+        return cls(raw, frame_id, names, arrays, at) if at <= len(raw) else None
+
+    def _decodes_as(self, raw: bytes, msg) -> bool:
+        stamp = struct.unpack_from('<iI', raw, 4)
+        if (stamp != (msg.header.stamp.sec, msg.header.stamp.nanosec)
+                or self.frame_id != msg.header.frame_id or self.names != list(msg.name)):
+            return False
+        return all(
+            np.asarray(getattr(msg, field)).dtype == np.float64
+            and np.asarray(getattr(msg, field)).tobytes() == raw[at:at + 8 * count]
+            for field, (at, count) in zip(_ARRAYS, self.arrays))
+
+    def matches(self, raw: bytes) -> bool:
+        """Whether ``raw`` (of this layout's length) has this layout."""
+        return all(raw.startswith(part, at) for at, part in self.fixed)
+
+    def decode(self, raw: bytes):
+        """The message, as rosbags decodes it (arrays as read-only views of ``raw``)."""
+        joint_state, header, time = self.types
+        sec, nanosec = struct.unpack_from('<iI', raw, 4)
+        arrays = [np.frombuffer(raw, dtype=np.float64, count=count, offset=at)
+                  for at, count in self.arrays]
+        return joint_state(header=header(stamp=time(sec=sec, nanosec=nanosec),
+                                         frame_id=self.frame_id),
+                           name=list(self.names), position=arrays[0], velocity=arrays[1],
+                           effort=arrays[2])
+
+
+class JointStateDecoder:
+    """Decodes ``sensor_msgs/msg/JointState`` CDR bytes as rosbags does, fast when they repeat.
+
+    rosbags' generated decoder takes some 35 microseconds a message. A recording's messages
+    mostly share one layout (the same frame id and joint names): the first message of each
+    length is decoded by rosbags and parsed here; where the two agree, later messages of that
+    length whose every byte but the stamp and the float values is the same are decoded by
+    slicing (the same values and types). Anything else goes to rosbags.
 
     Args:
-        path: A bag directory or storage file.
-        topic: The topic.
-
-    Yields:
-        ``(where, time_s, names, positions)``: the message named (``'message 3 on /js'``); its
-        header stamp, else (a zero stamp) its bag time, seconds; its joint names (a tuple);
-        its positions, shape (k,), radians, one per name.
-
-    Raises:
-        InputFileError: The topic is missing, empty or not JointState, a message's names and
-            positions differ in number, or the bag is unreadable.
+        deserialize: rosbags' ``deserialize(raw, msgtype)``.
+        most: Most layouts kept.
     """
-    index = -1
-    for index, (name, timestamp_ns, msgtype, msg) in enumerate(read_messages(path, [topic])):
-        where = f'message {index} on {name}'
-        if msgtype != JOINT_STATE:
-            raise InputFileError(str(path), f'{where} is {msgtype}, not {JOINT_STATE}')
-        positions = np.asarray(msg.position, dtype=float)
-        if len(positions) != len(msg.name):
-            raise InputFileError(str(path), f'{where}: {len(msg.name)} names but '
-                                 f'{len(positions)} positions')
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        yield where, (stamp_ns or timestamp_ns) * 1e-9, tuple(msg.name), positions
-    if index < 0:
-        raise InputFileError(str(path), f'topic {qualified_topic(topic)} has no messages')
+
+    def __init__(self, deserialize, most: int = 16):
+        """Start with no layouts."""
+        self.deserialize, self.most = deserialize, most
+        self.layouts = {}
+        self.sliced = 0  # messages decoded by slicing
+
+    def __call__(self, raw: bytes):
+        """Decode one message."""
+        if not isinstance(raw, bytes):
+            raw = bytes(raw)
+        layout = self.layouts.get(len(raw))
+        if layout is not None and layout.matches(raw):
+            self.sliced += 1
+            return layout.decode(raw)
+        msg = self.deserialize(raw, JOINT_STATE)
+        if len(raw) not in self.layouts and len(self.layouts) < self.most:
+            # Learnt once per length; None: messages of this length all go to rosbags.
+            self.layouts[len(raw)] = _Layout.of(raw, msg)
+        return msg
 
 
 def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
@@ -245,25 +343,34 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
         topic: The topic.
 
     Returns:
-        ``(time_s, names, positions)``: times (:func:`iter_joint_states`), shape (n,),
-        seconds; the joint names of the first message (a tuple, length k); positions, shape
-        (n, k), radians, each message reordered to those names.
+        ``(time_s, names, positions)``: header stamps, shape (n,), seconds; the joint names of
+        the first message (a tuple, length k); positions, shape (n, k), radians, each message
+        reordered to those names.
 
     Raises:
-        InputFileError: As :func:`iter_joint_states`, and a message whose names are not
-            those of the first message.
+        InputFileError: The topic is missing, empty or not JointState, a message's names or
+            position count disagree with the first message, or the bag is unreadable.
     """
     times, rows, names = [], [], None
-    for where, time_s, message_names, positions in iter_joint_states(path, topic):
+    for index, (name, _, msgtype, msg) in enumerate(read_messages(path, [topic])):
+        where = f'message {index} on {name}'
+        if msgtype != JOINT_STATE:
+            raise InputFileError(str(path), f'{where} is {msgtype}, not {JOINT_STATE}')
+        position = np.asarray(msg.position, dtype=float)
+        if len(position) != len(msg.name):
+            raise InputFileError(str(path), f'{where}: {len(msg.name)} names but '
+                                 f'{len(position)} positions')
         if names is None:
-            names = message_names
-        elif message_names != names:
-            if sorted(message_names) != sorted(names):
-                raise InputFileError(str(path), f'{where}: joint names {list(message_names)} '
-                                     f"differ from the first message's {list(names)}")
-            positions = positions[[message_names.index(n) for n in names]]
-        times.append(time_s)
-        rows.append(positions)
+            names = tuple(msg.name)
+        elif tuple(msg.name) != names:
+            if sorted(msg.name) != sorted(names):
+                raise InputFileError(str(path), f'{where}: joint names {list(msg.name)} differ '
+                                     f"from the first message's {list(names)}")
+            position = position[[list(msg.name).index(n) for n in names]]
+        times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        rows.append(position)
+    if names is None:
+        raise InputFileError(str(path), f'topic {qualified_topic(topic)} has no messages')
     return np.array(times), names, np.stack(rows)
 
 
@@ -275,7 +382,7 @@ class _Cursor:
 
     def take(self, size: int) -> bytes:
         if self.pos + size > len(self.data):
-            raise ValueError('record ends early')
+            raise struct.error('record ends early')
         self.pos += size
         return self.data[self.pos - size:self.pos]
 
