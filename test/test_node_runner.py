@@ -26,17 +26,16 @@ NODE = textwrap.dedent("""
             if CASE == 'config':
                 raise ConfigError('parameter frame_rate must be > 0, got -1')
             self.calls = 0
-            self.spuns = 0
-            if CASE == 'period':
+            if CASE in ('period', 'mixed'):
                 self.spin_period_s = 0.1
                 self.start_s = time.monotonic()
             self.create_timer(0.01, self.tick)
 
         def tick(self):
             self.calls += 1
-            if CASE == 'period':
+            if CASE in ('period', 'mixed'):
                 if time.monotonic() - self.start_s >= 1.0:
-                    print('calls', self.calls, 'spun', self.spuns, flush=True)
+                    print('calls', self.calls, flush=True)
                     self.finished = True
             elif self.calls >= 25:
                 print('calls', self.calls, flush=True)
@@ -46,11 +45,11 @@ NODE = textwrap.dedent("""
             elif CASE == 'package' and self.calls == 3:
                 raise JointError('unknown joints: [tail]')
 
-        def spun(self):
-            self.spuns += 1
 
 
-    raise SystemExit(run_nodes([Failing], []))
+    # 'mixed': beside a node without a spin period, the period must not slow anything.
+    others = [lambda: Node('runner_plain')] if CASE == 'mixed' else []
+    raise SystemExit(run_nodes([Failing, *others], []))
 """)
 
 
@@ -88,9 +87,17 @@ def test_a_node_with_a_spin_period_wakes_once_per_period(ros_env):
     """A 100 Hz timer in a node spun every 0.1 s runs about 10 times a second, not 100."""
     done = run_case('period', ros_env)
     assert done.returncode == 0, done.stderr
-    found = re.search(r'calls (\d+) spun (\d+)', done.stdout)
+    found = re.search(r'calls (\d+)', done.stdout)
     assert found, done.stdout + done.stderr
-    calls, spuns = int(found.group(1)), int(found.group(2))
-    # About 10 periods in the second (fewer when the machine is busy); spun() after each.
-    assert 4 <= calls <= 12, (calls, spuns)
-    assert calls - 1 <= spuns <= calls + 1, (calls, spuns)
+    # About 10 periods in the second (fewer when the machine is busy).
+    assert 4 <= int(found.group(1)) <= 12, done.stdout
+
+
+def test_a_spin_period_beside_a_node_without_one_changes_nothing(ros_env):
+    """Beside a node that did not ask for a period, the 100 Hz timer runs per event."""
+    done = run_case('mixed', ros_env)
+    assert done.returncode == 0, done.stderr
+    found = re.search(r'calls (\d+)', done.stdout)
+    assert found, done.stdout + done.stderr
+    # About 100 in the second; far more than the 10 that a 0.1 s period would allow.
+    assert int(found.group(1)) >= 40, done.stdout

@@ -18,7 +18,9 @@ and never scores:
 Intake is decimated too: every subscription keeps only the newest message (depth 1, ``raw``:
 the serialized bytes), and the executor wakes once per frame period (``spin_period_s``, see
 :func:`dula_deba_ros.nodes.runner.run_nodes`), not once per message: each wake-up takes at
-most the newest message of each topic and, when one came, tells the server once. A frame
+most the newest message of each topic. A message tells the server that there is news
+(:meth:`~dula_deba_ros.dashboard.server.DashboardServer.notify`: once a frame, a flag check
+after that), so any executor loop serves the page. A frame
 deserializes what changed when it is built, so 100 Hz of input costs at most 30 copies a
 second per topic.
 A message that cannot be read is counted and logged (throttled), never fatal. Publishes
@@ -101,7 +103,6 @@ class ErgonomicsDashboard(Node):
         self._raw = {}
         self._parsed = {}
         self._lock = threading.Lock()
-        self._fresh = False
         self.bad_messages = 0
         self._last_error_s = -float('inf')
         topics = _TOPICS + ((f'ergonomics/{values["gradient_method"]}_gradient', JointState,
@@ -115,7 +116,7 @@ class ErgonomicsDashboard(Node):
         self.server = DashboardServer(config, self._snapshot)
         self.url = self.server.start()
         self.create_timer(values['status_period_s'], self._publish_status)
-        # run_nodes wakes once per frame period (then calls spun()), not once per message.
+        # A process of dashboards only is woken once per frame period (run_nodes).
         self.spin_period_s = 1.0 / config.max_rate_hz
         # The address goes to stdout as well as the log: `make demo` and a shell show it.
         print(f'ergonomics_dashboard: open {self.url}', flush=True)
@@ -123,13 +124,7 @@ class ErgonomicsDashboard(Node):
 
     def _keep(self, field: str, raw: bytes) -> None:
         self._raw[field] = raw
-        self._fresh = True
-
-    def spun(self) -> None:
-        """After a wake-up's callbacks: tell the server once if a message came."""
-        if self._fresh:
-            self._fresh = False
-            self.server.notify()
+        self.server.notify()
 
     def _parse(self, field: str):
         """The newest message of ``field`` as frame content (cached until a new one comes)."""

@@ -20,11 +20,12 @@ attribute, if any, becomes the process's. A node's ``close()`` (stop and join it
 called before it is destroyed.
 
 A node that only shows the newest data at a fixed rate (the dashboard) sets a
-``spin_period_s`` attribute: the executor then wakes once per period instead of once per
-message, runs every callback ready then (its subscriptions keep the newest message: depth 1),
-and calls the node's ``spun()``, if any, after them. The wake-ups are on the multiples of the
-period of ``time.monotonic()``, the grid the dashboard's server paces its frames on
-(:func:`dula_deba_ros.dashboard.server.slot_wait`).
+``spin_period_s`` attribute. Where every node of the process sets one, the executor wakes once
+per (shortest) period instead of once per message and runs every callback ready then (the
+subscriptions keep the newest message: depth 1); beside any other node it spins per message as
+usual, so the period never slows a node that did not ask for it. The wake-ups are on the
+multiples of the period of ``time.monotonic()``, the grid the dashboard's server paces its
+frames on (:func:`dula_deba_ros.dashboard.server.slot_wait`).
 """
 from dataclasses import dataclass
 import gc
@@ -163,8 +164,8 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         gc.freeze()
         errors = CallbackErrors(nodes[0].get_logger() if nodes else
                                 rclpy.logging.get_logger('dula_deba_ros'))
-        period_s = min((n.spin_period_s for n in nodes if getattr(n, 'spin_period_s', 0)),
-                       default=0.0)
+        periods = [getattr(n, 'spin_period_s', 0) for n in nodes]
+        period_s = min(periods) if periods and all(periods) else 0.0
         next_s = time.monotonic() // period_s * period_s if period_s else 0.0
         while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
             try:
@@ -172,9 +173,6 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
                     executor.spin_once(timeout_sec=0.1)
                     continue
                 spin_ready(executor)
-                for node in nodes:
-                    if hasattr(node, 'spun'):
-                        node.spun()
                 next_s += period_s
                 now = time.monotonic()
                 if next_s > now:
