@@ -59,7 +59,8 @@ def test_a_killed_writer_leaves_every_message_older_than_its_flush_period(tmp_pa
     values = [int(m.data) for *_, m in read_messages(bag)]
     stamps = [t for _, t, _, _ in read_messages(bag)]
     assert values == list(range(len(values)))
-    assert 0 < len(values) <= written
+    # The kill can land after a message is written and before the child counts it: one more.
+    assert 0 < len(values) <= written + 1
     # The last flush came at most one period (0.1 s) and one message before the kill; 0.5 s
     # leaves room for a loaded machine.
     assert stamps[-1] > kill_ns - 500_000_000
