@@ -25,7 +25,8 @@ if _ADDED_REPO_ROOT:
 def _isolated_ros_variables():
     """Return the ROS 2 variables that keep a test run to itself.
 
-    Discovery is always limited to localhost. The domain ID and the log folder are kept when the
+    Discovery is always limited to localhost; children dump their stack on a crash
+    (``PYTHONFAULTHANDLER``). The domain ID and the log folder are kept when the
     caller (``.ci/run``, ``make test``, a developer) already set them.
 
     Returns:
@@ -40,6 +41,9 @@ def _isolated_ros_variables():
         log_dir = tempfile.mkdtemp(prefix='dula_deba_ros_ros_log_')
         atexit.register(shutil.rmtree, log_dir, ignore_errors=True)
     variables['ROS_LOG_DIR'] = log_dir
+    # A child that crashes in C code (SIGSEGV, SIGABRT) prints its Python stack to stderr,
+    # which the test's assertion shows: a crash in CI then says where it happened.
+    variables['PYTHONFAULTHANDLER'] = '1'
     return variables
 
 

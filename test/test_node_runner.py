@@ -1,9 +1,10 @@
-"""run_nodes: configuration errors at start-up, errors escaping callbacks while spinning.
+"""run_nodes: configuration errors at start-up, errors escaping callbacks, stop signals.
 
 Each case runs a small node through ``run_nodes`` in its own process (as ``ros2 run`` would)
 and checks the exit status and the log.
 """
 import re
+import signal
 import subprocess
 import sys
 import textwrap
@@ -33,6 +34,11 @@ NODE = textwrap.dedent("""
 
         def tick(self):
             self.calls += 1
+            if CASE == 'signal':  # a long callback: the signal comes in the middle of it
+                print('callback started', flush=True)
+                time.sleep(1.0)
+                print('callback finished', flush=True)
+                return
             if CASE in ('period', 'mixed'):
                 if time.monotonic() - self.start_s >= 1.0:
                     print('calls', self.calls, flush=True)
@@ -46,6 +52,11 @@ NODE = textwrap.dedent("""
                 raise JointError('unknown joints: [tail]')
 
 
+        def close(self):
+            if CASE == 'signal':
+                print('closing', flush=True)
+                time.sleep(float(sys.argv[2]))
+                print('closed', flush=True)
 
     # 'mixed': beside a node without a spin period, the period must not slow anything.
     others = [lambda: Node('runner_plain')] if CASE == 'mixed' else []
@@ -101,3 +112,33 @@ def test_a_spin_period_beside_a_node_without_one_changes_nothing(ros_env):
     assert found, done.stdout + done.stderr
     # About 100 in the second; far more than the 10 that a 0.1 s period would allow.
     assert int(found.group(1)) >= 40, done.stdout
+
+
+def _stopped(env, signals, close_s):
+    """Start the 'signal' case, send ``signals`` (one at each printed line); return the result."""
+    process = subprocess.Popen([sys.executable, '-c', NODE, 'signal', str(close_s)], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for number, wait_for in signals:
+        while not lines or lines[-1] != wait_for:
+            lines.append(process.stdout.readline().strip())
+            assert lines[-1] or process.poll() is None, lines
+        process.send_signal(number)
+    out, err = process.communicate(timeout=60)
+    return process.returncode, lines + out.splitlines(), err
+
+
+@pytest.mark.parametrize('number', [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_lets_the_running_callback_finish_then_closes_in_order(ros_env, number):
+    status, lines, err = _stopped(ros_env, [(number, 'callback started')], 0.0)
+    assert status == 0, err
+    # The callback was not cut off; one callback at most after the signal; then close().
+    assert lines[-3:] == ['callback finished', 'closing', 'closed'], lines
+    assert 'Traceback' not in err
+
+
+def test_a_second_signal_while_closing_stops_at_once_with_130(ros_env):
+    status, lines, err = _stopped(ros_env, [(signal.SIGINT, 'callback started'),
+                                            (signal.SIGINT, 'closing')], 30.0)
+    assert status == 130, err
+    assert 'closed' not in lines and 'Traceback' not in err

@@ -1,9 +1,16 @@
 """What every node of the package shares: parameter declaration, the main loop, time stamps.
 
 Every node module's ``main()`` is ``run_nodes([NodeClass])``: init, spin a
-:class:`~rclpy.executors.SingleThreadedExecutor`, and on Ctrl-C (``KeyboardInterrupt``) or an
+:class:`~rclpy.executors.SingleThreadedExecutor`, and on Ctrl-C (SIGINT), SIGTERM or an
 external shutdown (``ExternalShutdownException``) close and destroy the nodes and shut rclpy
-down with exit status 0. A configuration error at start-up (a bad parameter value, a bad model
+down with exit status 0. The signals are the runner's own, not rclpy's: rclpy's handlers shut
+the context down from a thread of their own while this thread may be inside a wait or a
+callback (a CI run saw a monitor end with SIGSEGV at such a stop). Here a signal only asks the
+loop to end: the callback running then finishes, and the shutdown runs in order on this thread
+(executor, ``close()``, nodes, context). A second signal while closing stops at once (exit
+status 130: a close that hangs can still be interrupted).
+
+A configuration error at start-up (a bad parameter value, a bad model
 file: a :class:`~dula_deba_ros.exceptions.DulaDebaError` or a ``ParameterException`` raised
 while the nodes are built) is logged as one FATAL line and gives exit status 2, as the
 ``dula-deba`` command's bad input does.
@@ -27,9 +34,11 @@ usual, so the period never slows a node that did not ask for it. The wake-ups ar
 multiples of the period of ``time.monotonic()``, the grid the dashboard's server paces its
 frames on (:func:`dula_deba_ros.dashboard.server.slot_wait`).
 """
+import contextlib
 from dataclasses import dataclass
 import gc
 import re
+import signal
 import sys
 import time
 import traceback
@@ -40,11 +49,13 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from dula_deba_ros.exceptions import DulaDebaError
 
 EXIT_OK = 0
 EXIT_BAD_CONFIG = 2
+EXIT_INTERRUPTED = 130  # a second SIGINT or SIGTERM while the nodes close (as a shell gives)
 # At most one log per this many seconds for an error that escaped a callback before.
 CALLBACK_ERROR_THROTTLE_S = 10.0
 
@@ -129,14 +140,42 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
             (:func:`dula_deba_ros.threads.limited_threads`).
 
     Returns:
-        The exit status: 0 after Ctrl-C or an external shutdown, 2 on a configuration error.
+        The exit status: 0 after Ctrl-C, SIGTERM or an external shutdown, 2 on a
+        configuration error, 130 after a second signal while closing.
     """
     if one_math_thread:
         from dula_deba_ros.threads import limited_threads
         with limited_threads(1):
             return run_nodes(factories, args)
+    with _stop_signals() as stop:
+        try:
+            return _run(factories, args, stop)
+        except KeyboardInterrupt:  # a second signal while closing: stop now
+            return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _stop_signals():
+    """SIGINT and SIGTERM ask the loop to end (a list that is no longer empty); then restored."""
+    asked = []
+
+    def ask(signum, _frame):
+        if asked:
+            raise KeyboardInterrupt
+        asked.append(signum)
+
+    previous = {s: signal.signal(s, ask) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        rclpy.init(args=args)
+        yield asked
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _run(factories: Sequence[Callable], args: Optional[Sequence[str]], stop: list) -> int:
+    """:func:`run_nodes` with the stop signals set: the loop ends once ``stop`` is not empty."""
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as error:
         # rcl's own parse errors (a missing or malformed --params-file, a bad --ros-args):
         # the message names the file; the C source locations after it are of no use here.
@@ -167,7 +206,8 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
         periods = [getattr(n, 'spin_period_s', 0) for n in nodes]
         period_s = min(periods) if periods and all(periods) else 0.0
         next_s = time.monotonic() // period_s * period_s if period_s else 0.0
-        while rclpy.ok() and not any(getattr(n, 'finished', False) for n in nodes):
+        while (rclpy.ok() and not stop
+               and not any(getattr(n, 'finished', False) for n in nodes)):
             try:
                 if not period_s:
                     executor.spin_once(timeout_sec=0.1)
@@ -183,7 +223,8 @@ def run_nodes(factories: Sequence[Callable], args: Optional[Sequence[str]] = Non
                 raise
             except Exception as error:  # noqa: B902 (the callback boundary: log, stay up)
                 errors.report(error)
-        status = max([getattr(n, 'exit_status', EXIT_OK) for n in nodes], default=EXIT_OK)
+        if not stop:
+            status = max([getattr(n, 'exit_status', EXIT_OK) for n in nodes], default=EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
