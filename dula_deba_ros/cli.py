@@ -29,7 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
         module = importlib.import_module(f'dula_deba_ros.commands.{name}')
-        module.add_parser(subparsers).set_defaults(run=module.run)
+        command = subparsers.add_parser(
+            name, help=module.HELP, description=module.DESCRIPTION,
+            epilog=getattr(module, 'EPILOG', None),
+            formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.add_arguments(command)
+        command.set_defaults(run=module.run)
     return parser
 
 

@@ -18,6 +18,8 @@ from dula_deba_ros.report.score_table import (
 MAX_LISTED_ROWS = 50
 FORMATS = {'csv': format_csv, 'json': format_json, 'text': format_text}
 
+HELP = 'score a CSV file of postures with RULA and REBA'
+
 DESCRIPTION = """\
 Score postures with RULA and REBA: both sides, the worse side, the RULA action level, the
 REBA risk level and every part score per side, all rows in one vectorized call.
@@ -79,12 +81,8 @@ def add_surrogate_options(parser: argparse.ArgumentParser):
                              'joint (dula_right_grad_trunk_flexion, ...)')
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``assess`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'assess', help='score a CSV file of postures with RULA and REBA',
-        description=DESCRIPTION, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``assess`` options to ``parser``."""
     parser.add_argument('input', metavar='FILE.csv', help='the postures, one per row')
     parser.add_argument('--radians', action='store_true',
                         help='canonical joint columns are radians (default: degrees)')
@@ -102,7 +100,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='add the canonical joint angles (degrees) to the output')
     add_output_options(parser, default_format='csv')
     add_surrogate_options(parser)
-    return parser
 
 
 def load_json_object(path: str) -> dict:

@@ -9,6 +9,8 @@ from dula_deba_ros.simulation.tasks import TASK_TYPES
 
 DEFAULT_OUT = 'out/teleop_demo'
 
+HELP = 'run every ROS 2 node in one process, or the live demo'
+
 DESCRIPTION = """\
 Run the package's ROS 2 nodes in one process with one SingleThreadedExecutor: the simulated
 teleoperation cell (teleop_sim; or bag_replay with --replay), ergonomics_monitor,
@@ -36,12 +38,8 @@ examples:
   {PROG} bringup --demo --task pick_and_place --out {DEFAULT_OUT}"""
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``bringup`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'bringup', help='run every ROS 2 node in one process, or the live demo',
-        description=DESCRIPTION, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``bringup`` options to ``parser``."""
     parser.add_argument('--task', choices=TASK_TYPES, default='pick_and_place',
                         help='task of the simulated cell (default: pick_and_place)')
     parser.add_argument('--feedback-period-s', type=float, default=None,
@@ -68,7 +66,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='run the task without and with feedback and write the report')
     parser.add_argument('--out', default=DEFAULT_OUT,
                         help=f'demo: folder of the report (default: {DEFAULT_OUT})')
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

@@ -19,7 +19,8 @@ import sys
 from typing import Iterator, Optional
 from xml.etree import ElementTree
 
-PROG = 'dula-deba'
+from dula_deba_ros.commands import PROG
+
 STAMPS = ('recording', 'zero')
 SUFFIX_STORAGE = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 # A first-frame ``ms`` above this (1973 in Unix milliseconds) is a wall-clock time.
@@ -145,16 +146,19 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
     return ConvertResult(bag=bag, frames=counter[0], start_ns=start_ns, storage=storage)
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``convert`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'convert', help='convert an Xsens MVNX recording to a ROS 2 bag of joint states',
-        description=__doc__.split('\n', 2)[2],
-        epilog=f'example:\n  {PROG} convert kicking-003.mvnx out/kicking.mcap\n'
-               f'  ros2 bag info out/kicking\n\n'
-               'exit status: 0 written; 2 bad input (the message names the frame or element; '
-               'no bag is left); 1 output not written (e.g. the bag exists); 130 interrupted.',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+HELP = 'convert an Xsens MVNX recording to a ROS 2 bag of joint states'
+DESCRIPTION = __doc__.split('\n', 2)[2]
+EPILOG = f"""\
+example:
+  {PROG} convert kicking-003.mvnx out/kicking.mcap
+  ros2 bag info out/kicking
+
+exit status: 0 written; 2 bad input (the message names the frame or element; no bag is left);
+1 output not written (e.g. the bag exists); 130 interrupted."""
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``convert`` options to ``parser``."""
     parser.add_argument('mvnx', metavar='RECORDING.mvnx', help='the Xsens MVNX file')
     parser.add_argument('output', metavar='OUT', help='the bag: OUT.mcap, OUT.db3 or a folder')
     parser.add_argument('--storage', choices=sorted(SUFFIX_STORAGE.values()),
@@ -172,8 +176,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                                               'shoulder segment')
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                         help='progress bar on stderr (default: when stderr is a terminal)')
-    parser.set_defaults(run=run)
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

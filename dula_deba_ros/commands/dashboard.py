@@ -3,6 +3,7 @@ import argparse
 
 from dula_deba_ros.commands import PROG
 
+HELP = 'serve the live dashboard for a browser'
 
 DESCRIPTION = """\
 Serve the live ergonomics dashboard: a read-only web page showing the monitor's RULA, REBA,
@@ -21,11 +22,8 @@ examples:
   {PROG} dashboard --port 9000 --ros-args -r __ns:=/cell"""
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``dashboard`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'dashboard', help='serve the live dashboard for a browser', description=DESCRIPTION,
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``dashboard`` options to ``parser``."""
     parser.add_argument('--host', default='127.0.0.1',
                         help='address to serve on (default: 127.0.0.1)')
     parser.add_argument('--port', type=int, default=8765, help='TCP port (default: 8765)')
@@ -35,7 +33,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--ros-args', dest='ros_args', nargs=argparse.REMAINDER, default=[],
                         metavar='ARG', help='the rest goes to ROS 2, e.g. --ros-args -p '
                                             'max_rate_hz:=10')
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,16 +6,16 @@ import pathlib
 
 LOGGER = logging.getLogger(__name__)
 
+HELP = 'generate labelled postures for training and testing DULA/DEBA'
+DESCRIPTION = """\
+Sample postures in the ranges of motion and task parameters over their full ranges, label
+them with the exact scorer (DULA: RULA grand score; DEBA: REBA Score C; right side) and write
+them in chunks of .npz files (inputs float32, labels int8), split 80/20 into train/ and test/.
+Chunks already on disk are kept, so an interrupted run resumes."""
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``dataset`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'dataset', help='generate labelled postures for training and testing DULA/DEBA',
-        description='Sample postures in the ranges of motion and task parameters over their '
-                    'full ranges, label them with the exact scorer (DULA: RULA grand score; '
-                    'DEBA: REBA Score C; right side) and write them in chunks of .npz files '
-                    '(inputs float32, labels int8), split 80/20 into train/ and test/. '
-                    'Chunks already on disk are kept, so an interrupted run resumes.')
+
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``dataset`` options to ``parser``."""
     parser.add_argument('out', type=pathlib.Path, help='output folder')
     parser.add_argument('--kind', choices=('dula', 'deba'), default='dula')
     parser.add_argument('--distribution', choices=('balanced', 'uniform'), default='balanced',
@@ -26,7 +26,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--train-fraction', type=float, default=0.8)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-progress', action='store_true')
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

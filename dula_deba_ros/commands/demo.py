@@ -2,6 +2,7 @@
 import argparse
 import csv
 import io
+import textwrap
 
 from dula_deba_ros.commands.assess import (
     add_output_options, add_surrogate_options, load_thresholds, report)
@@ -10,6 +11,12 @@ from dula_deba_ros.inputs.csv.postures import parse_posture_csv
 from dula_deba_ros.report.score_table import write_text_atomic
 
 SOURCE = 'the built-in sample'
+
+HELP = 'score a built-in sample of work postures'
+DESCRIPTION = textwrap.fill(
+    f'Score {len(SAMPLE_POSTURES)} built-in work postures '
+    f'({", ".join(posture.name for posture in SAMPLE_POSTURES)}) with RULA and REBA, exactly '
+    'as "assess" scores a CSV file, and print the scores and the summary.', 92)
 
 
 def sample_csv_text() -> str:
@@ -22,19 +29,12 @@ def sample_csv_text() -> str:
     return stream.getvalue()
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``demo`` subcommand to ``subparsers``."""
-    names = ', '.join(posture.name for posture in SAMPLE_POSTURES)
-    parser = subparsers.add_parser(
-        'demo', help='score a built-in sample of work postures',
-        description=f'Score {len(SAMPLE_POSTURES)} built-in work postures ({names}) with '
-                    'RULA and REBA, exactly as "assess" scores a CSV file, and print the '
-                    'scores and the summary.')
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``demo`` options to ``parser``."""
     parser.add_argument('--write-sample', metavar='FILE.csv',
                         help='write the sample as an input file for "assess" and exit')
     add_output_options(parser, default_format='text')
     add_surrogate_options(parser)
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,6 +10,8 @@ from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 TARGET_COLUMNS = ('target_x_m', 'target_y_m', 'target_z_m')
 
+HELP = 'find lower-risk postures that keep the hand on its task'
+
 DESCRIPTION = """\
 Optimize each posture of a CSV file (one per row): minimize the task side's risk while its
 hand stays within --tolerance-mm of its current position (or of the row's target), within the
@@ -38,12 +40,8 @@ example:
   {PROG} optimize postures.csv --model dula --solver slsqp -o optimized.csv"""
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``optimize`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'optimize', help='find lower-risk postures that keep the hand on its task',
-        description=DESCRIPTION, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``optimize`` options to ``parser``."""
     parser.add_argument('input', metavar='FILE.csv', help='the start postures, one per row')
     parser.add_argument('--model', choices=MODELS, default='dula',
                         help='what to minimize (default: dula)')
@@ -78,7 +76,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='thresholds of spec section 2 to change (JSON object)')
     parser.add_argument('-o', '--output', metavar='FILE',
                         help='write the CSV to FILE (default: stdout); whole or not at all')
-    return parser
 
 
 def split_targets(text: str, source: str) -> tuple[str, dict]:

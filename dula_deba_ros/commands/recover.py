@@ -9,13 +9,13 @@ and ``bag_replay`` read an unclosed bag without it.
 import argparse
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``recover`` subcommand."""
-    parser = subparsers.add_parser(
-        'recover', help='close a bag whose recorder was killed (in place)',
-        description=__doc__.splitlines()[0].split(': ', 1)[1])
+HELP = 'close a bag whose recorder was killed (in place)'
+DESCRIPTION = __doc__.splitlines()[0].split(': ', 1)[1]
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``recover`` options to ``parser``."""
     parser.add_argument('bag', help='the bag directory')
-    return parser
 
 
 def run(args) -> int:

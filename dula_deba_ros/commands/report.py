@@ -2,10 +2,11 @@
 import argparse
 import sys
 
+from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.assess import (
     add_keypoint_options, joint_list, load_task, load_thresholds)
 
-PROG = 'dula-deba'
+HELP = 'assess a recording (MVNX, bag, CSV) frame by frame; HTML report'
 
 DESCRIPTION = """\
 Assess a recording frame by frame with RULA and REBA (the worksheets) and DULA and DEBA (the
@@ -37,12 +38,8 @@ examples:
   {PROG} report postures.csv --rate-hz 60 --neutral neck_rotation --parts -o out/csv"""
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``report`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'report', help='assess a recording (MVNX, bag, CSV) frame by frame; HTML report',
-        description=DESCRIPTION, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``report`` options to ``parser``."""
     parser.add_argument('recording', metavar='RECORDING',
                         help='an .mvnx file, a bag (directory, .mcap, .db3) or a .csv file')
     parser.add_argument('-o', '--output', metavar='DIR',
@@ -91,8 +88,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                         help='progress bar on stderr (default: when stderr is a terminal)')
     parser.add_argument('--title', default='', help='report title')
-    parser.set_defaults(run=run)
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

@@ -12,16 +12,19 @@ from dula_deba_ros.commands import PROG
 from dula_deba_ros.inputs.xsens_stream import DEFAULT_HOST, DEFAULT_PORT
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``stream`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'stream', help='replay an MVNX recording as a live Xsens MVN network stream (UDP)',
-        description=__doc__.split('\n', 2)[2],
-        epilog=f'example:\n  ros2 run dula_deba_ros xsens_stream &\n'
-               f'  {PROG} stream kicking-003.mvnx --port {DEFAULT_PORT} --loop\n\n'
-               'exit status: 0 sent; 2 bad input (the message names the frame or element; '
-               'frames before it were sent); 130 interrupted.',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+HELP = 'replay an MVNX recording as a live Xsens MVN network stream (UDP)'
+DESCRIPTION = __doc__.split('\n', 2)[2]
+EPILOG = f"""\
+example:
+  ros2 run dula_deba_ros xsens_stream &
+  {PROG} stream kicking-003.mvnx --port {DEFAULT_PORT} --loop
+
+exit status: 0 sent; 2 bad input (the message names the frame or element; frames before it
+were sent); 130 interrupted."""
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``stream`` options to ``parser``."""
     parser.add_argument('mvnx', metavar='RECORDING.mvnx', help='the Xsens MVNX file')
     parser.add_argument('--port', type=int, default=DEFAULT_PORT,
                         help=f'UDP port of the receiver (default: {DEFAULT_PORT})')
@@ -35,7 +38,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help='also send the joint angles (type 20) of each frame')
     parser.add_argument('--character-id', type=int, default=0,
                         help='character id in the headers (default: 0)')
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:

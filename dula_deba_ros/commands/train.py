@@ -1,21 +1,18 @@
 """``dula-deba train``: train DULA or DEBA on fresh label-balanced samples, resumably."""
 import argparse
 import json
-import logging
 import pathlib
 
-LOGGER = logging.getLogger(__name__)
+HELP = 'train a DULA or DEBA network'
+DESCRIPTION = """\
+Train a surrogate on fresh label-balanced samples every epoch (labels are exact RULA/REBA
+scores, cheap to make), keep the best model on a fixed validation set in OUT, and the
+resumable state in OUT.last. At the end the best model is scored on held-out balanced and
+uniform-ROM test sets and the figures are stored in the checkpoint."""
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``train`` subcommand to ``subparsers``."""
-    parser = subparsers.add_parser(
-        'train', help='train a DULA or DEBA network',
-        description='Train a surrogate on fresh label-balanced samples every epoch (labels '
-                    'are exact RULA/REBA scores, cheap to make), keep the best model on a '
-                    'fixed validation set in OUT, and the resumable state in OUT.last. At the '
-                    'end the best model is scored on held-out balanced and uniform-ROM test '
-                    'sets and the figures are stored in the checkpoint.')
+def add_arguments(parser: argparse.ArgumentParser):
+    """Add the ``train`` options to ``parser``."""
     parser.add_argument('out', type=pathlib.Path, help='checkpoint to write, e.g. dula.pt')
     parser.add_argument('--kind', choices=('dula', 'deba'), default='dula')
     parser.add_argument('--resume', action='store_true', help='continue from OUT.last')
@@ -42,7 +39,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument('--test-size', type=int, default=200_000,
                         help='postures in each held-out test set')
     parser.add_argument('--no-progress', action='store_true')
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:
