@@ -207,18 +207,17 @@ def check_range_of_motion(angles_rad: np.ndarray,
     raise JointError('beyond the range of motion: ' + '; '.join(shown) + more)
 
 
-def posture_from_mapping(values: Mapping[str, object], *, neutral: tuple[str, ...] = (),
-                         radians: bool = False) -> np.ndarray:
+def posture_from_mapping(values: Mapping[str, object], *, neutral: tuple[str, ...] = ()
+                         ) -> np.ndarray:
     """Build posture arrays from joint name to value(s).
 
     Args:
-        values: Canonical joint name to a scalar or array (all of one shape).
+        values: Canonical joint name to a scalar or array (all of one shape and unit).
         neutral: Joints to assume 0 when ``values`` lacks them; any other missing joint is an
             error, never filled in silently (spec section 1).
-        radians: Whether ``values`` are in radians; the result is always degrees.
 
     Returns:
-        Postures, shape (..., 22), degrees.
+        Postures, shape (..., 22), in the unit of ``values`` (degrees for the scorers).
 
     Raises:
         JointError: A joint is unknown, or missing and not named in ``neutral``.
@@ -236,7 +235,7 @@ def posture_from_mapping(values: Mapping[str, object], *, neutral: tuple[str, ..
     shape = np.broadcast_shapes(*(a.shape for a in arrays.values())) if arrays else ()
     posture = np.zeros(shape + (NUM_JOINTS,))
     for name, array in arrays.items():
-        posture[..., JOINT_INDEX[name]] = np.rad2deg(array) if radians else array
+        posture[..., JOINT_INDEX[name]] = array
     return posture
 
 

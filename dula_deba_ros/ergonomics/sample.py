@@ -112,12 +112,6 @@ def sample_angles_deg() -> np.ndarray:
                      for posture in SAMPLE_POSTURES])
 
 
-def sample_task_fields() -> tuple[str, ...]:
-    """Return the task parameters any sample posture sets, in ``TaskParameters`` order."""
-    named = {name for posture in SAMPLE_POSTURES for name in posture.task}
-    return tuple(name for name in FIELD_NAMES if name in named)
-
-
 def sample_records() -> list:
     """Return the sample as rows of a posture file: ``id``, 22 joints (deg), task columns.
 
@@ -125,7 +119,8 @@ def sample_records() -> list:
     spec section 5 where a posture does not set them.
     """
     defaults = {f.name: f.default for f in fields(TaskParameters)}
-    task_fields = sample_task_fields()
+    named = {name for posture in SAMPLE_POSTURES for name in posture.task}
+    task_fields = [name for name in FIELD_NAMES if name in named]  # in TaskParameters order
     records = []
     for posture, angles in zip(SAMPLE_POSTURES, sample_angles_deg()):
         record = {'id': posture.name}

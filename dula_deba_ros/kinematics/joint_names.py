@@ -62,7 +62,8 @@ from typing import Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS, SIDES
+from dula_deba_ros.ergonomics.joints import (
+    CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS, posture_from_mapping, SIDES)
 from dula_deba_ros.exceptions import JointError
 
 
@@ -210,13 +211,6 @@ def canonical_to_human(values: Mapping[str, ArrayLike], *, neutral: Iterable[str
     Raises:
         JointError: A name is not canonical, or a canonical joint is missing and not neutral.
     """
-    neutral = _check_neutral(neutral)
-    unknown = sorted(set(values) - set(CANONICAL_JOINTS))
-    if unknown:
-        raise JointError(f'unknown canonical joints: {unknown}')
-    missing = [name for name in CANONICAL_JOINTS if name not in values and name not in neutral]
-    if missing:
-        raise JointError(f'missing canonical joints (name them neutral to assume 0): {missing}')
-    canonical = _stack(values, CANONICAL_JOINTS, np.zeros(NUM_JOINTS))
+    canonical = posture_from_mapping(values, neutral=tuple(neutral))
     model = HUMAN_OFFSETS_RAD + canonical @ HUMAN_FROM_CANONICAL_MATRIX.T
     return {name: model[..., index] for index, name in enumerate(HUMAN_MODEL_JOINTS)}

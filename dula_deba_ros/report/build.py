@@ -35,7 +35,6 @@ _LOG = logging.getLogger(__name__)
 # Series kept for the plots (Fig. 7 and 8 of the paper), in Envelope column order.
 SERIES = ('rula', 'dula_rounded', 'dula', 'reba', 'deba_rounded', 'deba',
           'dula_deviation', 'deba_deviation')
-SCORE_RANGES = VALUE_RANGE
 EXACT_OF = {'dula': 'rula', 'deba': 'reba'}
 
 
@@ -109,7 +108,7 @@ class Accumulators:
                  'deba_risk_level': 5, 'rula_score': 16, 'reba_score': 16,
                  'dula_rounded': 16, 'deba_rounded': 16}
         sizes.update({f'{kind}_deviation{side}': 2 * DEVIATION_OFFSET + 1
-                      for kind in SCORE_RANGES for side in ('', '_right', '_left')})
+                      for kind in VALUE_RANGE for side in ('', '_right', '_left')})
         self.tally = Tally(sizes)
         self.moments = {
             'rula': WorstMoments(RULA_PARTS, rula_action_level, options.moments,
@@ -127,7 +126,7 @@ class Accumulators:
         self.first_time_s = None
         self.last_time_s = None
 
-    def add(self, start, time_s, angles_deg, task, results: Mapping):
+    def add(self, start, time_s, angles_deg, results: Mapping):
         """Add a scored chunk; ``results`` maps rula, reba, dula, deba to their results."""
         r, b, d, e = (results[k] for k in ('rula', 'reba', 'dula', 'deba'))
         deviation = {'dula': d.rounded - r.score, 'deba': e.rounded - b.score}
@@ -144,7 +143,7 @@ class Accumulators:
             tally.add(name, values)
         for kind, result in (('dula', d), ('deba', e)):
             exact = results[EXACT_OF[kind]]
-            low, high = SCORE_RANGES[kind]
+            low, high = VALUE_RANGE[kind]
             tally.add(f'{kind}_deviation', deviation[kind] + DEVIATION_OFFSET)
             for side in ('right', 'left'):
                 rounded = np.clip(np.rint(getattr(result, side)), low, high).astype(int)
@@ -163,16 +162,6 @@ class Accumulators:
         if self.first_time_s is None:
             self.first_time_s = float(time_s[0])
         self.last_time_s = float(time_s[-1])
-
-    def add_gradients(self, angles_deg, task, results: Mapping):
-        """Give the chunk's frames to the gradient rankings (they choose what to differentiate)."""
-        for kind, ranking in self.ranking.items():
-            ranking.add(angles_deg, task, results[EXACT_OF[kind]].score)
-
-    def finish(self):
-        """Differentiate the frames the rankings still hold (after the last chunk)."""
-        for ranking in self.ranking.values():
-            ranking.finish()
 
 
 class StageClock:
@@ -275,13 +264,16 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
             writer.write(frame_columns(chunk.start, time_s, results['rula'], results['reba'],
                                        results['dula'], results['deba'], parts=options.parts))
             clock.lap('frames_csv')
-            acc.add(chunk.start, time_s, chunk.angles_deg, task, results)
+            acc.add(chunk.start, time_s, chunk.angles_deg, results)
             clock.lap('summaries')
-            acc.add_gradients(chunk.angles_deg, task, results)
+            # The rankings choose which of the chunk's frames to differentiate.
+            for method, ranking in acc.ranking.items():
+                ranking.add(chunk.angles_deg, task, results[EXACT_OF[method]].score)
             clock.lap('gradients')
         if acc.frames == 0:
             raise InputFileError(name, 'no frames')
-        acc.finish()
+        for ranking in acc.ranking.values():  # the frames they still hold
+            ranking.finish()
         clock.lap('gradients')
         frames_csv = writer.commit()
     clock.lap('frames_csv')

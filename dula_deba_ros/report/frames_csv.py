@@ -83,19 +83,14 @@ class FramesCsvWriter:
         self.stream = os.fdopen(handle, 'w', newline='', encoding='utf-8')
         self.writer = csv.writer(self.stream, lineterminator='\n')
         self.writer.writerow(self.columns)
-        self.rows = 0
 
     def write(self, columns: Mapping[str, np.ndarray]):
         """Append rows: ``columns`` maps every column name to an array of shape (m,)."""
         self.writer.writerows(zip(*(columns[name].tolist() for name in self.columns)))
-        self.rows += len(columns[self.columns[0]])
-
-    def _finish(self):
-        self.stream.close()
 
     def commit(self) -> pathlib.Path:
         """Close the file and rename it into place; return the path."""
-        self._finish()
+        self.stream.close()
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(self.temporary, 0o666 & ~umask)
@@ -104,7 +99,7 @@ class FramesCsvWriter:
 
     def abort(self):
         """Close and delete the temporary file."""
-        self._finish()
+        self.stream.close()
         if os.path.exists(self.temporary):
             os.unlink(self.temporary)
 

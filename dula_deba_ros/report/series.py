@@ -30,7 +30,6 @@ class Envelope:
         self.names = tuple(names)
         self.max_points = int(max_points)
         self.width = 1
-        self.frames = 0
         width = len(self.names)
         self._ids = np.zeros(0, dtype=np.int64)
         self._count = np.zeros(0, dtype=np.int64)
@@ -53,7 +52,6 @@ class Envelope:
         ids = (start + np.arange(len(time_s))) // self.width
         self._append(ids, np.ones(len(ids), dtype=np.int64), np.asarray(time_s, float),
                      values, values, values)
-        self.frames = max(self.frames, start + len(time_s))
         while len(self._ids) > self.max_points:
             self.width *= 2
             self._ids //= 2
@@ -122,7 +120,3 @@ class Tally:
         size = len(self.counts[name])
         self.counts[name] += np.bincount(np.asarray(values, dtype=np.int64).ravel(),
                                          minlength=size)[:size]
-
-    def as_dict(self) -> dict:
-        """Return name to a list of counts."""
-        return {name: counts.tolist() for name, counts in self.counts.items()}

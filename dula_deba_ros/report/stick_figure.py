@@ -3,7 +3,7 @@
 The posture is the stick figure of :mod:`~dula_deba_ros.kinematics.skeleton` (world x
 forward, y left, z up), seen from the side (x, z) and from the front (y, z). The arrows show
 the surrogate's steepest descent: the joints are moved by ``-gradient``, scaled so the largest
-joint change is ``step_deg``, and each segment's end point gets an arrow from where it is to
+joint change is ``STEP_DEG``, and each segment's end point gets an arrow from where it is to
 where that move takes it. Long arrows mark the body parts whose motion lowers the score most.
 """
 import functools
@@ -15,6 +15,8 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 
 ARROW_LENGTH_M = 0.35
+# Largest joint change the arrows show, degrees.
+STEP_DEG = 20.0
 VIEWS = (('side', 0, 'x forward (m)'), ('front', 1, 'y left (m)'))
 
 
@@ -26,32 +28,26 @@ def skeleton_model():
     return SkeletonModel(HumanModel())
 
 
-def descent_step_rad(gradient: np.ndarray, step_deg: float = 20.0) -> np.ndarray:
-    """The move ``-gradient``, scaled so the largest joint change is ``step_deg``, radians."""
-    gradient = np.asarray(gradient, dtype=float)
-    largest = np.abs(gradient).max()
-    if not largest > 0:
-        return np.zeros_like(gradient)
-    return -gradient / largest * np.deg2rad(step_deg)
-
-
-def draw_gradient_arrows(axes: Sequence, angles_rad: np.ndarray, gradient: np.ndarray, *,
-                         step_deg: float = 20.0, color: str = 'tab:red'):
+def draw_gradient_arrows(axes: Sequence, angles_rad: np.ndarray, gradient: np.ndarray,
+                         color: str):
     """Draw the posture and its descent arrows on a side and a front axis.
 
     Args:
         axes: Two matplotlib axes: side view, front view.
         angles_rad: Canonical posture, shape (22,), radians.
         gradient: Score per radian, shape (22,).
-        step_deg: Largest joint change the arrows show.
         color: Arrow colour.
     """
     model = skeleton_model()
     figure = model.figure(angles_rad)
+    # The move -gradient, scaled so the largest joint change is STEP_DEG (none where it is 0).
+    largest = np.abs(gradient).max()
+    step_rad = (-gradient / largest * np.deg2rad(STEP_DEG) if largest > 0
+                else np.zeros_like(gradient))
     # Every segment ends on its own point; those are the points that get an arrow (the pelvis,
     # the root, never moves).
     here = figure.end_m
-    there = model.figure(np.asarray(angles_rad) + descent_step_rad(gradient, step_deg)).end_m
+    there = model.figure(np.asarray(angles_rad) + step_rad).end_m
     # The longest arrow is drawn ARROW_LENGTH_M long; the others in proportion.
     longest = np.linalg.norm(there - here, axis=1).max()
     arrow_scale = ARROW_LENGTH_M / longest if longest > 0 else 0.0
@@ -70,33 +66,27 @@ def draw_gradient_arrows(axes: Sequence, angles_rad: np.ndarray, gradient: np.nd
         ax.grid(alpha=0.3)
 
 
-def top_joints(gradient: np.ndarray, count: int = 3) -> list:
-    """The ``count`` joints of largest ``|gradient|``, as ``'name: -12.3/rad'`` strings."""
-    order = np.argsort(-np.abs(gradient))[:count]
-    return [f'{CANONICAL_JOINTS[j]} {gradient[j]:+.2f}/rad' for j in order]
-
-
-def gradient_figure(panels: Sequence[dict], step_deg: float = 20.0) -> Figure:
+def gradient_figure(panels: Sequence[dict]) -> Figure:
     """One side and one front view per panel.
 
     Args:
         panels: Dicts with ``angles_rad`` (22,), ``gradient`` (22,), ``title`` and ``color``.
-        step_deg: Largest joint change the arrows show.
     """
     figure = Figure(figsize=(4.6 * len(panels), 3.9), layout='constrained')
     axes = figure.subplots(1, 2 * len(panels))
-    axes = np.atleast_1d(axes)
     for k, panel in enumerate(panels):
         pair = axes[2 * k:2 * k + 2]
-        draw_gradient_arrows(pair, panel['angles_rad'], panel['gradient'], step_deg=step_deg,
-                             color=panel.get('color', 'tab:red'))
+        gradient = np.asarray(panel['gradient'], dtype=float)
+        draw_gradient_arrows(pair, panel['angles_rad'], gradient, panel['color'])
         pair[0].set_ylabel('z up (m)', fontsize=8)
-        text = '\n'.join(top_joints(np.asarray(panel['gradient'])))
+        # The three joints of largest |gradient|, as 'name -12.30/rad'.
+        text = '\n'.join(f'{CANONICAL_JOINTS[j]} {gradient[j]:+.2f}/rad'
+                         for j in np.argsort(-np.abs(gradient))[:3])
         pair[0].text(0.02, 0.98, text, transform=pair[0].transAxes, fontsize=6.5,
                      va='top', family='monospace')
         pair[0].set_title(f"{panel['title']}\nside", fontsize=9)
     figure.suptitle('Steepest descent of the surrogates: where each body point goes when the '
-                    f'joints move along -gradient\n(at most {step_deg:g} deg per joint; longest '
+                    f'joints move along -gradient\n(at most {STEP_DEG:g} deg per joint; longest '
                     f'arrow drawn {ARROW_LENGTH_M:g} m; hips are not canonical joints, so the '
                     'thighs stay upright)', fontsize=8)
     return figure

@@ -54,8 +54,6 @@ class Task:
         self.progress = 0.0
         self.error_m = 0.0
 
-    kind = 'task'
-
     @property
     def done(self) -> bool:
         """Whether the task is complete."""
@@ -73,7 +71,6 @@ class PickAndPlace(Task):
     goals_m: tuple = ((0.20, 0.15, -0.10), (0.20, -0.15, -0.10), (0.0, 0.0, 0.0))
     speed_mps: float = 0.15
     dwell_s: float = 0.3
-    kind = 'pick_and_place'
 
     def __post_init__(self):
         """Place the goals."""
@@ -113,7 +110,6 @@ class ValveTurning(Task):
     speed_deg_s: float = 60.0
     normal: tuple = (1.0, 0.0, 0.0)
     center_direction: tuple = (0.0, 0.0, -1.0)
-    kind = 'valve_turning'
 
     def __post_init__(self):
         """Build the valve's frame."""
@@ -151,7 +147,6 @@ class Welding(Task):
     length_m: float = 0.30
     direction: tuple = (0.0, 1.0, 0.0)
     reference_speed_mps: float = 0.04
-    kind = 'welding'
 
     def __post_init__(self):
         """Lay the seam out from the start."""
