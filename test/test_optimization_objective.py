@@ -156,5 +156,3 @@ def test_bad_objective_settings_are_config_errors():
         SurrogateObjective(Surrogate.smooth('dula'), TaskParameters(load_kg=np.array([1, 2])))
     with pytest.raises(ConfigError, match='exact'):
         ExactObjective('owas')
-    with pytest.raises(ConfigError, match='temperature'):
-        SurrogateObjective(Surrogate.smooth('dula'), temperature_deg=-1.0)

@@ -114,12 +114,12 @@ class PosturalSolver:
         start = np.asarray(start_rad, dtype=float)
         problem = self._check_start(start)
         if problem is not None:
-            shaped = start if start.shape == (NUM_JOINTS,) else np.zeros(NUM_JOINTS)
-            return self._failure(np.nan_to_num(shaped), clock, *problem)
+            shaped = np.nan_to_num(start if start.shape == (NUM_JOINTS,) else np.zeros(NUM_JOINTS))
+            return self._result(shaped, shaped, None, clock, *problem, 0, 0)
         try:
             constraint = hand_target(self.human, self.config, start, target)
         except ConfigError as error:
-            return self._failure(start, clock, STATUS_INVALID, str(error))
+            return self._result(start, start, None, clock, STATUS_INVALID, str(error), 0, 0)
         initial = start
         if warm_start_rad is not None:
             warm = np.asarray(warm_start_rad, dtype=float)
@@ -139,13 +139,14 @@ class PosturalSolver:
                     f'{reached.state.position_error_m * 1e3:.1f} mm away (tolerance '
                     f'{constraint.tolerance_m * 1e3:g} mm)', iterations, 0)
             initial = reached.angles_rad
-        posture, more, evaluations, status, message = self._optimize(initial, constraint, clock)
+        posture, more, evaluations, status, message = self._optimize(
+            initial, constraint, clock, warm_start_rad is not None)
         return self._result(start, posture, constraint, clock, status, message,
                             iterations + more, evaluations)
 
-    def _optimize(self, initial_rad: np.ndarray, constraint: HandConstraint, clock: Clock
-                  ) -> tuple[np.ndarray, int, int, str, str]:
-        """Optimize from a feasible posture.
+    def _optimize(self, initial_rad: np.ndarray, constraint: HandConstraint, clock: Clock,
+                  warm: bool) -> tuple[np.ndarray, int, int, str, str]:
+        """Optimize from a feasible posture (``warm``: ``solve`` was given a warm start).
 
         Returns:
             ``(posture, iterations, evaluations, status, message)``; ``posture`` feasible.
@@ -164,39 +165,31 @@ class PosturalSolver:
         return exact_side_scores(self.objective.exact_kind, angles_rad, self.objective.side,
                                  self.objective.task, self.objective.thresholds).astype(float)
 
-    def _result(self, start: np.ndarray, posture: np.ndarray, constraint: HandConstraint,
-                clock: Clock, status: str, message: str, iterations: int, evaluations: int
-                ) -> OptimizationResult:
-        state = constraint.state(posture)
-        exact_before, exact_after = self._exact(np.stack([start, posture]))
+    def _result(self, start: np.ndarray, posture: np.ndarray,
+                constraint: Optional[HandConstraint], clock: Clock, status: str, message: str,
+                iterations: int, evaluations: int) -> OptimizationResult:
+        """The result of a solve.
+
+        Without a ``constraint`` (the start cannot be moved) the hand errors are NaN, and so
+        are the scores of an invalid start.
+        """
+        score_before = score_after = exact_before = exact_after = float('nan')
+        state = None if constraint is None else constraint.state(posture)
+        if status != STATUS_INVALID:
+            score_before, score_after = self.value(start), self.value(posture)
+            exact_before, exact_after = self._exact(np.stack([start, posture]))
         result = OptimizationResult(
             posture_rad=posture, start_rad=start, objective=self.objective.name,
             solver=self.solver_name, side=self.config.side,
-            exact_kind=self.objective.exact_kind, score_before=self.value(start),
-            score_after=self.value(posture), exact_before=float(exact_before),
-            exact_after=float(exact_after), hand_error_m=state.position_error_m,
-            orientation_error_rad=state.orientation_error_rad, iterations=int(iterations),
-            evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),
-            success=status == STATUS_OPTIMAL, status=status, message=message,
-            hand_position_m=state.position_m)
+            exact_kind=self.objective.exact_kind, score_before=score_before,
+            score_after=score_after, exact_before=float(exact_before),
+            exact_after=float(exact_after),
+            hand_error_m=float('nan') if state is None else state.position_error_m,
+            orientation_error_rad=None if state is None else state.orientation_error_rad,
+            iterations=int(iterations), evaluations=int(evaluations),
+            wall_time_s=clock.elapsed_s(), success=status == STATUS_OPTIMAL, status=status,
+            message=message, hand_position_m=None if state is None else state.position_m)
         if not result.success:
             _LOG.info('%s on %s: %s: %s', self.solver_name, self.objective.name, status,
                       message)
         return result
-
-    def _failure(self, start: np.ndarray, clock: Clock, status: str, message: str
-                 ) -> OptimizationResult:
-        """A result for a start that cannot be scored or moved: scores are NaN if invalid."""
-        valid = status != STATUS_INVALID
-        nan = float('nan')
-        _LOG.info('%s on %s: %s: %s', self.solver_name, self.objective.name, status, message)
-        return OptimizationResult(
-            posture_rad=start, start_rad=start, objective=self.objective.name,
-            solver=self.solver_name, side=self.config.side,
-            exact_kind=self.objective.exact_kind,
-            score_before=self.value(start) if valid else nan,
-            score_after=self.value(start) if valid else nan,
-            exact_before=float(self._exact(start)) if valid else nan,
-            exact_after=float(self._exact(start)) if valid else nan, hand_error_m=nan,
-            orientation_error_rad=None, iterations=0, evaluations=0,
-            wall_time_s=clock.elapsed_s(), success=False, status=status, message=message)

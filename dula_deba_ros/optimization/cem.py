@@ -161,7 +161,7 @@ class CemSolver(PosturalSolver):
                 error = target - self.chain.positions(postures)
             postures[free] = np.clip(postures[free] + pseudo_inverse @ error, lower, upper)
 
-    def _optimize(self, initial_rad, constraint, clock: Clock):
+    def _optimize(self, initial_rad, constraint, clock: Clock, warm):
         rng = np.random.default_rng(self.seed)
         free = self.free_index
         lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]

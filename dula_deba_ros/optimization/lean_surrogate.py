@@ -8,9 +8,6 @@ hundreds of microseconds. It understands the package's surrogates: the smooth re
 (``SmoothGradient``) and ``SurrogateNet`` (scaled inputs, soft band features, a ReLU, SiLU,
 GELU, Softplus or Tanh MLP); for any other module :func:`lean_module` returns None and the
 caller falls back to torch.
-
-A temperature given here replaces the smooth relaxation's: the optimizers' continuation solves
-on softer versions of the same surrogate first.
 """
 from typing import Callable, Optional
 
@@ -44,14 +41,12 @@ def _smooth_function(smooth: ScalarSmooth, n_joints: int, n_features: int,
     return function
 
 
-def lean_module(module, n_joints: int, temperature_deg: Optional[float] = None,
-                shaping: float = 0.0) -> Optional[FeatureFunction]:
+def lean_module(module, n_joints: int, shaping: float = 0.0) -> Optional[FeatureFunction]:
     """Return a numpy value-and-gradient function of a surrogate module, or None.
 
     Args:
         module: ``SmoothGradient`` or ``SurrogateNet``; anything else gives None.
         n_joints: How many leading encoded features are joints (they get a gradient).
-        temperature_deg: Replaces the temperature of the smooth relaxation; None keeps its own.
         shaping: For the smooth relaxation: weight of its group scores added to the value
             (``ScalarSmooth.value_and_gradient``); networks take none.
 
@@ -60,8 +55,7 @@ def lean_module(module, n_joints: int, temperature_deg: Optional[float] = None,
         None if the module is not one this module can copy.
     """
     if isinstance(module, SmoothGradient):
-        smooth = ScalarSmooth(module.kind, temperature_deg or module.temperature_deg,
-                              module.thresholds)
+        smooth = ScalarSmooth(module.kind, module.temperature_deg, module.thresholds)
         return _smooth_function(smooth, n_joints, len(smooth.features), shaping)
     if shaping or not isinstance(module, SurrogateNet):
         return None

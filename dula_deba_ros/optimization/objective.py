@@ -17,7 +17,6 @@ scores (Tables A and B), which fall wherever any body part improves.
 from typing import Optional, Sequence
 
 import numpy as np
-import torch
 
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
@@ -31,7 +30,6 @@ from dula_deba_ros.optimization.names import MODELS
 from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.side_encoder import side_encoder
-from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
 
 EXACT_KINDS = ('rula', 'reba')
 # Temperatures (deg) of the continuation stages before the surrogate itself, and the weight of
@@ -164,11 +162,6 @@ class ExactObjective(PostureObjective):
         return scores, scores + (parts.table_a.astype(float) + parts.table_b) / _GROUP_SUM_LIMIT
 
 
-def _own_temperature(module) -> Optional[float]:
-    """The temperature continuation can soften: the smooth relaxation's (others: None)."""
-    return module.temperature_deg if isinstance(module, SmoothGradient) else None
-
-
 class SurrogateObjective(PostureObjective):
     """DULA, DEBA or the smooth relaxation of one side, with its gradient.
 
@@ -176,8 +169,6 @@ class SurrogateObjective(PostureObjective):
         surrogate: The surrogate (``Surrogate.shipped``, ``Surrogate.smooth``, ...).
         task: Task parameters (scalars); DEBA's value includes the activity score.
         side: The task side.
-        temperature_deg: Score the smooth relaxation at this temperature instead of its own;
-            None keeps its own.
         continuation_deg: Temperatures of the softer stages of :meth:`continuation`; those
             not above the surrogate's own are dropped.
         shaping: Weight of the group scores in the softer stages.
@@ -188,7 +179,7 @@ class SurrogateObjective(PostureObjective):
     differentiable = True
 
     def __init__(self, surrogate: Surrogate, task: TaskParameters = TaskParameters(),
-                 side: str = 'right', *, temperature_deg: Optional[float] = None,
+                 side: str = 'right', *,
                  continuation_deg: Sequence[float] = DEFAULT_CONTINUATION_DEG,
                  shaping: float = DEFAULT_SHAPING, stage_shaping: float = 0.0):
         """Encode the task once and copy the module to numpy where possible."""
@@ -197,31 +188,26 @@ class SurrogateObjective(PostureObjective):
         self.task = check_scalar_task(task)
         self.side = check_side(side)
         self.exact_kind = 'rula' if surrogate.kind == 'dula' else 'reba'
-        own = _own_temperature(surrogate.module)
-        if temperature_deg is not None and own is None:
-            raise ConfigError(f'{surrogate.name} has no smooth relaxation to soften')
-        if temperature_deg is not None and not temperature_deg > 0:
-            raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
-        self.temperature_deg = temperature_deg
         self.continuation_deg = tuple(float(t) for t in continuation_deg)
         self.shaping = float(shaping)
         self.stage_shaping = float(stage_shaping)
-        if self.stage_shaping and own is None:
+        relaxation = surrogate.relaxation
+        if self.stage_shaping and relaxation is None:
             raise ConfigError('stage_shaping applies to the smooth relaxation only')
-        own = temperature_deg if temperature_deg is not None else own
         self.name = surrogate.name + (
-            f'@{own:g}deg' if temperature_deg is not None or self.stage_shaping else '') + (
-            f'+{self.stage_shaping:g}groups' if self.stage_shaping else '')
-        module = surrogate.module
-        self._module = module if temperature_deg is None else SmoothGradient(
-            module.kind, temperature_deg, module.thresholds)
+            f'@{relaxation.temperature_deg:g}deg+{self.stage_shaping:g}groups'
+            if self.stage_shaping else '')
         kind = surrogate.kind
+        # The surrogate with its own gradient (no steering): batches and modules the lean
+        # path cannot copy are scored through it.
+        self._own = Surrogate(kind, surrogate.module, surrogate.name, surrogate.thresholds,
+                              gradient_temperature_deg=None)
         self._encoder = side_encoder(kind)
         self._n_joints = self._encoder.n_joints
-        self._tasks = task_features(kind, task, ()).astype(float)
         self._tasks32 = task_features(kind, task, ())
+        self._tasks = self._tasks32.astype(float)
         self._activity = float(activity(kind, task))
-        self._lean = lean_module(self._module, self._n_joints, shaping=self.stage_shaping)
+        self._lean = lean_module(surrogate.module, self._n_joints, shaping=self.stage_shaping)
         self._stages = None
 
     def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
@@ -234,20 +220,16 @@ class SurrogateObjective(PostureObjective):
         if self._lean is not None:
             value, feature_grad = self._lean(features)
         else:
-            value, feature_grad = self._torch_value_and_gradient(features)
+            # A module the lean path cannot copy: one torch forward and backward.
+            values, grads = self._own.values_and_feature_gradients(
+                features[None].astype(np.float32), True)
+            value, feature_grad = float(values[0]), grads[0].astype(float)
         chain = self._encoder.chain(angles_deg, self.side)
         return value + self._activity, feature_grad[:self._n_joints] @ chain
 
     def value(self, angles_rad: np.ndarray) -> float:
         """Score one posture (22,), radians, by the lean path (no batch forward)."""
         return self.value_and_gradient(angles_rad)[0]
-
-    def _torch_value_and_gradient(self, features: np.ndarray) -> tuple[float, np.ndarray]:
-        """Fallback for modules the lean path cannot copy: one torch forward and backward."""
-        x = torch.tensor(features, dtype=torch.float32).requires_grad_(True)
-        out = self._module(x[None])[0]
-        (grad,) = torch.autograd.grad(out, x)
-        return float(out), grad.double().numpy()
 
     def values(self, angles_rad: np.ndarray) -> np.ndarray:
         """Surrogate values, shape (N, 22) radians -> (N,), one batched forward."""
@@ -258,16 +240,13 @@ class SurrogateObjective(PostureObjective):
         x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
         x[:, :self._n_joints] = joints
         x[:, self._n_joints:] = self._tasks32
-        if isinstance(self._module, SmoothGradient):
-            return self._module.value_and_gradient(x)[0].astype(float) + self._activity
-        with torch.no_grad():
-            out = self._module(torch.from_numpy(x))
-        return out.double().numpy() + self._activity
+        return self._own.values_and_feature_gradients(x, False)[0].astype(float) + self._activity
 
     def continuation(self) -> tuple[PostureObjective, ...]:
         """Shaped smooth relaxations above the own temperature, then this objective."""
         if self._stages is None:
-            own = self.temperature_deg or _own_temperature(self.surrogate.module) or 0.0
+            relaxation = self.surrogate.relaxation
+            own = 0.0 if relaxation is None else relaxation.temperature_deg
             kind, thresholds = self.surrogate.kind, self.surrogate.thresholds
             softer = tuple(
                 SurrogateObjective(Surrogate.smooth(kind, t, thresholds), self.task, self.side,

@@ -143,43 +143,30 @@ class SlsqpSolver(PosturalSolver):
                               f'{warm_stages}, {warm_iterations}')
         self.warm_stages = int(warm_stages)
         self.warm_iterations = int(warm_iterations)
-        self._warm = False
         # Reused by every solve: the bounds of the free joints.
         self._bounds = list(zip(self.lower_rad[self.free_index],
                                 self.upper_rad[self.free_index]))
 
-    def solve(self, start_rad, target=None, *, warm_start_rad=None):
-        """Optimize the posture (see :meth:`PosturalSolver.solve`).
-
-        With ``warm_start_rad`` the solve is warm: only :attr:`warm_stages` softer stages,
-        :attr:`warm_iterations` iterations each.
-        """
-        self._warm = warm_start_rad is not None
-        try:
-            return super().solve(start_rad, target, warm_start_rad=warm_start_rad)
-        finally:
-            self._warm = False
-
-    def _optimize(self, initial_rad, constraint, clock):
+    def _optimize(self, initial_rad, constraint, clock, warm):
         candidates = [initial_rad]
         posture = initial_rad
-        iterations = evaluations = 0
         status, messages = STATUS_OPTIMAL, []
-        bounds = self._bounds
         stages = self.stages
-        if self._warm:
+        if warm:
+            # Only :attr:`warm_stages` softer stages, :attr:`warm_iterations` iterations each.
             softer = self.stages[:-1]
             stages = softer[-self.warm_stages:] if softer else self.stages
-        stage = None
+        runs = []
         try:
             for number, objective in enumerate(stages, start=1):
                 stage = _Stage(objective, constraint, posture, self, clock)
-                budget = (self.warm_iterations if self._warm
+                runs.append(stage)
+                budget = (self.warm_iterations if warm
                           else self.final_iterations if number == len(stages)
                           else self.max_iterations)
                 outcome = minimize(
                     stage.fun, posture[self.free_index], jac=True, method='SLSQP',
-                    bounds=bounds, callback=stage.callback,
+                    bounds=self._bounds, callback=stage.callback,
                     constraints=[{'type': 'ineq', 'fun': stage.constraint_values,
                                   'jac': stage.constraint_jacobian}],
                     options={'maxiter': budget, 'ftol': self.ftol})
@@ -193,22 +180,15 @@ class SlsqpSolver(PosturalSolver):
                     repaired = reach(constraint, posture, self.free_index, self.lower_rad,
                                      self.upper_rad, max_iterations=REPAIR_ITERATIONS).angles_rad
                 stage.consider(repaired[self.free_index])
-                iterations += stage.iterations
-                evaluations += stage.evaluations
-                if stage.best is not None:
-                    candidates.append(stage.best[1])
                 messages.append(f'{objective.name}: {outcome.message}')
-                stage = None
         except DeadlineReached:
             status = STATUS_DEADLINE
-            if stage is not None:
-                iterations += stage.iterations
-                evaluations += stage.evaluations
-                if stage.best is not None:
-                    candidates.append(stage.best[1])
             messages.append(f'deadline of {self.config.deadline_s * 1e3:g} ms reached; '
                             'returning the best feasible posture so far')
+        candidates += [stage.best[1] for stage in runs if stage.best is not None]
         # The objective itself (the last stage) picks among the stages' best postures.
         scores = [self.value(c) for c in candidates]
         best = candidates[int(np.argmin(scores))]
-        return best, iterations, evaluations + len(candidates), status, '; '.join(messages)
+        iterations = sum(stage.iterations for stage in runs)
+        evaluations = sum(stage.evaluations for stage in runs) + len(candidates)
+        return best, iterations, evaluations, status, '; '.join(messages)
