@@ -6,8 +6,8 @@ from typing import Mapping, Optional
 
 from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.summary import summary_lines
-from dula_deba_ros.ergonomics.reba import reba, RebaResult
-from dula_deba_ros.ergonomics.rula import rula, RulaResult
+from dula_deba_ros.ergonomics.reba import reba
+from dula_deba_ros.ergonomics.rula import rula
 from dula_deba_ros.ergonomics.task import FIELD_NAMES, TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError, InputFileError
@@ -142,37 +142,12 @@ def load_task(path: Optional[str]) -> dict:
     return values
 
 
-def task_parameters(table: PostureTable, task: Mapping[str, object],
-                    task_source: str = 'task parameters') -> TaskParameters:
-    """Return the task parameters of every row: ``task`` overridden by the table's columns."""
-    try:
-        return TaskParameters.from_mapping({**task, **table.task_columns})
-    except ConfigError as error:
-        raise InputFileError(task_source, str(error)) from None
-
-
-def score_postures(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds,
-                   *, task_source: str = 'task parameters') -> tuple[RulaResult, RebaResult]:
-    """Score every posture of ``table`` in one call each of :func:`rula` and :func:`reba`.
-
-    Args:
-        table: The postures, with their per-row task columns.
-        task: Task parameters for every row; the table's task columns override them.
-        thresholds: The thresholds.
-        task_source: Where ``task`` came from, for errors.
-
-    Returns:
-        RULA and REBA, arrays of shape (N,).
-    """
-    parameters = task_parameters(table, task, task_source)
-    return (rula(table.angles_deg, parameters, thresholds),
-            reba(table.angles_deg, parameters, thresholds))
-
-
 def report(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds, *,
            output: Optional[str], output_format: str, task_source: str = 'task parameters',
            surrogates: bool = False, gradient: bool = False, angles: bool = False) -> int:
-    """Score ``table``, write the scores (stdout or ``output``) and the summary (stderr).
+    """Score ``table`` in one call each of :func:`rula` and :func:`reba`; write the scores.
+
+    The scores go to stdout or ``output``, the summary to stderr.
 
     Args:
         table: The postures.
@@ -188,14 +163,15 @@ def report(table: PostureTable, task: Mapping[str, object], thresholds: Threshol
     Returns:
         The exit status, 0.
     """
-    rula_result, reba_result = score_postures(table, task, thresholds,
-                                              task_source=task_source)
-    columns = score_columns(rula_result, reba_result)
+    try:
+        parameters = TaskParameters.from_mapping({**task, **table.task_columns})
+    except ConfigError as error:
+        raise InputFileError(task_source, str(error)) from None
+    columns = score_columns(rula(table.angles_deg, parameters, thresholds),
+                            reba(table.angles_deg, parameters, thresholds))
     if surrogates or gradient:
         from dula_deba_ros.surrogates.columns import surrogate_columns
-        columns.update(surrogate_columns(table.angles_deg,
-                                         task_parameters(table, task, task_source),
-                                         gradient=gradient))
+        columns.update(surrogate_columns(table.angles_deg, parameters, gradient=gradient))
     if angles:
         from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
         columns.update((name, table.angles_deg[:, i]) for i, name in enumerate(CANONICAL_JOINTS))

@@ -1,7 +1,6 @@
 """``dula-deba optimize``: a lower-risk posture for each row of a posture CSV file."""
 import argparse
 import csv
-import io
 import sys
 
 from dula_deba_ros.commands import PROG
@@ -78,29 +77,28 @@ def add_arguments(parser: argparse.ArgumentParser):
                         help='write the CSV to FILE (default: stdout); whole or not at all')
 
 
-def split_targets(text: str, source: str) -> tuple[str, dict]:
-    """Remove the target columns from CSV text.
+def split_targets(records: list, source: str) -> tuple[list, dict]:
+    """Remove the target columns from CSV records.
 
     Args:
-        text: The file's text.
+        records: The file's records, lists of cells.
         source: The file name, for errors.
 
     Returns:
-        ``(text without the target columns, {data row: (x, y, z) or None})``; the data rows
+        ``(records without the target columns, {data row: (x, y, z) or None})``; the data rows
         are numbered as the posture reader numbers them (1 after the header).
 
     Raises:
         InputFileErrorGroup: Only some target columns, or a bad target cell.
     """
     from dula_deba_ros.exceptions import InputFileError, InputFileErrorGroup
-    records = list(csv.reader(io.StringIO(text)))
     start = next((i for i, r in enumerate(records) if any(c.strip() for c in r)), None)
     if start is None:
-        return text, {}
+        return records, {}
     header = [cell.strip() for cell in records[start]]
     present = [name for name in TARGET_COLUMNS if name in header]
     if not present:
-        return text, {}
+        return records, {}
     if len(present) != len(TARGET_COLUMNS):
         missing = [name for name in TARGET_COLUMNS if name not in header]
         raise InputFileErrorGroup([InputFileError(
@@ -108,50 +106,25 @@ def split_targets(text: str, source: str) -> tuple[str, dict]:
             row=0)])
     index = [header.index(name) for name in TARGET_COLUMNS]
     targets, errors = {}, []
-    stream = io.StringIO()
-    writer = csv.writer(stream, lineterminator='\n')
-    writer.writerows(records[:start])
-    for row, record in enumerate(records[start:]):
-        kept = [cell for i, cell in enumerate(record) if i not in index]
-        writer.writerow(kept)
-        if row == 0 or len(record) != len(header) or not any(c.strip() for c in record):
+    for row, record in enumerate(records[start + 1:], start=1):
+        if len(record) != len(header) or not any(c.strip() for c in record):
             continue
         cells = [record[i].strip() for i in index]
         if not any(cells):
             targets[row] = None
             continue
-        try:
-            targets[row] = tuple(float(cell) for cell in cells)
-        except ValueError:
-            bad = next(n for n, c in zip(TARGET_COLUMNS, cells) if not _is_number(c))
-            errors.append(InputFileError(source, 'target cells must be three numbers (m) or '
-                                         'all empty', row=row, column=bad))
+        for name, cell in zip(TARGET_COLUMNS, cells):
+            try:
+                float(cell)
+            except ValueError:
+                errors.append(InputFileError(source, 'target cells must be three numbers (m) '
+                                             'or all empty', row=row, column=name))
+                break
+        else:
+            targets[row] = tuple(map(float, cells))
     if errors:
         raise InputFileErrorGroup(errors)
-    return stream.getvalue(), targets
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
-
-
-def build_objective(args: argparse.Namespace, task, thresholds):
-    """Return the objective of ``--model`` for one row's task parameters."""
-    from dula_deba_ros.optimization.objective import make_objective
-    return make_objective(args.model, task, args.side, thresholds, soft_kind=args.soft_kind,
-                          soft_temperature_deg=args.temperature_deg)
-
-
-def joint_columns_out(header: list) -> tuple[tuple, bool]:
-    """The output's joint columns: the input's name set; True if human model joints."""
-    from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-    from dula_deba_ros.kinematics.joint_names import HUMAN_MODEL_JOINTS
-    human = any(name in HUMAN_MODEL_JOINTS for name in header)
-    return (HUMAN_MODEL_JOINTS if human else CANONICAL_JOINTS), human
+    return [[cell for i, cell in enumerate(r) if i not in index] for r in records], targets
 
 
 def run(args: argparse.Namespace) -> int:
@@ -161,11 +134,12 @@ def run(args: argparse.Namespace) -> int:
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
     from dula_deba_ros.ergonomics.task import TaskParameters
     from dula_deba_ros.exceptions import ConfigError, InputFileError
-    from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+    from dula_deba_ros.inputs.csv.postures import parse_posture_records
     from dula_deba_ros.report.score_table import format_csv, write_text_atomic
     from dula_deba_ros.kinematics.human import HumanModel
-    from dula_deba_ros.kinematics.joint_names import canonical_to_human
+    from dula_deba_ros.kinematics.joint_names import canonical_to_human, HUMAN_MODEL_JOINTS
     from dula_deba_ros.optimization.cem import CemSolver
+    from dula_deba_ros.optimization.objective import make_objective
     from dula_deba_ros.optimization.problem import ProblemConfig
     from dula_deba_ros.optimization.slsqp import SlsqpSolver
 
@@ -175,16 +149,17 @@ def run(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     try:
         with open(args.input, newline='', encoding='utf-8-sig') as stream:
-            text = stream.read()
+            records = list(csv.reader(stream))
     except OSError as error:
         raise InputFileError(args.input, f'cannot read the file: {error.strerror}') from None
     except UnicodeDecodeError as error:
         raise InputFileError(args.input, f'not a UTF-8 text file ({error.reason})') from None
-    text, targets = split_targets(text, args.input)
-    table = parse_posture_csv(io.StringIO(text), args.input, radians=args.radians,
-                              neutral=args.neutral)
-    header = next(csv.reader(io.StringIO(text.lstrip('\r\n'))))
-    columns, human_columns = joint_columns_out([c.strip() for c in header])
+    records, targets = split_targets(records, args.input)
+    table = parse_posture_records(records, args.input, radians=args.radians,
+                                  neutral=args.neutral)
+    header = next(r for r in records if any(c.strip() for c in r))
+    # The output's joints are in the input's name set: human model joints, or canonical.
+    human_columns = any(name.strip() in HUMAN_MODEL_JOINTS for name in header)
     config = ProblemConfig(
         side=args.side, tolerance_m=args.tolerance_mm / 1e3,
         orientation_tolerance_deg=args.orientation_tolerance_deg,
@@ -202,7 +177,9 @@ def run(args: argparse.Namespace) -> int:
                 row_task = TaskParameters.from_mapping(values)
             except ConfigError as error:
                 raise InputFileError(args.input, str(error), row=int(table.rows[i])) from None
-            objective = build_objective(args, row_task, thresholds)
+            objective = make_objective(args.model, row_task, args.side, thresholds,
+                                       soft_kind=args.soft_kind,
+                                       soft_temperature_deg=args.temperature_deg)
             if args.solver == 'slsqp':
                 objectives[key] = SlsqpSolver(objective, human, config)
             else:
@@ -217,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
     if human_columns:
         model = canonical_to_human({name: postures[:, j]
                                     for j, name in enumerate(CANONICAL_JOINTS)})
-        out.update((name, np.round(model[name], 6).tolist()) for name in columns)
+        out.update((name, np.round(model[name], 6).tolist()) for name in HUMAN_MODEL_JOINTS)
     else:
         angles = postures if args.radians else np.rad2deg(postures)
         out.update((name, np.round(angles[:, j], 6).tolist())

@@ -19,13 +19,6 @@ def _distribution(levels_of_rows: Sequence[int], levels: dict, title: str) -> li
     return lines
 
 
-def worst_rows(table: Mapping[str, Sequence], count: int = WORST_COUNT) -> list:
-    """Return the indices of the ``count`` worst postures: highest RULA, then REBA, then row."""
-    order = np.lexsort((np.asarray(table['row']), -np.asarray(table['reba']),
-                        -np.asarray(table['rula'])))
-    return order[:count].tolist()
-
-
 def summary_lines(table: Mapping[str, Sequence], *, source: str) -> list:
     """Return the summary of a scored table (see :func:`score_table.output_table`).
 
@@ -41,7 +34,9 @@ def summary_lines(table: Mapping[str, Sequence], *, source: str) -> list:
     lines = [f'scored {len(table["row"])} postures from {source}']
     lines += _distribution(table['rula_action_level'], RULA_ACTION_LEVELS, 'RULA action levels')
     lines += _distribution(table['reba_risk_level'], REBA_RISK_LEVELS, 'REBA risk levels')
-    worst = worst_rows(table)
+    # The worst postures: highest RULA, then REBA, then row.
+    worst = np.lexsort((np.asarray(table['row']), -np.asarray(table['reba']),
+                        -np.asarray(table['rula'])))[:WORST_COUNT].tolist()
     lines.append(f'worst {len(worst)} postures (by RULA, then REBA):')
     for index in worst:
         record = {name: values[index] for name, values in table.items()}
