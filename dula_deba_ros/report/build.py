@@ -6,6 +6,7 @@ report is drawn from: min/max envelopes of the score series, level and deviation
 worst moments, the gradient ranking over the worst frames and the range-of-motion counts. None
 of them grows with the recording's length, so neither does memory.
 """
+import csv
 from dataclasses import dataclass, field
 import json
 import logging
@@ -23,10 +24,10 @@ from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs.sources import iter_recording, recording_kind, SourceOptions
-from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns, FramesCsvWriter
+from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns
 from dula_deba_ros.report.moments import WorstMoments
 from dula_deba_ros.report.ranking import GradientRanking
-from dula_deba_ros.report.score_table import PART_COLUMNS
+from dula_deba_ros.report.score_table import atomic_open, PART_COLUMNS
 from dula_deba_ros.report.series import DEVIATION_OFFSET, Envelope, Tally
 from dula_deba_ros.surrogates.encoding import VALUE_RANGE
 
@@ -245,7 +246,10 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
     columns = FRAME_COLUMNS + (PART_COLUMNS if options.parts else ())
     acc = Accumulators(options, surrogates)
     clock = StageClock()
-    with FramesCsvWriter(out_dir / 'frames.csv', columns) as writer:
+    frames_csv = out_dir / 'frames.csv'
+    with atomic_open(frames_csv) as stream:
+        writer = csv.writer(stream, lineterminator='\n')
+        writer.writerow(columns)
         for chunk in chunks:
             clock.lap('read')
             if acc.start_time_s is None:
@@ -261,8 +265,10 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
             for method, surrogate in surrogates.items():
                 results[method] = surrogate.evaluate(angles_rad, task, gradient=False)
             clock.lap('surrogates')
-            writer.write(frame_columns(chunk.start, time_s, results['rula'], results['reba'],
-                                       results['dula'], results['deba'], parts=options.parts))
+            table = frame_columns(chunk.start, time_s, results['rula'], results['reba'],
+                                  results['dula'], results['deba'], parts=options.parts)
+            # By csv.writer (ints as str, floats as repr), in this thread: the stage's cost.
+            writer.writerows(zip(*(table[name].tolist() for name in columns)))
             clock.lap('frames_csv')
             acc.add(chunk.start, time_s, chunk.angles_deg, results)
             clock.lap('summaries')
@@ -275,8 +281,7 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
         for ranking in acc.ranking.values():  # the frames they still hold
             ranking.finish()
         clock.lap('gradients')
-        frames_csv = writer.commit()
-    clock.lap('frames_csv')
+    clock.lap('frames_csv')  # the rename into place
     from dula_deba_ros.report.summary import summary_dict
     summary = summary_dict(acc, path=name, kind=kind, neutral=neutral, options=options)
     summary_json = out_dir / 'summary.json'

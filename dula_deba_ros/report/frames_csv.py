@@ -1,7 +1,8 @@
 """``frames.csv``: per frame RULA, REBA, DULA and DEBA of both sides, written as it goes.
 
-Rows are appended chunk by chunk to a temporary file beside the target, renamed into place
-when the recording is done; a failed run leaves no partial ``frames.csv``.
+:func:`~dula_deba_ros.report.build.report_chunks` appends the rows chunk by chunk to a
+temporary file beside the target (:func:`~dula_deba_ros.report.score_table.atomic_open`),
+renamed into place when the recording is done; a failed run leaves no partial ``frames.csv``.
 
 Columns (:data:`FRAME_COLUMNS`): ``frame`` (0-based), ``time_s`` (from the first frame),
 ``rula``/``reba`` (worse side), ``rula_right``, ``rula_left``, ``rula_action_level``,
@@ -10,12 +11,6 @@ side), their ``_right`` and ``_left`` sides and ``dula_rounded``/``deba_rounded`
 side rounded and clipped to the score range). With part scores, every RULA and REBA part of
 both sides follows (``rula_right_upper_arm``, ..., as ``dula-deba assess`` names them).
 """
-import csv
-import os
-import pathlib
-import tempfile
-from typing import Mapping
-
 import numpy as np
 
 from dula_deba_ros.report.score_table import PART_COLUMNS
@@ -61,53 +56,3 @@ def frame_columns(start: int, time_s: np.ndarray, rula_result, reba_result, dula
             result = rula_result if method == 'rula' else reba_result
             columns[column] = getattr(result.side(side), part)
     return columns
-
-
-class FramesCsvWriter:
-    """Appends chunks of columns to a CSV file, made visible only by :meth:`commit`.
-
-    Rows are written by ``csv.writer`` (ints as ``str``, floats as ``repr``) in the caller's
-    thread, so their cost is the ``frames_csv`` stage's.
-
-    Args:
-        path: The CSV file to write (its folder must exist).
-        columns: The column names, in order.
-    """
-
-    def __init__(self, path, columns=FRAME_COLUMNS):
-        """Open a temporary file beside ``path`` and write the header."""
-        self.path = pathlib.Path(path)
-        self.columns = tuple(columns)
-        handle, self.temporary = tempfile.mkstemp(prefix=f'.{self.path.name}.', suffix='.tmp',
-                                                  dir=self.path.parent)
-        self.stream = os.fdopen(handle, 'w', newline='', encoding='utf-8')
-        self.writer = csv.writer(self.stream, lineterminator='\n')
-        self.writer.writerow(self.columns)
-
-    def write(self, columns: Mapping[str, np.ndarray]):
-        """Append rows: ``columns`` maps every column name to an array of shape (m,)."""
-        self.writer.writerows(zip(*(columns[name].tolist() for name in self.columns)))
-
-    def commit(self) -> pathlib.Path:
-        """Close the file and rename it into place; return the path."""
-        self.stream.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self.temporary, 0o666 & ~umask)
-        os.replace(self.temporary, self.path)
-        return self.path
-
-    def abort(self):
-        """Close and delete the temporary file."""
-        self.stream.close()
-        if os.path.exists(self.temporary):
-            os.unlink(self.temporary)
-
-    def __enter__(self) -> 'FramesCsvWriter':
-        """Return the writer; leaving the block without :meth:`commit` discards the rows."""
-        return self
-
-    def __exit__(self, kind, value, traceback):
-        """Discard the temporary file unless committed."""
-        if os.path.exists(self.temporary):
-            self.abort()

@@ -1,8 +1,9 @@
 """RULA and REBA results as a table: one row per posture, every part score per side.
 
 The table is built in memory and then written as CSV, JSON or aligned text, so a failed run
-leaves no partial file behind (:func:`write_text_atomic`).
+leaves no partial file behind (:func:`write_text_atomic`, :func:`atomic_open`).
 """
+import contextlib
 import csv
 import io
 import json
@@ -126,17 +127,20 @@ def format_text(table: Mapping[str, Sequence], columns: Sequence[str] = TEXT_COL
                      + [line(row) for row in zip(*cells)]) + '\n'
 
 
-def write_text_atomic(path: str, text: str):
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename.
+@contextlib.contextmanager
+def atomic_open(path):
+    """Open a text file that appears at ``path`` whole, when the ``with`` block completes.
 
-    A reader of ``path`` sees the old file or the whole new one, never a part.
+    The stream is a temporary file in the same folder, renamed to ``path`` at the end of the
+    block; an exception deletes it instead. A reader of ``path`` sees the old file or the
+    whole new one, never a part, and a failed run leaves no partial file.
     """
     folder = os.path.dirname(os.path.abspath(path))
     handle, temporary = tempfile.mkstemp(prefix=f'.{os.path.basename(path)}.', suffix='.tmp',
                                          dir=folder)
     try:
         with os.fdopen(handle, 'w', encoding='utf-8', newline='') as stream:
-            stream.write(text)
+            yield stream
         # mkstemp makes the file private; give it the permissions a plain open() would.
         umask = os.umask(0)
         os.umask(umask)
@@ -146,3 +150,9 @@ def write_text_atomic(path: str, text: str):
         if os.path.exists(temporary):
             os.unlink(temporary)
         raise
+
+
+def write_text_atomic(path: str, text: str):
+    """Write ``text`` to ``path`` through a temporary file and a rename (:func:`atomic_open`)."""
+    with atomic_open(path) as stream:
+        stream.write(text)
