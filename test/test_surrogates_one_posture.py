@@ -7,7 +7,7 @@ from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.nodes.assessment import Assessor, MonitorConfig
 from dula_deba_ros.surrogates.model import Surrogate
-from dula_deba_ros.surrogates.one_posture import one_posture, OnePosture
+from dula_deba_ros.surrogates.one_posture import OnePosture
 
 FIELDS = ('right', 'left', 'value', 'gradient_right', 'gradient_left', 'gradient', 'rounded')
 TASKS = [TaskParameters(),
@@ -82,7 +82,7 @@ def test_applies_only_to_one_posture_with_scalar_task():
     assert not one.applies(np.zeros((2, 22)), TaskParameters())
     assert not one.applies(np.zeros((1, 22)), TaskParameters(load_kg=np.array([1.0])))
     # The smooth relaxation has no numpy network: no one-posture path.
-    assert one_posture(Surrogate.smooth('dula')) is None
+    assert Surrogate.smooth('dula').one_posture is None
     with pytest.raises(ConfigError, match='trained network'):
         OnePosture(Surrogate.smooth('deba'))
 

@@ -19,10 +19,10 @@ import numpy as np
 
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
-from dula_deba_ros.optimization.base import Clock, DeadlineReached
+from dula_deba_ros.optimization.base import Clock, DeadlineReached, PosturalSolver
 from dula_deba_ros.optimization.batch_kinematics import HandChain
 from dula_deba_ros.optimization.ik import DEFAULT_DAMPING
-from dula_deba_ros.optimization.objective import exact_side_scores, PostureObjective
+from dula_deba_ros.optimization.objective import PostureObjective
 from dula_deba_ros.optimization.problem import HAND_FRAMES, INNER_TOLERANCE, ProblemConfig
 from dula_deba_ros.optimization.result import (
     OptimizationResult, STATUS_DEADLINE, STATUS_INFEASIBLE, STATUS_INVALID, STATUS_OPTIMAL)
@@ -37,8 +37,11 @@ def velocities_from_path(path_m: np.ndarray, dt_s: float) -> np.ndarray:
     return np.diff(path_m, axis=0) / dt_s
 
 
-class InitialPostureOptimizer:
+class InitialPostureOptimizer(PosturalSolver):
     """Start postures of least summed risk for a hand velocity profile.
+
+    A postural solver whose :meth:`solve` takes the task's velocity profile instead of a hand
+    target (the settings' checks and the exact scores are :class:`PosturalSolver`'s).
 
     Args:
         objective: The task side's score (batched ``values``: exact or surrogate).
@@ -61,21 +64,14 @@ class InitialPostureOptimizer:
                  initial_std_deg: float = 20.0, workspace_radius_m: float = 0.25,
                  gain: float = 0.5, seed: Optional[int] = 0):
         """Check the settings and read the hand chain."""
-        if objective.side != config.side:
-            raise ConfigError(f'the objective scores the {objective.side} side but the '
-                              f'problem constrains the {config.side} hand')
+        super().__init__(objective, human, config)
         if population < 2 or not 0 < elite_fraction <= 1 or iterations < 1:
             raise ConfigError('need population >= 2, 0 < elite_fraction <= 1, iterations >= 1')
         if not (initial_std_deg > 0 and workspace_radius_m >= 0 and 0 <= gain <= 1):
             raise ConfigError('need initial_std_deg > 0, workspace_radius_m >= 0, 0 <= gain <= 1')
-        self.objective = objective
-        self.human = human
-        self.config = config
         self.population = int(population)
         self.elites = max(2, int(round(elite_fraction * population)))
         self.iterations = int(iterations)
-        self.free_index = config.free_index
-        self.lower_rad, self.upper_rad = human.lower_rad, human.upper_rad
         span = (self.upper_rad - self.lower_rad)[self.free_index]
         self.initial_std_rad = np.minimum(np.deg2rad(initial_std_deg), span / 4.0)
         self.workspace_radius_m = float(workspace_radius_m)
@@ -96,22 +92,16 @@ class InitialPostureOptimizer:
             ``(trajectories, errors)``: postures (P, T + 1, 22) and the hand's distance from
             its path at each of them, (P, T + 1), m.
         """
-        free = self.free_index
-        lower, upper = self.lower_rad[free], self.upper_rad[free]
         postures = np.array(starts_rad, dtype=float)
         trajectory = [postures.copy()]
         position, _, jacobian = self.chain.forward(postures, jacobian=True)
         reference = position.copy()
         errors = [np.zeros(len(postures))]
-        eye = DEFAULT_DAMPING ** 2 * np.eye(3)
         for velocity in velocities_mps:
             # Feed forward the path's step, feed back a share of the drift from the path.
             error = velocity * dt_s + self.gain * (reference - position)
             reference = reference + velocity * dt_s
-            j = jacobian[:, :, free]                                        # (P, 3, k)
-            step = np.linalg.solve(j @ j.transpose(0, 2, 1) + eye, error[:, :, None])
-            postures[:, free] = np.clip(postures[:, free] + (j.transpose(0, 2, 1) @ step)[..., 0],
-                                        lower, upper)
+            self._dls_step(postures, jacobian, error)
             position, _, jacobian = self.chain.forward(postures, jacobian=True)
             trajectory.append(postures.copy())
             errors.append(np.linalg.norm(position - reference, axis=-1))
@@ -122,11 +112,6 @@ class InitialPostureOptimizer:
         p, steps = trajectories.shape[:2]
         values, ranks = self.objective.values_and_ranking(trajectories.reshape(p * steps, -1))
         return values.reshape(p, steps).sum(axis=1), ranks.reshape(p, steps).sum(axis=1)
-
-    def _exact_sum(self, trajectory: np.ndarray) -> float:
-        return float(exact_side_scores(self.objective.exact_kind, trajectory,
-                                       self.objective.side, self.objective.task,
-                                       self.objective.thresholds).sum())
 
     def solve(self, start_rad: np.ndarray, velocities_mps: np.ndarray, dt_s: float, *,
               start_position_m: Optional[np.ndarray] = None) -> OptimizationResult:
@@ -249,15 +234,22 @@ class InitialPostureOptimizer:
 
     def _project(self, starts: np.ndarray, anchor: np.ndarray, steps: int = 3):
         """Move the start postures' hands onto ``anchor`` (chord-Newton, in place)."""
-        free = self.free_index
-        lower, upper = self.lower_rad[free], self.upper_rad[free]
         for _ in range(steps):
             position, _, jacobian = self.chain.forward(starts, jacobian=True)
-            j = jacobian[:, :, free]
-            step = np.linalg.solve(j @ j.transpose(0, 2, 1) + DEFAULT_DAMPING ** 2 * np.eye(3),
-                                   (anchor - position)[:, :, None])
-            starts[:, free] = np.clip(starts[:, free] + (j.transpose(0, 2, 1) @ step)[..., 0],
-                                      lower, upper)
+            self._dls_step(starts, jacobian, anchor - position)
+
+    def _dls_step(self, postures: np.ndarray, jacobian: np.ndarray, error: np.ndarray):
+        """One damped least-squares step of each posture (P, 22) toward its hand error (P, 3).
+
+        In place, over the free joints, clipped to the ranges of motion; ``jacobian`` is the
+        hands' (P, 3, 22) of :meth:`HandChain.forward`.
+        """
+        free = self.free_index
+        j = jacobian[:, :, free]                                            # (P, 3, k)
+        step = np.linalg.solve(j @ j.transpose(0, 2, 1) + DEFAULT_DAMPING ** 2 * np.eye(3),
+                               error[:, :, None])
+        postures[:, free] = np.clip(postures[:, free] + (j.transpose(0, 2, 1) @ step)[..., 0],
+                                    self.lower_rad[free], self.upper_rad[free])
 
     def _result(self, start, before, after, errors, clock, status, message, iterations,
                 evaluations) -> OptimizationResult:
@@ -272,8 +264,8 @@ class InitialPostureOptimizer:
             score_before=float(self._summed(before[None])[0][0]) if scored_before else nan,
             score_after=(float(self._summed(after[None])[0][0]) if after is not None
                          else nan),
-            exact_before=self._exact_sum(before) if scored_before else nan,
-            exact_after=self._exact_sum(after) if after is not None else nan,
+            exact_before=float(self._exact(before).sum()) if scored_before else nan,
+            exact_after=float(self._exact(after).sum()) if after is not None else nan,
             hand_error_m=float(errors.max()) if errors is not None else nan,
             orientation_error_rad=None, iterations=int(iterations),
             evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),

@@ -11,7 +11,7 @@ same worksheet at ``gradient_temperature_deg`` (2 deg, :mod:`.smooth_numpy`), wh
 lower bands from inside a band, beside the network's value. ``gradient_temperature_deg=None``
 gives the model's own gradient, the derivative of the reported value.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import Optional
 
@@ -75,13 +75,9 @@ def sides_result(kind: str, right, left, gradient_right, gradient_left,
 
 def _squeeze(result: SurrogateResult) -> SurrogateResult:
     """A result over a batch of one, (1,), as the result of a single posture, shape ()."""
-    def one(array):
-        return None if array is None else array[0]
-    return SurrogateResult(
-        right=result.right.reshape(()), left=result.left.reshape(()),
-        value=result.value.reshape(()), gradient_right=one(result.gradient_right),
-        gradient_left=one(result.gradient_left), gradient=one(result.gradient),
-        rounded=result.rounded.reshape(()))
+    # ``[0, ...]`` keeps a 0-d value an array (``[0]`` would give a numpy scalar).
+    return SurrogateResult(*(None if array is None else array[0, ...]
+                             for array in (getattr(result, f.name) for f in fields(result))))
 
 
 class Surrogate:
@@ -177,8 +173,8 @@ class Surrogate:
     @cached_property
     def one_posture(self):
         """The :class:`~.one_posture.OnePosture` path of a trained network (None for others)."""
-        from dula_deba_ros.surrogates.one_posture import one_posture
-        return one_posture(self)
+        from dula_deba_ros.surrogates.one_posture import OnePosture
+        return None if self.network is None else OnePosture(self)
 
     def values_and_feature_gradients(self, x: np.ndarray, gradient: bool,
                                      worse_of: Optional[np.ndarray] = None,

@@ -9,8 +9,6 @@ gradient, and the steering gradient is most of the cost. Values and gradients eq
 the batch path (``test_surrogates_one_posture`` checks it); ``Surrogate.evaluate`` itself takes
 this path for one posture.
 """
-from typing import Optional
-
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
@@ -81,8 +79,3 @@ class OnePosture:
                  if side in sides else None for i, side in enumerate(SIDES)}
         return sides_result(self.kind, right, left, grads['right'], grads['left'],
                             None if gradient == 'none' else grads[worse])
-
-
-def one_posture(surrogate) -> Optional[OnePosture]:
-    """Return an :class:`OnePosture` of ``surrogate``, or None where it has no numpy network."""
-    return None if surrogate.network is None else OnePosture(surrogate)
