@@ -9,7 +9,7 @@ import sys
 from typing import Optional, Sequence
 
 from dula_deba_ros import __version__
-from dula_deba_ros.commands import COMMANDS, PROG
+from dula_deba_ros.commands import COMMANDS, print_errors, PROG
 from dula_deba_ros.exceptions import DulaDebaError, InputFileErrorGroup
 
 EXIT_BAD_INPUT = 2
@@ -38,17 +38,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def print_error(error: DulaDebaError, stream=None):
-    """Print ``error`` as ``dula-deba: error: ...`` lines, one per error of a group."""
-    stream = sys.stderr if stream is None else stream
-    errors = error.errors if isinstance(error, InputFileErrorGroup) else (error,)
-    for each in errors:
-        print(f'{PROG}: error: {each}', file=stream)
-    if isinstance(error, InputFileErrorGroup) and error.total > len(errors):
-        print(f'{PROG}: error: ... and {error.total - len(errors)} more errors',
-              file=stream)
-
-
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``) and return the exit status.
 
@@ -60,7 +49,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         args = build_parser().parse_args(argv)
         return args.run(args)
     except DulaDebaError as error:
-        print_error(error)
+        # One line per error of a group.
+        errors = error.errors if isinstance(error, InputFileErrorGroup) else (error,)
+        print_errors('error', errors, getattr(error, 'total', len(errors)))
         return EXIT_BAD_INPUT
     except OSError as error:
         where = f' {error.filename}' if error.filename else ''

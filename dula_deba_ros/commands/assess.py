@@ -4,7 +4,7 @@ import json
 import sys
 from typing import Mapping, Optional
 
-from dula_deba_ros.commands import PROG
+from dula_deba_ros.commands import print_errors, PROG
 from dula_deba_ros.commands.summary import summary_lines
 from dula_deba_ros.ergonomics.reba import reba
 from dula_deba_ros.ergonomics.rula import rula
@@ -186,11 +186,7 @@ def report(table: PostureTable, task: Mapping[str, object], thresholds: Threshol
         sys.stdout.flush()
     else:
         write_text_atomic(output, text)
-    for error in table.skipped:
-        print(f'{PROG}: skipped: {error}', file=sys.stderr)
-    if table.skipped_total > len(table.skipped):
-        print(f'{PROG}: skipped: ... and {table.skipped_total - len(table.skipped)} more '
-              'errors', file=sys.stderr)
+    print_errors('skipped', table.skipped, table.skipped_total)
     if table.skipped_rows:
         shown = ', '.join(map(str, table.skipped_rows[:MAX_LISTED_ROWS]))
         more = len(table.skipped_rows) - MAX_LISTED_ROWS

@@ -66,15 +66,6 @@ def recording_start_ns(path) -> int:
     return 0
 
 
-def bag_path(output, storage: Optional[str]) -> tuple[pathlib.Path, str]:
-    """Return the bag folder and storage for an output argument (see the module docstring)."""
-    output = pathlib.Path(output)
-    suffix = output.suffix.lower()
-    if suffix in SUFFIX_STORAGE:
-        return output.with_suffix(''), storage or SUFFIX_STORAGE[suffix]
-    return output, storage or 'mcap'
-
-
 def _messages(chunks: Iterator, start_ns: int, topic: str, frame_id: str, counter: list):
     """Yield one JointState ``(topic, stamp_ns, type, msg)`` per frame of MVNX chunks."""
     import numpy as np
@@ -127,7 +118,10 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
     from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     if stamps not in STAMPS:
         raise ConfigError(f'stamps {stamps!r} is not one of {STAMPS}')
-    bag, storage = bag_path(output, storage)
+    bag = pathlib.Path(output)
+    if bag.suffix.lower() in SUFFIX_STORAGE:
+        bag, storage = bag.with_suffix(''), storage or SUFFIX_STORAGE[bag.suffix.lower()]
+    storage = storage or 'mcap'
     if bag.exists():
         raise FileExistsError(f'{bag}: exists already; not overwriting a bag')
     start_ns = recording_start_ns(mvnx) if stamps == 'recording' else 0

@@ -1,6 +1,5 @@
 """``dula-deba demo``: score the built-in sample postures through the ``assess`` code path."""
 import argparse
-import csv
 import io
 import textwrap
 
@@ -8,7 +7,7 @@ from dula_deba_ros.commands.assess import (
     add_output_options, add_surrogate_options, load_thresholds, report)
 from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
 from dula_deba_ros.inputs.csv.postures import parse_posture_csv
-from dula_deba_ros.report.score_table import write_text_atomic
+from dula_deba_ros.report.score_table import format_csv, write_text_atomic
 
 SOURCE = 'the built-in sample'
 
@@ -22,11 +21,7 @@ DESCRIPTION = textwrap.fill(
 def sample_csv_text() -> str:
     """Return the sample postures as a posture CSV file (degrees), as ``assess`` reads it."""
     records = sample_records()
-    stream = io.StringIO()
-    writer = csv.DictWriter(stream, fieldnames=list(records[0]), lineterminator='\n')
-    writer.writeheader()
-    writer.writerows(records)
-    return stream.getvalue()
+    return format_csv({name: [record[name] for record in records] for name in records[0]})
 
 
 def add_arguments(parser: argparse.ArgumentParser):
