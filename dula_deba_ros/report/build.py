@@ -103,11 +103,10 @@ class Accumulators:
 
     def __init__(self, options: ReportOptions, surrogates: Mapping):
         """Start empty; ``surrogates`` maps ``'dula'``/``'deba'`` to a Surrogate."""
-        self.options = options
         self.envelope = Envelope(SERIES, options.max_points)
-        sizes = {'rula_action_level': 5, 'reba_risk_level': 5, 'dula_action_level': 5,
-                 'deba_risk_level': 5, 'rula_score': 16, 'reba_score': 16,
-                 'dula_rounded': 16, 'deba_rounded': 16}
+        # Per method its levels (0..4) and scores (rounded for the surrogates, 0..15).
+        sizes = {f'{name}_{tally}': size for name in ('rula', 'reba', 'dula', 'deba')
+                 for tally, size in (('level', 5), ('score', 16))}
         sizes.update({f'{kind}_deviation{side}': 2 * DEVIATION_OFFSET + 1
                       for kind in VALUE_RANGE for side in ('', '_right', '_left')})
         self.tally = Tally(sizes)
@@ -124,7 +123,6 @@ class Accumulators:
         self.frames = 0
         self.start_time_s = None
         self.task_columns = set()
-        self.first_time_s = None
         self.last_time_s = None
 
     def add(self, start, time_s, angles_deg, results: Mapping):
@@ -135,13 +133,12 @@ class Accumulators:
             [r.score, d.rounded, d.value, b.score, e.rounded, e.value, deviation['dula'],
              deviation['deba']], axis=-1))
         tally = self.tally
-        tally.add('rula_action_level', r.action_level)
-        tally.add('reba_risk_level', b.risk_level)
-        tally.add('dula_action_level', rula_action_level(d.rounded))
-        tally.add('deba_risk_level', reba_risk_level(e.rounded))
-        for name, values in (('rula_score', r.score), ('reba_score', b.score),
-                             ('dula_rounded', d.rounded), ('deba_rounded', e.rounded)):
-            tally.add(name, values)
+        for name, score, level in (
+                ('rula', r.score, r.action_level), ('reba', b.score, b.risk_level),
+                ('dula', d.rounded, rula_action_level(d.rounded)),
+                ('deba', e.rounded, reba_risk_level(e.rounded))):
+            tally.add(f'{name}_score', score)
+            tally.add(f'{name}_level', level)
         for kind, result in (('dula', d), ('deba', e)):
             exact = results[EXACT_OF[kind]]
             low, high = VALUE_RANGE[kind]
@@ -160,8 +157,6 @@ class Accumulators:
             # In float64: exact for these values, so the mean does not depend on the chunks.
             self.sums[name] += float(np.sum(values, dtype=np.float64))
         self.frames += len(time_s)
-        if self.first_time_s is None:
-            self.first_time_s = float(time_s[0])
         self.last_time_s = float(time_s[-1])
 
 

@@ -10,10 +10,6 @@ from dula_deba_ros.report.series import DEVIATION_OFFSET
 
 LEVEL_NAMES = {'rula': RULA_ACTION_LEVELS, 'reba': REBA_RISK_LEVELS,
                'dula': RULA_ACTION_LEVELS, 'deba': REBA_RISK_LEVELS}
-LEVEL_TALLY = {'rula': 'rula_action_level', 'reba': 'reba_risk_level',
-               'dula': 'dula_action_level', 'deba': 'deba_risk_level'}
-SCORE_TALLY = {'rula': 'rula_score', 'reba': 'reba_score', 'dula': 'dula_rounded',
-               'deba': 'deba_rounded'}
 
 
 def _levels(counts: np.ndarray, names: dict, frames: int, period_s: float) -> list:
@@ -57,13 +53,13 @@ def summary_dict(acc, *, path: str, kind: str, neutral, options) -> dict:
     counts = acc.tally.counts
     methods = {}
     for name in ('rula', 'reba', 'dula', 'deba'):
-        scores = counts[SCORE_TALLY[name]]
+        scores = counts[f'{name}_score']
         present = np.flatnonzero(scores)
         entry = {
             'mean': acc.sums[name] / frames if frames else 0.0,
             'max': int(present.max()) if len(present) else 0,
             'score_counts': {int(s): int(scores[s]) for s in present},
-            'levels': _levels(counts[LEVEL_TALLY[name]], LEVEL_NAMES[name], frames, period_s),
+            'levels': _levels(counts[f'{name}_level'], LEVEL_NAMES[name], frames, period_s),
         }
         if name in ('dula', 'deba'):
             entry['deviation'] = {side.lstrip('_') or 'worse': _deviation(
