@@ -142,23 +142,20 @@ def load_task(path: Optional[str]) -> dict:
     return values
 
 
-def report(table: PostureTable, task: Mapping[str, object], thresholds: Thresholds, *,
-           output: Optional[str], output_format: str, task_source: str = 'task parameters',
-           surrogates: bool = False, gradient: bool = False, angles: bool = False) -> int:
+def report(table: PostureTable, args: argparse.Namespace, task: Mapping[str, object],
+           thresholds: Thresholds, *, task_source: str = 'task parameters') -> int:
     """Score ``table`` in one call each of :func:`rula` and :func:`reba`; write the scores.
 
-    The scores go to stdout or ``output``, the summary to stderr.
+    The scores go to stdout or ``--output``, the summary to stderr.
 
     Args:
         table: The postures.
+        args: The options of :func:`add_output_options` and :func:`add_surrogate_options`,
+            and ``angles`` where the command has it (add the canonical joint angles, degrees,
+            as columns named by the joints).
         task: Task parameters for every row (the table's task columns override them).
         thresholds: The thresholds.
-        output: Output file, or None for stdout.
-        output_format: ``csv``, ``json`` or ``text``.
         task_source: Where ``task`` came from, for errors.
-        surrogates: Add the DULA/DEBA columns (shipped networks; needs torch).
-        gradient: Add their gradient columns too.
-        angles: Add the canonical joint angles, degrees, as columns named by the joints.
 
     Returns:
         The exit status, 0.
@@ -169,23 +166,23 @@ def report(table: PostureTable, task: Mapping[str, object], thresholds: Threshol
         raise InputFileError(task_source, str(error)) from None
     columns = score_columns(rula(table.angles_deg, parameters, thresholds),
                             reba(table.angles_deg, parameters, thresholds))
-    if surrogates or gradient:
+    if args.surrogates or args.gradient:
         from dula_deba_ros.surrogates.columns import surrogate_columns
-        columns.update(surrogate_columns(table.angles_deg, parameters, gradient=gradient))
-    if angles:
+        columns.update(surrogate_columns(table.angles_deg, parameters, gradient=args.gradient))
+    if getattr(args, 'angles', False):
         from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
         columns.update((name, table.angles_deg[:, i]) for i, name in enumerate(CANONICAL_JOINTS))
     scores = output_table(columns, rows=table.rows, ids=table.ids)
-    if output_format == 'json':
+    if args.format == 'json':
         text = format_json(scores, source=table.source, thresholds=thresholds.as_dict(),
                            skipped_rows=list(table.skipped_rows))
     else:
-        text = FORMATS[output_format](scores)
-    if output is None:
+        text = FORMATS[args.format](scores)
+    if args.output is None:
         sys.stdout.write(text)
         sys.stdout.flush()
     else:
-        write_text_atomic(output, text)
+        write_text_atomic(args.output, text)
     print_errors('skipped', table.skipped, table.skipped_total)
     if table.skipped_rows:
         shown = ', '.join(map(str, table.skipped_rows[:MAX_LISTED_ROWS]))
@@ -210,6 +207,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         table = read_posture_csv(args.input, radians=args.radians, neutral=args.neutral,
                                  lenient=args.lenient)
-    return report(table, task, thresholds, output=args.output, output_format=args.format,
-                  task_source=args.task or 'task parameters', surrogates=args.surrogates,
-                  gradient=args.gradient, angles=args.angles)
+    return report(table, args, task, thresholds, task_source=args.task or 'task parameters')

@@ -39,6 +39,4 @@ def run(args: argparse.Namespace) -> int:
         write_text_atomic(args.write_sample, text)
         return 0
     table = parse_posture_csv(io.StringIO(text), SOURCE)
-    return report(table, {}, load_thresholds(args.thresholds), output=args.output,
-                  output_format=args.format, surrogates=args.surrogates,
-                  gradient=args.gradient)
+    return report(table, args, {}, load_thresholds(args.thresholds))

@@ -154,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputFileError(args.input, f'cannot read the file: {error.strerror}') from None
     except UnicodeDecodeError as error:
         raise InputFileError(args.input, f'not a UTF-8 text file ({error.reason})') from None
+    except csv.Error as error:
+        raise InputFileError(args.input, f'not a CSV file: {error}') from None
     records, targets = split_targets(records, args.input)
     table = parse_posture_records(records, args.input, radians=args.radians,
                                   neutral=args.neutral)
