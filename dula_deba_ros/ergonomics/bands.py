@@ -95,12 +95,6 @@ def _flat_index(shape, scores) -> int:
     return index
 
 
-def side_scores(cls, parts, shape):
-    """Build ``cls`` (a side's frozen scores) from ``parts``, int8, broadcast to ``shape``."""
-    return cls(**{name: np.broadcast_to(np.asarray(value, dtype=np.int8), shape)
-                  for name, value in parts.items()})
-
-
 def rula_action_level(score):
     """RULA action level 1..4 of grand scores 1..7 (1-2, 3-4, 5-6, 7)."""
     return np.asarray((np.asarray(score) + 1) // 2, dtype=np.int8)

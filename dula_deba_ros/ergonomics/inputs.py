@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.bands import as_int8, maximum, side_scores
+from dula_deba_ros.ergonomics.bands import as_int8, maximum
 from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import JointError
@@ -342,7 +342,8 @@ def score_side(rules: Rules, inputs: ErgonomicInputs, task, thresholds: Threshol
     shared = rules.shared_scores(inputs, values, thresholds)
     parts = {**fixed, **shared, **rules.side_scores(inputs, values, thresholds, shared)}
     shape = np.broadcast_shapes(inputs.shape, np.shape(parts['score']))
-    return side_scores(rules.side_class, parts, shape)
+    return rules.side_class(**{name: np.broadcast_to(np.asarray(value, dtype=np.int8), shape)
+                               for name, value in parts.items()})
 
 
 def score_postures(angles_deg, task, thresholds: Thresholds, rules: Rules) -> tuple:

@@ -137,27 +137,6 @@ for _array in (HUMAN_OFFSETS_RAD, HUMAN_FROM_CANONICAL_MATRIX, CANONICAL_FROM_HU
 CANONICAL_OF_HUMAN = {row.model_joint: row.canonical for row in MAPPING_TABLE}
 
 
-def _stack(values: Mapping[str, ArrayLike], names: tuple[str, ...], fill: np.ndarray
-           ) -> np.ndarray:
-    """Stack ``values`` in the order of ``names``; absent names take ``fill``, shape (...,n)."""
-    arrays = {name: np.asarray(value, dtype=float) for name, value in values.items()}
-    shape = np.broadcast_shapes(*(a.shape for a in arrays.values())) if arrays else ()
-    stacked = np.broadcast_to(fill, shape + (len(names),)).copy()
-    for index, name in enumerate(names):
-        if name in arrays:
-            stacked[..., index] = arrays[name]
-    return stacked
-
-
-def _check_neutral(neutral: Iterable[str]) -> frozenset:
-    """Return ``neutral`` as a set of canonical joints, rejecting unknown names."""
-    neutral = frozenset(neutral)
-    unknown = sorted(neutral - set(CANONICAL_JOINTS))
-    if unknown:
-        raise JointError(f'unknown canonical joints named neutral: {unknown}')
-    return neutral
-
-
 def human_to_canonical(values: Mapping[str, ArrayLike], *, neutral: Iterable[str] = (),
                        strict: bool = True) -> dict[str, np.ndarray]:
     """Convert model joint angles to the 22 canonical joint angles.
@@ -177,7 +156,10 @@ def human_to_canonical(values: Mapping[str, ArrayLike], *, neutral: Iterable[str
     Raises:
         JointError: An unknown name, an unmapped joint with ``strict``, or a missing joint.
     """
-    neutral = _check_neutral(neutral)
+    neutral = frozenset(neutral)
+    unknown = sorted(neutral - set(CANONICAL_JOINTS))
+    if unknown:
+        raise JointError(f'unknown canonical joints named neutral: {unknown}')
     names = set(values)
     unknown = sorted(names - set(HUMAN_MODEL_JOINTS) - set(UNMAPPED_HUMAN_JOINTS))
     if unknown:
@@ -191,8 +173,13 @@ def human_to_canonical(values: Mapping[str, ArrayLike], *, neutral: Iterable[str
     if missing:
         raise JointError(f'missing human model joints (name their canonical joints neutral '
                          f'to assume 0): {missing}')
-    model = _stack({n: v for n, v in values.items() if n in CANONICAL_OF_HUMAN},
-                   HUMAN_MODEL_JOINTS, HUMAN_OFFSETS_RAD)
+    arrays = {n: np.asarray(v, dtype=float) for n, v in values.items() if n in CANONICAL_OF_HUMAN}
+    shape = np.broadcast_shapes(*(a.shape for a in arrays.values())) if arrays else ()
+    # Model angles in table order; an absent (neutral) joint sits at its offset.
+    model = np.broadcast_to(HUMAN_OFFSETS_RAD, shape + (len(HUMAN_MODEL_JOINTS),)).copy()
+    for index, name in enumerate(HUMAN_MODEL_JOINTS):
+        if name in arrays:
+            model[..., index] = arrays[name]
     canonical = (model - HUMAN_OFFSETS_RAD) @ CANONICAL_FROM_HUMAN_MATRIX.T
     return {name: canonical[..., index] for index, name in enumerate(CANONICAL_JOINTS)}
 

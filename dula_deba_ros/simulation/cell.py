@@ -21,7 +21,7 @@ from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, NUM_JOINTS, posture_from_mapping
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.simulation.human_motion import MotionConfig
 from dula_deba_ros.simulation.tasks import TASK_TYPES
@@ -40,10 +40,7 @@ LEADER_HOME_RAD = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.6, 0.0])
 
 def default_start_rad() -> np.ndarray:
     """Return :data:`DEFAULT_START_DEG` as a canonical posture, (22,), radians."""
-    posture = np.zeros(NUM_JOINTS)
-    for name, value in DEFAULT_START_DEG.items():
-        posture[JOINT_INDEX[name]] = np.deg2rad(value)
-    return posture
+    return np.deg2rad(posture_from_mapping(DEFAULT_START_DEG, neutral=CANONICAL_JOINTS))
 
 
 def yaw_transform(angle_rad: float, translation) -> np.ndarray:
