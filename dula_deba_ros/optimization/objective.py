@@ -19,7 +19,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
-from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.ergonomics.reba import reba_side
 from dula_deba_ros.ergonomics.rula import rula_side
 from dula_deba_ros.ergonomics.task import TaskParameters
@@ -27,7 +27,8 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.names import MODELS
-from dula_deba_ros.surrogates.encoding import activity, clip_to_domain, task_features
+from dula_deba_ros.surrogates.encoding import (
+    activity, check_side, clip_to_domain, encode, task_features)
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.side_encoder import side_encoder
 
@@ -39,13 +40,6 @@ DEFAULT_SHAPING = 0.25
 _DEG_PER_RAD = 180.0 / np.pi
 # Above the largest sum of Tables A and B (RULA 9 + 9, REBA 9 + 12).
 _GROUP_SUM_LIMIT = 32.0
-
-
-def check_side(side: str) -> str:
-    """Return ``side`` if it is ``'right'`` or ``'left'``, else raise ConfigError."""
-    if side not in SIDES:
-        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
-    return side
 
 
 def check_scalar_task(task: TaskParameters) -> TaskParameters:
@@ -204,8 +198,7 @@ class SurrogateObjective(PostureObjective):
                               gradient_temperature_deg=None)
         self._encoder = side_encoder(kind)
         self._n_joints = self._encoder.n_joints
-        self._tasks32 = task_features(kind, task, ())
-        self._tasks = self._tasks32.astype(float)
+        self._tasks = task_features(kind, task, ()).astype(float)
         self._activity = float(activity(kind, task))
         self._lean = lean_module(surrogate.module, self._n_joints, shaping=self.stage_shaping)
         self._stages = None
@@ -236,10 +229,7 @@ class SurrogateObjective(PostureObjective):
         if self.stage_shaping:
             return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
         angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32))
-        joints = self._encoder.joints(angles_deg, self.side)
-        x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
-        x[:, :self._n_joints] = joints
-        x[:, self._n_joints:] = self._tasks32
+        x = encode(self.surrogate.kind, angles_deg, self.task, self.side)
         return self._own.values_and_feature_gradients(x, False)[0].astype(float) + self._activity
 
     def continuation(self) -> tuple[PostureObjective, ...]:

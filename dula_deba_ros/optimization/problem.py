@@ -22,9 +22,10 @@ import numpy as np
 import pinocchio as pin
 
 from dula_deba_ros.ergonomics.joints import (
-    AXIAL_JOINTS, CANONICAL_JOINTS, JOINT_INDEX, SIDE_JOINTS, SIDES)
+    AXIAL_JOINTS, CANONICAL_JOINTS, JOINT_INDEX, SIDE_JOINTS)
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel, LEFT_HAND_FRAME, RIGHT_HAND_FRAME
+from dula_deba_ros.surrogates.encoding import check_side
 
 HAND_FRAMES = {'right': RIGHT_HAND_FRAME, 'left': LEFT_HAND_FRAME}
 DEFAULT_TOLERANCE_M = 0.005
@@ -35,9 +36,7 @@ INNER_TOLERANCE = 0.98
 
 def default_free_joints(side: str) -> tuple[str, ...]:
     """Trunk, neck and the ``side`` arm: the canonical joints the optimizers move by default."""
-    if side not in SIDES:
-        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
-    return AXIAL_JOINTS + tuple(f'{side}_{joint}' for joint in SIDE_JOINTS
+    return AXIAL_JOINTS + tuple(f'{check_side(side)}_{joint}' for joint in SIDE_JOINTS
                                 if joint != 'knee_flexion')
 
 
@@ -61,8 +60,7 @@ class ProblemConfig:
 
     def __post_init__(self):
         """Validate every field."""
-        if self.side not in SIDES:
-            raise ConfigError(f'unknown side {self.side!r}; expected one of {SIDES}')
+        check_side(self.side)
         if not (np.isfinite(self.tolerance_m) and self.tolerance_m > 0):
             raise ConfigError(f'tolerance_m must be > 0, got {self.tolerance_m}')
         if self.orientation_tolerance_deg is not None and not (

@@ -12,7 +12,7 @@ assumes group B equals group A, as the paper does.
 import numpy as np
 
 from dula_deba_ros.ergonomics.inputs import ErgonomicInputs
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX
+from dula_deba_ros.ergonomics.joints import JOINT_INDEX, SIDES
 from dula_deba_ros.ergonomics.reba import reba_side
 from dula_deba_ros.ergonomics.rula import rula_side
 from dula_deba_ros.ergonomics.task import TaskParameters
@@ -54,6 +54,13 @@ def check_kind(kind: str) -> str:
     if kind not in KINDS:
         raise ConfigError(f'unknown surrogate kind {kind!r}; expected one of {KINDS}')
     return kind
+
+
+def check_side(side: str) -> str:
+    """Return ``side`` if it is ``'right'`` or ``'left'``, else raise ConfigError."""
+    if side not in SIDES:
+        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
+    return side
 
 
 def clip_to_domain(angles_rad) -> np.ndarray:

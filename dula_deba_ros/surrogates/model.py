@@ -27,6 +27,7 @@ from dula_deba_ros.surrogates.checkpoint import load_checkpoint
 from dula_deba_ros.surrogates.encoding import (
     activity, check_kind, clip_to_domain, task_features, VALUE_RANGE)
 from dula_deba_ros.surrogates.fast import ACTIVATIONS as NUMPY_ACTIVATIONS, NumpyNet
+from dula_deba_ros.surrogates.metrics import rounded
 from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.side_encoder import side_encoder
 from dula_deba_ros.surrogates.smooth_numpy import SmoothGradient
@@ -67,10 +68,9 @@ def sides_result(kind: str, right, left, gradient_right, gradient_left,
                  gradient) -> SurrogateResult:
     """The result of both sides' scores and gradients: the worse value and its rounding."""
     value = np.where(left > right, left, right)
-    low, high = VALUE_RANGE[kind]
     return SurrogateResult(right=right, left=left, value=value, gradient_right=gradient_right,
                            gradient_left=gradient_left, gradient=gradient,
-                           rounded=np.clip(np.rint(value), low, high).astype(int))
+                           rounded=rounded(value, *VALUE_RANGE[kind]))
 
 
 def _squeeze(result: SurrogateResult) -> SurrogateResult:

@@ -13,19 +13,12 @@ import numpy as np
 
 from dula_deba_ros.ergonomics.joints import (
     JOINT_INDEX, MIRROR_ORDER, MIRROR_SIGN, NUM_JOINTS, SIDES)
-from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import (
-    check_kind, joint_columns, JOINT_FEATURES, TASK_FEATURES)
+    check_kind, check_side, joint_columns, JOINT_FEATURES, TASK_FEATURES)
 
 PER_RADIAN = 180.0 / np.pi
 _RIGHT_KNEE = JOINT_INDEX['right_knee_flexion']
 _LEFT_KNEE = JOINT_INDEX['left_knee_flexion']
-
-
-def _side_index(side: str) -> int:
-    if side not in SIDES:
-        raise ConfigError(f'unknown side {side!r}; expected one of {SIDES}')
-    return SIDES.index(side)
 
 
 class SideEncoder:
@@ -63,7 +56,7 @@ class SideEncoder:
     def joints(self, angles_deg: np.ndarray, side: str) -> np.ndarray:
         """Joint features of one side, (..., 22) degrees -> (..., n_joints), same dtype."""
         angles_deg = np.asarray(angles_deg)
-        s = _side_index(side)
+        s = SIDES.index(check_side(side))
         out = angles_deg[..., self.source[s]] * self.sign[s].astype(angles_deg.dtype)
         if self.knee is not None:
             # REBA's knee angle is the larger knee flexion of both legs.
@@ -103,7 +96,7 @@ class SideEncoder:
         Returns:
             d(score)/d(joint angles), (..., 22), score per radian, ``grad_deg``'s dtype.
         """
-        s = _side_index(side)
+        s = SIDES.index(check_side(side))
         grad_deg = np.asarray(grad_deg)[..., :self.n_joints]
         out = np.zeros(grad_deg.shape[:-1] + (NUM_JOINTS,), dtype=grad_deg.dtype)
         per_radian = (self.sign[s] * PER_RADIAN).astype(grad_deg.dtype)
@@ -125,7 +118,7 @@ class SideEncoder:
         For one posture at a time: an optimizer's gradient is ``feature_grad @ chain``. Read
         only; one matrix per side and knee choice, built once.
         """
-        s = _side_index(side)
+        s = SIDES.index(check_side(side))
         other_larger = self.knee is not None and bool(
             angles_deg[self._other_knee[s]] > angles_deg[self.source[s, self.knee]])
         return self._chain(s, other_larger)

@@ -1,5 +1,5 @@
 """Training of DULA/DEBA: fresh label-balanced samples every epoch, resumable checkpoints."""
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 import logging
 import pathlib
 import time
@@ -97,8 +97,7 @@ def input_normalization(kind: str) -> tuple:
 def build_model(config: SurrogateConfig, thresholds: Thresholds = Thresholds()) -> SurrogateNet:
     """Build an untrained network for ``config``, filling in the band edges if it uses them."""
     if config.band_features and not config.edges:
-        config = SurrogateConfig(**{**config.as_dict(), 'hidden': config.hidden,
-                                    'edges': tuple(band_edges(config.kind, thresholds))})
+        config = replace(config, edges=tuple(band_edges(config.kind, thresholds)))
     offset, scale = input_normalization(config.kind)
     return SurrogateNet(config, offset, scale)
 
@@ -133,15 +132,14 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
         torch.set_num_threads(tc.threads)
     device = _device(tc.device)
     kind = model_config.kind
-    low, high = SCORE_RANGE[kind]
     torch.manual_seed(tc.seed)
     if init is not None:
         model, thresholds, init_payload = load_checkpoint(init)
         model = model.to(device).train()
         kind = model.config.kind
-        low, high = SCORE_RANGE[kind]
     else:
         model = build_model(model_config, thresholds).to(device)
+    low, high = SCORE_RANGE[kind]
     optimizer = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, tc.epochs,
                                                           eta_min=tc.lr * 0.01)
