@@ -96,14 +96,11 @@ class WorstMoments:
             old = self._best.get(window)
             if old is None or moment.key() > old.key():
                 self._best[window] = moment
-        self._prune(int(windows[-1]) if len(windows) else None)
-
-    def _prune(self, open_window):
-        if len(self._best) <= 4 * self.count:
-            return
-        ranked = sorted(self._best, key=lambda w: self._best[w].key(), reverse=True)
-        keep = set(ranked[:self.count]) | ({open_window} & set(self._best))
-        self._best = {w: m for w, m in self._best.items() if w in keep}
+        if len(self._best) > 4 * self.count:
+            # Keep the ``count`` worst windows and the open one (the chunk's last).
+            ranked = sorted(self._best, key=lambda w: self._best[w].key(), reverse=True)
+            keep = set(ranked[:self.count]) | {int(windows[-1])}
+            self._best = {w: m for w, m in self._best.items() if w in keep}
 
     def worst(self) -> tuple[Moment, ...]:
         """Return the ``count`` worst moments, worst first."""

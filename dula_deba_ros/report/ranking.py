@@ -97,18 +97,14 @@ class _Rows:
         """Neighbouring runs with the same scalar task parameters joined."""
         out = _Rows()
         for angles, scores, task in zip(self.angles, self.scores, self.tasks):
-            if out.tasks and _same_scalar_task(out.tasks[-1], task):
+            # Same parameters, none per frame (as_dict holds a list where one is).
+            if (out.tasks and not task.array_fields
+                    and out.tasks[-1].as_dict() == task.as_dict()):
                 out.angles[-1] = np.concatenate([out.angles[-1], angles])
                 out.scores[-1] = np.concatenate([out.scores[-1], scores])
             else:
                 out.add(angles, scores, task)
         return out
-
-
-def _same_scalar_task(a: TaskParameters, b: TaskParameters) -> bool:
-    """Whether both hold the same parameters and no per-frame arrays."""
-    a, b = a.as_dict(), b.as_dict()
-    return a == b and not any(isinstance(v, list) for v in a.values())
 
 
 class GradientRanking:

@@ -69,6 +69,7 @@ def run_summary(run: RunRecord) -> dict:
     if not len(time_s):
         return {'samples': 0, 'completion_s': run.completion_s}
     high = (rula >= 5).astype(float)  # RULA action level 3 or 4
+    solve_s = [o['time_s'] for o in run.optimizations if o.get('time_s') is not None]
     return {
         'samples': int(len(time_s)),
         'completion_s': None if run.completion_s is None else round(run.completion_s, 3),
@@ -79,14 +80,8 @@ def run_summary(run: RunRecord) -> dict:
         'clutches': int(run.clutches), 'suggestions': int(run.suggestions),
         'optimizations': len(run.optimizations),
         'optimizations_succeeded': sum(1 for o in run.optimizations if o.get('success')),
-        'median_solve_ms': _median_ms([o.get('time_s') for o in run.optimizations]),
+        'median_solve_ms': round(float(np.median(solve_s)) * 1e3, 2) if solve_s else None,
     }
-
-
-def _median_ms(times_s: list):
-    """Median of the solve times given (s), in ms; None if there are none."""
-    times_s = [t for t in times_s if t is not None]
-    return round(float(np.median(times_s)) * 1e3, 2) if times_s else None
 
 
 def summarize(runs: dict) -> dict:

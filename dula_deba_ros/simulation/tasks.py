@@ -21,15 +21,6 @@ from dula_deba_ros.exceptions import ConfigError
 TASK_TYPES = ('pick_and_place', 'valve_turning', 'welding')
 
 
-def _toward(position_m, goal_m, step_m):
-    """The point at most ``step_m`` from ``position_m`` on the way to ``goal_m``."""
-    offset = goal_m - position_m
-    distance = float(np.linalg.norm(offset))
-    if distance <= step_m:
-        return goal_m.copy()
-    return position_m + offset * (step_m / distance)
-
-
 @dataclass
 class Task:
     """Base class: geometry relative to the start, progress in [0, 1].
@@ -94,7 +85,12 @@ class PickAndPlace(Task):
         self.progress = 1.0 if self._index >= n else (self._index + 0.99 * partial) / n
         if self.done:
             return goal.copy()
-        return _toward(position_m, self._goals[self._index], self.speed_mps * dt_s)
+        # The point at most one step of speed_mps away on the way to the (next) goal.
+        offset = self._goals[self._index] - position_m
+        distance, step_m = float(np.linalg.norm(offset)), self.speed_mps * dt_s
+        if distance <= step_m:
+            return self._goals[self._index].copy()
+        return position_m + offset * (step_m / distance)
 
 
 @dataclass
