@@ -342,12 +342,10 @@ class DashboardServer:
                                      'Referrer-Policy': 'no-referrer',
                                      'Cache-Control': 'no-store'})
 
-    def _origin_ok(self, request: web.Request) -> bool:
-        origin = request.headers.get('Origin')
-        return origin is None or urlsplit(origin).netloc == request.host
-
     async def _on_socket(self, request: web.Request):
-        if not self._authorized(request) or not self._origin_ok(request):
+        origin = request.headers.get('Origin')  # another site's page may not connect
+        if not self._authorized(request) or (origin is not None
+                                             and urlsplit(origin).netloc != request.host):
             return web.Response(status=403, text='forbidden\n')
         address = request.remote or ''
         same = sum(1 for c in self._clients if c.address == address)

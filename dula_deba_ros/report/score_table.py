@@ -88,11 +88,6 @@ def output_table(columns: Mapping[str, np.ndarray], *, rows: Sequence[int],
     return table
 
 
-def table_records(table: Mapping[str, Sequence]) -> list:
-    """Return the table as one dict per posture, column name to value."""
-    return [dict(zip(table, values)) for values in zip(*table.values())]
-
-
 def format_csv(table: Mapping[str, Sequence]) -> str:
     """Return the table as CSV text with a header row."""
     stream = io.StringIO()
@@ -104,7 +99,8 @@ def format_csv(table: Mapping[str, Sequence]) -> str:
 
 def format_json(table: Mapping[str, Sequence], **metadata) -> str:
     """Return ``{**metadata, 'postures': [one object per posture]}`` as indented JSON text."""
-    return json.dumps({**metadata, 'postures': table_records(table)}, indent=2) + '\n'
+    records = [dict(zip(table, values)) for values in zip(*table.values())]
+    return json.dumps({**metadata, 'postures': records}, indent=2) + '\n'
 
 
 def format_text(table: Mapping[str, Sequence], columns: Sequence[str] = TEXT_COLUMNS) -> str:

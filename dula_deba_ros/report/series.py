@@ -55,7 +55,10 @@ class Envelope:
         while len(self._ids) > self.max_points:
             self.width *= 2
             self._ids //= 2
-            self._regroup()
+            # Merge neighbouring entries of one bucket id (ids are non-decreasing).
+            merged = _merged(*(getattr(self, name) for name in self._FIELDS))
+            for name, part in zip(self._FIELDS, merged):
+                setattr(self, name, part)
 
     _FIELDS = ('_ids', '_count', '_time_sum', '_min', '_max', '_sum')
 
@@ -72,12 +75,6 @@ class Envelope:
                                                 (ids, count, time_sum, low, high, total))))
         for name, part in zip(self._FIELDS, merged):
             setattr(self, name, np.concatenate([getattr(self, name)[:keep], part]))
-
-    def _regroup(self):
-        """Merge neighbouring entries of one bucket id (ids are non-decreasing)."""
-        merged = _merged(*(getattr(self, name) for name in self._FIELDS))
-        for name, part in zip(self._FIELDS, merged):
-            setattr(self, name, part)
 
     def __len__(self) -> int:
         """Return the number of buckets."""

@@ -75,17 +75,6 @@ class TeleopCell:
         self._leader_q = result.q
         self._leader_tool = self.leader.forward_kinematics(self._leader_q)
 
-    def _update_follower(self) -> None:
-        s = self.config.motion_scale
-        target = np.eye(4)
-        target[:3, 3] = self._anchor_follower[:3, 3] + s * (
-            self._leader_tool[:3, 3] - self._anchor_leader[:3, 3])
-        target[:3, :3] = (self._anchor_follower[:3, :3] @ self._anchor_leader[:3, :3].T
-                          @ self._leader_tool[:3, :3])
-        result = self.follower.inverse_kinematics(target, self._follower_q, **_IK)
-        self._follower_q = result.q
-        self._follower_tool = self.follower.forward_kinematics(self._follower_q)
-
     def suggest(self, optimal_rad: np.ndarray) -> None:
         """Take a posture suggestion (22,), radians, in part: ``q + alpha (q* - q)``.
 
@@ -141,7 +130,14 @@ class TeleopCell:
             self._follower_target - self._anchor_follower[:3, 3]) / s
         self._q = self.motion.step(self._q, dt_s, hand_target, self._goal)
         self._update_leader()
-        self._update_follower()
+        # The follower tracks the leader's tool about the anchors (see the cell module).
+        target = np.eye(4)
+        target[:3, 3] = self._anchor_follower[:3, 3] + s * (
+            self._leader_tool[:3, 3] - self._anchor_leader[:3, 3])
+        target[:3, :3] = (self._anchor_follower[:3, :3] @ self._anchor_leader[:3, :3].T
+                          @ self._leader_tool[:3, :3])
+        self._follower_q = self.follower.inverse_kinematics(target, self._follower_q, **_IK).q
+        self._follower_tool = self.follower.forward_kinematics(self._follower_q)
         if self.task.done:
             self.phase = 'done'
         return self.state
