@@ -25,12 +25,12 @@ from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import CheckpointError, ConfigError
+from dula_deba_ros.nodes.diagnostic_cdr import ERROR, OK, StatusContent, WARN
 from dula_deba_ros.surrogates.encoding import VALUE_RANGE
 
 METHODS = ('rula', 'reba', 'dula', 'deba')
 SURROGATES = ('dula', 'deba')
 SIDE_CHOICES = ('worse', 'right', 'left')
-OK, WARN, ERROR = 0, 1, 2
 # Status level by RULA action level (index 1..4) and by REBA risk level (index 0..4).
 _RULA_LEVEL = (ERROR, OK, WARN, WARN, ERROR)
 _REBA_LEVEL = (OK, OK, WARN, WARN, ERROR)
@@ -78,23 +78,6 @@ class MonitorConfig:
         temperature = self.gradient_temperature_deg
         if temperature is not None and not temperature > 0:
             raise ConfigError(f'gradient_temperature_deg must be > 0, got {temperature}')
-
-
-@dataclass(frozen=True)
-class StatusContent:
-    """The contents of one ``diagnostic_msgs/DiagnosticStatus``.
-
-    Attributes:
-        name: Status name, e.g. ``'ergonomics: rula'``.
-        level: :data:`OK`, :data:`WARN` or :data:`ERROR`.
-        message: One readable line.
-        values: ``(key, value)`` string pairs.
-    """
-
-    name: str
-    level: int
-    message: str
-    values: tuple
 
 
 def status_name(method: str) -> str:

@@ -27,14 +27,12 @@ class Scheduled:
         offset_s: When to publish it, seconds after the first message's turn.
         topic: Fully qualified topic (``/human/joint_states``).
         msgtype: Type name, ``pkg/msg/Name``.
-        timestamp_ns: Its bag timestamp, ns.
         data: The CDR-serialized message.
     """
 
     offset_s: float
     topic: str
     msgtype: str
-    timestamp_ns: int
     data: bytes
 
 
@@ -79,13 +77,8 @@ def schedule(path, topics: Optional[Iterable[str]] = None, rate: float = 1.0
     for topic, timestamp_ns, msgtype, msg in read_messages(path, topics):
         if first_ns is None:
             first_ns = timestamp_ns
-        yield Scheduled((timestamp_ns - first_ns) * 1e-9 / rate, topic, msgtype, timestamp_ns,
+        yield Scheduled((timestamp_ns - first_ns) * 1e-9 / rate, topic, msgtype,
                         bytes(TYPESTORE.serialize_cdr(msg, msgtype)))
-
-
-def deserialize(data: bytes, msgtype: str):
-    """Return CDR bytes as a rosbags message of ``msgtype`` (to write it with io.bags)."""
-    return TYPESTORE.deserialize_cdr(data, msgtype)
 
 
 def message_class(msgtype: str):

@@ -33,17 +33,19 @@ NODE_NAME = 'bag_record'
 _END = object()
 
 PARAMETERS = (
-    ParameterSpec('bag', '', 'bag directory to create (must not exist)', read_only=True),
-    ParameterSpec('topics', [], 'topics to record', read_only=True, list_of_str=True),
+    ParameterSpec('bag', '', 'the bag directory to create (must not exist)', read_only=True,
+                  required=True),
+    ParameterSpec('topics', [], 'the topics to record', read_only=True, list_of_str=True,
+                  required=True),
     ParameterSpec('storage', 'mcap', f'storage format, one of {sorted(STORAGES)}',
-                  read_only=True),
+                  read_only=True, choices=tuple(sorted(STORAGES))),
     ParameterSpec('max_messages', 0, 'stop after this many messages; 0: until stopped',
-                  read_only=True),
-    ParameterSpec('qos_depth', 1000, 'subscription queue depth', read_only=True),
+                  read_only=True, at_least=0),
+    ParameterSpec('qos_depth', 1000, 'subscription queue depth', read_only=True, above=0),
     ParameterSpec('discovery_period_s', 0.2, 'how often to look for the topics, s',
-                  read_only=True),
+                  read_only=True, above=0),
     ParameterSpec('flush_period_s', 0.5, 'make the bag durable this often, s (a kill loses '
-                  'at most this much)', read_only=True),
+                  'at most this much)', read_only=True, above=0),
     ParameterSpec('exit_when_done', True, 'stop the process after max_messages',
                   read_only=True),
 )
@@ -56,16 +58,6 @@ class BagRecord(Node):
         """Check the parameters, start the writer thread and look for the topics."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = values = declare(self, PARAMETERS)
-        if not values['bag']:
-            raise ConfigError('parameter bag is required: the bag directory to create')
-        if not values['topics']:
-            raise ConfigError('parameter topics is required: the topics to record')
-        if values['storage'] not in STORAGES:
-            raise ConfigError(f'parameter storage must be one of {sorted(STORAGES)}, '
-                              f'got {values["storage"]!r}')
-        for name in ('max_messages', 'qos_depth', 'discovery_period_s', 'flush_period_s'):
-            if values[name] < (0 if name == 'max_messages' else 1e-9):
-                raise ConfigError(f'parameter {name} is out of range: {values[name]}')
         if pathlib.Path(values['bag']).exists():
             raise ConfigError(f'parameter bag: {values["bag"]} exists already; not '
                               'overwriting a bag')
@@ -78,7 +70,6 @@ class BagRecord(Node):
         self._queue = queue.Queue()
         self._topic_subscriptions = {}
         self._closed = False
-        self._error = None
         self._writer = threading.Thread(target=self._write, name='bag_record', daemon=True)
         self._writer.start()
         self._timer = self.create_timer(values['discovery_period_s'], self._discover)
@@ -146,7 +137,6 @@ class BagRecord(Node):
                 self._fail(error)
 
     def _fail(self, error: Exception) -> None:
-        self._error = error
         self.exit_status = 1
         self.get_logger().error(f'cannot write {self._values["bag"]}: {error}')
         self.finished = True

@@ -12,7 +12,7 @@ import time
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.exceptions import InputFileError
 from dula_deba_ros.inputs.bags.files import read_messages
 from dula_deba_ros.nodes.bag_playback import bag_topics, check_rate, message_class, schedule
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
@@ -21,19 +21,21 @@ NODE_NAME = 'bag_replay'
 EXIT_DAMAGED_BAG = 1
 
 PARAMETERS = (
-    ParameterSpec('bag', '', 'bag directory or storage file (.mcap, .db3) to play',
-                  read_only=True),
+    ParameterSpec('bag', '', 'the bag directory or storage file (.mcap, .db3) to play',
+                  read_only=True, required=True),
     ParameterSpec('rate', 1.0, 'multiple of the recorded rate (2.0: twice as fast)',
-                  read_only=True),
+                  read_only=True, check=check_rate),
     ParameterSpec('topics', [], 'topics to play; empty: all', read_only=True,
                   list_of_str=True),
     ParameterSpec('loop', False, 'start again at the end', read_only=True),
     ParameterSpec('wait_for_subscribers', 0, 'wait until every topic has this many '
                   'subscribers before playing (at most wait_timeout_s)', read_only=True),
-    ParameterSpec('wait_timeout_s', 10.0, 'longest wait for subscribers, s', read_only=True),
-    ParameterSpec('start_delay_s', 0.0, 'pause before the first message, s', read_only=True),
+    ParameterSpec('wait_timeout_s', 10.0, 'longest wait for subscribers, s', read_only=True,
+                  at_least=0),
+    ParameterSpec('start_delay_s', 0.0, 'pause before the first message, s', read_only=True,
+                  at_least=0),
     ParameterSpec('qos_depth', 100, 'publisher queue depth (reliable, volatile)',
-                  read_only=True),
+                  read_only=True, at_least=1),
     ParameterSpec('exit_when_done', True, 'stop the process when the bag has played',
                   read_only=True),
 )
@@ -46,14 +48,6 @@ class BagReplay(Node):
         """Check the bag and the parameters, create the publishers, start the playback."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = values = declare(self, PARAMETERS)
-        if not values['bag']:
-            raise ConfigError('parameter bag is required: the bag to play')
-        check_rate(values['rate'])
-        for name in ('wait_timeout_s', 'start_delay_s'):
-            if not values[name] >= 0:
-                raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
-        if not values['qos_depth'] >= 1:
-            raise ConfigError(f'parameter qos_depth must be >= 1, got {values["qos_depth"]}')
         topics = values['topics'] or None
         # Fail at start-up on a missing bag or topic: read the first message.
         next(iter(read_messages(values['bag'], topics)), None)

@@ -1,4 +1,7 @@
-"""``diagnostic_msgs/DiagnosticArray`` written straight to CDR bytes, for publishing raw.
+"""``diagnostic_msgs/DiagnosticArray`` of status contents: as a message, or as CDR bytes.
+
+:func:`diagnostic_array` builds the message (every node's diagnostics, and the monitor's
+assessment where the direct bytes do not read back).
 
 The monitor's assessment has about a hundred key-values. rclpy converts a Python message to C
 field by field before serializing it, about 1.2 us a key-value, a large share of one
@@ -12,8 +15,11 @@ The layout is plain (XCDR1) little-endian CDR after the 4-byte encapsulation hea
 zero here, whatever they are there). :func:`serializer_matches` checks that against the
 running RMW at start-up; where it does not match, the monitor publishes messages instead.
 """
+from dataclasses import dataclass
 import struct
 from typing import Sequence
+
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
 _HEADER = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
 _PACK_UINT32 = struct.Struct('<I').pack
@@ -31,6 +37,39 @@ def _block(text: str) -> tuple:
     """A CDR string (uint32 length with the NUL, UTF-8, NUL) and the padding it leaves."""
     data = text.encode('utf-8') + b'\x00'
     return _PACK_UINT32(len(data)) + data, _PADS[-len(data) % 4]
+
+
+@dataclass(frozen=True)
+class StatusContent:
+    """The contents of one ``diagnostic_msgs/DiagnosticStatus``.
+
+    Attributes:
+        name: Status name, e.g. ``'ergonomics: rula'``.
+        level: :data:`OK`, :data:`WARN` or :data:`ERROR`.
+        message: One readable line.
+        values: ``(key, value)`` string pairs.
+    """
+
+    name: str
+    level: int
+    message: str
+    values: tuple
+
+
+def diagnostic_array(statuses: Sequence, stamp, hardware_id: str = ''):
+    """The DiagnosticArray of ``statuses``, stamped ``stamp``.
+
+    Args:
+        statuses: :class:`StatusContent` (or objects with its fields).
+        stamp: Header stamp (``builtin_interfaces/Time``).
+        hardware_id: ``hardware_id`` of every status.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    array = DiagnosticArray(status=[DiagnosticStatus(
+        level=bytes((s.level,)), name=s.name, message=s.message, hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=v) for k, v in s.values]) for s in statuses])
+    array.header.stamp = stamp
+    return array
 
 
 class DiagnosticSerializer:
@@ -69,9 +108,7 @@ class DiagnosticSerializer:
         """Return the serialized DiagnosticArray.
 
         Args:
-            statuses: Objects with ``name``, ``level`` (0..3), ``message`` and ``values``
-                (``(key, value)`` string pairs), such as
-                :class:`~dula_deba_ros.nodes.assessment.StatusContent`.
+            statuses: :class:`StatusContent` (or objects with its fields; level 0..3).
             sec: Header stamp, seconds.
             nanosec: Header stamp, nanoseconds.
             frame_id: Header frame id.

@@ -33,7 +33,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -42,11 +41,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dula_deba_ros.dashboard import frames
 from dula_deba_ros.dashboard.server import DashboardServer, make_config, MAX_RATE_HZ
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.runner import declare, LATCHED_QOS, ParameterSpec, run_nodes
 
 NODE_NAME = 'ergonomics_dashboard'
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PARAMETERS = (
     ParameterSpec('host', '127.0.0.1', 'address to serve on; not loopback: a token is '
@@ -64,9 +61,9 @@ PARAMETERS = (
     ParameterSpec('send_timeout_s', 2.0, 'a send stuck this long closes the client, s',
                   read_only=True),
     ParameterSpec('gradient_method', 'dula', 'surrogate whose gradient ranks the joints to '
-                  'change: dula or deba', read_only=True),
+                  'change: dula or deba', read_only=True, choices=('dula', 'deba')),
     ParameterSpec('status_period_s', 1.0, 'period of ergonomics/dashboard_status, s',
-                  read_only=True),
+                  read_only=True, above=0),
     ParameterSpec('error_throttle_s', 5.0, 'at most one error log per this many seconds',
                   read_only=True),
 )
@@ -92,11 +89,6 @@ class ErgonomicsDashboard(Node):
         """Check the parameters, subscribe, start the web server and print its address."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = values = declare(self, PARAMETERS)
-        if values['gradient_method'] not in ('dula', 'deba'):
-            raise ConfigError(f'parameter gradient_method must be dula or deba, got '
-                              f'{values["gradient_method"]!r}')
-        if not values['status_period_s'] > 0:
-            raise ConfigError('parameter status_period_s must be > 0')
         config = make_config(**{k: values[k] for k in (
             'host', 'port', 'token', 'max_rate_hz', 'max_clients', 'max_clients_per_address',
             'heartbeat_s', 'send_timeout_s')})

@@ -33,16 +33,18 @@ from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
 from dula_deba_ros.ergonomics.joints import (
-    check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG, NUM_JOINTS)
-from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
+    check_range_of_motion, DEFAULT_ROM_MARGIN_DEG, NUM_JOINTS)
+from dula_deba_ros.exceptions import DulaDebaError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
-    Assessor, config_from_parameters, ERROR, error_statuses, METHODS, OK, SIDE_CHOICES,
-    status_name, StatusContent, SURROGATES)
-from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
+    Assessor, config_from_parameters, error_statuses, METHODS, SIDE_CHOICES, status_name,
+    SURROGATES)
+from dula_deba_ros.nodes.diagnostic_cdr import (
+    diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
 from dula_deba_ros.nodes.runner import (
-    declare, ParameterSpec, run_nodes, scoring_parameter_specs, updated)
+    declare, ParameterSpec, run_nodes, scoring_parameter_specs, sensor_data_qos, updated,
+    validate)
 from dula_deba_ros.nodes.skeleton_markers import skeleton_parameter_specs, SkeletonPublisher
 
 NODE_NAME = 'ergonomics_monitor'
@@ -78,7 +80,7 @@ def parameter_specs() -> list:
         ParameterSpec('methods', list(METHODS), f'methods to score, a subset of {METHODS}',
                       read_only=True, list_of_str=True),
         ParameterSpec('side', 'worse', 'side published on the score and gradient topics, one '
-                      f'of {SIDE_CHOICES}'),
+                      f'of {SIDE_CHOICES}', choices=SIDE_CHOICES),
         ParameterSpec('dula_model', '', 'DULA checkpoint; empty: the installed models/dula.pt',
                       read_only=True),
         ParameterSpec('deba_model', '', 'DEBA checkpoint; empty: the installed models/deba.pt',
@@ -86,28 +88,28 @@ def parameter_specs() -> list:
         ParameterSpec('gradient_temperature_deg', 2.0, 'steering-gradient temperature of '
                       "DULA/DEBA, degrees; 0: the models' own gradients", read_only=True),
         ParameterSpec('neutral_joints', [], 'canonical joints a message may omit; they are '
-                      'taken as 0 (neutral)', list_of_str=True),
+                      'taken as 0 (neutral)', list_of_str=True, check=check_neutral),
         ParameterSpec('qos_depth', 1000, 'depth of the sensor-data subscription queue (1 s at '
-                      '1 kHz)',
-                      read_only=True),
+                      '1 kHz)', read_only=True, above=0),
         ParameterSpec('frame_id', 'world', "frame of the marker arrows (the human model's "
                       'world: x forward, y left, z up, floor at z = 0)'),
         ParameterSpec('human_height_m', 1.75, 'body height of the model the arrows are drawn '
-                      'on, m', read_only=True),
+                      'on, m', read_only=True, above=0),
         ParameterSpec('markers', True, 'publish gradient arrows on ergonomics/markers'),
         ParameterSpec('markers_max_rate_hz', 30.0, 'most marker arrays per second; 0: one '
-                      'for every message'),
+                      'for every message', at_least=0),
         ParameterSpec('arrow_scale_m', 0.05, 'arrow length per unit of gradient norm, m per '
-                      '(score/rad)'),
-        ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m'),
-        ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+                      '(score/rad)', above=0),
+        ParameterSpec('arrow_max_length_m', 0.3, 'longest arrow, m', above=0),
+        ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds',
+                      at_least=0),
         *skeleton_parameter_specs(),
         ParameterSpec('output_max_rate_hz', 2000.0, 'the results of a backlog go out evenly at '
                       f'{OUTPUT_CATCH_UP} times the input rate, but at most this many '
-                      'postures per second; 0: all at once', read_only=True),
+                      'postures per second; 0: all at once', read_only=True, at_least=0),
         ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'an angle beyond its range of '
                       'motion (spec section 1) by more than this is a bad message, deg; '
-                      '.inf: no check'),
+                      '.inf: no check', at_least=0),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
                       'up five times a second)'),
         ParameterSpec('assessment_as_cdr', True, 'publish the assessment, the scores and the '
@@ -124,18 +126,7 @@ def check_options(values: dict) -> None:
     Raises:
         ConfigError: A value is invalid; the message names the parameter.
     """
-    try:
-        check_neutral(values['neutral_joints'])
-    except JointError as error:
-        raise ConfigError(f'parameter neutral_joints: {error}') from None
-    positive = ('human_height_m', 'arrow_scale_m', 'arrow_max_length_m', 'qos_depth')
-    for name in positive:
-        if not values[name] > 0:
-            raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
-    for name in ('markers_max_rate_hz', 'error_throttle_s', 'output_max_rate_hz'):
-        if not values[name] >= 0:
-            raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
-    check_rom_margin(values['rom_margin_deg'])
+    validate(parameter_specs(), values)
 
 
 class ErgonomicsMonitor(Node):
@@ -145,7 +136,6 @@ class ErgonomicsMonitor(Node):
         """Declare and validate the parameters, load the models, create the topics."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = declare(self, parameter_specs())
-        check_options(self._values)
         config = config_from_parameters(self._values)
         self._assessor = Assessor(config)
         self._warn_thresholds(config)
@@ -171,7 +161,6 @@ class ErgonomicsMonitor(Node):
         self._marker_pub = publisher(MarkerArray, 'ergonomics/markers', 10)
         self._skeleton = SkeletonPublisher(self, self._values, config.methods, getattr(
             self._arrow_model, 'human', None))
-        self._diagnostics = messages.DiagnosticBuilder()
         # The assessment goes out as CDR bytes written directly (a fifth of rclpy's message
         # conversion time), where they read back exactly on this RMW; else as a message.
         self._cdr = DiagnosticSerializer(messages.HARDWARE_ID)
@@ -183,11 +172,8 @@ class ErgonomicsMonitor(Node):
             self.get_logger().info('publishing the assessment as messages (the direct CDR '
                                    'bytes do not read back on this middleware)')
             self._cdr = None
-        self._gradients = {m: messages.GradientBuilder() for m in self._gradient_pubs}
         as_cdr = self._values['assessment_as_cdr']
-        if not as_cdr:
-            for builder in self._gradients.values():
-                builder.cdr = None
+        self._gradients = {m: messages.GradientBuilder(as_cdr) for m in self._gradient_pubs}
         self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
         self._score_msg = Float64()
         self._score_cdr = as_cdr and _FLOAT64_CDR.pack(_CDR_LE, -1.25) == serialize_message(
@@ -206,9 +192,7 @@ class ErgonomicsMonitor(Node):
         self._drain_pending, self._fresh = False, False
         self._drain = self.create_guard_condition(self._on_backlog)
         # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
-        qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.VOLATILE,
-                         history=HistoryPolicy.KEEP_LAST, depth=self._values['qos_depth'])
+        qos = sensor_data_qos(self._values['qos_depth'])
         # Joint states the middleware reports lost before this node could take them (a gap
         # in the writer's sequence numbers: best effort, or gone from the writer's history).
         self.input_lost = 0
@@ -432,7 +416,7 @@ class ErgonomicsMonitor(Node):
 
     def _publish_statuses(self, statuses, stamp) -> None:
         if self._cdr is None:
-            self._assessment_pub.publish(self._diagnostics.build(statuses, stamp))
+            self._assessment_pub.publish(diagnostic_array(statuses, stamp, messages.HARDWARE_ID))
         else:
             self._assessment_pub.publish(self._cdr.serialize(statuses, stamp.sec, stamp.nanosec))
 

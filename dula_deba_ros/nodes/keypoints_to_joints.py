@@ -15,20 +15,21 @@ reported on ``diagnostics`` (diagnostic_msgs/DiagnosticArray, one status, every
 """
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from dula_deba_ros.ergonomics.joints import (
-    CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
+    CANONICAL_JOINTS, check_range_of_motion, DEFAULT_ROM_MARGIN_DEG)
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError, KeypointError
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes, updated
+from dula_deba_ros.nodes.diagnostic_cdr import diagnostic_array, ERROR, OK, StatusContent, WARN
+from dula_deba_ros.nodes.runner import (
+    declare, ParameterSpec, run_nodes, sensor_data_qos, updated, validate)
 
 NODE_NAME = 'keypoints_to_joints'
 INPUT_TOPIC = 'human/keypoints'
@@ -53,32 +54,28 @@ def parameter_specs() -> list:
                       'frame_id'),
         ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'a message with a joint beyond '
                       'its range of motion by more than this is bad (not published), degrees; '
-                      '.inf: no check'),
+                      '.inf: no check', at_least=0),
         ParameterSpec('qos_depth', 100, 'depth of the sensor-data subscription queue',
-                      read_only=True),
-        ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+                      read_only=True, above=0),
+        ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds',
+                      at_least=0),
         ParameterSpec('diagnostics_period_s', 1.0, 'period of the diagnostics status, s',
-                      read_only=True),
+                      read_only=True, at_least=0),
     ]
 
 
 def options_of(values: dict) -> KeypointOptions:
-    """The conversion options of the parameter values.
+    """The conversion options of the parameter values (checked against their specs).
 
     Raises:
         ConfigError: A value is invalid; the message names the parameter.
     """
+    validate(parameter_specs(), values)
     try:
         options = KeypointOptions(values['layout'], neutral=tuple(values['neutral_joints']),
                                   up_axis=values['up_axis'])
     except DulaDebaError as error:
         raise ConfigError(f'parameter layout, up_axis or neutral_joints: {error}') from None
-    for name in ('error_throttle_s', 'diagnostics_period_s'):
-        if not values[name] >= 0:
-            raise ConfigError(f'parameter {name} must be >= 0, got {values[name]}')
-    check_rom_margin(values['rom_margin_deg'])
-    if not values['qos_depth'] > 0:
-        raise ConfigError(f"parameter qos_depth must be > 0, got {values['qos_depth']}")
     return options
 
 
@@ -104,10 +101,8 @@ class KeypointsToJoints(Node):
         self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, 100)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._msg = JointState(name=_NAMES)
-        qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.VOLATILE,
-                         history=HistoryPolicy.KEEP_LAST, depth=self._values['qos_depth'])
-        self._sub = self.create_subscription(PoseArray, INPUT_TOPIC, self._on_keypoints, qos)
+        self._sub = self.create_subscription(PoseArray, INPUT_TOPIC, self._on_keypoints,
+                                             sensor_data_qos(self._values['qos_depth']))
         self.published = 0
         self.problems = dict.fromkeys(PROBLEMS, 0)
         self.last_problem = ''
@@ -170,23 +165,16 @@ class KeypointsToJoints(Node):
     def publish_diagnostics(self) -> None:
         """Publish the status: counts of published and bad messages, the last problem."""
         bad = sum(self.problems.values())
-        level = DiagnosticStatus.OK if not bad else DiagnosticStatus.WARN
-        if bad and not self.published:
-            level = DiagnosticStatus.ERROR
-        values = [KeyValue(key='published', value=str(self.published)),
-                  KeyValue(key='rejected', value=str(bad))]
-        values += [KeyValue(key=f'rejected_{kind}', value=str(n))
-                   for kind, n in self.problems.items()]
-        values += [KeyValue(key='layout', value=self._options.layout),
-                   KeyValue(key='processing_ms', value=f'{self.processing_s * 1e3:.3f}'),
-                   KeyValue(key='last_problem', value=self.last_problem)]
-        status = DiagnosticStatus(
-            level=level, name=f'{NODE_NAME}: input', hardware_id='human',
-            message=(f'published {self.published} joint states, rejected {bad} keypoint '
-                     'messages'), values=values)
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics_pub.publish(array)
+        level = ERROR if bad and not self.published else WARN if bad else OK
+        values = (('published', str(self.published)), ('rejected', str(bad)),
+                  *((f'rejected_{kind}', str(n)) for kind, n in self.problems.items()),
+                  ('layout', self._options.layout),
+                  ('processing_ms', f'{self.processing_s * 1e3:.3f}'),
+                  ('last_problem', self.last_problem))
+        status = StatusContent(f'{NODE_NAME}: input', level, f'published {self.published} '
+                               f'joint states, rejected {bad} keypoint messages', values)
+        self._diagnostics_pub.publish(diagnostic_array(
+            [status], self.get_clock().now().to_msg(), 'human'))
 
 
 def main(args=None) -> int:

@@ -3,15 +3,14 @@
 The monitor's scoring core (:mod:`dula_deba_ros.nodes.assessment`,
 :mod:`dula_deba_ros.nodes.gradient_arrows`) returns strings, levels and arrays; this module
 copies them into ``diagnostic_msgs``, ``sensor_msgs`` and ``visualization_msgs`` messages.
-At 1 kHz building a hundred key-values per message is a large share of the monitor's time, so
-:class:`DiagnosticBuilder` and :class:`GradientBuilder` keep their messages and only overwrite
-the values (publishing serializes a message at once, so reusing it is safe).
+:class:`GradientBuilder` keeps its message and only overwrites the values (publishing
+serializes a message at once, so reusing it is safe), and writes it as CDR bytes; the
+assessment's are :mod:`dula_deba_ros.nodes.diagnostic_cdr`'s.
 """
 import array
 import struct
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
@@ -29,37 +28,6 @@ _CANONICAL_NAMES = list(CANONICAL_JOINTS)
 _STAMP = struct.Struct('<iI')
 
 
-class DiagnosticBuilder:
-    """Builds DiagnosticArrays, reusing the messages of statuses with the same keys."""
-
-    def __init__(self):
-        """Start with no cached statuses."""
-        self._array = DiagnosticArray()
-        self._cache = {}
-
-    def build(self, statuses, stamp) -> DiagnosticArray:
-        """Return the (reused) DiagnosticArray of ``statuses``, stamped ``stamp``."""
-        out = self._array
-        out.header.stamp = stamp
-        built = []
-        for position, status in enumerate(statuses):
-            keys = tuple(k for k, _ in status.values)
-            # By position too: two statuses of one array never share a message object.
-            cache_key = (position, status.name, keys)
-            cached = self._cache.get(cache_key)
-            if cached is None:
-                cached = DiagnosticStatus(name=status.name, hardware_id=HARDWARE_ID,
-                                          values=[KeyValue(key=k) for k in keys])
-                self._cache[cache_key] = cached
-            cached.level = bytes([status.level])
-            cached.message = status.message
-            for kv, (_, value) in zip(cached.values, status.values):
-                kv.value = value
-            built.append(cached)
-        out.status = built
-        return out
-
-
 class GradientBuilder:
     """Builds the gradient JointStates (canonical names), reusing one message.
 
@@ -67,13 +35,14 @@ class GradientBuilder:
     the two arrays change from one message to the next, so the bytes are a template that
     ``serialize_message`` wrote once (the 22 names), with those three overwritten; rclpy's
     conversion of the names took a fifth of each publish. ``cdr`` is None where the template's
-    bytes do not read back as the message on this middleware (checked at construction).
+    bytes do not read back as the message on this middleware (checked at construction), or
+    where ``as_cdr`` is false.
     """
 
-    def __init__(self):
+    def __init__(self, as_cdr: bool = True):
         """Create the message with the canonical names, and the CDR template."""
         self._msg = JointState(name=_CANONICAL_NAMES)
-        self.cdr = self._cdr if self._make_template() else None
+        self.cdr = self._cdr if as_cdr and self._make_template() else None
 
     def build(self, angles_rad, gradient, stamp) -> JointState:
         """Return the JointState: posture (rad) as position, gradient (score/rad) as effort."""

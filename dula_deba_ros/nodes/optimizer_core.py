@@ -14,7 +14,6 @@ from typing import Optional
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 # ``service``: solve on optimize_posture only; ``continuous``: also re-solve the newest posture.
 MODES = ('service', 'continuous')
@@ -31,7 +30,8 @@ def build_solver(values: dict, human):
         human: The :class:`~dula_deba_ros.kinematics.human.HumanModel`.
 
     Raises:
-        ConfigError: A value is invalid or the model and solver do not go together.
+        ConfigError: A value is invalid or the model and solver do not go together (the
+            model, the solver and the mode are checked by the node's parameter specs).
         CheckpointError: ``model_path`` is missing, unreadable or of the other model.
     """
     from dula_deba_ros.optimization.cem import CemSolver
@@ -40,10 +40,6 @@ def build_solver(values: dict, human):
     from dula_deba_ros.optimization.slsqp import SlsqpSolver
 
     model, solver = values['model'], values['solver']
-    if model not in MODELS:
-        raise ConfigError(f'parameter model must be one of {MODELS}, got {model!r}')
-    if solver not in SOLVERS:
-        raise ConfigError(f'parameter solver must be one of {SOLVERS}, got {solver!r}')
     if model in ('rula', 'reba') and solver == 'slsqp':
         raise ConfigError(f'model {model} is piecewise constant: use solver cem')
     task = TaskParameters.from_mapping(

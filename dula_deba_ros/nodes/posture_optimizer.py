@@ -27,21 +27,20 @@ tick missed while a solve runs is not made up.
 import time
 
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from dula_deba_ros.ergonomics.joints import (
-    CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
-from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
+    CANONICAL_JOINTS, check_range_of_motion, DEFAULT_ROM_MARGIN_DEG)
+from dula_deba_ros.exceptions import DulaDebaError, JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes.optimizer_core import (
-    build_continuous, build_solver, continuous_state, failure, MODELS, MODES, SOLVERS, summary)
+    build_continuous, build_solver, continuous_state, failure, MODES, summary)
 from dula_deba_ros.nodes.runner import (
-    declare, ParameterSpec, run_nodes, scoring_parameter_specs)
+    declare, ParameterSpec, run_nodes, scoring_parameter_specs, sensor_data_qos)
 from dula_deba_ros.nodes.skeleton_markers import GhostPublisher, LATCHED_QOS
+from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 NODE_NAME = 'posture_optimizer'
 
@@ -50,13 +49,15 @@ def parameter_specs() -> list:
     """Every parameter of the node, with its default and description."""
     return scoring_parameter_specs() + [
         ParameterSpec('mode', 'service', f'one of {MODES}: solve on optimize_posture only, or '
-                      'also re-solve the newest posture continuously', read_only=True),
+                      'also re-solve the newest posture continuously', read_only=True,
+                      choices=MODES),
         ParameterSpec('rate_hz', 30.0, 'continuous mode: most solves per second (wall clock)',
                       read_only=True),
-        ParameterSpec('model', 'dula', f'what to minimize, one of {MODELS}', read_only=True),
+        ParameterSpec('model', 'dula', f'what to minimize, one of {MODELS}', read_only=True,
+                      choices=MODELS),
         ParameterSpec('model_path', '', 'checkpoint of a dula/deba model; empty: the '
                       'installed one', read_only=True),
-        ParameterSpec('solver', 'slsqp', f'one of {SOLVERS}', read_only=True),
+        ParameterSpec('solver', 'slsqp', f'one of {SOLVERS}', read_only=True, choices=SOLVERS),
         ParameterSpec('side', 'right', 'task side: its hand is kept, its score minimized',
                       read_only=True),
         ParameterSpec('tolerance_m', 0.005, 'largest hand displacement, m', read_only=True),
@@ -75,10 +76,10 @@ def parameter_specs() -> list:
         ParameterSpec('human_height_m', 1.75, 'body height of the human model, m',
                       read_only=True),
         ParameterSpec('neutral_joints', [], 'canonical joints a message may omit (taken as 0)',
-                      read_only=True, list_of_str=True),
+                      read_only=True, list_of_str=True, check=check_neutral),
         ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'a posture with an angle beyond '
                       'its range of motion by more than this is a bad message, deg; .inf: no '
-                      'check', read_only=True),
+                      'check', read_only=True, at_least=0),
     ]
 
 
@@ -90,14 +91,7 @@ class PostureOptimizer(Node):
         super().__init__(NODE_NAME, **kwargs)
         from dula_deba_ros.kinematics.human import HumanModel
         self._values = values = declare(self, parameter_specs())
-        try:
-            check_neutral(values['neutral_joints'])
-        except JointError as error:
-            raise ConfigError(f'parameter neutral_joints: {error}') from None
-        check_rom_margin(values['rom_margin_deg'])
         human = HumanModel(values['human_height_m'])
-        if values['mode'] not in MODES:
-            raise ConfigError(f'parameter mode must be one of {MODES}, got {values["mode"]!r}')
         self._solver = build_solver(values, human)
         self._continuous = None
         if values['mode'] == 'continuous':
@@ -108,11 +102,8 @@ class PostureOptimizer(Node):
         self.rejected = 0
         self._last_problem = None
         self._last_error_s = -float('inf')
-        self.create_subscription(
-            JointState, 'human/joint_states', self._on_joint_state,
-            QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
-                       durability=DurabilityPolicy.VOLATILE,
-                       history=HistoryPolicy.KEEP_LAST, depth=5))
+        self.create_subscription(JointState, 'human/joint_states', self._on_joint_state,
+                                 sensor_data_qos(5))
         self._publisher = self.create_publisher(JointState, 'optimal_posture',
                                                 LATCHED_QOS)
         self.create_service(Trigger, 'optimize_posture', self._on_optimize)

@@ -49,20 +49,24 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from dula_deba_ros.exceptions import DulaDebaError
+from dula_deba_ros.exceptions import ConfigError, DulaDebaError
 
 EXIT_OK = 0
 EXIT_BAD_CONFIG = 2
 EXIT_INTERRUPTED = 130  # a second SIGINT or SIGTERM while the nodes close (as a shell gives)
 # At most one log per this many seconds for an error that escaped a callback before.
 CALLBACK_ERROR_THROTTLE_S = 10.0
+# The newest message kept for late subscribers (descriptions, suggested postures).
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One declared parameter.
+    """One declared parameter, and the rules its value must keep (checked by :func:`declare`).
 
     Attributes:
         name: Parameter name, dotted for groups (``task.load_kg``).
@@ -70,6 +74,13 @@ class ParameterSpec:
         description: What it is, with its unit.
         read_only: Set only at start-up (changing it would need the node rebuilt).
         list_of_str: The default is a (possibly empty) list of strings.
+        required: The value must not be empty.
+        above: The value must be greater than this (NaN is not).
+        at_least: The value must be at least this (NaN is not).
+        choices: The value must be one of these.
+        check: A function of the value that raises a package error for a bad one: a
+            ``ConfigError`` as it is (it names the parameter), any other prefixed with the
+            parameter's name.
     """
 
     name: str
@@ -77,13 +88,44 @@ class ParameterSpec:
     description: str
     read_only: bool = False
     list_of_str: bool = False
+    required: bool = False
+    above: Optional[float] = None
+    at_least: Optional[float] = None
+    choices: tuple = ()
+    check: Optional[Callable] = None
+
+    def validate(self, value) -> None:
+        """Refuse ``value`` if it breaks one of the rules.
+
+        Raises:
+            ConfigError: The value breaks a rule; the message names the parameter.
+        """
+        name = self.name
+        if self.required and not value:
+            raise ConfigError(f'parameter {name} is required: {self.description}')
+        if self.above is not None and not value > self.above:
+            raise ConfigError(f'parameter {name} must be > {self.above:g}, got {value}')
+        if self.at_least is not None and not value >= self.at_least:
+            raise ConfigError(f'parameter {name} must be >= {self.at_least:g}, got {value}')
+        if self.choices and value not in self.choices:
+            raise ConfigError(f'parameter {name} must be one of {self.choices}, got {value!r}')
+        if self.check is not None:
+            try:
+                self.check(value)
+            except ConfigError:
+                raise
+            except DulaDebaError as error:
+                raise ConfigError(f'parameter {name}: {error}') from None
 
 
 def declare(node, specs: Sequence[ParameterSpec]) -> dict:
-    """Declare ``specs`` on ``node`` and return their values (overrides applied).
+    """Declare ``specs`` on ``node`` and return their values (overrides applied, validated).
 
     Returns:
         Parameter name to value; a string list parameter that is unset reads as ``[]``.
+
+    Raises:
+        ConfigError: A value breaks its spec's rules (:meth:`ParameterSpec.validate`).
     """
     values = {}
     for spec in specs:
@@ -97,7 +139,18 @@ def declare(node, specs: Sequence[ParameterSpec]) -> dict:
         else:
             parameter = node.declare_parameter(spec.name, spec.default, descriptor)
             values[spec.name] = parameter.value
+    validate(specs, values)
     return values
+
+
+def validate(specs: Sequence[ParameterSpec], values: dict) -> None:
+    """Check ``values`` (parameter name to value) against the rules of ``specs``.
+
+    Raises:
+        ConfigError: A value breaks its spec's rules; the message names the parameter.
+    """
+    for spec in specs:
+        spec.validate(values[spec.name])
 
 
 def updated(values: dict, parameters) -> dict:
@@ -110,6 +163,13 @@ def updated(values: dict, parameters) -> dict:
                          and p.type_ == Parameter.Type.STRING_ARRAY else p.value)
                 for p in parameters})
     return out
+
+
+def sensor_data_qos(depth: int) -> QoSProfile:
+    """rclpy's ``qos_profile_sensor_data`` (best effort, volatile, keep-last) of ``depth``."""
+    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST, depth=depth)
 
 
 def scoring_parameter_specs() -> list:

@@ -24,23 +24,19 @@ import pathlib
 import time
 
 from geometry_msgs.msg import Point
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dula_deba_ros.ergonomics.bands import REBA_RISK_LEVELS, RULA_ACTION_LEVELS
 from dula_deba_ros.ergonomics.joints import SIDES
-from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.skeleton import (
     PARTS, RISK_COLORS, SEGMENT_NAMES, segment_parts, SEGMENTS, SkeletonModel)
-from dula_deba_ros.nodes.runner import ParameterSpec
+from dula_deba_ros.nodes.runner import LATCHED_QOS, ParameterSpec
 
 SKELETON_TOPIC = 'ergonomics/skeleton'
 GHOST_TOPIC = 'ergonomics/suggested_skeleton'
 TELEOP_TOPIC = 'teleop/markers'
 SKELETON_METHODS = ('rula', 'reba')
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 GHOST_COLOR = (0.3, 0.6, 1.0, 0.35)
 UNSCORED_COLOR = (0.6, 0.6, 0.6, 1.0)
 LEADER_COLOR = (0.25, 0.45, 0.85, 1.0)
@@ -55,14 +51,14 @@ def skeleton_parameter_specs() -> list:
         ParameterSpec('skeleton', True, f'publish the risk-coloured stick figure on '
                       f'{SKELETON_TOPIC}'),
         ParameterSpec('skeleton_method', 'rula', f'part scores that colour the skeleton, one '
-                      f'of {SKELETON_METHODS}', read_only=True),
+                      f'of {SKELETON_METHODS}', read_only=True, choices=SKELETON_METHODS),
     ]
 
 
 def teleop_marker_parameter_specs() -> list:
     """The cell's parameters of its markers."""
     return [ParameterSpec('markers_max_rate_hz', 30.0, f'most arrays per second on '
-                          f'{TELEOP_TOPIC}; 0: every tick', read_only=True)]
+                          f'{TELEOP_TOPIC}; 0: every tick', read_only=True, at_least=0)]
 
 
 def _color(rgba) -> ColorRGBA:
@@ -79,8 +75,6 @@ class _RateGate:
     """At most ``rate_hz`` passes per second (0: every call), while ``publisher`` is heard."""
 
     def __init__(self, publisher, rate_hz: float):
-        if not rate_hz >= 0:
-            raise ConfigError(f'parameter markers_max_rate_hz must be >= 0, got {rate_hz}')
         self._publisher, self._period_s, self._last_s = publisher, 0.0, -float('inf')
         if rate_hz > 0:
             self._period_s = 1.0 / rate_hz
@@ -156,21 +150,15 @@ class SkeletonPublisher:
 
     Args:
         node: The monitor node.
-        values: Its parameter values (``skeleton``, ``skeleton_method``, ``frame_id``,
-            ``markers_max_rate_hz``, ``human_height_m``).
+        values: Its parameter values, validated (``skeleton``, ``skeleton_method``,
+            ``frame_id``, ``markers_max_rate_hz``, ``human_height_m``).
         methods: The methods the monitor scores.
         human: Its human model, if it has one; default a HumanModel of ``human_height_m``.
-
-    Raises:
-        ConfigError: ``skeleton_method`` is not one of :data:`SKELETON_METHODS`.
     """
 
     def __init__(self, node, values: dict, methods, human=None):
         """Create the publishers; publish the description once (transient local)."""
         method = values['skeleton_method']
-        if method not in SKELETON_METHODS:
-            raise ConfigError(f'parameter skeleton_method must be one of {SKELETON_METHODS}, '
-                              f'got {method!r}')
         self._values, self._method = values, method
         self._enabled = bool(values['skeleton']) and method in methods
         if values['skeleton'] and not self._enabled:

@@ -38,7 +38,7 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-from dula_deba_ros.exceptions import ConfigError, DulaDebaError
+from dula_deba_ros.exceptions import DulaDebaError
 from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
@@ -58,9 +58,9 @@ FIRST_FEEDBACK_S = 0.5
 
 PARAMETERS = (
     ParameterSpec('task', 'pick_and_place', f'task type, one of {TASK_TYPES}', read_only=True),
-    ParameterSpec('rate_hz', 50.0, 'ticks per second', read_only=True),
+    ParameterSpec('rate_hz', 50.0, 'ticks per second', read_only=True, above=0),
     ParameterSpec('time_scale', 1.0, 'simulated seconds per wall-clock second',
-                  read_only=True),
+                  read_only=True, above=0),
     ParameterSpec('motion_scale', 1.5, 'follower displacement per leader displacement',
                   read_only=True),
     ParameterSpec('acceptance', 1.0, 'how much of a suggested posture the operator takes on, '
@@ -72,18 +72,18 @@ PARAMETERS = (
     ParameterSpec('posture_gain_per_s', 3.0, 'rate of the move toward an accepted posture, '
                   '1/s', read_only=True),
     ParameterSpec('joint_names', 'canonical', f'names on human/joint_states, one of '
-                  f'{NAME_SETS}', read_only=True),
+                  f'{NAME_SETS}', read_only=True, choices=NAME_SETS),
     ParameterSpec('feedback_period_s', 0.0, 'ask optimize_posture this often (simulated s); '
-                  '0: never', read_only=True),
+                  '0: never', read_only=True, at_least=0),
     ParameterSpec('feedback_mode', 'service', f'one of {FEEDBACK_MODES}: call optimize_posture '
                   'every feedback_period_s, or apply the newest recent optimal_posture then',
-                  read_only=True),
+                  read_only=True, choices=FEEDBACK_MODES),
     ParameterSpec('suggestion_max_age_s', 0.25, 'continuous feedback: a suggestion stamped '
-                  'longer ago than this (wall clock) is stale, s', read_only=True),
+                  'longer ago than this (wall clock) is stale, s', read_only=True, above=0),
     ParameterSpec('service_timeout_s', 2.0, 'give up an optimize_posture call unanswered this '
-                  'long (wall clock), s', read_only=True),
+                  'long (wall clock), s', read_only=True, above=0),
     ParameterSpec('service_retries', 2, 'ask again this many times after a timeout, then go on '
-                  'without feedback until the next period', read_only=True),
+                  'without feedback until the next period', read_only=True, at_least=0),
     ParameterSpec('wait_for_optimizer', False, 'hold the start until optimize_posture is ready '
                   'and optimal_posture has a publisher', read_only=True),
     ParameterSpec('loop', False, 'start the task again when it is done', read_only=True),
@@ -96,27 +96,7 @@ PARAMETERS = (
 
 
 def cell_config(values: dict) -> CellConfig:
-    """Build the cell's configuration from the node's parameter values."""
-    for name in ('rate_hz', 'time_scale'):
-        if not values[name] > 0:
-            raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
-    if values['joint_names'] not in NAME_SETS:
-        raise ConfigError(f'parameter joint_names must be one of {NAME_SETS}, '
-                          f'got {values["joint_names"]!r}')
-    if not values['feedback_period_s'] >= 0:
-        raise ConfigError('parameter feedback_period_s must be >= 0')
-    if values['feedback_mode'] not in FEEDBACK_MODES:
-        raise ConfigError(f'parameter feedback_mode must be one of {FEEDBACK_MODES}, got '
-                          f'{values["feedback_mode"]!r}')
-    if not values['suggestion_max_age_s'] > 0:
-        raise ConfigError(f'parameter suggestion_max_age_s must be > 0, got '
-                          f'{values["suggestion_max_age_s"]}')
-    if not values['service_timeout_s'] > 0:
-        raise ConfigError(f'parameter service_timeout_s must be > 0, got '
-                          f'{values["service_timeout_s"]}')
-    if not values['service_retries'] >= 0:
-        raise ConfigError(f'parameter service_retries must be >= 0, got '
-                          f'{values["service_retries"]}')
+    """Build the cell's configuration from the node's (validated) parameter values."""
     return CellConfig(
         task=values['task'], motion_scale=values['motion_scale'],
         acceptance=values['acceptance'], auto_clutch=values['auto_clutch'],

@@ -22,19 +22,19 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
 
 from dula_deba_ros.ergonomics.joints import (
-    CANONICAL_JOINTS, check_range_of_motion, check_rom_margin, DEFAULT_ROM_MARGIN_DEG)
+    CANONICAL_JOINTS, check_range_of_motion, DEFAULT_ROM_MARGIN_DEG)
 from dula_deba_ros.exceptions import ConfigError, DulaDebaError, JointError
 from dula_deba_ros.inputs import mvn_body
 from dula_deba_ros.inputs.xsens_stream.decoder import StreamDecoder
 from dula_deba_ros.inputs.xsens_stream.protocol import DEFAULT_PORT
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.diagnostic_cdr import diagnostic_array, OK, StatusContent, WARN
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes, sensor_data_qos
 
 NODE_NAME = 'xsens_stream'
 OUTPUT_TOPIC = 'human/joint_states'
@@ -59,20 +59,22 @@ PARAMETERS = (
                   'others are counted and ignored', read_only=True),
     ParameterSpec('stamp', 'receipt', f'joint state stamps, one of {STAMPS}: the ROS clock '
                   "when the datagram arrived, or MVN's time code (ms since the recording "
-                  'started)', read_only=True),
+                  'started)', read_only=True, choices=STAMPS),
     ParameterSpec('frame_id', 'xsens', 'header frame_id of the joint states', read_only=True),
     ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'a sample with a joint beyond its '
                   'range of motion by more than this is bad (not published), degrees; .inf: '
-                  'no check', read_only=True),
-    ParameterSpec('diagnostics_period_s', 1.0, 'seconds between diagnostics', read_only=True),
-    ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds'),
+                  'no check', read_only=True, at_least=0),
+    ParameterSpec('diagnostics_period_s', 1.0, 'seconds between diagnostics', read_only=True,
+                  above=0),
+    ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds',
+                  at_least=0),
     ParameterSpec('receive_buffer_bytes', 1 << 20, 'socket receive buffer (SO_RCVBUF), bytes',
-                  read_only=True),
+                  read_only=True, above=0),
 )
 
 
 def check_parameters(values: dict) -> None:
-    """Validate the parameters.
+    """Validate the port and the character (the other rules are the specs').
 
     Raises:
         ConfigError: A value is invalid; the message names the parameter.
@@ -82,18 +84,6 @@ def check_parameters(values: dict) -> None:
     if not 0 <= values['character_id'] <= 255:
         raise ConfigError(f'parameter character_id must be 0..255, got '
                           f'{values["character_id"]}')
-    if values['stamp'] not in STAMPS:
-        raise ConfigError(f'parameter stamp must be one of {STAMPS}, got {values["stamp"]!r}')
-    try:
-        check_rom_margin(values['rom_margin_deg'])
-    except ConfigError as error:
-        raise ConfigError(f'parameter {error}') from None
-    for name in ('diagnostics_period_s', 'receive_buffer_bytes'):
-        if not values[name] > 0:
-            raise ConfigError(f'parameter {name} must be > 0, got {values[name]}')
-    if not values['error_throttle_s'] >= 0:
-        raise ConfigError(f'parameter error_throttle_s must be >= 0, got '
-                          f'{values["error_throttle_s"]}')
 
 
 class XsensStream(Node):
@@ -118,11 +108,7 @@ class XsensStream(Node):
         self._socket.setblocking(False)
         self.port = self._socket.getsockname()[1]
         self.decoder = StreamDecoder(values['character_id'])
-        self._publisher = self.create_publisher(
-            JointState, OUTPUT_TOPIC, QoSProfile(
-                reliability=qos_profile_sensor_data.reliability,
-                durability=qos_profile_sensor_data.durability,
-                history=qos_profile_sensor_data.history, depth=100))
+        self._publisher = self.create_publisher(JointState, OUTPUT_TOPIC, sensor_data_qos(100))
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._msg = JointState()
         self._msg.header.frame_id = values['frame_id']
@@ -252,11 +238,11 @@ class XsensStream(Node):
         self._period_start = (now, self.published, counts.malformed + self.bad_samples)
         times = self.processing_s[:min(self.published, TIMES_KEPT)]
         if self.published - start_published == 0:
-            level, message = DiagnosticStatus.WARN, f'no samples on port {self.port}'
+            level, message = WARN, f'no samples on port {self.port}'
         elif new_problems:
-            level, message = DiagnosticStatus.WARN, self._last_problem
+            level, message = WARN, self._last_problem
         else:
-            level, message = DiagnosticStatus.OK, f'{rate:.1f} samples/s'
+            level, message = OK, f'{rate:.1f} samples/s'
         values = counts.as_pairs() + [
             ('published', str(self.published)), ('out_of_range', str(self.out_of_range)),
             ('bad_samples', str(self.bad_samples)), ('rate_hz', f'{rate:.2f}'),
@@ -264,12 +250,9 @@ class XsensStream(Node):
             ('processing_p50_ms', f'{np.percentile(times, 50) * 1e3:.3f}' if len(times) else ''),
             ('processing_p99_ms', f'{np.percentile(times, 99) * 1e3:.3f}' if len(times) else ''),
             ('last_problem', self._last_problem)]
-        status = DiagnosticStatus(level=level, name=f'{self.get_name()}: input',
-                                  message=message, hardware_id='xsens_mvn',
-                                  values=[KeyValue(key=k, value=v) for k, v in values])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(array)
+        status = StatusContent(f'{self.get_name()}: input', level, message, tuple(values))
+        self._diagnostics.publish(diagnostic_array(
+            [status], self.get_clock().now().to_msg(), 'xsens_mvn'))
 
     def close(self) -> None:
         """Stop the receive thread, wait for it and close the socket."""
