@@ -50,23 +50,6 @@ def _image(png: bytes, alt: str) -> str:
     return f'<p><img alt="{_e(alt)}" src="data:image/png;base64,{data}"></p>'
 
 
-def _gradient_panels(summary: Mapping, surrogates: Mapping, task: TaskParameters) -> list:
-    panels = []
-    for method, color in (('rula', 'tab:blue'), ('reba', 'tab:red')):
-        worst = summary['worst_moments'][method]
-        if not worst:
-            continue
-        moment = worst[0]
-        kind = SURROGATE_OF[method]
-        angles_deg = np.array(list(moment['angles_deg'].values()))
-        result = surrogates[kind].evaluate(np.deg2rad(angles_deg), task)
-        panels.append({'angles_rad': np.deg2rad(angles_deg), 'gradient': result.gradient,
-                       'color': color,
-                       'title': f"{NAMES[kind]} at t = {moment['time_s']:.2f} s "
-                                f"({NAMES[method]} {moment['score']})"})
-    return panels
-
-
 def render_figures(acc, summary: Mapping, surrogates: Mapping, task: TaskParameters) -> dict:
     """Return figure name to PNG bytes: scores, deviation, levels, joints, gradient_arrows."""
     series = acc.envelope.series()
@@ -82,7 +65,20 @@ def render_figures(acc, summary: Mapping, surrogates: Mapping, task: TaskParamet
         from dula_deba_ros.report.stick_figure import gradient_figure
     except ImportError:  # pinocchio missing: the report goes without the stick figure
         gradient_figure = None
-    panels = _gradient_panels(summary, surrogates, task)
+    # The surrogates' gradients at the worst moment of each method.
+    panels = []
+    for method, color in (('rula', 'tab:blue'), ('reba', 'tab:red')):
+        worst = summary['worst_moments'][method]
+        if not worst:
+            continue
+        moment = worst[0]
+        kind = SURROGATE_OF[method]
+        angles_deg = np.array(list(moment['angles_deg'].values()))
+        result = surrogates[kind].evaluate(np.deg2rad(angles_deg), task)
+        panels.append({'angles_rad': np.deg2rad(angles_deg), 'gradient': result.gradient,
+                       'color': color,
+                       'title': f"{NAMES[kind]} at t = {moment['time_s']:.2f} s "
+                                f"({NAMES[method]} {moment['score']})"})
     if gradient_figure is not None and panels:
         drawn['gradient_arrows'] = gradient_figure(panels)
     return {name: figures.png_bytes(figure) for name, figure in drawn.items()}
