@@ -1,6 +1,6 @@
 """Objectives of the postural optimizers.
 
-The lean one-posture path against torch, gradients against finite differences, exact scores
+The one-posture paths against torch, gradients against finite differences, exact scores
 and their tie-breaking ranking, continuation.
 """
 import numpy as np
@@ -12,12 +12,12 @@ from dula_deba_ros.ergonomics.reba import reba
 from dula_deba_ros.ergonomics.rula import rula
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.objective import (
     exact_side_scores, ExactObjective, SurrogateObjective)
 from dula_deba_ros.surrogates.encoding import encode, JOINT_FEATURES
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
+from dula_deba_ros.surrogates.side_encoder import side_encoder
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 TASKS = {'dula': TaskParameters(load_kg=3.0, muscle_use=True),
@@ -56,10 +56,10 @@ def test_shaping_adds_the_group_scores_with_their_gradient(kind):
 
 
 @pytest.mark.parametrize('activation', ['silu', 'gelu', 'relu', 'tanh', 'softplus'])
-def test_lean_network_equals_torch(activation):
+def test_network_objective_equals_torch(activation):
+    # One posture goes through the network's float64 numpy copy.
     torch.manual_seed(0)
     kind = 'dula'
-    features = JOINT_FEATURES[kind]
     config = SurrogateConfig(kind=kind, hidden=(16, 8), activation=activation,
                              band_features=True, band_temperature=2.0,
                              edges=((0, 20.0, 1.0), (3, 45.0, 1.0), (8, -15.0, 1.0)))
@@ -68,17 +68,37 @@ def test_lean_network_equals_torch(activation):
     with torch.no_grad():
         for p in net.mlp.parameters():
             p.normal_(0, 0.5)
-    inputs = encode(kind, postures_deg(50, seed=2), TASKS[kind]).astype(float)
+    angles_deg = postures_deg(50, seed=2)
+    inputs = encode(kind, angles_deg, TASKS[kind]).astype(float)
     expected, expected_grad = torch_value_and_grad(net, inputs)
-    lean = lean_module(net, len(features))
-    for row, value_ref, grad_ref in zip(inputs, expected, expected_grad):
-        value, grad = lean(row)
+    objective = SurrogateObjective(Surrogate(kind, net), TASKS[kind])
+    encoder = side_encoder(kind)
+    for angles, value_ref, grad_ref in zip(angles_deg, expected, expected_grad):
+        value, grad = objective.value_and_gradient(np.deg2rad(angles))
         assert value == pytest.approx(value_ref, abs=1e-6)
-        np.testing.assert_allclose(grad[:len(features)], grad_ref[:len(features)], atol=1e-6)
+        # 1e-6 per degree of the features, in score per radian.
+        np.testing.assert_allclose(
+            grad, grad_ref[:encoder.n_joints] @ encoder.chain(angles, 'right'), atol=6e-5)
 
 
-def test_lean_module_declines_what_it_cannot_copy():
-    assert lean_module(torch.nn.Linear(23, 1), 13) is None
+def test_a_module_without_a_numpy_copy_goes_through_torch():
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(23, 1)
+    module = torch.nn.Sequential(linear, torch.nn.Flatten(-2))
+    objective = SurrogateObjective(Surrogate('dula', module), TASKS['dula'])
+    weights = linear.weight.detach().double().numpy()[0]
+    bias = float(linear.bias)
+    angles_deg = postures_deg(5, seed=6)
+    inputs = encode('dula', angles_deg, TASKS['dula']).astype(float)
+    encoder = side_encoder('dula')
+    joint_weights = weights[:encoder.n_joints]
+    for angles, row in zip(angles_deg, inputs):
+        value, grad = objective.value_and_gradient(np.deg2rad(angles))
+        assert value == pytest.approx(row @ weights + bias, abs=1e-4)
+        np.testing.assert_allclose(grad, joint_weights @ encoder.chain(angles, 'right'),
+                                   rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(objective.values(np.deg2rad(angles_deg)), inputs @ weights + bias,
+                               atol=1e-4)
 
 
 @pytest.mark.parametrize('kind', ['dula', 'deba'])

@@ -13,8 +13,8 @@ Modules (import them directly; this package imports nothing):
 - :mod:`~dula_deba_ros.optimization.initial_posture`: start postures for path and trajectory
   tasks, and interface reconfiguration.
 - :mod:`~dula_deba_ros.optimization.result`: the one result type of every solver.
-- :mod:`~dula_deba_ros.surrogates.smooth_scalar`, :mod:`~dula_deba_ros.optimization.
-  lean_surrogate`, :mod:`~dula_deba_ros.optimization.batch_kinematics`,
-  :mod:`~dula_deba_ros.optimization.ik`, :mod:`~dula_deba_ros.optimization.base`: the fast
-  one-posture scoring path, batched kinematics, differential IK and the shared solver logic.
+- :mod:`~dula_deba_ros.optimization.batch_kinematics`, :mod:`~dula_deba_ros.optimization.ik`,
+  :mod:`~dula_deba_ros.optimization.base`: batched kinematics, differential IK and the shared
+  solver logic (the fast one-posture scoring path is the objective's, through
+  :mod:`~dula_deba_ros.surrogates.fast` and :mod:`~dula_deba_ros.surrogates.smooth_scalar`).
 """

@@ -13,6 +13,13 @@ one group is already at its worst (RULA 7 at any Score D from 7 up), so no tempe
 gradient there. The softer stages are the smooth relaxation of the same score at the
 ``continuation_deg`` temperatures, shaped: plus ``shaping`` times the sum of its two group
 scores (Tables A and B), which fall wherever any body part improves.
+
+One posture's value and gradient without torch (SLSQP asks a few hundred times a solve, and a
+torch forward and backward of one posture costs milliseconds in operator dispatch): a trained
+network through its numpy copy in float64 (:class:`~dula_deba_ros.surrogates.fast.NumpyNet`,
+backward by hand), the smooth relaxation in plain floats
+(:class:`~dula_deba_ros.surrogates.smooth_scalar.ScalarSmooth`), tens to hundreds of
+microseconds; any other module through torch.
 """
 from typing import Optional, Sequence
 
@@ -25,12 +32,13 @@ from dula_deba_ros.ergonomics.rula import rula_side
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.optimization.lean_surrogate import lean_module
 from dula_deba_ros.optimization.names import MODELS
 from dula_deba_ros.surrogates.encoding import (
     activity, check_side, clip_to_domain, encode, task_features)
+from dula_deba_ros.surrogates.fast import NumpyNet
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.side_encoder import side_encoder
+from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 EXACT_KINDS = ('rula', 'reba')
 # Temperatures (deg) of the continuation stages before the surrogate itself, and the weight of
@@ -192,15 +200,18 @@ class SurrogateObjective(PostureObjective):
             f'@{relaxation.temperature_deg:g}deg+{self.stage_shaping:g}groups'
             if self.stage_shaping else '')
         kind = surrogate.kind
-        # The surrogate with its own gradient (no steering): batches and modules the lean
-        # path cannot copy are scored through it.
+        # The surrogate with its own gradient (no steering): batches, and single postures of
+        # a module with neither numpy copy, are scored through it.
         self._own = Surrogate(kind, surrogate.module, surrogate.name, surrogate.thresholds,
                               gradient_temperature_deg=None)
+        self._scalar = None if relaxation is None else ScalarSmooth(
+            kind, relaxation.temperature_deg, relaxation.thresholds)
+        self._net = None if surrogate.network is None else NumpyNet(
+            surrogate.module, dtype=np.float64)
         self._encoder = side_encoder(kind)
         self._n_joints = self._encoder.n_joints
         self._tasks = task_features(kind, task, ()).astype(float)
         self._activity = float(activity(kind, task))
-        self._lean = lean_module(surrogate.module, self._n_joints, shaping=self.stage_shaping)
         self._stages = None
 
     def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
@@ -210,18 +221,23 @@ class SurrogateObjective(PostureObjective):
         if angles_deg.shape != (NUM_JOINTS,):
             raise ConfigError(f'expected one posture of shape (22,), got {angles_deg.shape}')
         features = np.concatenate([self._encoder.joints(angles_deg, self.side), self._tasks])
-        if self._lean is not None:
-            value, feature_grad = self._lean(features)
+        n = self._n_joints
+        if self._scalar is not None:
+            value, joint_grad = self._scalar.value_and_gradient(features.tolist(), n,
+                                                                self.stage_shaping)
+        elif self._net is not None:
+            values, grads = self._net.value_and_gradient(features[None])
+            value, joint_grad = float(values[0]), grads[0, :n]
         else:
-            # A module the lean path cannot copy: one torch forward and backward.
+            # One torch forward and backward.
             values, grads = self._own.values_and_feature_gradients(
                 features[None].astype(np.float32), True)
-            value, feature_grad = float(values[0]), grads[0].astype(float)
+            value, joint_grad = float(values[0]), grads[0].astype(float)
         chain = self._encoder.chain(angles_deg, self.side)
-        return value + self._activity, feature_grad[:self._n_joints] @ chain
+        return value + self._activity, np.asarray(joint_grad) @ chain
 
     def value(self, angles_rad: np.ndarray) -> float:
-        """Score one posture (22,), radians, by the lean path (no batch forward)."""
+        """Score one posture (22,), radians, by the one-posture path (no batch forward)."""
         return self.value_and_gradient(angles_rad)[0]
 
     def values(self, angles_rad: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 For one posture, torch's per-operation overhead (and autograd's) dominates a network this
 small; the same arithmetic in numpy gives value and input gradient in a fraction of the time.
 :class:`~dula_deba_ros.surrogates.model.Surrogate` uses it in float32 for batches, the
-optimizers (``optimization/lean_surrogate.py``) in float64 for one posture at a time. Tests
+optimizers (``optimization/objective.py``) in float64 for one posture at a time. Tests
 keep it equal to the torch module.
 """
 import math
