@@ -29,8 +29,10 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
         module = importlib.import_module(f'dula_deba_ros.commands.{name}')
+        summary, _, body = module.__doc__.partition('\n\n')
         command = subparsers.add_parser(
-            name, help=module.HELP, description=module.DESCRIPTION,
+            name, help=summary.split(': ', 1)[1].rstrip('.'),
+            description=getattr(module, 'DESCRIPTION', body),
             epilog=getattr(module, 'EPILOG', None),
             formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(command)

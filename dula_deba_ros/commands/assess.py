@@ -18,8 +18,6 @@ from dula_deba_ros.report.score_table import (
 MAX_LISTED_ROWS = 50
 FORMATS = {'csv': format_csv, 'json': format_json, 'text': format_text}
 
-HELP = 'score a CSV file of postures with RULA and REBA'
-
 DESCRIPTION = """\
 Score postures with RULA and REBA: both sides, the worse side, the RULA action level, the
 REBA risk level and every part score per side, all rows in one vectorized call.

@@ -1,4 +1,4 @@
-"""``dula-deba bringup``: every node in one process, or the live demo with its report."""
+"""``dula-deba bringup``: run every ROS 2 node in one process, or the live demo with its report."""
 import argparse
 import json
 import sys
@@ -8,8 +8,6 @@ from dula_deba_ros.nodes.optimizer_core import MODES as FEEDBACK_MODES
 from dula_deba_ros.simulation.tasks import TASK_TYPES
 
 DEFAULT_OUT = 'out/teleop_demo'
-
-HELP = 'run every ROS 2 node in one process, or the live demo'
 
 DESCRIPTION = """\
 Run the package's ROS 2 nodes in one process with one SingleThreadedExecutor: the simulated

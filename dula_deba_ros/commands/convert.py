@@ -1,4 +1,4 @@
-"""``dula-deba convert``: an Xsens MVNX recording to a ROS 2 bag of human joint states.
+"""``dula-deba convert``: convert an Xsens MVNX recording to a ROS 2 bag of human joint states.
 
 Each data frame becomes one ``sensor_msgs/msg/JointState`` on ``human/joint_states``: the 22
 canonical joint names, positions in radians (the MVNX reader's mapping,
@@ -140,8 +140,6 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
     return ConvertResult(bag=bag, frames=counter[0], start_ns=start_ns, storage=storage)
 
 
-HELP = 'convert an Xsens MVNX recording to a ROS 2 bag of joint states'
-DESCRIPTION = __doc__.split('\n', 2)[2]
 EPILOG = f"""\
 example:
   {PROG} convert kicking-003.mvnx out/kicking.mcap

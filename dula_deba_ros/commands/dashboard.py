@@ -1,9 +1,7 @@
-"""``dula-deba dashboard``: the ``ergonomics_dashboard`` node, served for a browser."""
+"""``dula-deba dashboard``: serve the live dashboard (ergonomics_dashboard node) for a browser."""
 import argparse
 
 from dula_deba_ros.commands import PROG
-
-HELP = 'serve the live dashboard for a browser'
 
 DESCRIPTION = """\
 Serve the live ergonomics dashboard: a read-only web page showing the monitor's RULA, REBA,

@@ -1,4 +1,4 @@
-"""``dula-deba dataset``: labelled postures for DULA/DEBA, chunked to disk, 80/20 split."""
+"""``dula-deba dataset``: generate labelled postures for DULA/DEBA, chunked .npz, 80/20 split."""
 import argparse
 import json
 import logging
@@ -6,7 +6,6 @@ import pathlib
 
 LOGGER = logging.getLogger(__name__)
 
-HELP = 'generate labelled postures for training and testing DULA/DEBA'
 DESCRIPTION = """\
 Sample postures in the ranges of motion and task parameters over their full ranges, label
 them with the exact scorer (DULA: RULA grand score; DEBA: REBA Score C; right side) and write

@@ -1,4 +1,4 @@
-"""``dula-deba demo``: score the built-in sample postures through the ``assess`` code path."""
+"""``dula-deba demo``: score a built-in sample of work postures, as assess scores a file."""
 import argparse
 import io
 import textwrap
@@ -11,7 +11,6 @@ from dula_deba_ros.report.score_table import format_csv, write_text_atomic
 
 SOURCE = 'the built-in sample'
 
-HELP = 'score a built-in sample of work postures'
 DESCRIPTION = textwrap.fill(
     f'Score {len(SAMPLE_POSTURES)} built-in work postures '
     f'({", ".join(posture.name for posture in SAMPLE_POSTURES)}) with RULA and REBA, exactly '

@@ -1,4 +1,4 @@
-"""``dula-deba optimize``: a lower-risk posture for each row of a posture CSV file."""
+"""``dula-deba optimize``: find lower-risk postures that keep the hand on its task (CSV rows)."""
 import argparse
 import csv
 import sys
@@ -8,8 +8,6 @@ from dula_deba_ros.commands.assess import joint_list, load_task, load_thresholds
 from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 TARGET_COLUMNS = ('target_x_m', 'target_y_m', 'target_z_m')
-
-HELP = 'find lower-risk postures that keep the hand on its task'
 
 DESCRIPTION = """\
 Optimize each posture of a CSV file (one per row): minimize the task side's risk while its

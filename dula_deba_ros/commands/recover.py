@@ -9,7 +9,6 @@ and ``bag_replay`` read an unclosed bag without it.
 import argparse
 
 
-HELP = 'close a bag whose recorder was killed (in place)'
 DESCRIPTION = __doc__.splitlines()[0].split(': ', 1)[1]
 
 

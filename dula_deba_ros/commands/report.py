@@ -1,12 +1,10 @@
-"""``dula-deba report``: per-frame RULA, REBA, DULA and DEBA of a recording, and an HTML report."""
+"""``dula-deba report``: score a recording (MVNX, bag, CSV) frame by frame, and an HTML report."""
 import argparse
 import sys
 
 from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.assess import (
     add_keypoint_options, joint_list, load_task, load_thresholds)
-
-HELP = 'assess a recording (MVNX, bag, CSV) frame by frame; HTML report'
 
 DESCRIPTION = """\
 Assess a recording frame by frame with RULA and REBA (the worksheets) and DULA and DEBA (the

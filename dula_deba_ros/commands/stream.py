@@ -11,9 +11,6 @@ import argparse
 from dula_deba_ros.commands import PROG
 from dula_deba_ros.inputs.xsens_stream import DEFAULT_HOST, DEFAULT_PORT
 
-
-HELP = 'replay an MVNX recording as a live Xsens MVN network stream (UDP)'
-DESCRIPTION = __doc__.split('\n', 2)[2]
 EPILOG = f"""\
 example:
   ros2 run dula_deba_ros xsens_stream &

@@ -1,9 +1,8 @@
-"""``dula-deba train``: train DULA or DEBA on fresh label-balanced samples, resumably."""
+"""``dula-deba train``: train a DULA or DEBA network on fresh label-balanced samples, resumably."""
 import argparse
 import json
 import pathlib
 
-HELP = 'train a DULA or DEBA network'
 DESCRIPTION = """\
 Train a surrogate on fresh label-balanced samples every epoch (labels are exact RULA/REBA
 scores, cheap to make), keep the best model on a fixed validation set in OUT, and the
