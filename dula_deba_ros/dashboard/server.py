@@ -114,14 +114,6 @@ def make_config(**values) -> DashboardConfig:
     return DashboardConfig(**values)
 
 
-def page_html() -> str:
-    """The page: ``static/index.html`` with ``dashboard.css`` and ``dashboard.js`` inlined."""
-    html = (STATIC_DIR / 'index.html').read_text()
-    css = (STATIC_DIR / 'dashboard.css').read_text()
-    script = (STATIC_DIR / 'dashboard.js').read_text()
-    return html.replace('/*DASHBOARD_CSS*/', css).replace('/*DASHBOARD_JS*/', script)
-
-
 def slot_wait(now_s: float, period_s: float, last_slot: int) -> tuple:
     """When an event at ``now_s`` may happen: at most one per slot ``[k, k + 1) * period_s``.
 
@@ -196,7 +188,11 @@ class DashboardServer:
         """Prepare the page; nothing listens until :meth:`start`."""
         self.config = config
         self._snapshot = snapshot
-        self._page = page_html().encode()
+        # The page: static/index.html with dashboard.css and dashboard.js inlined.
+        page = (STATIC_DIR / 'index.html').read_text()
+        for marker, name in (('CSS', 'dashboard.css'), ('JS', 'dashboard.js')):
+            page = page.replace(f'/*DASHBOARD_{marker}*/', (STATIC_DIR / name).read_text())
+        self._page = page.encode()
         self._loop: Optional[asyncio.AbstractEventLoop] = None
         self._thread: Optional[threading.Thread] = None
         self._runner: Optional[web.AppRunner] = None
