@@ -23,6 +23,7 @@ from dula_deba_ros.commands import PROG
 
 STAMPS = ('recording', 'zero')
 SUFFIX_STORAGE = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+CHUNK_SIZE = 4096  # frames read at a time
 # A first-frame ``ms`` above this (1973 in Unix milliseconds) is a wall-clock time.
 _EPOCH_MS_MIN = 1e11
 
@@ -88,8 +89,7 @@ def _messages(chunks: Iterator, start_ns: int, topic: str, frame_id: str, counte
 
 def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
                  topic: str = 'human/joint_states', stamps: str = 'recording',
-                 frame_id: str = '', chunk_size: int = 4096, progress: bool = False,
-                 trunk_reference: str = 'vertical',
+                 frame_id: str = '', progress: bool = False, trunk_reference: str = 'vertical',
                  shoulder_reference: str = 'trunk') -> ConvertResult:
     """Convert an MVNX recording to a bag of ``sensor_msgs/msg/JointState``.
 
@@ -100,7 +100,6 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
         topic: The topic.
         stamps: ``'recording'`` (the recording's wall-clock start, else 0) or ``'zero'``.
         frame_id: The header frame_id.
-        chunk_size: Frames read per chunk.
         progress: Show a tqdm bar on stderr.
         trunk_reference: ``'vertical'`` or ``'pelvis'`` (see the MVNX reader).
         shoulder_reference: ``'trunk'`` or ``'shoulder_segment'``.
@@ -125,7 +124,7 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
     if bag.exists():
         raise FileExistsError(f'{bag}: exists already; not overwriting a bag')
     start_ns = recording_start_ns(mvnx) if stamps == 'recording' else 0
-    chunks = iter_mvnx_frames(mvnx, chunk_size, trunk_reference=trunk_reference,
+    chunks = iter_mvnx_frames(mvnx, CHUNK_SIZE, trunk_reference=trunk_reference,
                               shoulder_reference=shoulder_reference, progress=progress)
     counter = [0]
     try:

@@ -9,8 +9,6 @@ from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
 from dula_deba_ros.inputs.csv.postures import parse_posture_csv
 from dula_deba_ros.report.score_table import format_csv, write_text_atomic
 
-SOURCE = 'the built-in sample'
-
 DESCRIPTION = textwrap.fill(
     f'Score {len(SAMPLE_POSTURES)} built-in work postures '
     f'({", ".join(posture.name for posture in SAMPLE_POSTURES)}) with RULA and REBA, exactly '
@@ -37,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     if args.write_sample:
         write_text_atomic(args.write_sample, text)
         return 0
-    table = parse_posture_csv(io.StringIO(text), SOURCE)
+    table = parse_posture_csv(io.StringIO(text), 'the built-in sample')
     return report(table, args, {}, load_thresholds(args.thresholds))
