@@ -14,17 +14,18 @@ from dula_deba_ros.exceptions import InputFileError
 from dula_deba_ros.inputs.joint_state import CANONICAL_OF_HUMAN as _CANONICAL_OF_HUMAN
 from dula_deba_ros.inputs.joint_state import check_neutral
 from dula_deba_ros.kinematics.joint_names import (
-    CANONICAL_FROM_HUMAN, HUMAN_MODEL_JOINTS, human_to_canonical, UNMAPPED_HUMAN_JOINTS)
+    HUMAN_MODEL_JOINTS, human_to_canonical, UNMAPPED_HUMAN_JOINTS)
 
 __all__ = ('check_neutral', 'JointColumns')
 
 
 @dataclass(frozen=True)
 class JointColumns:
-    """Which columns of a file hold joints, and how they become canonical angles.
+    """Which columns of a file (or names of a JointState) hold joints, and how to map them.
 
     Attributes:
-        columns: The joint columns, in file order.
+        columns: The joint columns, in file order; human model joints without a canonical
+            joint among them (a bag's hips, say) are ignored.
         human: True if they are human model joints (radians), False if canonical.
         neutral: Canonical joints assumed 0 where the file has no column for them.
     """
@@ -92,8 +93,8 @@ class JointColumns:
         if self.human:
             # Only the neutral joints may lack their model joints, so this cannot fail.
             canonical_rad = human_to_canonical(
-                {name: values[name] for name in self.columns},
-                neutral=[n for n in self.neutral if n in CANONICAL_FROM_HUMAN])
+                {name: values[name] for name in self.columns}, neutral=self.neutral,
+                strict=False)
             posture = np.stack([np.broadcast_to(canonical_rad[name], (count,))
                                 for name in CANONICAL_JOINTS], axis=-1)
             return np.rad2deg(posture)

@@ -36,6 +36,7 @@ frame whose used segments hold a non-finite value, a quaternion of norm under
 stream does not cost the others; :func:`describe_bad` says which segment of a frame and why, for
 the caller's message (the MVNX reader raises ``InputFileError`` naming both).
 """
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
@@ -222,16 +223,10 @@ def canonical_from_segments(positions_m: np.ndarray, quats_wxyz: np.ndarray,
     angles = np.array(anatomy.joint_angles(geometry, options).angles_deg, dtype=float)
     if shoulder_reference == 'shoulder_segment':
         for side, xs in SIDES:
-            own = anatomy.joint_angles(_with_trunk(geometry, frames[f'{xs}Shoulder']),
+            # The arms against the shoulder segment instead of the thorax.
+            own = anatomy.joint_angles(replace(geometry, trunk_frame=frames[f'{xs}Shoulder']),
                                        options).angles_deg
             columns = [JOINT_INDEX[f'{side}_{name}'] for name in _SHOULDER_JOINTS]
             angles[:, columns] = np.asarray(own)[:, columns]
     angles[bad] = np.nan
     return angles
-
-
-def _with_trunk(geometry: anatomy.BodyGeometry, trunk_frame: np.ndarray):
-    """The geometry with another thorax frame (the arms' reference)."""
-    return anatomy.BodyGeometry(trunk_frame=trunk_frame, right=geometry.right,
-                                left=geometry.left, pelvis_frame=geometry.pelvis_frame,
-                                head_frame=geometry.head_frame, head_axis=geometry.head_axis)

@@ -14,11 +14,8 @@ frame and need not be in the input.
   joints in degrees, or radians with ``radians``; human model joints; task parameter columns;
   ``id``), plus an optional ``time_s`` column; without it, times are ``frame / rate_hz``.
 """
-import csv
 from dataclasses import dataclass, field
-import os
 import pathlib
-import sys
 from typing import Iterator, Mapping, Optional
 
 import numpy as np
@@ -26,11 +23,11 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
 from dula_deba_ros.inputs.csv.cells import parse_numbers
-from dula_deba_ros.inputs.csv.postures import parse_posture_records
+from dula_deba_ros.inputs.csv.postures import (
+    iter_csv_chunks, parse_posture_records, TIME_COLUMN)
 from dula_deba_ros.inputs.joint_columns import check_neutral
 
 KINDS = ('mvnx', 'bag', 'csv')
-TIME_COLUMN = 'time_s'
 DEFAULT_TOPIC = 'human/joint_states'
 # The report scores angles as recorded; this range lets the CSV reader accept any finite value.
 UNBOUNDED = RangeOfMotion({name: (-1e9, 1e9) for name in CANONICAL_JOINTS})
@@ -153,7 +150,9 @@ def iter_recording(path, options: SourceOptions = SourceOptions(), *,
     elif options.keypoints_layout is not None:
         yield from _keypoint_chunks(path, options)
     else:
-        yield from _csv_chunks(pathlib.Path(path), options)
+        yield from iter_csv_chunks(path, options.chunk_size,
+                                   lambda header: _CsvChunker(path, options, header),
+                                   what='postures', progress=options.progress)
 
 
 def _keypoint_chunks(path, options: SourceOptions) -> Iterator[RecordingChunk]:
@@ -165,12 +164,6 @@ def _keypoint_chunks(path, options: SourceOptions) -> Iterator[RecordingChunk]:
         if time_s is None:
             time_s = (part.start + np.arange(len(part.rows))) / (options.rate_hz or 1.0)
         yield RecordingChunk(part.start, time_s, part.angles_deg)
-
-
-def _progress_bar(total: Optional[int], unit: str, path, enabled: bool):
-    from tqdm import tqdm
-    return tqdm(total=total, unit=unit, unit_scale=True, desc=os.path.basename(str(path)),
-                disable=not enabled, file=sys.stderr)
 
 
 def _remapped(error: InputFileError, rows: list) -> InputFileError:
@@ -186,9 +179,8 @@ def _remapped(error: InputFileError, rows: list) -> InputFileError:
 class _CsvChunker:
     """Cuts a posture CSV file into chunks the posture reader parses, with file row numbers."""
 
-    def __init__(self, path: pathlib.Path, options: SourceOptions, header: list):
-        self.path, self.options, self.source = path, options, str(path)
-        self.width = len(header)
+    def __init__(self, path, options: SourceOptions, header: list):
+        self.options, self.source = options, str(path)
         times = [i for i, name in enumerate(header) if name == TIME_COLUMN]
         if len(times) > 1:
             raise InputFileError(self.source, 'duplicate column', row=0, column=TIME_COLUMN)
@@ -217,39 +209,3 @@ class _CsvChunker:
         return RecordingChunk(start, time_s, _neutralized(table.angles_deg,
                                                           self.options.neutral),
                               dict(table.task_columns))
-
-
-def _csv_chunks(path: pathlib.Path, options: SourceOptions) -> Iterator[RecordingChunk]:
-    """Stream a posture CSV file (see the module docstring)."""
-    try:
-        stream = open(path, newline='', encoding='utf-8-sig')
-    except OSError as error:
-        raise InputFileError(str(path), f'cannot read the file: {error.strerror}') from None
-    bar = _progress_bar(os.path.getsize(path), 'B', path, options.progress)
-    with stream, bar:
-        records = csv.reader(stream)
-        try:
-            header = next((r for r in records if any(c.strip() for c in r)), None)
-            if header is None:
-                raise InputFileError(str(path), 'empty file: no header row and no postures')
-            chunker = _CsvChunker(path, options, [c.strip() for c in header])
-            start, pending = 0, []
-            for row, cells in enumerate(records, start=1):
-                if not any(c.strip() for c in cells):
-                    continue
-                if len(cells) != chunker.width:
-                    raise InputFileError(str(path), f'has {len(cells)} cells, the header has '
-                                         f'{chunker.width}', row=row)
-                pending.append((row, cells))
-                if len(pending) == options.chunk_size:
-                    yield chunker.parse(start, pending)
-                    bar.update(sum(len(c) for _, cells in pending for c in cells) + len(
-                        pending) * chunker.width)
-                    start, pending = start + len(pending), []
-        except csv.Error as error:
-            raise InputFileError(str(path), f'not a CSV file: {error}') from None
-        except UnicodeDecodeError as error:
-            raise InputFileError(str(path), f'not a UTF-8 text file ({error.reason})') from None
-        if pending or start == 0:
-            # With no rows at all, the reader reports the header's errors, or no postures.
-            yield chunker.parse(start, pending)

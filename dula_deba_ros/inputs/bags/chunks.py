@@ -2,19 +2,19 @@
 
 Each distinct joint-name list is checked once, by
 :func:`~dula_deba_ros.inputs.joint_state.canonical_posture` (the check the nodes make), and then
-mapped for a whole chunk at once: canonical names by indexing, human model names by
-:func:`~dula_deba_ros.kinematics.joint_names.human_to_canonical`.
+mapped for a whole chunk at once, as a file's joint columns are
+(:meth:`~dula_deba_ros.inputs.joint_columns.JointColumns.to_canonical_deg`).
 """
-import os
 import pathlib
-import sys
 from typing import Iterator, Optional
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_JOINTS
+from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.exceptions import InputFileError, JointError
+from dula_deba_ros.inputs import progress_bar
 from dula_deba_ros.inputs.bags.files import JOINT_STATE, qualified_topic, read_messages
+from dula_deba_ros.inputs.joint_columns import JointColumns
 from dula_deba_ros.inputs.joint_state import canonical_posture
 
 
@@ -50,7 +50,7 @@ class _Chunk:
                                                 neutral=self.neutral)
             except JointError as error:
                 raise InputFileError(self.path, f'{where}: {error}') from None
-            self.layouts[names] = name_set
+            self.layouts[names] = JointColumns(names, name_set == 'human', self.neutral)
         if len(position) != len(names):
             raise InputFileError(self.path, f'{where}: {len(names)} names but '
                                  f'{len(position)} positions')
@@ -75,19 +75,9 @@ class _Chunk:
                 raise InputFileError(self.path, f'message {self.indices[rows[row]]} on {topic}: '
                                      f'position of {names[column]} is not finite '
                                      f'({positions[row, column]})')
-            out[rows] = np.rad2deg(self._canonical_rad(names, positions))
+            out[rows] = self.layouts[names].to_canonical_deg(
+                {n: positions[:, j] for j, n in enumerate(names)}, len(rows), radians=True)
         return out
-
-    def _canonical_rad(self, names: tuple, positions: np.ndarray) -> np.ndarray:
-        if self.layouts[names] == 'canonical':
-            canonical = np.zeros((len(positions), NUM_JOINTS))
-            canonical[:, [JOINT_INDEX[n] for n in names]] = positions
-            return canonical
-        from dula_deba_ros.kinematics.joint_names import human_to_canonical
-        values = human_to_canonical({n: positions[:, j] for j, n in enumerate(names)},
-                                    neutral=self.neutral, strict=False)
-        return np.stack([np.broadcast_to(values[n], (len(positions),))
-                         for n in CANONICAL_JOINTS], axis=-1)
 
 
 def iter_bag_chunks(path, options) -> Iterator[tuple]:
@@ -106,13 +96,11 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
         InputFileError: The topic is missing, empty or not JointState, a message's names or
             positions are bad (the message is named), or the bag is unreadable.
     """
-    from tqdm import tqdm
     topic = qualified_topic(options.topic)
     total = message_count(path, topic) if options.progress else None
     chunk = _Chunk(str(path), options.neutral)
     start = 0
-    with tqdm(total=total, unit='msg', unit_scale=True, desc=os.path.basename(str(path)),
-              disable=not options.progress, file=sys.stderr) as bar:
+    with progress_bar(total, 'msg', path, options.progress) as bar:
         for index, (name, timestamp_ns, msgtype, msg) in enumerate(
                 read_messages(path, [topic])):
             if msgtype != JOINT_STATE:

@@ -393,6 +393,14 @@ class _Cursor:
         return self.take(self.int(4)).decode()
 
 
+def whole_records_end(data: bytes) -> int:
+    """Offset just after the last whole top-level record of an MCAP file's bytes."""
+    end = len(_MCAP_MAGIC)
+    for _, content in _records(data[end:]):
+        end += 9 + len(content)
+    return end
+
+
 def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
     """Split bytes into MCAP records (opcode, content); stop at an incomplete one.
 
@@ -465,8 +473,7 @@ def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
             yield message
             scan.count += 1
         if not scan.complete:
-            ends = len(_MCAP_MAGIC) + sum(9 + len(c) for _, c in _records(data[8:]))
-            if ends != len(data):
+            if whole_records_end(data) != len(data):
                 raise InputFileError(str(path), f'truncated bag: {scan.count} messages read '
                                      f'from the complete MCAP chunks of {mcap.name}') from cause
             _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read '

@@ -30,7 +30,7 @@ from ruamel.yaml import YAML
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs.bags.files import (
-    _MCAP_MAGIC, _records, _storage, qualified_topic, TYPESTORE)
+    _MCAP_MAGIC, _storage, qualified_topic, TYPESTORE, whole_records_end)
 
 # The closing records of an MCAP file without summary: DataEnd (crc 0), then the Footer
 # (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
@@ -179,14 +179,6 @@ class Recovery:
     messages: int
 
 
-def _whole_records_end(data: bytes) -> int:
-    """Offset just after the last whole top-level record of an MCAP file's bytes."""
-    end = len(_MCAP_MAGIC)
-    for _, content in _records(data[end:]):
-        end += 9 + len(content)
-    return end
-
-
 def _has_footer(data: bytes) -> bool:
     return len(data) >= 37 + len(_MCAP_MAGIC) and data[-37:-28] == _FOOTER[:9] \
         and data.endswith(_MCAP_MAGIC)
@@ -223,7 +215,7 @@ def recover_bag(path) -> Recovery:
             raise InputFileError(str(mcap), 'not an MCAP file (no magic at its start)')
         if _has_footer(data):
             continue
-        end = _whole_records_end(data)
+        end = whole_records_end(data)
         with mcap.open('r+b') as handle:
             handle.truncate(end)
             handle.seek(end)

@@ -7,12 +7,14 @@ file, row and column; nothing is filled in silently (spec section 1).
 """
 import csv
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Optional, Sequence
+import os
+from typing import Callable, Iterable, Iterator, Mapping, Optional, Sequence
 
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion
 from dula_deba_ros.exceptions import InputFileError, InputFileErrorGroup
+from dula_deba_ros.inputs import progress_bar
 from dula_deba_ros.inputs.csv.cells import parse_numbers, TASK_COLUMNS, TaskColumnParser
 from dula_deba_ros.inputs.joint_columns import JointColumns
 
@@ -21,6 +23,8 @@ MAX_ERRORS = 20
 # Radians written with 4 decimals are off by up to 5e-5 rad; a limit is not "outside" by less.
 RADIANS_TOLERANCE_DEG = float(np.rad2deg(1e-4))
 ID_COLUMN = 'id'
+# The optional times of the files read in chunks (recordings, keypoints), seconds.
+TIME_COLUMN = 'time_s'
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,64 @@ def read_posture_csv(path: str, *, radians: bool = False, neutral: Sequence[str]
         raise InputFileError(str(path), f'cannot read the file: {error.strerror}') from None
     except UnicodeDecodeError as error:
         raise InputFileError(str(path), f'not a UTF-8 text file ({error.reason})') from None
+
+
+def iter_csv_chunks(path, chunk_size: int, parser_of: Callable, *, what: str,
+                    progress: bool = False) -> Iterator:
+    """Stream the rows of a CSV file in chunks, each parsed by the parser its header makes.
+
+    A blank line is skipped but keeps its row number (the header is row 0); a row of another
+    length than the header is an error. Memory holds one chunk of rows.
+
+    Args:
+        path: The file (UTF-8, a byte order mark allowed).
+        chunk_size: Rows per chunk (the last may be shorter).
+        parser_of: Called with the header's cells (stripped); returns an object whose
+            ``parse(start, records)`` turns a chunk (the 0-based number of its first row and
+            its ``(row, cells)`` records) into what is yielded.
+        what: What the rows hold (``'postures'``, ``'frames'``), for the empty file's error.
+        progress: Show a tqdm bar over the file's bytes on stderr.
+
+    Yields:
+        The parsed chunks in file order; a file with a header and no rows gives one chunk of
+        no records (its parser says what is wrong).
+
+    Raises:
+        InputFileError: The file cannot be read, is not UTF-8 CSV, has no header or a row of
+            the wrong length; the message names the file and the row.
+    """
+    source = str(path)
+    try:
+        stream = open(path, newline='', encoding='utf-8-sig')
+    except OSError as error:
+        raise InputFileError(source, f'cannot read the file: {error.strerror}') from None
+    bar = progress_bar(os.path.getsize(path), 'B', path, progress)
+    with stream, bar:
+        records = csv.reader(stream)
+        try:
+            header = next((r for r in records if any(c.strip() for c in r)), None)
+            if header is None:
+                raise InputFileError(source, f'empty file: no header row and no {what}')
+            parser = parser_of([c.strip() for c in header])
+            start, pending = 0, []
+            for row, cells in enumerate(records, start=1):
+                if not any(c.strip() for c in cells):
+                    continue
+                if len(cells) != len(header):
+                    raise InputFileError(source, f'has {len(cells)} cells, the header has '
+                                         f'{len(header)}', row=row)
+                pending.append((row, cells))
+                if len(pending) == chunk_size:
+                    yield parser.parse(start, pending)
+                    bar.update(sum(len(c) for _, cells in pending for c in cells) + len(
+                        pending) * len(header))
+                    start, pending = start + len(pending), []
+        except csv.Error as error:
+            raise InputFileError(source, f'not a CSV file: {error}') from None
+        except UnicodeDecodeError as error:
+            raise InputFileError(source, f'not a UTF-8 text file ({error.reason})') from None
+        if pending or start == 0:
+            yield parser.parse(start, pending)
 
 
 def _raise_group(errors: list):

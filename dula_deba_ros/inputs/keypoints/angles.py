@@ -17,6 +17,7 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, NUM_J
 from dula_deba_ros.exceptions import JointError, KeypointError
 from dula_deba_ros.inputs.anatomy import AnatomyOptions
 from dula_deba_ros.inputs.anatomy_angles import angles_deg_array, angles_rad
+from dula_deba_ros.inputs.joint_state import check_neutral
 from dula_deba_ros.inputs.keypoints.geometry import (
     check_points, check_up_axis, plan_for, segment_vectors)
 from dula_deba_ros.inputs.keypoints.layouts import layout as layout_named
@@ -49,9 +50,9 @@ class KeypointOptions:
         """Validate the layout, the up axis and the neutral joints (canonical names kept)."""
         layout_named(self.layout)
         object.__setattr__(self, 'up_axis', check_up_axis(self.up_axis))
-        plan = plan_for(self.layout, self.neutral)
-        object.__setattr__(self, 'neutral', tuple(
-            n for n in CANONICAL_JOINTS if n in set(_canonical(self.neutral))))
+        neutral = set(check_neutral(self.neutral))
+        plan = plan_for(self.layout, neutral)
+        object.__setattr__(self, 'neutral', tuple(n for n in CANONICAL_JOINTS if n in neutral))
         object.__setattr__(self, '_plan', plan)
         object.__setattr__(self, '_neutral_index', tuple(JOINT_INDEX[n] for n in self.neutral))
         determined = plan.determined
@@ -70,11 +71,6 @@ class KeypointOptions:
         if missing:
             raise JointError(f'layout {self.layout} cannot determine {list(missing)}; name '
                              'them neutral to publish them as 0')
-
-
-def _canonical(neutral) -> tuple:
-    from dula_deba_ros.inputs.joint_columns import check_neutral
-    return check_neutral(tuple(neutral))
 
 
 def keypoint_angles_deg(points_m, options: KeypointOptions) -> np.ndarray:

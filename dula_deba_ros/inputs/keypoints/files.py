@@ -7,19 +7,17 @@ not use may be left out or empty; any other column is an error. The file is read
 memory stays flat with its length; every error names the file, the row (the header is row 0)
 and, where one is to blame, the column.
 """
-import csv
 from dataclasses import dataclass
-import pathlib
 from typing import Iterator, Optional
 
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError, KeypointError
 from dula_deba_ros.inputs.csv.cells import parse_numbers
+from dula_deba_ros.inputs.csv.postures import (
+    ID_COLUMN, iter_csv_chunks, PostureTable, TIME_COLUMN)
 from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointOptions
 
-TIME_COLUMN = 'time_s'
-ID_COLUMN = 'id'
 AXES = ('x', 'y', 'z')
 
 
@@ -69,10 +67,11 @@ class _Header:
         self.time_index = seen.get(TIME_COLUMN)
         self.id_index = seen.get(ID_COLUMN)
         self.size = len(landmarks)
-        self.width = len(names)
 
     def parse(self, start: int, records: list) -> KeypointRows:
         """Parse ``(row, cells)`` records into canonical angles."""
+        if not records:
+            raise InputFileError(self.source, 'no frames: the file has a header only')
         rows = np.array([row for row, _ in records], dtype=int)
         points = np.full((len(records), self.size, 3), np.nan)
         for position, k, a, column in self.coordinates:
@@ -117,37 +116,8 @@ def iter_keypoint_rows(path, options: KeypointOptions, *,
         JointError: The layout cannot determine a joint that ``options`` does not name neutral.
     """
     options.check_determined()
-    source = str(path)
-    try:
-        stream = open(pathlib.Path(path), newline='', encoding='utf-8-sig')
-    except OSError as error:
-        raise InputFileError(source, f'cannot read the file: {error.strerror}') from None
-    with stream:
-        records = csv.reader(stream)
-        try:
-            header = next((r for r in records if any(c.strip() for c in r)), None)
-            if header is None:
-                raise InputFileError(source, 'empty file: no header row and no frames')
-            parser = _Header(source, [c.strip() for c in header], options)
-            start, pending = 0, []
-            for row, cells in enumerate(records, start=1):
-                if not any(c.strip() for c in cells):
-                    continue
-                if len(cells) != parser.width:
-                    raise InputFileError(source, f'has {len(cells)} cells, the header has '
-                                         f'{parser.width}', row=row)
-                pending.append((row, cells))
-                if len(pending) == chunk_size:
-                    yield parser.parse(start, pending)
-                    start, pending = start + len(pending), []
-        except csv.Error as error:
-            raise InputFileError(source, f'not a CSV file: {error}') from None
-        except UnicodeDecodeError as error:
-            raise InputFileError(source, f'not a UTF-8 text file ({error.reason})') from None
-    if pending:
-        yield parser.parse(start, pending)
-    elif start == 0:
-        raise InputFileError(source, 'no frames: the file has a header only')
+    yield from iter_csv_chunks(path, chunk_size, lambda names: _Header(str(path), names, options),
+                               what='frames')
 
 
 def read_keypoint_file(path, options: KeypointOptions):
@@ -156,7 +126,6 @@ def read_keypoint_file(path, options: KeypointOptions):
     Returns:
         A :class:`~dula_deba_ros.inputs.csv.postures.PostureTable` (no task columns).
     """
-    from dula_deba_ros.inputs.csv.postures import PostureTable
     parts = list(iter_keypoint_rows(path, options))
     ids = parts[0].ids
     return PostureTable(

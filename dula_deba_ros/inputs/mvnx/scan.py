@@ -30,6 +30,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.inputs import progress_bar
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
 
@@ -217,7 +218,7 @@ def _scanned(path: str, chunk_size: int, segments: tuple,
     except OSError:
         raise _Unusual('cannot open') from None
     with handle:
-        bar = mvnx_xml.progress_bar(handle, path) if progress else None
+        bar = progress_bar(os.fstat(handle.fileno()).st_size, 'B', path) if progress else None
         try:
             scanner = _Scanner(path, segments, handle, bar)
             scanner.read_header()

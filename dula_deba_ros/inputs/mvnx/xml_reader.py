@@ -19,6 +19,7 @@ from xml.parsers.expat import errors as expat_errors
 import numpy as np
 
 from dula_deba_ros.exceptions import InputFileError
+from dula_deba_ros.inputs import progress_bar
 
 _LOG = logging.getLogger(__name__)
 
@@ -35,7 +36,6 @@ class MvnxHeader:
 
     Attributes:
         version: ``version`` of ``<mvnx>`` (``'3'``, ``'4'``).
-        mvn_version: ``version`` of ``<mvn>``, the MVN software, or ``''``.
         subject: ``label`` of ``<subject>``, or ``''``.
         frame_rate_hz: ``frameRate`` of ``<subject>``.
         joint_names: ``label`` of each ``<joint>``, in file order (the ``jointAngle`` order).
@@ -44,7 +44,6 @@ class MvnxHeader:
     """
 
     version: str
-    mvn_version: str
     subject: str
     frame_rate_hz: float
     joint_names: tuple[str, ...]
@@ -77,20 +76,13 @@ class FrameBlock:
     reader: str = 'xml'
 
 
-def progress_bar(handle, path: str):
-    """A tqdm bar over the bytes of the open file ``handle``."""
-    from tqdm import tqdm
-    return tqdm(total=os.fstat(handle.fileno()).st_size, unit='B', unit_scale=True,
-                desc=os.path.basename(path))
-
-
 class _Source:
     """A binary file that notes end of file and can drive a tqdm bar over its bytes."""
 
     def __init__(self, handle, progress: bool, path: str):
         self.handle = handle
         self.eof = False
-        self.bar = progress_bar(handle, path) if progress else None
+        self.bar = progress_bar(os.fstat(handle.fileno()).st_size, 'B', path) if progress else None
 
     def read(self, size: int = -1) -> bytes:
         data = self.handle.read(size)
@@ -138,8 +130,6 @@ class _Parser:
                 self.attrs.setdefault(tag, dict(elem.attrib))
             if tag == 'frames':
                 self.frames_elem = elem
-        elif tag == 'mvn':
-            self.attrs.setdefault('mvn', dict(elem.attrib))
         elif tag in ('segments', 'joints') and tag not in self.lists:
             self.lists[tag] = tuple(child.get('label', '') for child in elem)
             elem.clear()
@@ -164,8 +154,8 @@ class _Parser:
         version = self.attrs['mvnx'].get('version', '')
         if version not in SUPPORTED_VERSIONS:
             _LOG.warning('%s: MVNX version %r; reading it as version 4', self.path, version)
-        header = MvnxHeader(version=version, mvn_version=self.attrs.get('mvn', {}).get(
-            'version', ''), subject=self.attrs['subject'].get('label', ''), frame_rate_hz=rate_hz,
+        header = MvnxHeader(
+            version=version, subject=self.attrs['subject'].get('label', ''), frame_rate_hz=rate_hz,
             joint_names=self.lists.get('joints', ()), segment_names=self.lists['segments'],
             source=self.path)
         missing = [name for name in self.segments if name not in header.segment_names]

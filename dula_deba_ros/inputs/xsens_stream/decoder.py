@@ -21,7 +21,7 @@ A sample split over several datagrams (datagram counter 0, 1, ..., the last with
 complete when all of them are in; they may arrive in any order. At most
 :data:`MAX_PENDING` incomplete samples are kept; an older one is dropped (and counted lost).
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Optional
 
 from dula_deba_ros.exceptions import StreamError
@@ -52,9 +52,8 @@ class StreamCounts:
 
     def as_pairs(self) -> list:
         """The counts as ``(name, text)`` pairs, ignored types as ``ignored_type_<tt>``."""
-        pairs = [(name, str(getattr(self, name))) for name in (
-            'datagrams', 'samples', 'lost', 'reordered', 'duplicates', 'restarts', 'malformed',
-            'other_characters', 'joint_angle_samples')]
+        pairs = [(f.name, str(getattr(self, f.name))) for f in fields(self)
+                 if f.name != 'ignored_types']
         pairs.append(('ignored_types', str(sum(self.ignored_types.values()))))
         pairs += [(f'ignored_type_{kind}', str(n)) for kind, n in sorted(
             self.ignored_types.items())]
