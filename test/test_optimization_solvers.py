@@ -215,7 +215,6 @@ def test_results_are_frozen(human):
         result.success = False
     with pytest.raises(ValueError):
         result.posture_rad[0] = 1.0
-    assert result.as_dict()['posture_rad'] == result.posture_rad.tolist()
 
 
 def test_solver_settings_are_checked(human):

@@ -11,7 +11,10 @@ import numpy as np
 
 from dula_deba_ros.optimization.problem import HandConstraint, HandState
 
+# Damping lambda of every step (units of the task: m, rad).
 DEFAULT_DAMPING = 1e-2
+# :func:`reach` stops once the errors are below this share of the tolerances.
+REACH_GOAL = 0.5
 # A step is at most this long (rad, over the free joints), so that far targets are approached
 # along the path instead of flipping the arm.
 MAX_STEP_RAD = 0.3
@@ -34,26 +37,27 @@ class ReachResult:
     iterations: int
 
 
-def dls_step(jacobian: np.ndarray, error: np.ndarray, damping: float = DEFAULT_DAMPING
-             ) -> np.ndarray:
-    """One damped least-squares step.
+def dls_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """One damped least-squares step (damping :data:`DEFAULT_DAMPING`).
 
     Args:
         jacobian: d(task)/d(free joints), shape (m, k).
         error: Task error (target - current), shape (m,).
-        damping: Damping lambda (units of the task).
 
     Returns:
         Joint step, shape (k,), radians.
     """
     m = jacobian.shape[0]
-    return jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping ** 2 * np.eye(m), error)
+    return jacobian.T @ np.linalg.solve(
+        jacobian @ jacobian.T + DEFAULT_DAMPING ** 2 * np.eye(m), error)
 
 
 def reach(constraint: HandConstraint, start_rad: np.ndarray, free_index: np.ndarray,
-          lower_rad: np.ndarray, upper_rad: np.ndarray, *, max_iterations: int = 100,
-          goal: float = 0.5, damping: float = DEFAULT_DAMPING) -> ReachResult:
+          lower_rad: np.ndarray, upper_rad: np.ndarray, *, max_iterations: int = 100
+          ) -> ReachResult:
     """Move the hand onto the constraint's target by damped least squares.
+
+    Stops once the errors are below :data:`REACH_GOAL` times the tolerances.
 
     Args:
         constraint: The hand target and tolerances.
@@ -62,24 +66,22 @@ def reach(constraint: HandConstraint, start_rad: np.ndarray, free_index: np.ndar
         lower_rad: Lower bounds, shape (22,), radians.
         upper_rad: Upper bounds, shape (22,), radians.
         max_iterations: Most steps.
-        goal: Stop once the errors are below ``goal`` times the tolerances.
-        damping: Damping lambda.
 
     Returns:
         The posture reached; ``feasible`` says whether it meets the tolerances.
     """
     angles = np.clip(np.array(start_rad, dtype=float), lower_rad, upper_rad)
-    tolerance_m = constraint.tolerance_m * goal
+    tolerance_m = constraint.tolerance_m * REACH_GOAL
     tolerance_rad = constraint.orientation_tolerance_rad
     iterations = 0
     for iterations in range(max_iterations + 1):
         state = constraint.state(angles)
         done = state.position_error_m <= tolerance_m and (
-            tolerance_rad is None or state.orientation_error_rad <= tolerance_rad * goal)
+            tolerance_rad is None or state.orientation_error_rad <= tolerance_rad * REACH_GOAL)
         if done or iterations == max_iterations:
             break
         rows = state.frame_jacobian[:3] if tolerance_rad is None else state.frame_jacobian
-        step = dls_step(rows[:, free_index], constraint.error_vector(state), damping)
+        step = dls_step(rows[:, free_index], constraint.error_vector(state))
         norm = np.linalg.norm(step)
         if norm > MAX_STEP_RAD:
             step *= MAX_STEP_RAD / norm

@@ -120,18 +120,19 @@ class HandState(NamedTuple):
 class HandConstraint:
     """The task side's hand held near a target: values, Jacobians and feasibility.
 
+    :attr:`HandState.constraint` aims inside the tolerances by :data:`INNER_TOLERANCE`;
+    feasibility is always judged at the full tolerances.
+
     Args:
         human: The human model.
         config: The problem settings (side, tolerances).
         target_position_m: Target hand position, world frame, shape (3,), m.
         target_rotation: Target orientation, world <- hand, (3, 3); needed when the config
             constrains orientation.
-        inner: Scale the tolerances by this in :attr:`HandState.constraint` (solvers aim
-            inside); feasibility is always judged at the full tolerance.
     """
 
     def __init__(self, human: HumanModel, config: ProblemConfig, target_position_m: np.ndarray,
-                 target_rotation: Optional[np.ndarray] = None, inner: float = INNER_TOLERANCE):
+                 target_rotation: Optional[np.ndarray] = None):
         """Store the target; the last evaluated posture is cached."""
         self.human = human
         self.config = config
@@ -143,8 +144,7 @@ class HandConstraint:
             raise ConfigError('an orientation tolerance needs a target orientation')
         self.target_rotation = None if target_rotation is None else np.array(
             target_rotation, dtype=float).reshape(3, 3)
-        self.inner = inner
-        self._position_scale = 1.0 / (self.tolerance_m * inner) ** 2
+        self._position_scale = 1.0 / (self.tolerance_m * INNER_TOLERANCE) ** 2
         self._cache_key = None
         self._cache = None
 
@@ -167,7 +167,7 @@ class HandConstraint:
             relative = self.target_rotation.T @ rotation
             error = pin.log3(relative)
             orientation_error = math.sqrt(float(error @ error))
-            rotation_scale = 1.0 / (self.orientation_tolerance_rad * self.inner) ** 2
+            rotation_scale = 1.0 / (self.orientation_tolerance_rad * INNER_TOLERANCE) ** 2
             # d(error) = Jlog3(R*^T R) R^T omega_world: the hand's angular velocity in its own
             # frame, through the log map.
             d_error = pin.Jlog3(relative) @ rotation.T @ jacobian[3:]

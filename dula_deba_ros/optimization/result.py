@@ -84,11 +84,3 @@ class OptimizationResult:
                 value = np.array(value, dtype=float)
                 value.flags.writeable = False
                 object.__setattr__(self, name, value)
-
-    def as_dict(self) -> dict:
-        """Return the result as plain Python values (lists for arrays), for JSON."""
-        out = {}
-        for name in self.__dataclass_fields__:
-            value = getattr(self, name)
-            out[name] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
