@@ -20,6 +20,7 @@ from typing import Iterator, Optional
 from xml.etree import ElementTree
 
 from dula_deba_ros.commands import PROG
+from dula_deba_ros.exceptions import ConfigError, InputFileError
 
 STAMPS = ('recording', 'zero')
 SUFFIX_STORAGE = {'.mcap': 'mcap', '.db3': 'sqlite3'}
@@ -51,7 +52,6 @@ def recording_start_ns(path) -> int:
     MVNX 4 gives ``recDateMSecsSinceEpoch`` on ``<subject>``; MVNX 3 writes Unix milliseconds
     in each frame's ``ms`` (MVN 4.3: ``ms="1490374345320"``).
     """
-    from dula_deba_ros.exceptions import InputFileError
     try:
         for event, elem in ElementTree.iterparse(str(path), events=('start',)):
             tag = elem.tag.rsplit('}', 1)[-1]
@@ -112,7 +112,6 @@ def convert_mvnx(mvnx, output, *, storage: Optional[str] = None,
         ConfigError: A bad option.
         FileExistsError: The bag folder exists.
     """
-    from dula_deba_ros.exceptions import ConfigError, InputFileError
     from dula_deba_ros.inputs.bags.files import write_messages
     from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
     if stamps not in STAMPS:

@@ -1,10 +1,7 @@
 """``dula-deba dataset``: generate labelled postures for DULA/DEBA, chunked .npz, 80/20 split."""
 import argparse
 import json
-import logging
 import pathlib
-
-LOGGER = logging.getLogger(__name__)
 
 DESCRIPTION = """\
 Sample postures in the ranges of motion and task parameters over their full ranges, label
@@ -67,7 +64,6 @@ def run(args: argparse.Namespace) -> int:
             np.savez(tmp, inputs=sample.inputs[part], labels=sample.labels[part])
             tmp.replace(out / split / name)
         counts += np.bincount(sample.labels, minlength=13)
-    LOGGER.info('label counts of the chunks written now: %s', counts.tolist())
     print(json.dumps({'out': str(out), 'chunks': n_chunks,
                       'labels_written_now': {str(k): int(v) for k, v in enumerate(counts) if v}}))
     return 0

@@ -5,6 +5,7 @@ import sys
 
 from dula_deba_ros.commands import PROG
 from dula_deba_ros.commands.assess import joint_list, load_task, load_thresholds
+from dula_deba_ros.exceptions import ConfigError, InputFileError, InputFileErrorGroup
 from dula_deba_ros.optimization.names import MODELS, SOLVERS
 
 TARGET_COLUMNS = ('target_x_m', 'target_y_m', 'target_z_m')
@@ -89,7 +90,6 @@ def split_targets(records: list, source: str) -> tuple[list, dict]:
     Raises:
         InputFileErrorGroup: Only some target columns, or a bad target cell.
     """
-    from dula_deba_ros.exceptions import InputFileError, InputFileErrorGroup
     start = next((i for i, r in enumerate(records) if any(c.strip() for c in r)), None)
     if start is None:
         return records, {}
@@ -131,7 +131,6 @@ def run(args: argparse.Namespace) -> int:
 
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
     from dula_deba_ros.ergonomics.task import TaskParameters
-    from dula_deba_ros.exceptions import ConfigError, InputFileError
     from dula_deba_ros.inputs.csv.postures import parse_posture_records
     from dula_deba_ros.report.score_table import format_csv, write_text_atomic
     from dula_deba_ros.kinematics.human import HumanModel

@@ -9,9 +9,6 @@ and ``bag_replay`` read an unclosed bag without it.
 import argparse
 
 
-DESCRIPTION = __doc__.splitlines()[0].split(': ', 1)[1]
-
-
 def add_arguments(parser: argparse.ArgumentParser):
     """Add the ``recover`` options to ``parser``."""
     parser.add_argument('bag', help='the bag directory')
