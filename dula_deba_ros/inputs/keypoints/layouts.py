@@ -16,6 +16,7 @@ from typing import Mapping, Optional
 
 from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.inputs.mvn_body import SEGMENTS
 
 MEDIAPIPE33 = (
     'nose', 'left_eye_inner', 'left_eye', 'left_eye_outer', 'right_eye_inner', 'right_eye',
@@ -43,11 +44,8 @@ KINECT32 = (
     'knee_right', 'ankle_right', 'foot_right', 'head', 'nose', 'eye_left', 'ear_left',
     'eye_right', 'ear_right')
 
-XSENS23 = (
-    'Pelvis', 'L5', 'L3', 'T12', 'T8', 'Neck', 'Head', 'RightShoulder', 'RightUpperArm',
-    'RightForeArm', 'RightHand', 'LeftShoulder', 'LeftUpperArm', 'LeftForeArm', 'LeftHand',
-    'RightUpperLeg', 'RightLowerLeg', 'RightFoot', 'RightToe', 'LeftUpperLeg', 'LeftLowerLeg',
-    'LeftFoot', 'LeftToe')
+# The MVN body model's segments (MVNX labels, MVN order).
+XSENS23 = SEGMENTS
 
 # The limb landmarks every layout has: role -> landmark, per side.
 LIMB_ROLES = ('shoulder', 'elbow', 'wrist', 'hip', 'knee', 'ankle')

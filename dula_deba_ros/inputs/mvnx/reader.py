@@ -119,19 +119,6 @@ def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> 
     return RomReport(mask=mask, frames=np.flatnonzero(mask.any(axis=1)), counts=counts)
 
 
-def _check_options(trunk_reference: str, shoulder_reference: str, chunk_size: int,
-                   parser: str = 'scan'):
-    """Raise ConfigError for an unknown reference or parser or a chunk size below 1."""
-    if parser not in PARSERS:
-        raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
-    anatomy.AnatomyOptions(trunk_reference=trunk_reference)  # checks it
-    if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
-        raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
-                          f'{mvn_body.SHOULDER_REFERENCES}')
-    if int(chunk_size) < 1:
-        raise ConfigError(f'chunk_size must be at least 1, got {chunk_size}')
-
-
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
                      shoulder_reference: str = 'trunk', progress: bool = False,
                      parser: str = 'scan') -> Iterator[MvnxChunk]:
@@ -175,17 +162,16 @@ def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 've
     Same arguments, blocks of the same frames and errors; the references are checked here
     and used by :func:`mvnx_chunk` (every block holds every segment's pose).
     """
-    _check_options(trunk_reference, shoulder_reference, chunk_size, parser)
+    if parser not in PARSERS:
+        raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
+    anatomy.AnatomyOptions(trunk_reference=trunk_reference)  # checks it
+    if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
+        raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
+                          f'{mvn_body.SHOULDER_REFERENCES}')
+    if int(chunk_size) < 1:
+        raise ConfigError(f'chunk_size must be at least 1, got {chunk_size}')
     read = mvnx_scan.iter_frame_blocks if parser == 'scan' else mvnx_xml.iter_frame_blocks
     yield from read(path, int(chunk_size), mvn_body.SEGMENTS, progress=progress)
-
-
-def _mvn_order(header: mvnx_xml.MvnxHeader) -> Optional[list]:
-    """Columns of the MVN segments in the file's order; None where they are already in it."""
-    names = header.segment_names
-    if names == mvn_body.SEGMENTS:
-        return None
-    return [names.index(label) for label in mvn_body.SEGMENTS]
 
 
 def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
@@ -197,8 +183,9 @@ def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
         frames before it and the error to raise (naming the frame and the segment).
     """
     positions, quats = block.segment_positions_m, block.segment_quats_wxyz
-    order = _mvn_order(block.header)
-    if order is not None:
+    names = block.header.segment_names
+    if names != mvn_body.SEGMENTS:  # the MVN segments' columns in the file's order
+        order = [names.index(label) for label in mvn_body.SEGMENTS]
         positions, quats = positions[:, order], quats[:, order]
     angles = mvn_body.canonical_from_segments(
         positions, quats, anatomy.AnatomyOptions(trunk_reference=trunk_reference),

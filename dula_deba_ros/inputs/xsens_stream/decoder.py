@@ -80,12 +80,11 @@ class StreamSample:
 class _Pending:
     """The datagrams of one sample received so far."""
 
-    __slots__ = ('parts', 'last_index', 'header')
+    __slots__ = ('parts', 'last_index')
 
     def __init__(self):
         self.parts = {}
         self.last_index = None
-        self.header = None
 
 
 class StreamDecoder:
@@ -162,7 +161,6 @@ class StreamDecoder:
                               f'({pending.last_index})', message_type=header.message_type,
                               sample_counter=header.sample_counter)
         pending.parts[header.datagram_index] = bytes(payload)
-        pending.header = pending.header or header
         if header.last:
             pending.last_index = header.datagram_index
         if pending.last_index is None or len(pending.parts) != pending.last_index + 1:

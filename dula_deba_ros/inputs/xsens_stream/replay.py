@@ -4,9 +4,8 @@ Each data frame becomes one pose sample (type 02: the 23 segments' ``<position>`
 ``<orientation>`` as read by :mod:`dula_deba_ros.inputs.mvnx.reader`), optionally followed by a
 joint-angle sample (type 20: the frame's ``<jointAngle>``, with local point ids 0: a receiver
 matches joints by their segments). Frame ``k`` of a pass goes out ``k / (frame rate * rate)``
-seconds after the pass started; sample counters count every sample sent from ``first_sample``,
-across loops, and the time code is the frame's ``time`` (ms) plus the length of the passes
-before it.
+seconds after the pass started; sample counters count every sample sent from 0, across loops,
+and the time code is the frame's ``time`` (ms) plus the length of the passes before it.
 """
 from dataclasses import dataclass
 import socket
@@ -43,23 +42,6 @@ class ReplayResult:
     duration_s: float
 
 
-@dataclass(frozen=True)
-class _Chunk:
-    period_s: float
-    time_ms: np.ndarray
-    positions_m: np.ndarray
-    quats_wxyz: np.ndarray
-    joint_angles: Optional[list]
-
-
-def check_rate(rate: float) -> float:
-    """Return ``rate`` as a float if it is a positive finite number, else raise ConfigError."""
-    rate = float(rate)
-    if not (np.isfinite(rate) and rate > 0):
-        raise ConfigError(f'rate must be a positive number (1: the recorded speed), got {rate}')
-    return rate
-
-
 def _joint_angle_frames(path) -> Iterator[dict]:
     """Each data frame's ``<jointAngle>`` as MVN joint name to (x, y, z) degrees, file order.
 
@@ -82,21 +64,9 @@ def _joint_angle_frames(path) -> Iterator[dict]:
             elem.clear()
 
 
-def _chunks(path, joint_angles: bool) -> Iterator[_Chunk]:
-    """The recording's frames in chunks, segments in stream-id order (:mod:`.protocol`)."""
-    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
-    angles = _joint_angle_frames(path) if joint_angles else None
-    for chunk in iter_mvnx_frames(path):
-        time_ms = np.round(np.asarray(chunk.time_s) * 1000.0).astype(np.int64)
-        rows = None if angles is None else [next(angles, {}) for _ in range(len(time_ms))]
-        # The reader's segments are in mvn_body.SEGMENTS order, which is the stream's id order.
-        yield _Chunk(1.0 / chunk.header.frame_rate_hz, time_ms, chunk.segment_positions_m,
-                     chunk.segment_quats_wxyz, rows)
-
-
 def replay_mvnx(path, port: int, *, host: str = DEFAULT_HOST, rate: float = 1.0,
                 loop: bool = False, joint_angles: bool = False, character_id: int = 0,
-                first_sample: int = 0, max_payload: int = protocol.MAX_PAYLOAD,
+                max_payload: int = protocol.MAX_PAYLOAD,
                 stop: Optional[threading.Event] = None) -> ReplayResult:
     """Send an MVNX recording to ``host``:``port`` as the MVN network streaming protocol.
 
@@ -108,7 +78,6 @@ def replay_mvnx(path, port: int, *, host: str = DEFAULT_HOST, rate: float = 1.0,
         loop: Start again at the end, until ``stop`` is set (or Ctrl-C).
         joint_angles: Also send each frame's joint angles (type 20).
         character_id: Character id written in every header.
-        first_sample: Sample counter of the first sample.
         max_payload: Largest payload of one datagram, bytes (smaller splits samples).
         stop: Set to end the replay early.
 
@@ -120,11 +89,14 @@ def replay_mvnx(path, port: int, *, host: str = DEFAULT_HOST, rate: float = 1.0,
             have been sent).
         ConfigError: ``rate`` or ``port`` is invalid.
     """
-    rate = check_rate(rate)
+    from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames
+    rate = float(rate)
+    if not (np.isfinite(rate) and rate > 0):
+        raise ConfigError(f'rate must be a positive number (1: the recorded speed), got {rate}')
     if not 1 <= int(port) <= 65535:
         raise ConfigError(f'port must be 1..65535, got {port}')
     stop = stop or threading.Event()
-    sample, datagrams, passes = int(first_sample), 0, 0
+    sample, datagrams, passes = 0, 0, 0
     offset_ms = 0
     fields = {'character_id': int(character_id), 'max_payload': int(max_payload)}
     started = time.monotonic()
@@ -133,31 +105,34 @@ def replay_mvnx(path, port: int, *, host: str = DEFAULT_HOST, rate: float = 1.0,
         while not stop.is_set():
             passes += 1
             pass_start, frame, period_s, last_ms = time.monotonic(), 0, None, 0
-            for chunk in _chunks(path, joint_angles):
-                period_s = chunk.period_s / rate
-                for row in range(len(chunk.time_ms)):
+            angles = _joint_angle_frames(path) if joint_angles else None
+            for chunk in iter_mvnx_frames(path):
+                period_s = 1.0 / chunk.header.frame_rate_hz / rate
+                time_ms = np.round(chunk.time_s * 1000.0).astype(np.int64)
+                # The reader's segments are in mvn_body.SEGMENTS order: the stream's id order.
+                for row in range(len(time_ms)):
                     due = pass_start + frame * period_s
                     while not stop.is_set() and time.monotonic() < due:
                         time.sleep(max(0.0, min(_MAX_SLEEP_S, due - time.monotonic())))
                     if stop.is_set():
                         break
-                    time_code = int(chunk.time_ms[row]) + offset_ms
+                    time_code = int(time_ms[row]) + offset_ms
                     packets = protocol.encode_pose(
-                        sample, chunk.positions_m[row], chunk.quats_wxyz[row],
+                        sample, chunk.segment_positions_m[row], chunk.segment_quats_wxyz[row],
                         time_code_ms=time_code, **fields)
-                    if chunk.joint_angles is not None and chunk.joint_angles[row]:
+                    frame_angles = {} if angles is None else next(angles, {})
+                    if frame_angles:
                         packets += protocol.encode_joint_angles(
-                            sample, chunk.joint_angles[row], time_code_ms=time_code, **fields)
+                            sample, frame_angles, time_code_ms=time_code, **fields)
                     for packet in packets:
                         sock.sendto(packet, address)
                     datagrams += len(packets)
                     sample += 1
                     frame += 1
-                    last_ms = int(chunk.time_ms[row])
+                    last_ms = int(time_ms[row])
                 if stop.is_set():
                     break
             if not loop or frame == 0:
                 break
             offset_ms += last_ms + int(round(period_s * rate * 1000.0))
-    return ReplayResult(sample - int(first_sample), datagrams, passes,
-                        time.monotonic() - started)
+    return ReplayResult(sample, datagrams, passes, time.monotonic() - started)
