@@ -212,8 +212,8 @@ def hand_target(human: HumanModel, config: ProblemConfig, start_rad: np.ndarray,
     Raises:
         ConfigError: ``target`` has another shape or is not finite.
     """
-    placement = human.forward_kinematics(start_rad, (HAND_FRAMES[config.side],))
-    placement = placement[HAND_FRAMES[config.side]]
+    frame = HAND_FRAMES[config.side]
+    placement = human.forward_kinematics(start_rad, (frame,))[frame]
     rotation = placement[:3, :3]
     if target is None:
         position = placement[:3, 3]

@@ -272,8 +272,3 @@ class Surrogate:
         if worse_only:
             gradient_right = gradient_left = None
         return sides_result(self.kind, right, left, gradient_right, gradient_left, grad)
-
-    @property
-    def n_features(self) -> int:
-        """Number of encoded inputs."""
-        return self.encoder.n_features

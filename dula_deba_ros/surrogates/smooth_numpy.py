@@ -103,6 +103,10 @@ def step_coefficients(kind: str, temperature_deg: float,
 
 # Rows per block: the (steps, rows) arrays of a block stay in the L2 cache.
 BLOCK_ROWS = 4096
+# The worksheet tables both relaxations interpolate, by name.
+TABLES = {name: getattr(tables, name) for name in (
+    'RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A', 'REBA_TABLE_B',
+    'REBA_TABLE_C')}
 
 
 def _lerp(corners: np.ndarray, fracs: list) -> np.ndarray:
@@ -177,9 +181,6 @@ class SmoothGradient:
         self._scale = np.array(scale) / 2
         self._offset = np.array(offset) / 2
         self.feature = np.array(feature)
-        self._tables = {name: getattr(tables, name) for name in (
-            'RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A', 'REBA_TABLE_B',
-            'REBA_TABLE_C')}
         # Step sums: rows of ``sums @ steps`` are the linear parts of the part scores.
         names = self._sum_names()
         self._sums = np.zeros((len(names), len(self.steps)))
@@ -222,7 +223,7 @@ class SmoothGradient:
                 scale=self._scale.astype(dtype)[:, None],
                 offset=self._offset.astype(dtype)[:, None],
                 sums=self._sums.astype(dtype), to_feature=self._to_feature.astype(dtype),
-                tables={name: _Table(t, dtype) for name, t in self._tables.items()})
+                tables={name: _Table(t, dtype) for name, t in TABLES.items()})
         return self._cache[dtype]
 
     def value_and_gradient(self, x: np.ndarray, shaping: float = 0.0) -> tuple:

@@ -13,10 +13,9 @@ import itertools
 import math
 from typing import Sequence
 
-from dula_deba_ros.ergonomics import tables
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.surrogates.encoding import FEATURES
-from dula_deba_ros.surrogates.smooth_numpy import step_coefficients
+from dula_deba_ros.surrogates.smooth_numpy import step_coefficients, TABLES
 
 
 def _clamp(x: float, low: float, high: float) -> tuple[float, float]:
@@ -114,9 +113,7 @@ def _table(array) -> tuple:
     return cells, tuple(zip(tops, top_lows))
 
 
-_TABLES = {name: _table(getattr(tables, name)) for name in (
-    'RULA_TABLE_A', 'RULA_TABLE_B', 'RULA_TABLE_C', 'REBA_TABLE_A', 'REBA_TABLE_B',
-    'REBA_TABLE_C')}
+_TABLES = {name: _table(table) for name, table in TABLES.items()}
 
 
 class ScalarSmooth:

@@ -197,7 +197,6 @@ def train(model_config: SurrogateConfig, train_config: TrainConfig = TrainConfig
             state['stale'] = 0
             best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
             if checkpoint:
-                model.load_state_dict(best_state)
                 save_checkpoint(checkpoint, model.cpu(), thresholds, metrics={
                     'validation': metrics,
                     'train_wall_s': state['base_wall_s'] + state['wall_s'],
