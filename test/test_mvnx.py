@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dula_deba_ros.ergonomics.joints import DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX
+from dula_deba_ros.ergonomics.joints import DEFAULT_RANGE_OF_MOTION_DEG, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames, outside_range_of_motion, read_mvnx
+from dula_deba_ros.inputs.mvnx.reader import iter_mvnx_frames, read_mvnx
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 KICKING = REPO_ROOT / '..' / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'
@@ -289,15 +289,14 @@ def test_streaming_memory_does_not_grow_with_length(tmp_path):
 
 
 def test_outside_range_of_motion_is_reported_not_clipped(kicking):
-    """Real data exceeds the default ranges: the reader keeps it, the helper says where."""
-    report = outside_range_of_motion(kicking)
+    """Real data exceeds the default ranges: the reader keeps it, the range says where."""
+    mask = RangeOfMotion.default().violations(kicking.angles_deg)
     wrist = kicking.angles_deg[:, JOINT_INDEX['right_wrist_deviation']]
     lower, upper = DEFAULT_RANGE_OF_MOTION_DEG['right_wrist_deviation']
     assert wrist.min() < lower
-    assert report.counts['right_wrist_deviation'] == np.count_nonzero((wrist > upper)
-                                                                      | (wrist < lower))
-    np.testing.assert_array_equal(report.frames, np.flatnonzero(report.mask.any(axis=1)))
-    assert report.mask.shape == kicking.angles_deg.shape
+    assert mask[:, JOINT_INDEX['right_wrist_deviation']].sum() == np.count_nonzero(
+        (wrist > upper) | (wrist < lower))
+    assert mask.shape == kicking.angles_deg.shape
 
 
 def test_truncated_file_names_the_line_and_keeps_earlier_frames(tmp_path):

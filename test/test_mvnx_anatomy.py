@@ -10,11 +10,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 from test_mvnx import KICKING, NEUTRAL_POSITIONS, NS
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, JOINT_INDEX, RangeOfMotion
 from dula_deba_ros.ergonomics.rula import rula
 from dula_deba_ros.exceptions import ConfigError, JointError
 from dula_deba_ros.inputs import mvn_body
-from dula_deba_ros.inputs.mvnx.reader import outside_range_of_motion, read_mvnx
+from dula_deba_ros.inputs.mvnx.reader import read_mvnx
 
 # What docs/figures.md reports for the Euler mapping of <jointAngle> (before this adapter).
 OLD_FRAMES_OUTSIDE = 441
@@ -79,10 +79,10 @@ def test_forearm_across_the_body_scores_across_the_midline(kicking, segments):
 
 def test_fewer_frames_outside_the_ranges_of_motion(kicking):
     """The Euler mapping put 441 of 540 frames outside (elbow > 150, ...); now no elbow is."""
-    report = outside_range_of_motion(kicking)
-    assert len(report.frames) < OLD_FRAMES_OUTSIDE
-    assert 'right_elbow_flexion' not in report.counts
-    assert 'left_elbow_flexion' not in report.counts
+    mask = RangeOfMotion.default().violations(kicking.angles_deg)
+    assert np.count_nonzero(mask.any(axis=1)) < OLD_FRAMES_OUTSIDE
+    elbows = [JOINT_INDEX['right_elbow_flexion'], JOINT_INDEX['left_elbow_flexion']]
+    assert not mask[:, elbows].any()
 
 
 def test_segment_labels_and_ids():

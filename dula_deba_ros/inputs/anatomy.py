@@ -80,7 +80,8 @@ class BodyGeometry:
 
 
 TRUNK_REFERENCES = ('vertical', 'pelvis')
-_SIDE_FIELDS = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
+# SideGeometry's long axes, in field order.
+SIDE_AXES = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
 _FRAME_FIELDS = ('upper_arm_frame', 'forearm_frame', 'hand_frame')
 
 
@@ -203,7 +204,7 @@ def _vectors_of(geometry: BodyGeometry):
     for name in SIDES:
         side = getattr(geometry, name)
         axes = [unit(xp, vectors(_array(getattr(side, field), f'{name}.{field}', m, (3,),
-                                        f'the {name} limbs'))) for field in _SIDE_FIELDS]
+                                        f'the {name} limbs'))) for field in SIDE_AXES]
         limb_frames = [frame(getattr(side, field), f'{name}.{field}', f'the {name} {feeds}')
                        for field, feeds in zip(_FRAME_FIELDS, ('arm', 'arm', 'wrist'))]
         sides[name] = SideVectors(*axes, *limb_frames)

@@ -109,7 +109,6 @@ _FRAME_COLUMNS = [SEGMENT_INDEX[s] for s in FRAME_SEGMENTS]
 _OFFSET_ROWS = [FRAME_SEGMENTS.index(s) for s in SEGMENT_OFFSETS]
 _OFFSETS = np.stack(list(SEGMENT_OFFSETS.values()))
 # Long axes (distal origin - proximal origin), per side: upper arm, forearm, thigh, shank.
-_AXES = ('upper_arm_axis', 'forearm_axis', 'thigh_axis', 'shank_axis')
 _AXIS_PAIRS = [(SEGMENT_INDEX[xs + a], SEGMENT_INDEX[xs + b]) for _, xs in SIDES
                for a, b in (('UpperArm', 'ForeArm'), ('ForeArm', 'Hand'),
                             ('UpperLeg', 'LowerLeg'), ('LowerLeg', 'Foot'))]
@@ -182,8 +181,9 @@ def _geometry(positions_m: np.ndarray, quats_wxyz: np.ndarray) -> tuple:
     sides = {}
     for side, xs in SIDES:
         sides[side] = anatomy.SideGeometry(
-            **{name: next(axis) for name in _AXES}, upper_arm_frame=frame[f'{xs}UpperArm'],
-            forearm_frame=frame[f'{xs}ForeArm'], hand_frame=frame[f'{xs}Hand'])
+            **{name: next(axis) for name in anatomy.SIDE_AXES},
+            upper_arm_frame=frame[f'{xs}UpperArm'], forearm_frame=frame[f'{xs}ForeArm'],
+            hand_frame=frame[f'{xs}Hand'])
     geometry = anatomy.BodyGeometry(trunk_frame=frame['T8'], right=sides['right'],
                                     left=sides['left'], pelvis_frame=frame['Pelvis'],
                                     head_frame=frame['Head'])

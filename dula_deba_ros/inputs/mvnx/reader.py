@@ -12,9 +12,9 @@ Mapping. The canonical joints come from the 23 segments' poses through the MVN b
 (:mod:`dula_deba_ros.inputs.mvn_body`, the live stream's path too) and the anatomical
 definitions (:mod:`dula_deba_ros.inputs.anatomy`); ``docs/mvnx.md`` has the table of each
 joint (and the references' options) and the measurements. Values outside the ranges of motion
-are returned as recorded (see :func:`outside_range_of_motion`). A frame whose segment poses
-cannot be used (a zero-norm quaternion, coincident origins) raises ``InputFileError`` naming
-the frame and the segment, after the frames before it.
+are returned as recorded (:meth:`~dula_deba_ros.ergonomics.joints.RangeOfMotion.violations`
+says where). A frame whose segment poses cannot be used (a zero-norm quaternion, coincident
+origins) raises ``InputFileError`` naming the frame and the segment, after the frames before it.
 """
 from dataclasses import dataclass
 import logging
@@ -22,7 +22,6 @@ from typing import Iterator, Optional
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs import anatomy, mvn_body
 from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
@@ -85,38 +84,6 @@ class MvnxRecording:
     segment_quats_wxyz: np.ndarray
     source: str
     frame_index: np.ndarray
-
-
-@dataclass(frozen=True)
-class RomReport:
-    """Which frames and joints lie outside a range of motion.
-
-    Attributes:
-        mask: Shape (n_frames, 22), True where a joint is outside its range.
-        frames: 0-based frames with at least one joint outside, shape (k,).
-        counts: Canonical joint name to its number of frames outside (joints with none omitted).
-    """
-
-    mask: np.ndarray
-    frames: np.ndarray
-    counts: dict
-
-
-def outside_range_of_motion(angles_deg, rom: Optional[RangeOfMotion] = None) -> RomReport:
-    """Report the frames and joints of a recording outside a range of motion.
-
-    Args:
-        angles_deg: Postures, shape (n_frames, 22), degrees, or an :class:`MvnxRecording`.
-        rom: Ranges to check; the spec's defaults when None.
-
-    Returns:
-        The report; the reader never clips, so the caller decides what to do.
-    """
-    if isinstance(angles_deg, MvnxRecording):
-        angles_deg = angles_deg.angles_deg
-    mask = (rom or RangeOfMotion.default()).violations(np.atleast_2d(angles_deg))
-    counts = {name: int(n) for name, n in zip(CANONICAL_JOINTS, mask.sum(axis=0)) if n}
-    return RomReport(mask=mask, frames=np.flatnonzero(mask.any(axis=1)), counts=counts)
 
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',

@@ -49,21 +49,18 @@ MAX_PAYLOAD = 1448
 SEGMENT_LABELS = mvn_body.SEGMENTS
 NUM_SEGMENTS = len(SEGMENT_LABELS)
 SEGMENT_ID = {label: index + 1 for index, label in enumerate(SEGMENT_LABELS)}
-# The 22 MVN joints by the (parent, child) segments they connect, as in MVNX <joints>.
+# The 22 MVN joints by the (parent, child) segments they connect, as in MVNX <joints>: the
+# spine's, then each side's arm and leg (segment names without the side, but T8 and Pelvis).
+_ARM_JOINTS = (('T4Shoulder', 'T8', 'Shoulder'), ('Shoulder', 'Shoulder', 'UpperArm'),
+               ('Elbow', 'UpperArm', 'ForeArm'), ('Wrist', 'ForeArm', 'Hand'))
+_LEG_JOINTS = (('Hip', 'Pelvis', 'UpperLeg'), ('Knee', 'UpperLeg', 'LowerLeg'),
+               ('Ankle', 'LowerLeg', 'Foot'), ('BallFoot', 'Foot', 'Toe'))
 JOINT_SEGMENTS = {
     'jL5S1': ('Pelvis', 'L5'), 'jL4L3': ('L5', 'L3'), 'jL1T12': ('L3', 'T12'),
     'jT9T8': ('T12', 'T8'), 'jT1C7': ('T8', 'Neck'), 'jC1Head': ('Neck', 'Head'),
-    'jRightT4Shoulder': ('T8', 'RightShoulder'), 'jRightShoulder': ('RightShoulder',
-                                                                    'RightUpperArm'),
-    'jRightElbow': ('RightUpperArm', 'RightForeArm'), 'jRightWrist': ('RightForeArm',
-                                                                      'RightHand'),
-    'jLeftT4Shoulder': ('T8', 'LeftShoulder'), 'jLeftShoulder': ('LeftShoulder',
-                                                                 'LeftUpperArm'),
-    'jLeftElbow': ('LeftUpperArm', 'LeftForeArm'), 'jLeftWrist': ('LeftForeArm', 'LeftHand'),
-    'jRightHip': ('Pelvis', 'RightUpperLeg'), 'jRightKnee': ('RightUpperLeg', 'RightLowerLeg'),
-    'jRightAnkle': ('RightLowerLeg', 'RightFoot'), 'jRightBallFoot': ('RightFoot', 'RightToe'),
-    'jLeftHip': ('Pelvis', 'LeftUpperLeg'), 'jLeftKnee': ('LeftUpperLeg', 'LeftLowerLeg'),
-    'jLeftAnkle': ('LeftLowerLeg', 'LeftFoot'), 'jLeftBallFoot': ('LeftFoot', 'LeftToe'),
+    **{f'j{side}{joint}': (parent if parent in ('T8', 'Pelvis') else side + parent, side + child)
+       for joints in (_ARM_JOINTS, _LEG_JOINTS) for side in ('Right', 'Left')
+       for joint, parent, child in joints},
 }
 JOINT_NAMES = tuple(JOINT_SEGMENTS)
 JOINT_BY_SEGMENT_IDS = {(SEGMENT_ID[parent], SEGMENT_ID[child]): name
