@@ -7,7 +7,6 @@ from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.nodes.assessment import Assessor, MonitorConfig
 from dula_deba_ros.surrogates.model import Surrogate
-from dula_deba_ros.surrogates.one_posture import OnePosture
 
 FIELDS = ('right', 'left', 'value', 'gradient_right', 'gradient_left', 'gradient', 'rounded')
 TASKS = [TaskParameters(),
@@ -28,11 +27,11 @@ def postures(n, seed):
 @pytest.mark.parametrize('temperature', [2.0, None])
 def test_one_posture_equals_evaluate_exactly(kind, temperature):
     surrogate = Surrogate.shipped(kind, temperature)
-    one = OnePosture(surrogate)
+    one = surrogate.one_posture
     for task in TASKS:
         for angles in postures(60, 5):
             x = angles[None]
-            assert one.applies(x, task)
+            assert surrogate.serves_one_posture(x, task)
             expected = surrogate._evaluate_batch(x, task, True)
             for got in (one(x, task), surrogate.evaluate(x, task)):
                 for name in FIELDS:
@@ -55,7 +54,7 @@ def test_one_posture_equals_evaluate_exactly(kind, temperature):
 @pytest.mark.parametrize('kind', ['dula', 'deba'])
 def test_one_side_gradients(kind):
     surrogate = Surrogate.shipped(kind)
-    one = OnePosture(surrogate)
+    one = surrogate.one_posture
     for angles in postures(30, 6):
         both = one(angles)
         worse = 'left' if both.left[0] > both.right[0] else 'right'
@@ -76,15 +75,16 @@ def test_one_side_gradients(kind):
         one(angles, gradient='up')
 
 
-def test_applies_only_to_one_posture_with_scalar_task():
-    one = OnePosture(Surrogate.shipped('dula'))
-    assert one.applies(np.zeros(22), TaskParameters())
-    assert not one.applies(np.zeros((2, 22)), TaskParameters())
-    assert not one.applies(np.zeros((1, 22)), TaskParameters(load_kg=np.array([1.0])))
+def test_serves_only_one_posture_with_scalar_task():
+    surrogate = Surrogate.shipped('dula')
+    assert surrogate.serves_one_posture(np.zeros(22), TaskParameters())
+    assert not surrogate.serves_one_posture(np.zeros((2, 22)), TaskParameters())
+    assert not surrogate.serves_one_posture(np.zeros((1, 22)),
+                                            TaskParameters(load_kg=np.array([1.0])))
     # The smooth relaxation has no numpy network: no one-posture path.
-    assert Surrogate.smooth('dula').one_posture is None
+    assert not Surrogate.smooth('dula').serves_one_posture(np.zeros(22), TaskParameters())
     with pytest.raises(ConfigError, match='trained network'):
-        OnePosture(Surrogate.smooth('deba'))
+        Surrogate.smooth('deba').one_posture(np.zeros(22))
 
 
 @pytest.mark.parametrize('side', ['worse', 'right', 'left'])

@@ -160,9 +160,9 @@ class Assessor:
             if kind in c.methods:
                 # One posture (a live stream's usual batch): the one-posture path, with only
                 # the published side's gradient.
-                one = self.surrogates[kind].one_posture
-                if len(angles_rad) == 1 and one is not None and one.applies(angles_rad, c.task):
-                    results[kind] = one(angles_rad, c.task, gradient=c.side)
+                surrogate = self.surrogates[kind]
+                if len(angles_rad) == 1 and surrogate.serves_one_posture(angles_rad, c.task):
+                    results[kind] = surrogate.one_posture(angles_rad, c.task, gradient=c.side)
                 else:
                     results[kind] = self.surrogates[kind].evaluate(angles_rad, c.task)
         return Assessment(angles_rad, results, c.side)

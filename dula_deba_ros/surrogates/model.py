@@ -10,9 +10,16 @@ matches them to 99.9 %; its gradient is nearly zero inside bands and spikes at b
 same worksheet at ``gradient_temperature_deg`` (2 deg, :mod:`.smooth_numpy`), which points toward
 lower bands from inside a band, beside the network's value. ``gradient_temperature_deg=None``
 gives the model's own gradient, the derivative of the reported value.
+
+One posture (a live monitor): for one posture the batch path's broadcasting, encoding and result
+assembly cost more than the network; :meth:`Surrogate.one_posture` does the same float32
+arithmetic for one posture with scalar task parameters (task features cached per task), and
+can skip the gradient of the side that is not reported (the ``ergonomics_monitor`` publishes
+one side's gradient, and the steering gradient is most of the cost). Its values and gradients
+equal the batch path's (``test_surrogates_one_posture``); :meth:`Surrogate.evaluate` takes it
+for one posture.
 """
 from dataclasses import dataclass, fields
-from functools import cached_property
 from typing import Optional
 
 import numpy as np
@@ -39,6 +46,8 @@ SCALAR_STEERING_ROWS = 16
 # back to the joints of a block stay in the CPU cache. Blocks are at least this large (see
 # ``NumpyNet.values``), so a batch's values do not depend on where it is cut.
 BLOCK_POSTURES = 2048
+# Which gradients :meth:`Surrogate.one_posture` computes.
+GRADIENTS = ('both', 'worse', 'right', 'left', 'none')
 
 
 @dataclass(frozen=True)
@@ -161,20 +170,59 @@ class Surrogate:
         Returns:
             The scores and gradients; DEBA's include the activity score.
         """
-        if gradient == 'worse':
-            return self._evaluate_batch(angles_rad, task, gradient)
-        one = self.one_posture
-        if one is not None and one.applies(angles_rad, task):
+        if gradient != 'worse' and self.serves_one_posture(angles_rad, task):
             # One posture, scalar task: the same arithmetic without the batch machinery.
-            result = one(angles_rad, task, gradient='both' if gradient else 'none')
+            result = self.one_posture(angles_rad, task, gradient='both' if gradient else 'none')
             return result if np.ndim(angles_rad) == 2 else _squeeze(result)
         return self._evaluate_batch(angles_rad, task, gradient)
 
-    @cached_property
-    def one_posture(self):
-        """The :class:`~.one_posture.OnePosture` path of a trained network (None for others)."""
-        from dula_deba_ros.surrogates.one_posture import OnePosture
-        return None if self.network is None else OnePosture(self)
+    def serves_one_posture(self, angles_rad: np.ndarray, task: TaskParameters) -> bool:
+        """Whether :meth:`one_posture` serves this input.
+
+        It does for a trained network (with its numpy copy), one posture (22,) or (1, 22) and
+        a scalar task.
+        """
+        return (self.network is not None
+                and np.shape(angles_rad) in ((NUM_JOINTS,), (1, NUM_JOINTS))
+                and not task.array_fields)
+
+    def one_posture(self, angles_rad: np.ndarray, task: TaskParameters = TaskParameters(),
+                    gradient: str = 'both') -> SurrogateResult:
+        """Score one posture on both sides (see the module's docstring).
+
+        Args:
+            angles_rad: One posture, (22,) or (1, 22), radians, canonical order.
+            task: Scalar task parameters (see :meth:`serves_one_posture`).
+            gradient: ``'both'`` sides' gradients; only the ``'worse'`` side's, the
+                ``'right'`` or the ``'left'`` side's (the other side's is None); or ``'none'``.
+
+        Returns:
+            The result over a batch of one, shape (1,), as :meth:`evaluate` of a (1, 22) array
+            gives.
+
+        Raises:
+            ConfigError: The surrogate has no numpy network (the smooth relaxation), or an
+                unknown ``gradient``.
+        """
+        if self.network is None:
+            raise ConfigError(f'{self.name}: one-posture scoring needs a trained network')
+        if gradient not in GRADIENTS:
+            raise ConfigError(f'gradient must be one of {GRADIENTS}, got {gradient!r}')
+        angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32).reshape(
+            1, NUM_JOINTS))
+        features, added = task.memo(('one_posture_task', self.kind), lambda: (
+            task_features(self.kind, task, ()), activity(self.kind, task)))
+        x = self.encoder.encode_both(angles_deg, features)
+        values, grads_x = self.values_and_feature_gradients(
+            x, gradient != 'none', np.reshape(added, 1) if gradient == 'worse' else None,
+            gradient if gradient in SIDES else None)
+        right, left = values[:1] + added, values[1:] + added
+        worse = 'left' if left[0] > right[0] else 'right'
+        sides = {'both': SIDES, 'worse': (worse,), 'none': ()}.get(gradient, (gradient,))
+        grads = {side: self.encoder.to_joints(grads_x[i][None], angles_deg, side)
+                 if side in sides else None for i, side in enumerate(SIDES)}
+        return sides_result(self.kind, right, left, grads['right'], grads['left'],
+                            None if gradient == 'none' else grads[worse])
 
     def values_and_feature_gradients(self, x: np.ndarray, gradient: bool,
                                      worse_of: Optional[np.ndarray] = None,
