@@ -13,7 +13,7 @@ square root is correctly rounded in both, and the arctangents are numpy's in bot
 """
 from dataclasses import dataclass
 import math
-from typing import Callable, Optional
+from typing import Callable
 
 import numpy as np
 
@@ -46,14 +46,10 @@ class Backend:
     first_false: Callable
 
 
-def _first_false_rows(ok: np.ndarray) -> Optional[int]:
-    return None if ok.all() else int(np.argmin(ok))
-
-
 ROWS = Backend(
     sqrt=np.sqrt, atan2=np.arctan2, clip01=lambda x: np.maximum(np.minimum(x, 1.0), 0.0),
     at_least=np.maximum, inv=lambda x: 1.0 / x, div=np.divide, where=np.where,
-    first_false=_first_false_rows)
+    first_false=lambda ok: None if ok.all() else int(np.argmin(ok)))
 
 # The value goes first in max/min: max(nan, c) is nan, as numpy's maximum.
 FLOATS = Backend(

@@ -119,10 +119,8 @@ def iter_csv_chunks(path, chunk_size: int, parser_of: Callable, *, what: str,
     with stream, bar:
         records = csv.reader(stream)
         try:
-            header = next((r for r in records if any(c.strip() for c in r)), None)
-            if header is None:
-                raise InputFileError(source, f'empty file: no header row and no {what}')
-            parser = parser_of([c.strip() for c in header])
+            header = _header(records, source, what)
+            parser = parser_of(header)
             start, pending = 0, []
             for row, cells in enumerate(records, start=1):
                 if not any(c.strip() for c in cells):
@@ -159,14 +157,15 @@ def _sort(errors: list, header: Sequence[str]):
     errors.sort(key=key)
 
 
-def _header(records, source: str) -> list:
+def _header(records, source: str, what: str = 'postures') -> list:
+    """The first row that is not blank, its cells stripped."""
     try:
         for header in records:
             if any(cell.strip() for cell in header):
                 return [cell.strip() for cell in header]
     except csv.Error as error:
         raise InputFileError(source, f'not a CSV file: {error}', row=0) from None
-    raise InputFileError(source, 'empty file: no header row and no postures')
+    raise InputFileError(source, f'empty file: no header row and no {what}')
 
 
 def _data_rows(records, header: list, source: str, errors: list) -> tuple[list, dict]:

@@ -121,11 +121,10 @@ class Layout:
         return self.landmarks.index(name)
 
 
-def _limbs(pattern: str, roles: Optional[Mapping[str, str]] = None) -> dict:
-    """Limb landmarks named ``pattern.format(side=..., role=...)`` (role renamed by ``roles``)."""
-    roles = roles or {}
-    return {side: {role: pattern.format(side=side, role=roles.get(role, role))
-                   for role in LIMB_ROLES} for side in SIDES}
+def _limbs(pattern: str) -> dict:
+    """Limb landmarks named ``pattern.format(side=..., role=...)``."""
+    return {side: {role: pattern.format(side=side, role=role) for role in LIMB_ROLES}
+            for side in SIDES}
 
 
 _MEDIAPIPE_HANDS = {side: HandRoles(distal=(f'{side}_index', f'{side}_pinky'),
