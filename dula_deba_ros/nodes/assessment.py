@@ -168,13 +168,6 @@ class Assessor:
         return Assessment(angles_rad, results, c.side)
 
 
-def _side_index(side: str, worse_side: np.ndarray) -> np.ndarray:
-    """0 (right) or 1 (left) per posture for the configured side choice."""
-    if side == 'worse':
-        return np.asarray(worse_side, dtype=np.intp)
-    return np.full(np.shape(worse_side), SIDES.index(side), dtype=np.intp)
-
-
 @dataclass(frozen=True)
 class Assessment:
     """Scores of a batch of postures by every configured method.
@@ -203,7 +196,8 @@ class Assessment:
 
     def reported_side(self, method: str) -> np.ndarray:
         """Index into :data:`SIDES` of the side whose score is published, shape (n,)."""
-        return _side_index(self.side, self.worse_side(method))
+        worse = self.worse_side(method)
+        return worse if self.side == 'worse' else np.full_like(worse, SIDES.index(self.side))
 
     @cached_property
     def _cache(self) -> dict:
@@ -237,13 +231,6 @@ class Assessment:
         side = self.reported_side(method)
         return np.where(side[:, None] == 1, result.gradient_left, result.gradient_right)
 
-    def band(self, method: str) -> np.ndarray:
-        """RULA action level (1..4) or REBA risk level (0..4) of the reported score, (n,)."""
-        score = self.score(method)
-        rounded = np.clip(np.rint(score), 1, _TOP[method]).astype(int)
-        return rula_action_level(rounded) if method in ('rula', 'dula') else reba_risk_level(
-            rounded)
-
     @cached_property
     def _rows(self) -> dict:
         """Method name to the per-posture fields of its status, as Python lists, made once.
@@ -251,8 +238,8 @@ class Assessment:
         Each is ``(side, worse, score, band, extra)``: indices into :data:`SIDES`, the
         reported score, its band, and per posture the part scores (RULA/REBA, ints in
         :data:`_PART_KEYS` order) or ``(right, left, rounded, gradient norm)`` (DULA/DEBA).
-        The same values as :meth:`reported_side`, :meth:`score` and :meth:`band`, computed
-        in Python: a status is usually one posture, where numpy's per-call cost dominates.
+        The same values as :meth:`reported_side` and :meth:`score`, computed in Python: a
+        status is usually one posture, where numpy's per-call cost dominates.
         """
         rows = {}
         fixed = None if self.side == 'worse' else SIDES.index(self.side)

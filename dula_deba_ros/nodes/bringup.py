@@ -21,6 +21,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
+from dula_deba_ros.nodes.runner import stamp_ns
+
 
 def overrides(values: dict) -> list:
     """Parameter overrides for a node's ``parameter_overrides`` from a plain dict."""
@@ -50,8 +52,7 @@ class DemoObserver(Node):
             if 'score' in keys:
                 values[status.name.split(': ')[-1]] = float(keys['score'])
         if 'rula' in values and 'dula' in values:
-            stamp = msg.header.stamp
-            self.scores[stamp.sec * 1_000_000_000 + stamp.nanosec] = values
+            self.scores[stamp_ns(msg.header.stamp)] = values
 
     def _on_state(self, msg: String) -> None:
         state = json.loads(msg.data)

@@ -41,7 +41,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dula_deba_ros.dashboard import frames
 from dula_deba_ros.dashboard.server import DashboardServer, make_config, MAX_RATE_HZ
 from dula_deba_ros.exceptions import ConfigError
-from dula_deba_ros.nodes.runner import declare, LATCHED_QOS, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.runner import (
+    declare, LATCHED_QOS, ParameterSpec, run_nodes, stamp_ns)
 
 NODE_NAME = 'ergonomics_dashboard'
 
@@ -76,10 +77,6 @@ _TOPICS = (
     ('optimal_posture', JointState, LATCHED_QOS, 'suggested'),
     ('teleop/state', String, 1, 'teleop'),
 )
-
-
-def _stamp_ns(header) -> int:
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 class ErgonomicsDashboard(Node):
@@ -173,16 +170,16 @@ class ErgonomicsDashboard(Node):
         statuses = [(s.name, s.level[0] if isinstance(s.level, bytes) else int(s.level),
                      s.message, {kv.key: kv.value for kv in s.values}) for s in msg.status]
         scores, error = frames.scores_of(statuses)
-        return {'stamp_ns': _stamp_ns(msg.header), 'scores': scores, 'error': error}
+        return {'stamp_ns': stamp_ns(msg.header.stamp), 'scores': scores, 'error': error}
 
     def _content_skeleton(self, msg: MarkerArray):
         lines = next((m for m in msg.markers if m.type == Marker.LINE_LIST), None)
         if lines is None:
             return None
         text = next((m.text for m in msg.markers if m.type == Marker.TEXT_VIEW_FACING), '')
-        return {'stamp_ns': _stamp_ns(lines.header), 'text': text, 'segments': frames.segments_of(
-            [(p.x, p.y, p.z) for p in lines.points],
-            [(c.r, c.g, c.b, c.a) for c in lines.colors])}
+        return {'stamp_ns': stamp_ns(lines.header.stamp), 'text': text,
+                'segments': frames.segments_of([(p.x, p.y, p.z) for p in lines.points],
+                                               [(c.r, c.g, c.b, c.a) for c in lines.colors])}
 
     _content_ghost = _content_skeleton
 
@@ -198,7 +195,7 @@ class ErgonomicsDashboard(Node):
             raise ConfigError(f'optimal_posture has {len(msg.name)} names and '
                               f'{len(msg.position)} positions')
         return {'names': list(msg.name), 'position': list(msg.position),
-                'stamp_ns': _stamp_ns(msg.header)}
+                'stamp_ns': stamp_ns(msg.header.stamp)}
 
     def _content_teleop(self, msg: String) -> dict:
         state = json.loads(msg.data)

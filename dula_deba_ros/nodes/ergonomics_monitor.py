@@ -22,7 +22,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import (
@@ -34,17 +33,17 @@ from visualization_msgs.msg import MarkerArray
 
 from dula_deba_ros.ergonomics.joints import (
     check_range_of_motion, DEFAULT_ROM_MARGIN_DEG, NUM_JOINTS)
-from dula_deba_ros.exceptions import DulaDebaError, JointError
+from dula_deba_ros.exceptions import JointError
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
-    Assessor, config_from_parameters, error_statuses, METHODS, SIDE_CHOICES, status_name,
-    SURROGATES)
+    Assessor, config_from_parameters, error_statuses, METHODS, MonitorConfig, SIDE_CHOICES,
+    status_name, SURROGATES)
 from dula_deba_ros.nodes.diagnostic_cdr import (
     diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
 from dula_deba_ros.nodes.runner import (
-    declare, ParameterSpec, run_nodes, scoring_parameter_specs, sensor_data_qos, updated,
-    validate)
+    accept_changes, declare, ParameterSpec, run_nodes, scoring_parameter_specs,
+    sensor_data_qos, validate)
 from dula_deba_ros.nodes.skeleton_markers import skeleton_parameter_specs, SkeletonPublisher
 
 NODE_NAME = 'ergonomics_monitor'
@@ -120,13 +119,14 @@ def parameter_specs() -> list:
     return specs
 
 
-def check_options(values: dict) -> None:
-    """Validate the node's own options (the scoring options are checked by the core).
+def check_options(values: dict) -> MonitorConfig:
+    """Validate the parameter values; return their scoring configuration.
 
     Raises:
         ConfigError: A value is invalid; the message names the parameter.
     """
     validate(parameter_specs(), values)
+    return config_from_parameters(values)
 
 
 class ErgonomicsMonitor(Node):
@@ -209,10 +209,7 @@ class ErgonomicsMonitor(Node):
         self.scored = 0
         self.rejected = 0
         self.batches = 0
-        self.processing_s = []
-        self._pending = None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        accept_changes(self, self._values, check_options, self._apply)
         self.get_logger().info(
             f'scoring {", ".join(config.methods)} of {INPUT_TOPIC} ({config.side} side)')
 
@@ -240,22 +237,10 @@ class ErgonomicsMonitor(Node):
                     f'{kind.upper()} was trained with other thresholds '
                     f'({surrogate.thresholds.as_dict()}); its scores follow those')
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Accept a change only if the whole configuration stays valid."""
-        values = updated(self._values, parameters)
-        try:
-            check_options(values)
-            config = config_from_parameters(values)
-        except DulaDebaError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        self._pending = (values, config)
-        return SetParametersResult(successful=True)
-
-    def _after_set_parameters(self, parameters) -> None:
-        if self._pending is not None:
-            self._values, config = self._pending
-            self._assessor.configure(config)
-            self._pending = None
+    def _apply(self, values: dict, config) -> None:
+        """Take changed parameter values and their configuration (:func:`check_options`)."""
+        self._values = values
+        self._assessor.configure(config)
 
     def _refresh_listeners(self) -> None:
         if not self._values['lazy_publishing']:
@@ -335,9 +320,6 @@ class ErgonomicsMonitor(Node):
             self._pace()
             self._publish(assessment, index, each.header.stamp, elapsed_s, len(batch))
         self.scored += len(good)
-        self.processing_s.append(elapsed_s)
-        if len(self.processing_s) > 10000:
-            del self.processing_s[:5000]
         self._publish_markers(assessment, good[-1].header.stamp)
         self._skeleton.publish(assessment, good[-1].header.stamp)
 

@@ -18,7 +18,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
 import numpy as np
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -29,7 +28,7 @@ from dula_deba_ros.inputs.keypoints.angles import keypoint_angles_deg, KeypointO
 from dula_deba_ros.inputs.keypoints.layouts import LAYOUTS
 from dula_deba_ros.nodes.diagnostic_cdr import diagnostic_array, ERROR, OK, StatusContent, WARN
 from dula_deba_ros.nodes.runner import (
-    declare, ParameterSpec, run_nodes, sensor_data_qos, updated, validate)
+    accept_changes, declare, ParameterSpec, run_nodes, sensor_data_qos, validate)
 
 NODE_NAME = 'keypoints_to_joints'
 INPUT_TOPIC = 'human/keypoints'
@@ -107,29 +106,16 @@ class KeypointsToJoints(Node):
         self.problems = dict.fromkeys(PROBLEMS, 0)
         self.last_problem = ''
         self.processing_s = 0.0
-        self._pending = None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        accept_changes(self, self._values, options_of, self._apply)
         period = self._values['diagnostics_period_s']
         if period > 0:
             self.create_timer(period, self.publish_diagnostics)
         self.get_logger().info(f'{INPUT_TOPIC} ({self._options.layout}, up '
                                f'{self._options.up_axis}) -> {OUTPUT_TOPIC}')
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Accept a change only if the options stay valid."""
-        values = updated(self._values, parameters)
-        try:
-            options = options_of(values)
-        except DulaDebaError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        self._pending = (values, options)
-        return SetParametersResult(successful=True)
-
-    def _after_set_parameters(self, parameters) -> None:
-        if self._pending is not None:
-            self._values, self._options = self._pending
-            self._pending = None
+    def _apply(self, values: dict, options: KeypointOptions) -> None:
+        """Take changed parameter values and their options (:func:`options_of`)."""
+        self._values, self._options = values, options
 
     def _on_keypoints(self, msg: PoseArray) -> None:
         """Convert ``msg`` and publish its joint state, or count and log why not."""

@@ -44,7 +44,7 @@ import time
 import traceback
 from typing import Callable, Optional, Sequence
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutException
@@ -77,6 +77,7 @@ class ParameterSpec:
         required: The value must not be empty.
         above: The value must be greater than this (NaN is not).
         at_least: The value must be at least this (NaN is not).
+        at_most: The value must be at most this (NaN is not).
         choices: The value must be one of these.
         check: A function of the value that raises a package error for a bad one: a
             ``ConfigError`` as it is (it names the parameter), any other prefixed with the
@@ -91,6 +92,7 @@ class ParameterSpec:
     required: bool = False
     above: Optional[float] = None
     at_least: Optional[float] = None
+    at_most: Optional[float] = None
     choices: tuple = ()
     check: Optional[Callable] = None
 
@@ -107,6 +109,8 @@ class ParameterSpec:
             raise ConfigError(f'parameter {name} must be > {self.above:g}, got {value}')
         if self.at_least is not None and not value >= self.at_least:
             raise ConfigError(f'parameter {name} must be >= {self.at_least:g}, got {value}')
+        if self.at_most is not None and not value <= self.at_most:
+            raise ConfigError(f'parameter {name} must be <= {self.at_most:g}, got {value}')
         if self.choices and value not in self.choices:
             raise ConfigError(f'parameter {name} must be one of {self.choices}, got {value!r}')
         if self.check is not None:
@@ -165,8 +169,39 @@ def updated(values: dict, parameters) -> dict:
     return out
 
 
+def accept_changes(node, values: dict, check: Callable, apply: Callable) -> None:
+    """Let ``node``'s parameters (now ``values``) change only where ``check`` accepts them.
+
+    ``check(values)`` gets the values a change would give and returns what the node builds of
+    them, or raises a package error: the change is refused with its message as the reason.
+    ``apply(values, built)`` runs once rclpy has set them.
+    """
+    now, pending = [values], []
+
+    def on_set(parameters) -> SetParametersResult:
+        changed = updated(now[0], parameters)
+        try:
+            pending[:] = [(changed, check(changed))]
+        except DulaDebaError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def after_set(parameters) -> None:
+        if pending:
+            now[0], built = pending.pop()
+            apply(now[0], built)
+
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(after_set)
+
+
+def stamp_ns(stamp) -> int:
+    """A header stamp (``builtin_interfaces/Time``) as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def sensor_data_qos(depth: int) -> QoSProfile:
-    """rclpy's ``qos_profile_sensor_data`` (best effort, volatile, keep-last) of ``depth``."""
+    """The sensor-data QoS (best effort, volatile, keep-last) of ``depth``, as rclpy's."""
     return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE,
                       history=HistoryPolicy.KEEP_LAST, depth=depth)

@@ -27,10 +27,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from dula_deba_ros.ergonomics.bands import REBA_RISK_LEVELS, RULA_ACTION_LEVELS
-from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.kinematics.skeleton import (
-    PARTS, RISK_COLORS, SEGMENT_NAMES, segment_parts, SEGMENTS, SkeletonModel)
+    RISK_COLORS, SEGMENT_NAMES, segment_parts, SEGMENTS, SkeletonModel)
 from dula_deba_ros.nodes.runner import LATCHED_QOS, ParameterSpec
 
 SKELETON_TOPIC = 'ergonomics/skeleton'
@@ -133,12 +131,6 @@ def risk_colors(part_scores: dict, method: str) -> list:
     return [RISK_COLORS[r] if r >= 0 else UNSCORED_COLOR for r in risk]
 
 
-def level_text(method: str, score: float, band: int, side: str) -> str:
-    """``'RULA 5 (right): investigate and change soon'``."""
-    words = RULA_ACTION_LEVELS if method in ('rula', 'dula') else REBA_RISK_LEVELS
-    return f'{method.upper()} {score:g} ({side}): {words[int(band)]}'
-
-
 def human_urdf_text() -> str:
     """The human model's URDF (example-robot-data's, at its nominal size)."""
     from example_robot_data.robots_loader import HumanLoader
@@ -178,14 +170,14 @@ class SkeletonPublisher:
         """Publish the skeleton of the batch's last posture, if due."""
         if not self._enabled or not self._gate.passes():
             return
-        method, result = self._method, assessment.results[self._method]
-        parts = {f'{side}.{part}': int(getattr(result.side(side), part)[-1])
-                 for side in SIDES for part in PARTS}
-        side = SIDES[int(assessment.reported_side(method)[-1])]
-        text = level_text(method, float(assessment.score(method)[-1]),
-                          int(assessment.band(method)[-1]), side)
+        # The method's status of the last posture: its part scores ('right.upper_arm': '3'),
+        # score, side and level, as the assessment publishes them.
+        method = self._method
+        values = dict(assessment.statuses(-1)[list(assessment.results).index(method)].values)
+        words = values['action' if method == 'rula' else 'risk']
+        text = f'{method.upper()} {values["score"]} ({values["side"]}): {words}'
         figure = self._model.figure(assessment.angles_rad[-1])
-        self._publisher.publish(figure_markers(figure, risk_colors(parts, method), stamp,
+        self._publisher.publish(figure_markers(figure, risk_colors(values, method), stamp,
                                                self._values['frame_id'], text=text))
 
 

@@ -43,7 +43,7 @@ from dula_deba_ros.inputs.joint_state import canonical_posture
 from dula_deba_ros.kinematics.joint_names import canonical_to_human
 from dula_deba_ros.kinematics.kuka import JOINT_NAMES as KUKA_JOINTS
 from dula_deba_ros.nodes.optimizer_core import MODES as FEEDBACK_MODES
-from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
+from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes, stamp_ns
 from dula_deba_ros.nodes.skeleton_markers import (
     LATCHED_QOS, teleop_marker_parameter_specs, TeleopMarkers)
 from dula_deba_ros.simulation.cell import CellConfig
@@ -95,16 +95,6 @@ PARAMETERS = (
 )
 
 
-def cell_config(values: dict) -> CellConfig:
-    """Build the cell's configuration from the node's (validated) parameter values."""
-    return CellConfig(
-        task=values['task'], motion_scale=values['motion_scale'],
-        acceptance=values['acceptance'], auto_clutch=values['auto_clutch'],
-        human_height_m=values['human_height_m'],
-        motion=MotionConfig(hand_speed_mps=values['hand_speed_mps'],
-                            posture_gain_per_s=values['posture_gain_per_s']))
-
-
 def pose_message(placement: np.ndarray, stamp, frame_id: str) -> PoseStamped:
     """Return a homogeneous transform (4, 4), m, as a PoseStamped."""
     msg = PoseStamped()
@@ -124,7 +114,12 @@ class TeleopSim(Node):
         """Build the cell and the interfaces; start ticking."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = values = declare(self, PARAMETERS + tuple(teleop_marker_parameter_specs()))
-        self.cell = TeleopCell(cell_config(values))
+        self.cell = TeleopCell(CellConfig(
+            task=values['task'], motion_scale=values['motion_scale'],
+            acceptance=values['acceptance'], auto_clutch=values['auto_clutch'],
+            human_height_m=values['human_height_m'],
+            motion=MotionConfig(hand_speed_mps=values['hand_speed_mps'],
+                                posture_gain_per_s=values['posture_gain_per_s'])))
         self._markers = TeleopMarkers(self, self.cell, values)
         self._dt_s = values['time_scale'] / values['rate_hz']
         self._joints = {name: self.create_publisher(JointState, f'{name}/joint_states', 10)
@@ -162,8 +157,7 @@ class TeleopSim(Node):
             posture, _ = canonical_posture(msg.name, msg.position, msg.velocity, msg.effort)
             if self._continuous:
                 self.feedback['received'] += 1
-                stamp = msg.header.stamp
-                self._newest = (posture, stamp.sec * 1_000_000_000 + stamp.nanosec)
+                self._newest = (posture, stamp_ns(msg.header.stamp))
                 return
             self.cell.suggest(posture)
         except DulaDebaError as error:
@@ -319,7 +313,7 @@ class TeleopSim(Node):
             'phase': state.phase, 'progress': round(state.progress, 4),
             'task_error_m': round(state.task_error_m, 5), 'clutches': state.clutches,
             'suggestions': self.suggestions, 'feedback': self.feedback,
-            'stamp_ns': stamp.sec * 1_000_000_000 + stamp.nanosec})))
+            'stamp_ns': stamp_ns(stamp)})))
 
 
 def main(args=None) -> int:

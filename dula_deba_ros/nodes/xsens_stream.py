@@ -51,12 +51,12 @@ TIMES_KEPT = 4096
 
 PARAMETERS = (
     ParameterSpec('port', DEFAULT_PORT, "UDP port of MVN's Network Streamer (0: a free port, "
-                  'reported in the diagnostics)', read_only=True),
+                  'reported in the diagnostics)', read_only=True, at_least=0, at_most=65535),
     ParameterSpec('bind_address', '0.0.0.0', 'local address to receive on (0.0.0.0: every '
                   'interface, for a suit streamed from another PC; 127.0.0.1: this machine '
                   'only)', read_only=True),
     ParameterSpec('character_id', 0, 'MVN character (avatar) whose samples are published; '
-                  'others are counted and ignored', read_only=True),
+                  'others are counted and ignored', read_only=True, at_least=0, at_most=255),
     ParameterSpec('stamp', 'receipt', f'joint state stamps, one of {STAMPS}: the ROS clock '
                   "when the datagram arrived, or MVN's time code (ms since the recording "
                   'started)', read_only=True, choices=STAMPS),
@@ -73,19 +73,6 @@ PARAMETERS = (
 )
 
 
-def check_parameters(values: dict) -> None:
-    """Validate the port and the character (the other rules are the specs').
-
-    Raises:
-        ConfigError: A value is invalid; the message names the parameter.
-    """
-    if not 0 <= values['port'] <= 65535:
-        raise ConfigError(f'parameter port must be 0..65535, got {values["port"]}')
-    if not 0 <= values['character_id'] <= 255:
-        raise ConfigError(f'parameter character_id must be 0..255, got '
-                          f'{values["character_id"]}')
-
-
 class XsensStream(Node):
     """The stream receiver node; see the module docstring. Keyword arguments go to ``Node``."""
 
@@ -93,7 +80,6 @@ class XsensStream(Node):
         """Declare the parameters, bind the socket, start the receive thread."""
         super().__init__(NODE_NAME, **kwargs)
         self._values = values = declare(self, PARAMETERS)
-        check_parameters(values)
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF,
