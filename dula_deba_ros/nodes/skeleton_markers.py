@@ -69,6 +69,22 @@ def _point(xyz) -> Point:
     return Point(x=x, y=y, z=z)
 
 
+def _marker(ns: str, marker_id: int, kind: int, rgba, scale_m, stamp, frame_id: str,
+            at_m=None, **fields) -> Marker:
+    """A marker to add in ``frame_id``, unrotated, at ``at_m`` (m; None: the origin).
+
+    ``scale_m`` is its scale (x, y, z), m; ``fields`` are other Marker fields (``text``).
+    """
+    marker = Marker(ns=ns, id=marker_id, type=kind, action=Marker.ADD, color=_color(rgba),
+                    **fields)
+    marker.scale.x, marker.scale.y, marker.scale.z = scale_m
+    marker.header.stamp, marker.header.frame_id = stamp, frame_id
+    if at_m is not None:
+        marker.pose.position = _point(at_m)
+    marker.pose.orientation.w = 1.0
+    return marker
+
+
 class _RateGate:
     """At most ``rate_hz`` passes per second (0: every call), while ``publisher`` is heard."""
 
@@ -101,27 +117,17 @@ def figure_markers(figure, colors, stamp, frame_id: str, ns: str = 'skeleton',
         id 0 the LINE_LIST (``points[2 i]``, ``points[2 i + 1]`` the start and end of segment
         ``i``, ``colors`` alike), id 1 the head SPHERE, id 2 the TEXT_VIEW_FACING.
     """
-    lines = Marker(ns=ns, id=0, type=Marker.LINE_LIST, action=Marker.ADD)
-    lines.scale.x = LINE_WIDTH_M
+    lines = _marker(ns, 0, Marker.LINE_LIST, colors[0], (LINE_WIDTH_M, 0.0, 0.0), stamp,
+                    frame_id)
     for start, end, rgba in zip(figure.start_m, figure.end_m, colors):
         lines.points += [_point(start), _point(end)]
         lines.colors += [_color(rgba), _color(rgba)]
-    lines.color = _color(colors[0])
     head_index = SEGMENT_NAMES.index('head')
-    head = Marker(ns=ns, id=1, type=Marker.SPHERE, action=Marker.ADD)
-    head.pose.position = _point(figure.end_m[head_index])
-    head.scale.x = head.scale.y = head.scale.z = 0.2
-    head.color = _color(colors[head_index])
-    markers = [lines, head]
+    markers = [lines, _marker(ns, 1, Marker.SPHERE, colors[head_index], (0.2, 0.2, 0.2), stamp,
+                              frame_id, figure.end_m[head_index])]
     if text:
-        label = Marker(ns=ns, id=2, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, text=text)
-        label.pose.position = _point(figure.head_top_m)
-        label.scale.z = 0.08
-        label.color = _color((1.0, 1.0, 1.0, 1.0))
-        markers.append(label)
-    for marker in markers:
-        marker.header.stamp, marker.header.frame_id = stamp, frame_id
-        marker.pose.orientation.w = 1.0
+        markers.append(_marker(ns, 2, Marker.TEXT_VIEW_FACING, (1.0, 1.0, 1.0, 1.0),
+                               (0.0, 0.0, 0.08), stamp, frame_id, figure.head_top_m, text=text))
     return MarkerArray(markers=markers)
 
 
@@ -205,15 +211,10 @@ class GhostPublisher:
 
 def arm_markers(points_m, ns: str, rgba, stamp, frame_id: str) -> list:
     """A KUKA arm as a LINE_STRIP (id 0) and a SPHERE_LIST of its joints (id 1)."""
-    strip = Marker(ns=ns, id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
-    strip.scale.x = 0.06
-    joints = Marker(ns=ns, id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
-    joints.scale.x = joints.scale.y = joints.scale.z = 0.09
+    strip = _marker(ns, 0, Marker.LINE_STRIP, rgba, (0.06, 0.0, 0.0), stamp, frame_id)
+    joints = _marker(ns, 1, Marker.SPHERE_LIST, rgba, (0.09, 0.09, 0.09), stamp, frame_id)
     for marker in (strip, joints):
         marker.points = [_point(p) for p in points_m]
-        marker.color = _color(rgba)
-        marker.header.stamp, marker.header.frame_id = stamp, frame_id
-        marker.pose.orientation.w = 1.0
     return [strip, joints]
 
 
@@ -246,10 +247,6 @@ class TeleopMarkers:
                                LEADER_COLOR, stamp, self._frame_id)
                    + arm_markers(self._cell.follower.chain_m(state.follower_q),
                                  'follower', FOLLOWER_COLOR, stamp, self._frame_id))
-        target = Marker(ns='target', id=0, type=Marker.SPHERE, action=Marker.ADD)
-        target.pose.position = _point(state.follower_target_m)
-        target.pose.orientation.w = 1.0
-        target.scale.x = target.scale.y = target.scale.z = 0.06
-        target.color = _color(TARGET_COLOR)
-        target.header.stamp, target.header.frame_id = stamp, self._frame_id
+        target = _marker('target', 0, Marker.SPHERE, TARGET_COLOR, (0.06, 0.06, 0.06), stamp,
+                         self._frame_id, state.follower_target_m)
         self._publisher.publish(MarkerArray(markers=markers + [target]))
