@@ -34,7 +34,7 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.optimization.names import MODELS
 from dula_deba_ros.surrogates.encoding import (
-    activity, check_side, clip_to_domain, encode, task_features)
+    activity, check_side, clip_to_domain, task_features)
 from dula_deba_ros.surrogates.fast import NumpyNet
 from dula_deba_ros.surrogates.model import Surrogate
 from dula_deba_ros.surrogates.side_encoder import side_encoder
@@ -210,7 +210,8 @@ class SurrogateObjective(PostureObjective):
             surrogate.module, dtype=np.float64)
         self._encoder = side_encoder(kind)
         self._n_joints = self._encoder.n_joints
-        self._tasks = task_features(kind, task, ()).astype(float)
+        self._tasks32 = task_features(kind, task, ())
+        self._tasks = self._tasks32.astype(float)
         self._activity = float(activity(kind, task))
         self._stages = None
 
@@ -245,7 +246,12 @@ class SurrogateObjective(PostureObjective):
         if self.stage_shaping:
             return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
         angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32))
-        x = encode(self.surrogate.kind, angles_deg, self.task, self.side)
+        joints = self._encoder.joints(angles_deg, self.side)
+        # Filled in place: ``encoding.encode`` (float64 joints, broadcast task columns) takes
+        # ten times as long for a CEM population.
+        x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
+        x[:, :self._n_joints] = joints
+        x[:, self._n_joints:] = self._tasks32
         return self._own.values_and_feature_gradients(x, False)[0].astype(float) + self._activity
 
     def continuation(self) -> tuple[PostureObjective, ...]:
