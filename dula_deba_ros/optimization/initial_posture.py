@@ -19,11 +19,11 @@ import numpy as np
 
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
-from dula_deba_ros.optimization.base import Clock, DeadlineReached, PosturalSolver
-from dula_deba_ros.optimization.batch_kinematics import HandChain
+from dula_deba_ros.optimization.base import Clock, DeadlineReached
+from dula_deba_ros.optimization.cem import CemSolver
 from dula_deba_ros.optimization.ik import DEFAULT_DAMPING
 from dula_deba_ros.optimization.objective import PostureObjective
-from dula_deba_ros.optimization.problem import HAND_FRAMES, INNER_TOLERANCE, ProblemConfig
+from dula_deba_ros.optimization.problem import INNER_TOLERANCE, ProblemConfig
 from dula_deba_ros.optimization.result import (
     OptimizationResult, STATUS_DEADLINE, STATUS_INFEASIBLE, STATUS_INVALID, STATUS_OPTIMAL)
 
@@ -37,11 +37,12 @@ def velocities_from_path(path_m: np.ndarray, dt_s: float) -> np.ndarray:
     return np.diff(path_m, axis=0) / dt_s
 
 
-class InitialPostureOptimizer(PosturalSolver):
+class InitialPostureOptimizer(CemSolver):
     """Start postures of least summed risk for a hand velocity profile.
 
-    A postural solver whose :meth:`solve` takes the task's velocity profile instead of a hand
-    target (the settings' checks and the exact scores are :class:`PosturalSolver`'s).
+    The cross-entropy method over start postures: :class:`CemSolver`'s settings, checks and
+    hand chain, and a :meth:`solve` that takes the task's velocity profile instead of a hand
+    target.
 
     Args:
         objective: The task side's score (batched ``values``: exact or surrogate).
@@ -64,20 +65,15 @@ class InitialPostureOptimizer(PosturalSolver):
                  initial_std_deg: float = 20.0, workspace_radius_m: float = 0.25,
                  gain: float = 0.5, seed: Optional[int] = 0):
         """Check the settings and read the hand chain."""
-        super().__init__(objective, human, config)
-        if population < 2 or not 0 < elite_fraction <= 1 or iterations < 1:
-            raise ConfigError('need population >= 2, 0 < elite_fraction <= 1, iterations >= 1')
-        if not (initial_std_deg > 0 and workspace_radius_m >= 0 and 0 <= gain <= 1):
-            raise ConfigError('need initial_std_deg > 0, workspace_radius_m >= 0, 0 <= gain <= 1')
-        self.population = int(population)
-        self.elites = max(2, int(round(elite_fraction * population)))
-        self.iterations = int(iterations)
-        span = (self.upper_rad - self.lower_rad)[self.free_index]
-        self.initial_std_rad = np.minimum(np.deg2rad(initial_std_deg), span / 4.0)
+        if population < 2:
+            raise ConfigError(f'need population >= 2, got {population}')
+        super().__init__(objective, human, config, samples=population,
+                         elite_fraction=elite_fraction, iterations=iterations,
+                         initial_std_deg=initial_std_deg, seed=seed)
+        if not (workspace_radius_m >= 0 and 0 <= gain <= 1):
+            raise ConfigError('need workspace_radius_m >= 0 and 0 <= gain <= 1')
         self.workspace_radius_m = float(workspace_radius_m)
         self.gain = float(gain)
-        self.seed = seed
-        self.chain = HandChain(human, HAND_FRAMES[config.side])
 
     def rollout(self, starts_rad: np.ndarray, velocities_mps: np.ndarray, dt_s: float
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -198,12 +194,12 @@ class InitialPostureOptimizer(PosturalSolver):
         try:
             for iterations in range(1, self.iterations + 1):
                 clock.check()
-                starts = np.repeat(start[None], self.population, axis=0)
+                starts = np.repeat(start[None], self.samples, axis=0)
                 starts[:, free] = np.clip(
-                    mean + std * rng.standard_normal((self.population, len(free))), lower, upper)
+                    mean + std * rng.standard_normal((self.samples, len(free))), lower, upper)
                 starts[0] = start if best is None else best
                 if radius == 0.0:
-                    self._project(starts, anchor)
+                    self._project_starts(starts, anchor)
                 hands = self.chain.forward(starts)[0]
                 # A fixed path start must be met within the tolerance, a free one within the
                 # workspace.
@@ -232,9 +228,9 @@ class InitialPostureOptimizer(PosturalSolver):
                        f'{iterations - 1} iterations; returning the best start posture so far')
         return best, best_trajectory, best_errors, iterations, evaluations, status, message
 
-    def _project(self, starts: np.ndarray, anchor: np.ndarray, steps: int = 3):
+    def _project_starts(self, starts: np.ndarray, anchor: np.ndarray):
         """Move the start postures' hands onto ``anchor`` (chord-Newton, in place)."""
-        for _ in range(steps):
+        for _ in range(self.projection_steps):
             position, _, jacobian = self.chain.forward(starts, jacobian=True)
             self._dls_step(starts, jacobian, anchor - position)
 
