@@ -138,7 +138,11 @@ class ErgonomicsMonitor(Node):
         self._values = declare(self, parameter_specs())
         config = config_from_parameters(self._values)
         self._assessor = Assessor(config)
-        self._warn_thresholds(config)
+        for kind, surrogate in self._assessor.surrogates.items():
+            if surrogate.thresholds != config.thresholds:
+                self.get_logger().warning(
+                    f'{kind.upper()} was trained with other thresholds '
+                    f'({surrogate.thresholds.as_dict()}); its scores follow those')
         self._arrow_model = None
         if any(m in config.methods for m in SURROGATES):
             from dula_deba_ros.kinematics.human import HumanModel
@@ -229,13 +233,6 @@ class ErgonomicsMonitor(Node):
                 for method in self._gradient_pubs:
                     assessment.gradient(method)
         return self._assessor.assess(np.zeros((1, NUM_JOINTS))).statuses(0)
-
-    def _warn_thresholds(self, config) -> None:
-        for kind, surrogate in self._assessor.surrogates.items():
-            if surrogate.thresholds != config.thresholds:
-                self.get_logger().warning(
-                    f'{kind.upper()} was trained with other thresholds '
-                    f'({surrogate.thresholds.as_dict()}); its scores follow those')
 
     def _apply(self, values: dict, config) -> None:
         """Take changed parameter values and their configuration (:func:`check_options`)."""

@@ -103,16 +103,12 @@ def _number(value):
 
 
 def summary(result, posture_stamp_s: float, *, rejected: int = 0,
-            last_rejection: Optional[str] = None) -> str:
-    """The service's JSON answer: scores before and after, hand error, time, iterations.
+            last_rejection: Optional[str] = None) -> dict:
+    """The service's answer (as JSON): scores before and after, hand error, time, iterations.
 
     ``rejected`` counts the bad joint states so far; ``last_rejection`` is the problem of the
     last one if it came after the posture solved (else None).
     """
-    return json.dumps(_summary(result, posture_stamp_s, rejected, last_rejection))
-
-
-def _summary(result, posture_stamp_s, rejected, last_rejection) -> dict:
     return {
         'status': result.status, 'message': result.message, 'model': result.objective,
         'solver': result.solver, 'side': result.side, 'exact_kind': result.exact_kind,
@@ -145,7 +141,7 @@ def continuous_state(continuous, accepted, posture_stamp_s: float, *, rejected: 
     out = {'mode': 'continuous', 'published': accepted is not None,
            'posture_stamp_s': _number(posture_stamp_s)}
     if accepted is not None:
-        out.update(_summary(accepted.result, posture_stamp_s, rejected, None))
+        out.update(summary(accepted.result, posture_stamp_s, rejected=rejected))
         out['warm'] = bool(accepted.warm)
     out.update(solves=continuous.solves, accepted=continuous.accepted, late=continuous.late,
                failed=continuous.failed, rejected=int(rejected))

@@ -24,6 +24,7 @@ iterations, time, scores, and the counts of solves, accepted, late and failed on
 one SingleThreadedExecutor: intake waits for at most one solve (``deadline_s``), and a timer
 tick missed while a solve runs is not made up.
 """
+import json
 import time
 
 from rclpy.node import Node
@@ -170,8 +171,9 @@ class PostureOptimizer(Node):
         posture, stamp = self._latest
         result = self._solver.solve(posture)
         response.success = bool(result.success)
-        response.message = summary(result, stamp.sec + stamp.nanosec * 1e-9,
-                                   rejected=self.rejected, last_rejection=self._last_problem)
+        response.message = json.dumps(summary(
+            result, stamp.sec + stamp.nanosec * 1e-9, rejected=self.rejected,
+            last_rejection=self._last_problem))
         if result.success:
             self._publish(result.posture_rad, stamp)
         else:
