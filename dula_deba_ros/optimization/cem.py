@@ -28,6 +28,14 @@ from dula_deba_ros.optimization.problem import (
     HAND_FRAMES, HandConstraint, INNER_TOLERANCE, ProblemConfig)
 from dula_deba_ros.optimization.result import STATUS_DEADLINE, STATUS_OPTIMAL
 
+# Each update weighs the elites' statistics by SMOOTHING; no spread falls below MIN_STD_RAD,
+# and a solve stops once every spread is below STOP_STD_RAD. Each iteration projects the
+# population onto the hand target with PROJECTION_STEPS chord-Newton steps.
+SMOOTHING = 0.8
+MIN_STD_RAD = float(np.deg2rad(0.2))
+STOP_STD_RAD = float(np.deg2rad(0.5))
+PROJECTION_STEPS = 3
+
 
 def rotation_errors(rotation: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Angles and small-angle error vectors of a batch of orientations against a target.
@@ -92,10 +100,6 @@ class CemSolver(PosturalSolver):
         iterations: Most iterations.
         initial_std_deg: Initial standard deviation of every free joint, deg (capped at a
             quarter of its range).
-        min_std_deg: Floor of the standard deviations, deg.
-        stop_std_deg: Stop once every standard deviation is below this, deg.
-        smoothing: Weight of the elites' statistics in each update, in (0, 1].
-        projection_steps: Chord-Newton steps onto the hand constraint per iteration.
         seed: Seed of the generator of each solve.
     """
 
@@ -104,27 +108,19 @@ class CemSolver(PosturalSolver):
     def __init__(self, objective: PostureObjective, human: HumanModel,
                  config: ProblemConfig = ProblemConfig(), *, samples: int = 10_000,
                  elite_fraction: float = 0.02, iterations: int = 20,
-                 initial_std_deg: float = 20.0, min_std_deg: float = 0.2,
-                 stop_std_deg: float = 0.5, smoothing: float = 0.8, projection_steps: int = 3,
-                 seed: Optional[int] = 0):
+                 initial_std_deg: float = 20.0, seed: Optional[int] = 0):
         """Check the settings and read the hand chain."""
         super().__init__(objective, human, config)
         if samples < 2 or not 0 < elite_fraction <= 1 or iterations < 1:
             raise ConfigError(f'need samples >= 2, 0 < elite_fraction <= 1, iterations >= 1; '
                               f'got {samples}, {elite_fraction}, {iterations}')
-        if not (initial_std_deg > 0 and min_std_deg >= 0 and 0 < smoothing <= 1
-                and projection_steps >= 0):
-            raise ConfigError('need initial_std_deg > 0, min_std_deg >= 0, 0 < smoothing <= 1 '
-                              'and projection_steps >= 0')
+        if not initial_std_deg > 0:
+            raise ConfigError(f'initial_std_deg must be > 0, got {initial_std_deg}')
         self.samples = int(samples)
         self.elites = max(2, int(round(elite_fraction * samples)))
         self.iterations = int(iterations)
         span = (self.upper_rad - self.lower_rad)[self.free_index]
         self.initial_std_rad = np.minimum(np.deg2rad(initial_std_deg), span / 4.0)
-        self.min_std_rad = np.deg2rad(min_std_deg)
-        self.stop_std_rad = np.deg2rad(stop_std_deg)
-        self.smoothing = float(smoothing)
-        self.projection_steps = int(projection_steps)
         self.seed = seed
         self.chain = HandChain(human, HAND_FRAMES[config.side])
 
@@ -151,7 +147,7 @@ class CemSolver(PosturalSolver):
         pseudo_inverse = dls_step(jacobian, np.eye(jacobian.shape[0]))
         lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]
         target = constraint.target_position_m[:, None]
-        for _ in range(self.projection_steps):
+        for _ in range(PROJECTION_STEPS):
             if oriented:
                 position, rotation, _ = self.chain.forward(postures.T)
                 error = np.concatenate(
@@ -206,10 +202,10 @@ class CemSolver(PosturalSolver):
                 # the Gaussian keeps the spread of a plateau instead of collapsing.
                 order = _first(self.elites, rng.random(self.samples), miss, ranks)
                 elites = postures[free[:, None], order]
-                mean = (1 - self.smoothing) * mean + self.smoothing * elites.mean(axis=1)
-                std = np.maximum((1 - self.smoothing) * std
-                                 + self.smoothing * elites.std(axis=1), self.min_std_rad)
-                if np.all(std < self.stop_std_rad):
+                mean = (1 - SMOOTHING) * mean + SMOOTHING * elites.mean(axis=1)
+                std = np.maximum((1 - SMOOTHING) * std + SMOOTHING * elites.std(axis=1),
+                                 MIN_STD_RAD)
+                if np.all(std < STOP_STD_RAD):
                     message = f'converged after {iterations} iterations'
                     break
             else:

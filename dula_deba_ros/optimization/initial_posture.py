@@ -20,7 +20,7 @@ import numpy as np
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.optimization.base import Clock, DeadlineReached
-from dula_deba_ros.optimization.cem import CemSolver
+from dula_deba_ros.optimization.cem import CemSolver, MIN_STD_RAD, PROJECTION_STEPS
 from dula_deba_ros.optimization.ik import DEFAULT_DAMPING
 from dula_deba_ros.optimization.objective import PostureObjective
 from dula_deba_ros.optimization.problem import INNER_TOLERANCE, ProblemConfig
@@ -220,7 +220,7 @@ class InitialPostureOptimizer(CemSolver):
                 order = np.lexsort((rng.random(len(miss)), np.where(miss > 0, 0.0, ranks), miss))
                 elites = starts[order[:self.elites]][:, free]
                 mean = 0.2 * mean + 0.8 * elites.mean(axis=0)
-                std = np.maximum(0.2 * std + 0.8 * elites.std(axis=0), np.deg2rad(0.2))
+                std = np.maximum(0.2 * std + 0.8 * elites.std(axis=0), MIN_STD_RAD)
             message = f'stopped after {iterations} iterations'
         except DeadlineReached:
             status = STATUS_DEADLINE
@@ -230,7 +230,7 @@ class InitialPostureOptimizer(CemSolver):
 
     def _project_starts(self, starts: np.ndarray, anchor: np.ndarray):
         """Move the start postures' hands onto ``anchor`` (chord-Newton, in place)."""
-        for _ in range(self.projection_steps):
+        for _ in range(PROJECTION_STEPS):
             position, _, jacobian = self.chain.forward(starts, jacobian=True)
             self._dls_step(starts, jacobian, anchor - position)
 

@@ -7,14 +7,6 @@ def rounded(values: np.ndarray, low: int, high: int) -> np.ndarray:
     return np.clip(np.rint(values), low, high).astype(int)
 
 
-def confusion_matrix(predicted: np.ndarray, exact: np.ndarray, low: int, high: int
-                     ) -> np.ndarray:
-    """Counts, (n_labels, n_labels): row is the exact label, column the rounded prediction."""
-    n = high - low + 1
-    index = (np.asarray(exact, dtype=int) - low) * n + (rounded(predicted, low, high) - low)
-    return np.bincount(index, minlength=n * n).reshape(n, n)
-
-
 def agreement(predicted: np.ndarray, exact: np.ndarray, low: int, high: int) -> dict:
     """Accuracy and per-label recall (the confusion matrix's normalized diagonal).
 
@@ -29,7 +21,10 @@ def agreement(predicted: np.ndarray, exact: np.ndarray, low: int, high: int) -> 
         present), ``diagonal`` (list per label, None where absent), ``confusion`` (list of
         lists), ``n``.
     """
-    matrix = confusion_matrix(predicted, exact, low, high)
+    # Confusion counts: row is the exact label, column the rounded prediction.
+    labels = high - low + 1
+    index = (np.asarray(exact, dtype=int) - low) * labels + (rounded(predicted, low, high) - low)
+    matrix = np.bincount(index, minlength=labels * labels).reshape(labels, labels)
     totals = matrix.sum(axis=1)
     diagonal = [float(matrix[i, i] / totals[i]) if totals[i] else None
                 for i in range(len(totals))]
