@@ -147,7 +147,7 @@ class ErgonomicsDashboard(Node):
             return None
         gradient = self._parse('gradient')
         current = None if gradient is None else gradient['posture']
-        suggested = self._raw.get('suggested')
+        suggested = self._parse('suggested')
         frame = {'stamp_ns': None, 'scores': {}, 'error': None}
         if assessment is not None:
             frame.update(assessment)
@@ -155,12 +155,8 @@ class ErgonomicsDashboard(Node):
         frame['ghost'] = self._parse('ghost')
         frame['top_joints'] = None if gradient is None else {
             'method': self._values['gradient_method'], 'joints': gradient['top']}
-        frame['suggested'] = None
-        if suggested is not None:
-            msg = self._parse('suggested')
-            if msg is not None:
-                frame['suggested'] = frames.suggestion_of(msg['names'], msg['position'],
-                                                          current, msg['stamp_ns'])
+        frame['suggested'] = None if suggested is None else frames.suggestion_of(
+            suggested['names'], suggested['position'], current, suggested['stamp_ns'])
         frame['teleop'] = self._parse('teleop')
         return frame
 
