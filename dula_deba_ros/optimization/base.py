@@ -16,7 +16,7 @@ from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, NUM_JOINTS
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.optimization.ik import reach
-from dula_deba_ros.optimization.objective import exact_side_scores, PostureObjective
+from dula_deba_ros.optimization.objective import ExactObjective, PostureObjective
 from dula_deba_ros.optimization.problem import hand_target, HandConstraint, ProblemConfig
 from dula_deba_ros.optimization.result import (
     OptimizationResult, STATUS_INFEASIBLE, STATUS_INVALID, STATUS_OPTIMAL, STATUS_OUTSIDE_RANGE)
@@ -75,6 +75,9 @@ class PosturalSolver:
         self.free_index = config.free_index
         self.lower_rad = human.lower_rad
         self.upper_rad = human.upper_rad
+        # The exact score the results report: the objective's kind, side and task.
+        self._exact = ExactObjective(objective.exact_kind, objective.task, objective.side,
+                                     objective.thresholds)
         self._values = {}
 
     def _check_start(self, start: np.ndarray) -> Optional[tuple[str, str]]:
@@ -160,11 +163,6 @@ class PosturalSolver:
             self._values[key] = self.objective.value(angles_rad)
         return self._values[key]
 
-    def _exact(self, angles_rad: np.ndarray) -> np.ndarray:
-        """Exact scores of postures (..., 22), one batched call."""
-        return exact_side_scores(self.objective.exact_kind, angles_rad, self.objective.side,
-                                 self.objective.task, self.objective.thresholds).astype(float)
-
     def _result(self, start: np.ndarray, posture: np.ndarray,
                 constraint: Optional[HandConstraint], clock: Clock, status: str, message: str,
                 iterations: int, evaluations: int) -> OptimizationResult:
@@ -177,7 +175,7 @@ class PosturalSolver:
         state = None if constraint is None else constraint.state(posture)
         if status != STATUS_INVALID:
             score_before, score_after = self.value(start), self.value(posture)
-            exact_before, exact_after = self._exact(np.stack([start, posture]))
+            exact_before, exact_after = self._exact.values(np.stack([start, posture]))
         result = OptimizationResult(
             posture_rad=posture, start_rad=start, objective=self.objective.name,
             solver=self.solver_name, side=self.config.side,

@@ -140,8 +140,8 @@ class InitialPostureOptimizer(CemSolver):
             return self._result(np.zeros(22) if start.shape != (22,) else start, None, None,
                                 None, clock, STATUS_INVALID, problem, 0, 0)
         start = np.clip(start, self.lower_rad, self.upper_rad)
-        hand0 = self.chain.forward(start[None])[0][0]
-        anchor = hand0 if start_position_m is None else np.asarray(start_position_m, float)
+        anchor = (self.chain.forward(start[None])[0][0] if start_position_m is None
+                  else np.asarray(start_position_m, float))
         radius = self.workspace_radius_m if start_position_m is None else 0.0
         before, before_errors = self.rollout(start[None], velocities, dt_s)
         best, best_trajectory, best_errors, iterations, evaluations, status, message = \
@@ -260,8 +260,8 @@ class InitialPostureOptimizer(CemSolver):
             score_before=float(self._summed(before[None])[0][0]) if scored_before else nan,
             score_after=(float(self._summed(after[None])[0][0]) if after is not None
                          else nan),
-            exact_before=float(self._exact(before).sum()) if scored_before else nan,
-            exact_after=float(self._exact(after).sum()) if after is not None else nan,
+            exact_before=float(self._exact.values(before).sum()) if scored_before else nan,
+            exact_after=float(self._exact.values(after).sum()) if after is not None else nan,
             hand_error_m=float(errors.max()) if errors is not None else nan,
             orientation_error_rad=None, iterations=int(iterations),
             evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),

@@ -150,11 +150,10 @@ class Surrogate:
 
     @classmethod
     def smooth(cls, kind: str, temperature_deg: float = 2.0,
-               thresholds: Thresholds = Thresholds(),
-               gradient_temperature_deg: Optional[float] = None) -> 'Surrogate':
-        """The analytic smooth relaxation at ``temperature_deg`` (its own gradient by default)."""
+               thresholds: Thresholds = Thresholds()) -> 'Surrogate':
+        """The analytic smooth relaxation at ``temperature_deg``, with its own gradient."""
         return cls(kind, SmoothGradient(kind, temperature_deg, thresholds),
-                   f'soft-{kind}', thresholds, gradient_temperature_deg)
+                   f'soft-{kind}', thresholds, None)
 
     def evaluate(self, angles_rad: np.ndarray, task: TaskParameters = TaskParameters(), *,
                  gradient: bool = True) -> SurrogateResult:
