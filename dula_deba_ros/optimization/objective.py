@@ -37,7 +37,7 @@ from dula_deba_ros.surrogates.encoding import (
     activity, check_side, clip_to_domain, task_features)
 from dula_deba_ros.surrogates.fast import NumpyNet
 from dula_deba_ros.surrogates.model import Surrogate
-from dula_deba_ros.surrogates.side_encoder import side_encoder
+from dula_deba_ros.surrogates.side_encoder import PER_RADIAN, side_encoder
 from dula_deba_ros.surrogates.smooth_scalar import ScalarSmooth
 
 EXACT_KINDS = ('rula', 'reba')
@@ -45,7 +45,6 @@ EXACT_KINDS = ('rula', 'reba')
 # their group scores.
 DEFAULT_CONTINUATION_DEG = (20.0, 6.0)
 DEFAULT_SHAPING = 0.25
-_DEG_PER_RAD = 180.0 / np.pi
 # Above the largest sum of Tables A and B (RULA 9 + 9, REBA 9 + 12).
 _GROUP_SUM_LIMIT = 32.0
 
@@ -218,7 +217,7 @@ class SurrogateObjective(PostureObjective):
     def value_and_gradient(self, angles_rad: np.ndarray) -> tuple[float, np.ndarray]:
         """Value and gradient (22,), score per radian, at one posture (22,), radians."""
         # Angles beyond the surrogates' domain (finite but absurd) are scored at its edge.
-        angles_deg = clip_to_domain(angles_rad) * _DEG_PER_RAD
+        angles_deg = clip_to_domain(angles_rad) * PER_RADIAN
         if angles_deg.shape != (NUM_JOINTS,):
             raise ConfigError(f'expected one posture of shape (22,), got {angles_deg.shape}')
         features = np.concatenate([self._encoder.joints(angles_deg, self.side), self._tasks])

@@ -111,7 +111,6 @@ class SlsqpSolver(PosturalSolver):
         config: Side, tolerances, free joints, deadline.
         max_iterations: SLSQP iterations of each softer continuation stage.
         ftol: SLSQP's precision goal on the objective.
-        continuation: Solve the objective's softer stages first.
         final_iterations: SLSQP iterations of the last stage, the objective itself.
         warm_stages: How many of the softer stages before the objective itself a
             warm-started solve runs (the objective itself when it has none).
@@ -123,7 +122,7 @@ class SlsqpSolver(PosturalSolver):
     def __init__(self, objective: PostureObjective, human: HumanModel,
                  config: ProblemConfig = ProblemConfig(), *,
                  max_iterations: int = DEFAULT_MAX_ITERATIONS, ftol: float = DEFAULT_FTOL,
-                 continuation: bool = True, final_iterations: int = DEFAULT_FINAL_ITERATIONS,
+                 final_iterations: int = DEFAULT_FINAL_ITERATIONS,
                  warm_stages: int = DEFAULT_WARM_STAGES,
                  warm_iterations: int = DEFAULT_WARM_ITERATIONS):
         """Check that the objective has a gradient."""
@@ -137,7 +136,7 @@ class SlsqpSolver(PosturalSolver):
         self.max_iterations = int(max_iterations)
         self.final_iterations = int(final_iterations)
         self.ftol = float(ftol)
-        self.stages = objective.continuation() if continuation else (objective,)
+        self.stages = objective.continuation()
         if warm_stages < 1 or warm_iterations < 1:
             raise ConfigError(f'warm_stages and warm_iterations must be >= 1, got '
                               f'{warm_stages}, {warm_iterations}')

@@ -12,11 +12,6 @@ ACTIVATIONS = {'relu': nn.ReLU, 'silu': nn.SiLU, 'gelu': nn.GELU, 'softplus': nn
                'tanh': nn.Tanh}
 
 
-def paper_hidden(kind: str) -> tuple:
-    """Hidden layers of the paper: 124, 124, 124 and 7 (DULA) or 12 (DEBA) units."""
-    return (124, 124, 124, 7 if check_kind(kind) == 'dula' else 12)
-
-
 @dataclass(frozen=True)
 class SurrogateConfig:
     """Architecture of a surrogate.
@@ -46,7 +41,8 @@ class SurrogateConfig:
         """Validate and fill in the paper's hidden layers."""
         check_kind(self.kind)
         if self.hidden is None:
-            object.__setattr__(self, 'hidden', paper_hidden(self.kind))
+            # The paper's: 124, 124, 124 and 7 (DULA) or 12 (DEBA) units.
+            object.__setattr__(self, 'hidden', (124, 124, 124, 7 if self.kind == 'dula' else 12))
         object.__setattr__(self, 'hidden', tuple(int(h) for h in self.hidden))
         if not self.hidden or min(self.hidden) < 1:
             raise ConfigError(f'hidden layers must be positive widths, got {self.hidden}')
