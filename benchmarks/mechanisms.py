@@ -32,6 +32,7 @@ import time
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
+sys.path.insert(0, str(REPO_ROOT / 'test'))  # synthetic_recordings
 
 import numpy as np  # noqa: E402
 
@@ -145,7 +146,7 @@ def main() -> int:
     from dula_deba_ros.inputs.bags.files import write_joint_states
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
     from dula_deba_ros.inputs.mvnx.reader import read_mvnx
-    from dula_deba_ros.report.synthetic import repeat_mvnx
+    from synthetic_recordings import repeat_mvnx
     folder = pathlib.Path(args.keep or tempfile.mkdtemp(prefix='dula_deba_mechanisms_'))
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f'kicking_x{args.repeats}.mvnx'

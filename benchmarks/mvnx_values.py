@@ -20,6 +20,7 @@ import warnings
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
+sys.path.insert(0, str(REPO_ROOT / 'test'))  # synthetic_recordings
 
 import numpy as np  # noqa: E402
 
@@ -49,7 +50,7 @@ def main() -> int:
     args = parser.parse_args()
     from dula_deba_ros.inputs.mvnx import scan
     from dula_deba_ros.report.build import build_report, ReportOptions
-    from dula_deba_ros.report.synthetic import repeat_mvnx
+    from synthetic_recordings import repeat_mvnx
     from dula_deba_ros.surrogates.model import Surrogate
     from dula_deba_ros.threads import limited_threads
     folder = pathlib.Path(args.keep or tempfile.mkdtemp(prefix='dula_deba_values_'))

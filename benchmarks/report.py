@@ -1,6 +1,6 @@
 """Throughput and peak memory of ``dula-deba report`` on long recordings, printed as JSON.
 
-Long recordings are the Xsens kicking recording repeated (``dula_deba_ros.report.synthetic``:
+Long recordings are the Xsens kicking recording repeated (``test/synthetic_recordings.py``:
 1x, 10x and 100x its 540 frames, written to a temporary folder), each run through the command
 in a fresh process (all four methods: RULA, REBA, DULA, DEBA, both sides; HTML report
 included). Per run: the command's wall time (interpreter start and imports included), the
@@ -34,11 +34,12 @@ import time
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
+sys.path.insert(0, str(REPO_ROOT / 'test'))  # synthetic_recordings: the x100 file
 
 import numpy as np  # noqa: E402
+from synthetic_recordings import repeat_mvnx  # noqa: E402
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS  # noqa: E402
-from dula_deba_ros.report.synthetic import repeat_mvnx  # noqa: E402
 
 KICKING = REPO_ROOT.parent / 'shared' / 'data' / 'xsens' / 'kicking-003.mvnx'
 GOAL_FRAMES_PER_S = 30_000

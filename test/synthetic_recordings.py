@@ -1,4 +1,4 @@
-"""Long synthetic recordings from a short one, for the report's benchmark and streaming tests.
+"""Long synthetic recordings from a short one, for the report's benchmark and the MVNX tests.
 
 :func:`repeat_mvnx` writes an MVNX file whose data frames are a real file's, repeated: the
 header and calibration frames are copied once, then the data frames ``repeats`` times with

@@ -3,6 +3,7 @@ import re
 
 import numpy as np
 import pytest
+from synthetic_recordings import repeat_mvnx
 from test_mvnx import KICKING
 from test_mvnx_scan import assert_same, read_both
 
@@ -10,7 +11,6 @@ from dula_deba_ros.inputs.mvnx import reader as mvnx
 from dula_deba_ros.inputs.mvnx import scan as mvnx_scan
 from dula_deba_ros.inputs.mvnx import xml_reader as mvnx_xml
 from dula_deba_ros.inputs.mvnx.decimals import parse_micro_decimals
-from dula_deba_ros.report.synthetic import repeat_mvnx
 
 
 def test_micro_decimals_equal_float_or_refuse():
