@@ -72,18 +72,12 @@ def _messages(chunks: Iterator, start_ns: int, topic: str, frame_id: str, counte
     import numpy as np
 
     from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-    from dula_deba_ros.inputs.bags.files import JOINT_STATE, TYPESTORE
-    types = TYPESTORE.types
+    from dula_deba_ros.inputs.bags.files import JOINT_STATE, joint_state
     names = list(CANONICAL_JOINTS)
-    empty = np.zeros(0)
     for chunk in chunks:
         stamps_ns = start_ns + np.round(chunk.time_s * 1e9).astype(np.int64)
         for stamp_ns, row in zip(stamps_ns.tolist(), np.deg2rad(chunk.angles_deg)):
-            sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-            stamp = types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
-            yield topic, stamp_ns, JOINT_STATE, types[JOINT_STATE](
-                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
-                name=names, position=row, velocity=empty, effort=empty)
+            yield topic, stamp_ns, JOINT_STATE, joint_state(stamp_ns, names, row, frame_id)
             counter[0] += 1
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.exceptions import InputFileError, JointError
 from dula_deba_ros.inputs import progress_bar
-from dula_deba_ros.inputs.bags.files import JOINT_STATE, qualified_topic, read_messages
+from dula_deba_ros.inputs.bags.files import joint_state_messages, qualified_topic
 from dula_deba_ros.inputs.joint_columns import JointColumns
 from dula_deba_ros.inputs.joint_state import canonical_posture
 
@@ -40,10 +40,8 @@ class _Chunk:
     def clear(self):
         self.times, self.keys, self.positions, self.indices = [], [], [], []
 
-    def add(self, index: int, topic: str, msg, timestamp_ns: int):
-        where = f'message {index} on {topic}'
+    def add(self, index: int, where: str, msg, position: np.ndarray, timestamp_ns: int):
         names = tuple(msg.name)
-        position = np.asarray(msg.position, dtype=float)
         if names not in self.layouts:
             try:
                 _, name_set = canonical_posture(names, np.zeros(len(names)),
@@ -51,9 +49,6 @@ class _Chunk:
             except JointError as error:
                 raise InputFileError(self.path, f'{where}: {error}') from None
             self.layouts[names] = JointColumns(names, name_set == 'human', self.neutral)
-        if len(position) != len(names):
-            raise InputFileError(self.path, f'{where}: {len(names)} names but '
-                                 f'{len(position)} positions')
         stamp = msg.header.stamp
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         self.times.append((stamp_ns or timestamp_ns) * 1e-9)
@@ -101,12 +96,8 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
     chunk = _Chunk(str(path), options.neutral)
     start = 0
     with progress_bar(total, 'msg', path, options.progress) as bar:
-        for index, (name, timestamp_ns, msgtype, msg) in enumerate(
-                read_messages(path, [topic])):
-            if msgtype != JOINT_STATE:
-                raise InputFileError(str(path), f'message {index} on {name} is {msgtype}, '
-                                     f'not {JOINT_STATE}')
-            chunk.add(index, name, msg, timestamp_ns)
+        for index, where, timestamp_ns, msg, position in joint_state_messages(path, topic):
+            chunk.add(index, where, msg, position, timestamp_ns)
             if len(chunk.keys) == options.chunk_size:
                 yield start, np.array(chunk.times), chunk.angles_deg(topic)
                 bar.update(len(chunk.keys))
@@ -115,5 +106,3 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
         if chunk.keys:
             yield start, np.array(chunk.times), chunk.angles_deg(topic)
             bar.update(len(chunk.keys))
-        elif start == 0:
-            raise InputFileError(str(path), f'topic {topic} has no messages')

@@ -126,18 +126,29 @@ def write_joint_states(path, time_s, names, positions_rad, *, topic: str = 'huma
     if not np.all(np.isfinite(positions_rad)):
         row = int(np.flatnonzero(~np.isfinite(positions_rad).all(axis=1))[0])
         raise ConfigError(f'positions_rad row {row} is not finite')
+    stamps_ns = np.round(time_s * 1e9).astype(np.int64).tolist()
+    return write_messages(path, ((topic, stamp_ns, JOINT_STATE,
+                                  joint_state(stamp_ns, names, row.copy(), frame_id))
+                                 for stamp_ns, row in zip(stamps_ns, positions_rad)),
+                          storage=storage)
+
+
+def joint_state(stamp_ns: int, names: list, position_rad, frame_id: str = ''):
+    """A ``sensor_msgs/msg/JointState`` stamped ``stamp_ns`` (no velocities or efforts).
+
+    Args:
+        stamp_ns: The header stamp, nanoseconds (>= 0).
+        names: The joint names.
+        position_rad: The positions, radians, one per name.
+        frame_id: The header's frame_id.
+    """
     types = TYPESTORE.types
-    stamps_ns = np.round(time_s * 1e9).astype(np.int64)
-
-    def messages():
-        for stamp_ns, row in zip(stamps_ns, positions_rad):
-            stamp = types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 10**9),
-                                                         nanosec=int(stamp_ns % 10**9))
-            yield topic, int(stamp_ns), JOINT_STATE, types[JOINT_STATE](
-                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
-                name=names, position=row.copy(), velocity=np.zeros(0), effort=np.zeros(0))
-
-    return write_messages(path, messages(), storage=storage)
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return types[JOINT_STATE](
+        header=types['std_msgs/msg/Header'](
+            stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
+            frame_id=frame_id),
+        name=names, position=position_rad, velocity=np.zeros(0), effort=np.zeros(0))
 
 
 def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
@@ -335,6 +346,36 @@ class JointStateDecoder:
         return msg
 
 
+def joint_state_messages(path, topic: str) -> Iterator[tuple]:
+    """Iterate over a topic of ``sensor_msgs/msg/JointState``, each message checked.
+
+    Args:
+        path: A bag directory or storage file.
+        topic: The topic.
+
+    Yields:
+        ``(index, where, timestamp_ns, msg, position)``: the message's 0-based number, its name
+        for errors (``'message 3 on /human/joint_states'``), its bag time, the message, and its
+        positions as floats (as many as its names).
+
+    Raises:
+        InputFileError: The topic is missing, empty or not JointState, a message's position
+            count disagrees with its names, or the bag is unreadable.
+    """
+    index = -1
+    for index, (name, timestamp_ns, msgtype, msg) in enumerate(read_messages(path, [topic])):
+        where = f'message {index} on {name}'
+        if msgtype != JOINT_STATE:
+            raise InputFileError(str(path), f'{where} is {msgtype}, not {JOINT_STATE}')
+        position = np.asarray(msg.position, dtype=float)
+        if len(position) != len(msg.name):
+            raise InputFileError(str(path), f'{where}: {len(msg.name)} names but '
+                                 f'{len(position)} positions')
+        yield index, where, timestamp_ns, msg, position
+    if index < 0:
+        raise InputFileError(str(path), f'topic {qualified_topic(topic)} has no messages')
+
+
 def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
     """Read a topic of ``sensor_msgs/msg/JointState`` into arrays.
 
@@ -352,14 +393,7 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
             position count disagree with the first message, or the bag is unreadable.
     """
     times, rows, names = [], [], None
-    for index, (name, _, msgtype, msg) in enumerate(read_messages(path, [topic])):
-        where = f'message {index} on {name}'
-        if msgtype != JOINT_STATE:
-            raise InputFileError(str(path), f'{where} is {msgtype}, not {JOINT_STATE}')
-        position = np.asarray(msg.position, dtype=float)
-        if len(position) != len(msg.name):
-            raise InputFileError(str(path), f'{where}: {len(msg.name)} names but '
-                                 f'{len(position)} positions')
+    for _, where, _, msg, position in joint_state_messages(path, topic):
         if names is None:
             names = tuple(msg.name)
         elif tuple(msg.name) != names:
@@ -369,8 +403,6 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
             position = position[[list(msg.name).index(n) for n in names]]
         times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         rows.append(position)
-    if names is None:
-        raise InputFileError(str(path), f'topic {qualified_topic(topic)} has no messages')
     return np.array(times), names, np.stack(rows)
 
 
@@ -479,5 +511,4 @@ def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
             _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read '
                          'its %d messages; `dula-deba recover %s` closes it', path, mcap.name,
                          scan.count, path)
-            continue
     _LOG.warning('%s: read %d messages by scanning', path, scan.count)
