@@ -322,12 +322,13 @@ class JointStateDecoder:
 
     Args:
         deserialize: rosbags' ``deserialize(raw, msgtype)``.
-        most: Most layouts kept.
     """
 
-    def __init__(self, deserialize, most: int = 16):
+    MOST = 16  # most layouts kept
+
+    def __init__(self, deserialize):
         """Start with no layouts."""
-        self.deserialize, self.most = deserialize, most
+        self.deserialize = deserialize
         self.layouts = {}
         self.sliced = 0  # messages decoded by slicing
 
@@ -340,7 +341,7 @@ class JointStateDecoder:
             self.sliced += 1
             return layout.decode(raw)
         msg = self.deserialize(raw, JOINT_STATE)
-        if len(raw) not in self.layouts and len(self.layouts) < self.most:
+        if len(raw) not in self.layouts and len(self.layouts) < self.MOST:
             # Learnt once per length; None: messages of this length all go to rosbags.
             self.layouts[len(raw)] = _Layout.of(raw, msg)
         return msg
@@ -448,67 +449,53 @@ def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
         pos += 9 + length
 
 
-class _Scan:
-    """State of a record-by-record MCAP scan: schemas, channels, messages yielded."""
-
-    def __init__(self, wanted):
-        self.wanted, self.typestore = wanted, get_typestore(Stores.ROS2_JAZZY)
-        self.schemas, self.channels, self.count, self.complete = {}, {}, 0, False
-
-    def messages(self, data: bytes) -> Iterator[tuple]:
-        pending = list(_records(data))
-        while pending:
-            opcode, content = pending.pop(0)
-            cursor = _Cursor(content)
-            if opcode == 0x03:  # schema: id, name, encoding, definition
-                sid, name, encoding = cursor.int(2), cursor.string(), cursor.string()
-                self.schemas[sid] = name
-                if name not in self.typestore.types and encoding == 'ros2msg':
-                    self.typestore.register(get_types_from_msg(cursor.string(), name))
-            elif opcode == 0x04:  # channel: id, schema id, topic
-                cid, sid = cursor.int(2), cursor.int(2)
-                self.channels[cid] = (cursor.string(), self.schemas.get(sid, ''))
-            elif opcode == 0x06:  # chunk: times, size, crc, compression, records
-                _, _, size, crc = cursor.int(8), cursor.int(8), cursor.int(8), cursor.int(4)
-                compression = cursor.string()
-                records = decompress(cursor.take(cursor.int(8)), compression, size, crc)
-                pending[:0] = list(_records(records))
-            elif opcode == 0x05:  # message: channel, sequence, log time, publish time, data
-                cid, _, timestamp_ns = cursor.int(2), cursor.int(4), cursor.int(8)
-                topic, msgtype = self.channels[cid]
-                if self.wanted is None or topic in self.wanted:
-                    raw = content[cursor.pos + 8:]
-                    yield topic, timestamp_ns, msgtype, self.typestore.deserialize_cdr(
-                        raw, msgtype)
-            elif opcode == 0x02:  # footer: the file is whole
-                self.complete = True
-
-
 def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
     """Yield the messages of footer-less or damaged MCAP files; raise unless they are whole."""
-    scan = _Scan(wanted)
+    typestore = get_typestore(Stores.ROS2_JAZZY)  # the bags' own schemas are added to it
+    schemas, channels, count = {}, {}, 0
     for mcap in mcaps:
         data = mcap.read_bytes()
         if not data.startswith(_MCAP_MAGIC):
             raise InputFileError(str(path), f'{mcap.name} is not an MCAP file '
-                                 f'({scan.count} messages read): {cause}') from cause
-        scan.complete = False
-        messages = scan.messages(data[len(_MCAP_MAGIC):])
-        while True:
+                                 f'({count} messages read): {cause}') from cause
+        complete = False
+        pending = list(_records(data[len(_MCAP_MAGIC):]))
+        while pending:
+            opcode, content = pending.pop(0)
+            cursor, message = _Cursor(content), None
             try:
-                message = next(messages)
-            except StopIteration:
-                break
+                if opcode == 0x03:  # schema: id, name, encoding, definition
+                    sid, name, encoding = cursor.int(2), cursor.string(), cursor.string()
+                    schemas[sid] = name
+                    if name not in typestore.types and encoding == 'ros2msg':
+                        typestore.register(get_types_from_msg(cursor.string(), name))
+                elif opcode == 0x04:  # channel: id, schema id, topic
+                    cid, sid = cursor.int(2), cursor.int(2)
+                    channels[cid] = (cursor.string(), schemas.get(sid, ''))
+                elif opcode == 0x06:  # chunk: times, size, crc, compression, records
+                    _, _, size, crc = cursor.int(8), cursor.int(8), cursor.int(8), cursor.int(4)
+                    compression = cursor.string()
+                    records = decompress(cursor.take(cursor.int(8)), compression, size, crc)
+                    pending[:0] = list(_records(records))
+                elif opcode == 0x05:  # message: channel, sequence, log time, publish time, data
+                    cid, _, timestamp_ns = cursor.int(2), cursor.int(4), cursor.int(8)
+                    topic, msgtype = channels[cid]
+                    if wanted is None or topic in wanted:
+                        message = topic, timestamp_ns, msgtype, typestore.deserialize_cdr(
+                            content[cursor.pos + 8:], msgtype)
+                elif opcode == 0x02:  # footer: the file is whole
+                    complete = True
             except Exception as err:  # a damaged record: stop at the last good message
-                raise InputFileError(str(path), f'damaged bag: {scan.count} messages read '
+                raise InputFileError(str(path), f'damaged bag: {count} messages read '
                                      f'before a bad record in {mcap.name}: {err}') from err
-            yield message
-            scan.count += 1
-        if not scan.complete:
+            if message is not None:
+                yield message
+                count += 1
+        if not complete:
             if whole_records_end(data) != len(data):
-                raise InputFileError(str(path), f'truncated bag: {scan.count} messages read '
+                raise InputFileError(str(path), f'truncated bag: {count} messages read '
                                      f'from the complete MCAP chunks of {mcap.name}') from cause
             _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read '
                          'its %d messages; `dula-deba recover %s` closes it', path, mcap.name,
-                         scan.count, path)
-    _LOG.warning('%s: read %d messages by scanning', path, scan.count)
+                         count, path)
+    _LOG.warning('%s: read %d messages by scanning', path, count)
