@@ -14,9 +14,6 @@ def test_arrows_point_where_a_step_down_the_gradient_moves_each_group():
     gradients = {'a': rng.normal(0.0, 2.0, 22), 'b': rng.normal(0.0, 0.5, 22)}
     both = model.arrows_of(angles, gradients, scale_m=0.05, max_length_m=0.3)
     for name, gradient in gradients.items():
-        single = model.arrows(angles, gradient, scale_m=0.05, max_length_m=0.3)
-        np.testing.assert_allclose(both[name].start_m, single.start_m)
-        np.testing.assert_allclose(both[name].end_m, single.end_m)
         for g, (group, frame, joints) in enumerate(GROUPS):
             columns = [JOINT_INDEX[j] for j in joints]
             step = np.zeros(22)

@@ -31,6 +31,8 @@ GROUPS = _AXIAL_GROUPS + tuple(
     (f'{side}_{name}', f'{side}_{frame}', tuple(f'{side}_{j}' for j in joints))
     for side in SIDES for name, frame, joints in _SIDE_GROUPS)
 GROUP_NAMES = tuple(group[0] for group in GROUPS)
+# Groups with a smaller gradient norm (score per radian) get no arrow.
+MIN_NORM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -65,31 +67,15 @@ class ArrowModel:
             human.frame_id(frame)
         self._columns = [np.array([JOINT_INDEX[j] for j in joints]) for _, _, joints in GROUPS]
 
-    def arrows(self, angles_rad: np.ndarray, gradient: np.ndarray, *, scale_m: float = 0.05,
-               max_length_m: float = 0.3, min_norm: float = 1e-3) -> Arrows:
-        """Compute the arrows of one posture.
-
-        Args:
-            angles_rad: Canonical posture, shape (22,), radians.
-            gradient: d(score)/d(angles), shape (22,), score per radian.
-            scale_m: Arrow length per unit of gradient norm, m per (score/rad).
-            max_length_m: Longest arrow, m.
-            min_norm: Groups with a smaller gradient norm get no arrow.
-
-        Returns:
-            The arrows, in the order of :data:`GROUP_NAMES`.
-        """
-        return self.arrows_of(angles_rad, {'': gradient}, scale_m=scale_m,
-                              max_length_m=max_length_m, min_norm=min_norm)['']
-
     def arrows_of(self, angles_rad: np.ndarray, gradients: dict, *, scale_m: float = 0.05,
-                  max_length_m: float = 0.3, min_norm: float = 1e-3) -> dict:
+                  max_length_m: float = 0.3) -> dict:
         """The arrows of several gradients of one posture (kinematics computed once).
 
         Args:
             angles_rad: Canonical posture, shape (22,), radians.
             gradients: Name (e.g. ``'dula'``) to d(score)/d(angles), (22,), score per radian.
-            scale_m, max_length_m, min_norm: As in :meth:`arrows`.
+            scale_m: Arrow length per unit of gradient norm, m per (score/rad).
+            max_length_m: Longest arrow, m.
 
         Returns:
             Name to its :class:`Arrows`.
@@ -108,7 +94,7 @@ class ArrowModel:
                 norm = float(np.linalg.norm(gradient[columns]))
                 speed = float(np.linalg.norm(velocity))
                 end = start
-                if norm >= min_norm and speed > 1e-9:
+                if norm >= MIN_NORM and speed > 1e-9:
                     end = start + velocity / speed * min(max_length_m, scale_m * norm)
                 starts.append(start)
                 ends.append(end)
