@@ -187,17 +187,17 @@ class Assessment:
         """Number of postures."""
         return len(self.angles_rad)
 
-    def worse_side(self, method: str) -> np.ndarray:
-        """0 where the right side is worse or equal, 1 where the left is, shape (n,)."""
+    def reported_side(self, method: str) -> np.ndarray:
+        """Index into :data:`SIDES` of the side whose score is published, shape (n,).
+
+        With side ``'worse'``: 0 where the right side is worse or equal, 1 where the left is.
+        """
         result = self.results[method]
+        if self.side != 'worse':
+            return np.full(len(self), SIDES.index(self.side), dtype=np.intp)
         if method in SURROGATES:
             return (result.left > result.right).astype(np.intp)
         return np.asarray(result.worse_side, dtype=np.intp)
-
-    def reported_side(self, method: str) -> np.ndarray:
-        """Index into :data:`SIDES` of the side whose score is published, shape (n,)."""
-        worse = self.worse_side(method)
-        return worse if self.side == 'worse' else np.full_like(worse, SIDES.index(self.side))
 
     @cached_property
     def _cache(self) -> dict:
@@ -207,15 +207,12 @@ class Assessment:
     def score(self, method: str) -> np.ndarray:
         """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
         if ('score', method) not in self._cache:
-            self._cache['score', method] = self._score(method)
+            result = self.results[method]
+            left, right = ((result.left, result.right) if method in SURROGATES
+                           else (result.left.score, result.right.score))
+            self._cache['score', method] = np.where(
+                self.reported_side(method) == 1, left, right).astype(float)
         return self._cache['score', method]
-
-    def _score(self, method: str) -> np.ndarray:
-        result = self.results[method]
-        side = self.reported_side(method)
-        if method in SURROGATES:
-            return np.where(side == 1, result.left, result.right).astype(float)
-        return np.where(side == 1, result.left.score, result.right.score).astype(float)
 
     def gradient(self, method: str) -> np.ndarray:
         """Gradient of a surrogate's reported side, shape (n, 22), score per radian."""
@@ -305,6 +302,14 @@ def threshold_defaults() -> dict:
     return {f'thresholds.{name}': value for name, value in Thresholds().as_dict().items()}
 
 
+def task_and_thresholds(values: dict) -> tuple:
+    """The TaskParameters and Thresholds of flat ``task.*`` and ``thresholds.*`` values."""
+    task = {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('task.')}
+    thresholds = {k.split('.', 1)[1]: v for k, v in values.items()
+                  if k.startswith('thresholds.')}
+    return TaskParameters.from_mapping(task), Thresholds.from_mapping(thresholds)
+
+
 def config_from_parameters(values: dict) -> MonitorConfig:
     """Build a :class:`MonitorConfig` from flat parameter values.
 
@@ -316,12 +321,10 @@ def config_from_parameters(values: dict) -> MonitorConfig:
     Raises:
         ConfigError: A value is invalid; the message names the parameter.
     """
-    task = {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('task.')}
-    thresholds = {k.split('.', 1)[1]: v for k, v in values.items()
-                  if k.startswith('thresholds.')}
+    task, thresholds = task_and_thresholds(values)
     temperature = float(values.get('gradient_temperature_deg', 2.0))
     return MonitorConfig(
         methods=tuple(values.get('methods', METHODS)), side=values.get('side', 'worse'),
-        task=TaskParameters.from_mapping(task), thresholds=Thresholds.from_mapping(thresholds),
+        task=task, thresholds=thresholds,
         model_paths={kind: str(values.get(f'{kind}_model', '')) for kind in SURROGATES},
         gradient_temperature_deg=temperature if temperature > 0 else None)

@@ -11,9 +11,8 @@ import json
 import math
 from typing import Optional
 
-from dula_deba_ros.ergonomics.task import TaskParameters
-from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.nodes.assessment import check_model_kind, task_and_thresholds
 
 # ``service``: solve on optimize_posture only; ``continuous``: also re-solve the newest posture.
 MODES = ('service', 'continuous')
@@ -42,10 +41,7 @@ def build_solver(values: dict, human):
     model, solver = values['model'], values['solver']
     if model in ('rula', 'reba') and solver == 'slsqp':
         raise ConfigError(f'model {model} is piecewise constant: use solver cem')
-    task = TaskParameters.from_mapping(
-        {k[5:]: v for k, v in values.items() if k.startswith('task.')})
-    thresholds = Thresholds.from_mapping(
-        {k[11:]: v for k, v in values.items() if k.startswith('thresholds.')})
+    task, thresholds = task_and_thresholds(values)
     side = values['side']
     if model == 'soft' and values['soft_kind'] not in ('rula', 'reba'):
         raise ConfigError('parameter soft_kind must be rula or reba, got '
@@ -54,7 +50,6 @@ def build_solver(values: dict, human):
                                soft_temperature_deg=values['soft_temperature_deg'],
                                model_path=values['model_path'] or None)
     if model in ('dula', 'deba') and values['model_path']:
-        from dula_deba_ros.nodes.assessment import check_model_kind
         check_model_kind(objective.surrogate.kind, model, values['model_path'])
     orientation = values['orientation_tolerance_deg']
     config = ProblemConfig(
