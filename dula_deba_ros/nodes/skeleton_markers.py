@@ -131,18 +131,6 @@ def figure_markers(figure, colors, stamp, frame_id: str, ns: str = 'skeleton',
     return MarkerArray(markers=markers)
 
 
-def risk_colors(part_scores: dict, method: str) -> list:
-    """RGBA per segment from the part scores (``'<side>.<part>'`` keys); grey if missing."""
-    risk, _ = segment_parts(part_scores, method)
-    return [RISK_COLORS[r] if r >= 0 else UNSCORED_COLOR for r in risk]
-
-
-def human_urdf_text() -> str:
-    """The human model's URDF (example-robot-data's, at its nominal size)."""
-    from example_robot_data.robots_loader import HumanLoader
-    return pathlib.Path(HumanLoader().df_path).read_text()
-
-
 class SkeletonPublisher:
     """The monitor's skeleton on ``ergonomics/skeleton`` and the human's description.
 
@@ -170,7 +158,9 @@ class SkeletonPublisher:
         self._gate = _RateGate(self._publisher, values['markers_max_rate_hz'])
         self._description = node.create_publisher(String, 'human/robot_description',
                                                   LATCHED_QOS)
-        self._description.publish(String(data=human_urdf_text()))
+        # The human model's URDF (example-robot-data's, at its nominal size).
+        from example_robot_data.robots_loader import HumanLoader
+        self._description.publish(String(data=pathlib.Path(HumanLoader().df_path).read_text()))
 
     def publish(self, assessment, stamp) -> None:
         """Publish the skeleton of the batch's last posture, if due."""
@@ -182,9 +172,12 @@ class SkeletonPublisher:
         values = dict(assessment.statuses(-1)[list(assessment.results).index(method)].values)
         words = values['action' if method == 'rula' else 'risk']
         text = f'{method.upper()} {values["score"]} ({values["side"]}): {words}'
+        # RGBA per segment from the part scores ('<side>.<part>' keys); grey if missing.
+        risk, _ = segment_parts(values, method)
+        colors = [RISK_COLORS[r] if r >= 0 else UNSCORED_COLOR for r in risk]
         figure = self._model.figure(assessment.angles_rad[-1])
-        self._publisher.publish(figure_markers(figure, risk_colors(values, method), stamp,
-                                               self._values['frame_id'], text=text))
+        self._publisher.publish(figure_markers(figure, colors, stamp, self._values['frame_id'],
+                                               text=text))
 
 
 class GhostPublisher:
