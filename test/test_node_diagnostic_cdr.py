@@ -65,8 +65,7 @@ def test_the_monitors_statuses_and_errors_round_trip():
         statuses = assessment.statuses(i)
         got = check(serializer, statuses, 1, 2)
         assert got.status[0].values[0].key == 'score'
-        assert serializer_matches(serializer, statuses, DiagnosticArray, serialize_message,
-                                  deserialize_message)
+        assert serializer_matches(serializer, statuses)
     check(serializer, error_statuses(('rula', 'dula'), 'NaN in right_elbow_flexion'), 3, 4)
 
 
@@ -76,10 +75,8 @@ def test_a_mismatch_is_detected():
             return super().serialize(statuses, sec, nanosec, frame_id)[:-3]
 
     statuses = [StatusContent('ergonomics: rula', 1, 'RULA 4', (('score', '4'),))]
-    assert serializer_matches(DiagnosticSerializer(), statuses, DiagnosticArray,
-                              serialize_message, deserialize_message)
-    assert not serializer_matches(Broken(), statuses, DiagnosticArray, serialize_message,
-                                  deserialize_message)
+    assert serializer_matches(DiagnosticSerializer(), statuses)
+    assert not serializer_matches(Broken(), statuses)
 
 
 @pytest.mark.parametrize('level', [0, 1, 2, 3])

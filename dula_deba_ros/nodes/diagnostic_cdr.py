@@ -138,23 +138,16 @@ class DiagnosticSerializer:
         return b''.join(parts)
 
 
-def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence,
-                       message_type, serialize, deserialize) -> bool:
-    """Whether ``serializer``'s bytes of ``statuses`` read back as the same message.
-
-    Args:
-        serializer: The serializer.
-        statuses: Sample status contents.
-        message_type: ``diagnostic_msgs.msg.DiagnosticArray``.
-        serialize: ``rclpy.serialization.serialize_message``.
-        deserialize: ``rclpy.serialization.deserialize_message``.
-    """
+def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence) -> bool:
+    """Whether ``serializer``'s bytes of sample ``statuses`` read back as the same message."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message, serialize_message
     data = serializer.serialize(statuses, 1, 2, 'frame')
     try:
-        msg = deserialize(data, message_type)
+        msg = deserialize_message(data, DiagnosticArray)
     except Exception:  # noqa: B902 - any failure means: do not publish raw
         return False
-    return (len(serialize(msg)) == len(data)
+    return (len(serialize_message(msg)) == len(data)
             and [(s.name, s.level[0], s.message, [(kv.key, kv.value) for kv in s.values])
                  for s in msg.status]
             == [(s.name, s.level, s.message, list(s.values)) for s in statuses])

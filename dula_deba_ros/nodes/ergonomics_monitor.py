@@ -26,7 +26,7 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
@@ -171,8 +171,7 @@ class ErgonomicsMonitor(Node):
         sample = self._warm_up()
         if not self._values['assessment_as_cdr']:
             self._cdr = None
-        elif not serializer_matches(self._cdr, sample + error_statuses(config.methods, 'check'),
-                                    DiagnosticArray, serialize_message, deserialize_message):
+        elif not serializer_matches(self._cdr, sample + error_statuses(config.methods, 'check')):
             self.get_logger().info('publishing the assessment as messages (the direct CDR '
                                    'bytes do not read back on this middleware)')
             self._cdr = None
