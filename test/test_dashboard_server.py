@@ -17,7 +17,7 @@ import aiohttp
 import pytest
 
 from dula_deba_ros.dashboard.server import (
-    _Client, DashboardConfig, DashboardServer, LatestFrame, make_config, slot_wait)
+    Client, DashboardConfig, DashboardServer, make_config, slot_wait)
 from dula_deba_ros.exceptions import ConfigError
 
 
@@ -109,7 +109,7 @@ def test_page_and_frames_at_most_30_per_second(feeder):
 def test_latest_frame_keeps_only_the_newest():
     """Frames offered while a client is busy replace each other; only the newest goes out."""
     async def check():
-        outbox = LatestFrame()
+        outbox = Client()
         for n in range(10):
             outbox.offer(str(n))
         await asyncio.wait_for(outbox.wait(), 1.0)
@@ -259,15 +259,15 @@ def test_a_sender_whose_cancel_was_swallowed_still_stops():
     async def check():
         server = DashboardServer(DashboardConfig(port=0), dict)
         ws = FakeSocket()
-        client = _Client(ws=ws, address='127.0.0.2', transport=None, outbox=LatestFrame())
+        client = Client(ws=ws, address='127.0.0.2')
         sender = asyncio.get_running_loop().create_task(server._send(client))
-        client.outbox.offer('a')
+        client.offer('a')
         for _ in range(100):
             if ws.texts:
                 break
             await asyncio.sleep(0.01)
         client.stopping = True  # as the handler does; its cancel is "lost": not sent at all
-        client.outbox.offer('b')
+        client.offer('b')
         try:
             await asyncio.wait_for(asyncio.shield(sender), 2.0)
         except asyncio.TimeoutError:

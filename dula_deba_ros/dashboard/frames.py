@@ -54,14 +54,13 @@ def scores_of(statuses: Sequence[tuple]) -> tuple:
 
 
 def top_joints(names: Sequence[str], position_rad: Sequence[float],
-               gradient: Sequence[float], count: int = 3) -> list:
-    """The joints to change first: largest gradient magnitude, moved against the gradient.
+               gradient: Sequence[float]) -> list:
+    """The three joints to change first: largest gradient magnitude, moved against it.
 
     Args:
         names: Joint names.
         position_rad: The posture, radians.
         gradient: d(score)/d(angle), score per radian.
-        count: How many.
 
     Returns:
         ``{'joint', 'gradient', 'direction', 'angle_deg'}`` per joint, largest first;
@@ -74,7 +73,7 @@ def top_joints(names: Sequence[str], position_rad: Sequence[float],
     rows.sort(key=lambda row: -row[0])
     return [{'joint': n, 'gradient': round(g, 4),
              'direction': 'decrease' if g > 0 else 'increase',
-             'angle_deg': round(math.degrees(p), 1)} for _, n, p, g in rows[:count]]
+             'angle_deg': round(math.degrees(p), 1)} for _, n, p, g in rows[:3]]
 
 
 def segments_of(points: Sequence[tuple], colors: Sequence[tuple]) -> list:
@@ -95,15 +94,14 @@ def segments_of(points: Sequence[tuple], colors: Sequence[tuple]) -> list:
 
 
 def suggestion_of(names: Sequence[str], suggested_rad: Sequence[float],
-                  current: Optional[dict], stamp_ns: int, count: int = 5) -> dict:
-    """The suggested posture's biggest changes from the current posture.
+                  current: Optional[dict], stamp_ns: int) -> dict:
+    """The suggested posture's five biggest changes from the current posture.
 
     Args:
         names: Joint names of the suggestion.
         suggested_rad: Its angles, radians.
         current: Joint name to the current angle (radians), or None when unknown.
         stamp_ns: Stamp of the posture the suggestion started from.
-        count: How many joints to list.
 
     Returns:
         ``{'stamp_ns', 'joints': [{'joint', 'suggested_deg', 'now_deg', 'change_deg'}]}``;
@@ -119,4 +117,4 @@ def suggestion_of(names: Sequence[str], suggested_rad: Sequence[float],
         {'joint': n, 'suggested_deg': round(math.degrees(v), 1),
          'now_deg': None if c is None else round(math.degrees(c), 1),
          'change_deg': None if c is None else round(math.degrees(v - c), 1)}
-        for _, n, v, c in rows[:count]]}
+        for _, n, v, c in rows[:5]]}

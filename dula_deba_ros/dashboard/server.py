@@ -8,7 +8,7 @@ Frames: the owner calls :meth:`DashboardServer.notify` (any thread) when new dat
 the server then calls the owner's ``snapshot()`` at most once per slot of ``1 / max_rate_hz``
 (:func:`slot_wait`; in the server's thread), encodes the dict as JSON once, and offers the
 text to every client, each sent at most once per slot as well.
-A client holds only the newest frame it has not sent yet (:class:`LatestFrame`): a frame
+A client holds only the newest frame it has not sent yet (:class:`Client`): a frame
 replaced before it went out is dropped, never queued, so a slow client gets fresh frames at
 its own pace and never slows the others.
 
@@ -25,7 +25,7 @@ Bad clients: data sent by a client (text, binary, a malformed frame) closes its 
 WebSocket is refused with 503. :meth:`DashboardServer.stats` counts each.
 """
 import asyncio
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import hmac
 import ipaddress
 import json
@@ -129,20 +129,26 @@ def slot_wait(now_s: float, period_s: float, last_slot: int) -> tuple:
     return max(0.0, slot * period_s - now_s), slot
 
 
-class LatestFrame:
-    """One client's outbox: the newest frame not sent yet, nothing older.
+@dataclass(eq=False)
+class Client:
+    """One WebSocket client and its outbox: the newest frame not sent yet, nothing older.
 
     Attributes:
+        reason: Why the server closed it: ``'garbage'``, ``'slow'`` or ``''``.
+        stopping: Set when its handler ends: the sender stops.
         sent: Frames taken for sending.
         dropped: Frames replaced by a newer one before they were taken.
     """
 
-    def __init__(self):
-        """Start empty."""
-        self._text: Optional[str] = None
-        self._ready = asyncio.Event()
-        self.sent = 0
-        self.dropped = 0
+    ws: Optional[web.WebSocketResponse] = None
+    address: str = ''
+    transport: object = None
+    reason: str = ''
+    stopping: bool = False
+    sent: int = 0
+    dropped: int = 0
+    _text: Optional[str] = None
+    _ready: asyncio.Event = field(default_factory=asyncio.Event)
 
     def offer(self, text: str) -> None:
         """Put ``text`` in the outbox, dropping a frame still waiting there."""
@@ -163,16 +169,6 @@ class LatestFrame:
         if text is not None:
             self.sent += 1
         return text
-
-
-@dataclass(eq=False)
-class _Client:
-    ws: web.WebSocketResponse
-    address: str
-    transport: object
-    outbox: LatestFrame
-    reason: str = ''
-    stopping: bool = False
 
 
 class DashboardServer:
@@ -246,9 +242,7 @@ class DashboardServer:
 
     def stats(self) -> dict:
         """Counters and the open connections (a copy; read from any thread)."""
-        out = dict(self.counts)
-        out['clients'] = len(self._clients)
-        return out
+        return dict(self.counts, clients=len(self._clients))
 
     def stop(self) -> None:
         """Close every connection, stop the loop and join its thread."""
@@ -314,20 +308,17 @@ class DashboardServer:
             self._latest_text = text
             self.counts['frames'] += 1
             for client in self._clients:
-                client.outbox.offer(text)
+                client.offer(text)
 
     def _authorized(self, request: web.Request) -> bool:
         token = self.config.token
         given = request.query.get('token', '')
-        if token and not hmac.compare_digest(given.encode(), token.encode()):
+        ok = not token or hmac.compare_digest(given.encode(), token.encode())
+        if ok and is_loopback(self.config.host):
+            ok = is_loopback(urlsplit(f'//{request.host}').hostname or '')
+        if not ok:
             self.counts['bad_token'] += 1
-            return False
-        if is_loopback(self.config.host):
-            host = urlsplit(f'//{request.host}').hostname or ''
-            if not is_loopback(host):
-                self.counts['bad_token'] += 1
-                return False
-        return True
+        return ok
 
     async def _on_page(self, request: web.Request) -> web.Response:
         if not self._authorized(request):
@@ -353,10 +344,10 @@ class DashboardServer:
                                    timeout=1.0, compress=False)
         transport = request.transport
         await ws.prepare(request)
-        client = _Client(ws=ws, address=address, transport=transport, outbox=LatestFrame())
+        client = Client(ws=ws, address=address, transport=transport)
         self._clients.add(client)
         if self._latest_text is not None:
-            client.outbox.offer(self._latest_text)
+            client.offer(self._latest_text)
         sender = asyncio.get_running_loop().create_task(self._send(client))
         try:
             async for msg in ws:
@@ -377,8 +368,8 @@ class DashboardServer:
             if sender.done() and not sender.cancelled() and sender.exception() is not None:
                 _LOG.warning('dashboard sender failed: %s', sender.exception())
             self._clients.discard(client)
-            self.counts['sent'] += client.outbox.sent
-            self.counts['dropped'] += client.outbox.dropped
+            self.counts['sent'] += client.sent
+            self.counts['dropped'] += client.dropped
             if client.reason:
                 self.counts[f'closed_{client.reason}'] += 1
             if client.reason == 'garbage' and not ws.closed:
@@ -390,20 +381,20 @@ class DashboardServer:
                 transport.abort()
         return ws
 
-    async def _send(self, client: _Client) -> None:
+    async def _send(self, client: Client) -> None:
         """Send the client's newest frame, at most ``max_rate_hz`` a second, until closed."""
         loop = asyncio.get_running_loop()
         period_s, slot = 1.0 / self.config.max_rate_hz, -1
         config = self.config
         while not (client.stopping or client.ws.closed):
-            await client.outbox.wait()
+            await client.wait()
             wait_s, slot = slot_wait(loop.time(), period_s, slot)
             if wait_s > 0:
                 await asyncio.sleep(wait_s)
             if client.stopping:
                 return
             # The newest frame, which may have come in while waiting.
-            text = client.outbox.take()
+            text = client.take()
             buffered = client.transport.get_write_buffer_size() if client.transport else 0
             try:
                 if buffered > config.max_buffer_bytes:

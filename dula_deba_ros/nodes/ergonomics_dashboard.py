@@ -28,7 +28,6 @@ A message that cannot be read is counted and logged (throttled), never fatal. Pu
 sent and dropped, connections refused or closed and why.
 """
 import json
-import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -91,7 +90,6 @@ class ErgonomicsDashboard(Node):
             'heartbeat_s', 'send_timeout_s')})
         self._raw = {}
         self._parsed = {}
-        self._lock = threading.Lock()
         self.bad_messages = 0
         self._last_error_s = -float('inf')
         topics = _TOPICS + ((f'ergonomics/{values["gradient_method"]}_gradient', JointState,
@@ -118,11 +116,9 @@ class ErgonomicsDashboard(Node):
     def _parse(self, field: str):
         """The newest message of ``field`` as frame content (cached until a new one comes)."""
         raw = self._raw.get(field)
-        cached = self._parsed.get(field)
-        if raw is None:
-            return None
-        if cached is not None and cached[0] is raw:
-            return cached[1]
+        parsed_raw, content = self._parsed.get(field, (None, None))
+        if raw is parsed_raw:  # nothing came yet, or parsed already
+            return content
         try:
             content = getattr(self, f'_content_{field}')(
                 deserialize_message(raw, self._types[field]))
@@ -133,8 +129,7 @@ class ErgonomicsDashboard(Node):
         return content
 
     def _bad(self, field: str, error: Exception) -> None:
-        with self._lock:
-            self.bad_messages += 1
+        self.bad_messages += 1  # only the server's thread writes it
         now = time.monotonic()
         if now - self._last_error_s >= self._values['error_throttle_s']:
             self._last_error_s = now
@@ -148,17 +143,14 @@ class ErgonomicsDashboard(Node):
         gradient = self._parse('gradient')
         current = None if gradient is None else gradient['posture']
         suggested = self._parse('suggested')
-        frame = {'stamp_ns': None, 'scores': {}, 'error': None}
-        if assessment is not None:
-            frame.update(assessment)
-        frame['skeleton'] = self._parse('skeleton')
-        frame['ghost'] = self._parse('ghost')
-        frame['top_joints'] = None if gradient is None else {
-            'method': self._values['gradient_method'], 'joints': gradient['top']}
-        frame['suggested'] = None if suggested is None else frames.suggestion_of(
-            suggested['names'], suggested['position'], current, suggested['stamp_ns'])
-        frame['teleop'] = self._parse('teleop')
-        return frame
+        return dict(
+            assessment or {'stamp_ns': None, 'scores': {}, 'error': None},
+            skeleton=self._parse('skeleton'), ghost=self._parse('ghost'),
+            top_joints=None if gradient is None else {
+                'method': self._values['gradient_method'], 'joints': gradient['top']},
+            suggested=None if suggested is None else frames.suggestion_of(
+                suggested['names'], suggested['position'], current, suggested['stamp_ns']),
+            teleop=self._parse('teleop'))
 
     # -- message contents (each from one message; no scoring) ------------------------------
 
