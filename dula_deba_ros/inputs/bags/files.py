@@ -41,13 +41,20 @@ def qualified_topic(topic: str) -> str:
     return topic if topic.startswith('/') else '/' + topic
 
 
-def _storage(path: pathlib.Path, storage: Optional[str]) -> StoragePlugin:
-    """The storage plugin named, or else the one the path's suffix implies (mcap by default)."""
+def new_writer(path: pathlib.Path, storage: Optional[str]) -> Writer:
+    """A rosbags Writer (format 9) for a new bag, of the storage named or the suffix implies.
+
+    Raises:
+        ConfigError: An unknown storage.
+        FileExistsError: ``path`` exists.
+    """
     if storage is None:
         storage = 'sqlite3' if path.suffix in ('.db3', '.sqlite3') else 'mcap'
     if storage not in STORAGES:
         raise ConfigError(f'storage {storage!r} is not one of {sorted(STORAGES)}')
-    return STORAGES[storage]
+    if path.exists():
+        raise FileExistsError(f'{path}: exists already; not overwriting a bag')
+    return Writer(path, version=9, storage_plugin=STORAGES[storage])
 
 
 def write_messages(path, messages: Iterable[tuple], *,
@@ -69,27 +76,33 @@ def write_messages(path, messages: Iterable[tuple], *,
             match its type; the message names the message's index and topic.
     """
     path = pathlib.Path(path)
-    plugin = _storage(path, storage)
-    if path.exists():
-        raise FileExistsError(f'{path}: exists already; not overwriting a bag')
     connections = {}
-    with Writer(path, version=9, storage_plugin=plugin) as writer:
+    with new_writer(path, storage) as writer:
         for index, (topic, timestamp_ns, msgtype, msg) in enumerate(messages):
             topic = qualified_topic(topic)
             where = f'message {index} on {topic}'
-            if msgtype not in TYPESTORE.types:
-                raise ConfigError(f'{where}: unknown message type {msgtype!r}')
-            if int(timestamp_ns) < 0:
-                raise ConfigError(f'{where}: negative timestamp {timestamp_ns} ns')
-            if (topic, msgtype) not in connections:
-                connections[topic, msgtype] = writer.add_connection(topic, msgtype,
-                                                                    typestore=TYPESTORE)
+            connection = connect(writer, connections, topic, msgtype, timestamp_ns, where)
             try:
                 data = TYPESTORE.serialize_cdr(msg, msgtype)
             except Exception as err:  # rosbags raises several types for a bad field
                 raise ConfigError(f'{where}: cannot serialize as {msgtype}: {err}') from err
-            writer.write(connections[topic, msgtype], int(timestamp_ns), data)
+            writer.write(connection, int(timestamp_ns), data)
     return path
+
+
+def connect(writer: Writer, connections: dict, topic: str, msgtype: str, timestamp_ns: int,
+            where: str):
+    """The writer's connection for ``(topic, msgtype)`` in ``connections``, added at first use.
+
+    Raises ConfigError, naming ``where``, for an unknown type or a negative timestamp.
+    """
+    if (topic, msgtype) not in connections:
+        if msgtype not in TYPESTORE.types:
+            raise ConfigError(f'{where}: unknown message type {msgtype!r}')
+        connections[topic, msgtype] = writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+    if int(timestamp_ns) < 0:
+        raise ConfigError(f'{where}: negative timestamp {timestamp_ns} ns')
+    return connections[topic, msgtype]
 
 
 def write_joint_states(path, time_s, names, positions_rad, *, topic: str = 'human/joint_states',
@@ -134,14 +147,7 @@ def write_joint_states(path, time_s, names, positions_rad, *, topic: str = 'huma
 
 
 def joint_state(stamp_ns: int, names: list, position_rad, frame_id: str = ''):
-    """A ``sensor_msgs/msg/JointState`` stamped ``stamp_ns`` (no velocities or efforts).
-
-    Args:
-        stamp_ns: The header stamp, nanoseconds (>= 0).
-        names: The joint names.
-        position_rad: The positions, radians, one per name.
-        frame_id: The header's frame_id.
-    """
+    """A ``sensor_msgs/msg/JointState`` stamped ``stamp_ns`` (>= 0), no velocities or efforts."""
     types = TYPESTORE.types
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     return types[JOINT_STATE](
@@ -348,20 +354,11 @@ class JointStateDecoder:
 
 
 def joint_state_messages(path, topic: str) -> Iterator[tuple]:
-    """Iterate over a topic of ``sensor_msgs/msg/JointState``, each message checked.
+    """Yield ``(index, where, timestamp_ns, msg, position)`` of a JointState topic, checked.
 
-    Args:
-        path: A bag directory or storage file.
-        topic: The topic.
-
-    Yields:
-        ``(index, where, timestamp_ns, msg, position)``: the message's 0-based number, its name
-        for errors (``'message 3 on /human/joint_states'``), its bag time, the message, and its
-        positions as floats (as many as its names).
-
-    Raises:
-        InputFileError: The topic is missing, empty or not JointState, a message's position
-            count disagrees with its names, or the bag is unreadable.
+    ``where`` names the message for errors (``'message 3 on /human/joint_states'``);
+    ``position`` is float, one per name. InputFileError: the topic is missing, empty or not
+    JointState, a message's position count disagrees with its names, or the bag is unreadable.
     """
     index = -1
     for index, (name, timestamp_ns, msgtype, msg) in enumerate(read_messages(path, [topic])):

@@ -23,14 +23,14 @@ import pathlib
 import sqlite3
 import time
 
-from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapWriter
 from ruamel.yaml import YAML
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs.bags.files import (
-    _MCAP_MAGIC, _storage, qualified_topic, TYPESTORE, whole_records_end)
+    _MCAP_MAGIC, connect, new_writer, qualified_topic, whole_records_end)
 
 # The closing records of an MCAP file without summary: DataEnd (crc 0), then the Footer
 # (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
@@ -89,14 +89,10 @@ class BagWriter:
 
     def __init__(self, path, *, storage: str = 'mcap', flush_period_s: float = 0.5):
         """Create the bag directory and its storage file."""
-        self.path = pathlib.Path(path)
-        plugin = _storage(self.path, storage)
         if not flush_period_s > 0:
             raise ConfigError(f'flush_period_s must be > 0, got {flush_period_s}')
-        if self.path.exists():
-            raise FileExistsError(f'{self.path}: exists already; not overwriting a bag')
-        self.flush_period_s = flush_period_s
-        self._writer = Writer(self.path, version=9, storage_plugin=plugin)
+        self.path, self.flush_period_s = pathlib.Path(path), flush_period_s
+        self._writer = new_writer(self.path, storage)
         self._writer.open()
         self._connections = {}
         self._flushed_at = time.monotonic()
@@ -111,15 +107,9 @@ class BagWriter:
             ConfigError: Unknown message type or a negative timestamp (naming the topic).
         """
         topic = qualified_topic(topic)
-        key = (topic, msgtype)
-        if key not in self._connections:
-            if msgtype not in TYPESTORE.types:
-                raise ConfigError(f'{topic}: unknown message type {msgtype!r}')
-            self._connections[key] = self._writer.add_connection(topic, msgtype,
-                                                                 typestore=TYPESTORE)
-        if int(timestamp_ns) < 0:
-            raise ConfigError(f'{topic}: negative timestamp {timestamp_ns} ns')
-        self._writer.write(self._connections[key], int(timestamp_ns), data)
+        connection = connect(self._writer, self._connections, topic, msgtype, timestamp_ns,
+                             topic)
+        self._writer.write(connection, int(timestamp_ns), data)
         self.written += 1
         self._unflushed += 1
         self.flush_if_due()
