@@ -133,10 +133,7 @@ def load_task(path: Optional[str]) -> dict:
     if path is None:
         return {}
     values = load_json_object(path)
-    try:
-        TaskParameters.from_mapping(values)
-    except ConfigError as error:
-        raise InputFileError(path, str(error)) from None
+    TaskParameters.from_file(values, {}, path)
     return values
 
 
@@ -158,10 +155,7 @@ def report(table: PostureTable, args: argparse.Namespace, task: Mapping[str, obj
     Returns:
         The exit status, 0.
     """
-    try:
-        parameters = TaskParameters.from_mapping({**task, **table.task_columns})
-    except ConfigError as error:
-        raise InputFileError(task_source, str(error)) from None
+    parameters = TaskParameters.from_file(task, table.task_columns, task_source)
     columns = score_columns(rula(table.angles_deg, parameters, thresholds),
                             reba(table.angles_deg, parameters, thresholds))
     if args.surrogates or args.gradient:

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from dula_deba_ros.ergonomics.bands import as_int8, maximum
-from dula_deba_ros.ergonomics.joints import JOINT_INDEX, NUM_JOINTS, SIDES
+from dula_deba_ros.ergonomics.joints import as_postures, JOINT_INDEX, NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import JointError
 
@@ -24,15 +24,6 @@ CHUNK_POSTURES = 8192
 # Batches of at most this many postures are scored posture by posture with Python numbers:
 # the same rules, without numpy's per-call overhead (one posture: ~0.05 ms instead of ~0.5).
 SMALL_BATCH = 4
-
-
-def _postures(angles_deg):
-    """Return postures as a float array, checking their shape (..., 22)."""
-    angles_deg = np.asarray(angles_deg, dtype=float)
-    if angles_deg.shape[-1:] != (NUM_JOINTS,):
-        raise JointError(f'postures must have shape (..., {NUM_JOINTS}), '
-                         f'got {angles_deg.shape}')
-    return angles_deg
 
 
 def _axial_fields(columns, t: Thresholds) -> dict:
@@ -147,7 +138,7 @@ class ErgonomicInputs:
         """
         if side not in SIDES:
             raise JointError(f'unknown side {side!r}; expected one of {SIDES}')
-        columns = np.moveaxis(_postures(angles_deg), -1, 0)
+        columns = np.moveaxis(as_postures(angles_deg), -1, 0)
         return cls(**_axial_fields(columns, thresholds), **_arm_fields(columns, side, thresholds))
 
 
@@ -169,7 +160,7 @@ class PostureBatch:
     def __init__(self, angles_deg: np.ndarray, values: dict,
                  thresholds: Thresholds = Thresholds()):
         """Flatten ``angles_deg`` (..., 22), degrees, and ``values`` to the batch shape."""
-        self._angles = _postures(angles_deg)
+        self._angles = as_postures(angles_deg)
         self.thresholds = thresholds
         self.shape = np.broadcast_shapes(self._angles.shape[:-1],
                                          *(np.shape(value) for value in values.values()))

@@ -142,19 +142,12 @@ class RangeOfMotion:
                 | (angles_deg > self.upper_deg + atol_deg))
 
 
-def check_rom_margin(margin_deg: float) -> float:
-    """Return ``margin_deg`` as a float if it is >= 0 (``inf`` turns the check off).
-
-    Raises:
-        ConfigError: The margin is negative or NaN.
-    """
-    try:
-        margin = float(margin_deg)
-    except (TypeError, ValueError):
-        raise ConfigError(f'rom_margin_deg must be a number, got {margin_deg!r}') from None
-    if not margin >= 0:
-        raise ConfigError(f'rom_margin_deg must be >= 0 deg, got {margin_deg}')
-    return margin
+def as_postures(angles) -> np.ndarray:
+    """Return postures as a float array, checking their shape (..., 22)."""
+    angles = np.asarray(angles, dtype=float)
+    if angles.shape[-1:] != (NUM_JOINTS,):
+        raise JointError(f'postures must have shape (..., {NUM_JOINTS}), got {angles.shape}')
+    return angles
 
 
 def check_range_of_motion(angles_rad: np.ndarray,
@@ -182,10 +175,13 @@ def check_range_of_motion(angles_rad: np.ndarray,
             posture's index, up to three joints.
         ConfigError: ``margin_deg`` is negative or NaN.
     """
-    angles = np.asarray(angles_rad, dtype=float)
-    if angles.shape[-1:] != (NUM_JOINTS,):
-        raise JointError(f'postures must have shape (..., {NUM_JOINTS}), got {angles.shape}')
-    margin_rad = np.deg2rad(check_rom_margin(margin_deg))
+    angles = as_postures(angles_rad)
+    try:
+        margin_rad = np.deg2rad(float(margin_deg))
+    except (TypeError, ValueError):
+        raise ConfigError(f'rom_margin_deg must be a number, got {margin_deg!r}') from None
+    if not margin_rad >= 0:
+        raise ConfigError(f'rom_margin_deg must be >= 0 deg, got {margin_deg}')
     if rom is None:
         lower, upper = _LOWER_RAD, _UPPER_RAD
     else:

@@ -1,20 +1,17 @@
 """Task parameters (spec section 5): what joint angles cannot show, scalars or per posture."""
 from dataclasses import dataclass, fields
-from functools import cached_property
+from functools import cached_property, partial
 from typing import Mapping, Optional
 
 import numpy as np
 
-from dula_deba_ros.exceptions import TaskParameterError
+from dula_deba_ros.exceptions import ConfigError, InputFileError, TaskParameterError
 
 LOAD_MODES = ('intermittent', 'static', 'repeated')
 FORCE_RULES = ('worksheet', 'paper')
 REBA_LEGS = ('bilateral', 'walking', 'sitting', 'unilateral')
 COUPLINGS = (0, 1, 2, 3)
 
-_BOOL_FIELDS = ('shoulder_raised', 'arm_supported', 'shock', 'legs_supported',
-                'trunk_supported', 'muscle_use', 'activity_static', 'activity_repeated',
-                'activity_rapid')
 _CHOICES = {'load_mode': LOAD_MODES, 'force_rule': FORCE_RULES, 'legs': REBA_LEGS}
 # Optional group-B (neck, trunk, legs) values of RULA; None means "same as group A".
 _GROUP_B = {'muscle_use_b': 'muscle_use', 'load_kg_b': 'load_kg', 'load_mode_b': 'load_mode',
@@ -54,6 +51,18 @@ def _as_choice(name, value, choices):
     if bad:
         raise TaskParameterError(f'task parameter {name} must be one of {choices}, got {bad}')
     return array
+
+
+def _as_coupling(name, value):
+    array = np.asarray(value)
+    if array.dtype.kind not in 'iu' or not np.isin(array, COUPLINGS).all():
+        raise TaskParameterError(f'task parameter {name} must be an integer 0..3, got {value!r}')
+    return array.astype(np.int8)
+
+
+# The check of each field that is not a boolean; a group-B field has its group-A field's.
+_CHECKS = {'load_kg': _as_load, 'coupling': _as_coupling,
+           **{name: partial(_as_choice, choices=choices) for name, choices in _CHOICES.items()}}
 
 
 def _codes(array, choices):
@@ -113,37 +122,19 @@ class TaskParameters:
 
     def __post_init__(self):
         """Validate every field and store it as a numpy array."""
-        for name in _BOOL_FIELDS:
-            self._set(name, _as_bool(name, getattr(self, name)))
-        self._set('load_kg', _as_load('load_kg', self.load_kg))
-        for name, choices in _CHOICES.items():
-            self._set(name, _as_choice(name, getattr(self, name), choices))
-        coupling = np.asarray(self.coupling)
-        if coupling.dtype.kind not in 'iu' or not np.isin(coupling, COUPLINGS).all():
-            raise TaskParameterError(
-                f'task parameter coupling must be an integer 0..3, got {self.coupling!r}')
-        self._set('coupling', coupling.astype(np.int8))
-        for name, group_a in _GROUP_B.items():
-            value = getattr(self, name)
-            if value is None:
-                continue
-            if name == 'load_kg_b':
-                self._set(name, _as_load(name, value))
-            elif name == 'load_mode_b':
-                self._set(name, _as_choice(name, value, LOAD_MODES))
-            else:
-                self._set(name, _as_bool(name, value))
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is not None or f.name not in _GROUP_B:
+                check = _CHECKS.get(_GROUP_B.get(f.name, f.name), _as_bool)
+                object.__setattr__(self, f.name, check(f.name, value))
+        shapes = {f.name: np.shape(getattr(self, f.name)) for f in fields(self)
+                  if getattr(self, f.name) is not None}
         try:
-            np.broadcast_shapes(*(np.shape(getattr(self, f.name)) for f in fields(self)
-                                  if getattr(self, f.name) is not None))
+            np.broadcast_shapes(*shapes.values())
         except ValueError:
-            shapes = {f.name: np.shape(getattr(self, f.name)) for f in fields(self)
-                      if getattr(self, f.name) is not None and np.ndim(getattr(self, f.name))}
+            shapes = {name: shape for name, shape in shapes.items() if shape}
             raise TaskParameterError(
                 f'task parameter arrays do not broadcast together: {shapes}') from None
-
-    def _set(self, name, value):
-        object.__setattr__(self, name, value)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> 'TaskParameters':
@@ -153,6 +144,19 @@ class TaskParameters:
         if unknown:
             raise TaskParameterError(f'unknown task parameters {unknown}; known: {sorted(known)}')
         return cls(**values)
+
+    @classmethod
+    def from_file(cls, values: Mapping[str, object], columns: Mapping[str, object],
+                  source: str) -> 'TaskParameters':
+        """:meth:`from_mapping` of ``values`` with per-row ``columns`` (they override) over them.
+
+        Raises:
+            InputFileError: A parameter is unknown or bad; the error names ``source``.
+        """
+        try:
+            return cls.from_mapping({**values, **columns})
+        except ConfigError as error:
+            raise InputFileError(source, str(error)) from None
 
     def group_b(self, name: str):
         """Return the RULA group-B value of ``name`` (muscle_use, load_kg, load_mode, shock)."""
@@ -173,7 +177,8 @@ class TaskParameters:
         ``load_mode_code``, ``load_mode_code_b`` and ``legs_code`` (int8) and
         ``paper_force_rule`` (bool).
         """
-        values = {name: getattr(self, name) for name in _BOOL_FIELDS + ('load_kg', 'coupling')}
+        values = {f.name: getattr(self, f.name) for f in fields(self)
+                  if f.name not in _CHOICES and f.name not in _GROUP_B}
         values.update({name: self.group_b(group_a) for name, group_a in _GROUP_B.items()
                        if name != 'load_mode_b'})
         values.update(load_mode_code=_codes(self.load_mode, LOAD_MODES),

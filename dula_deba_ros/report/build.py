@@ -22,7 +22,7 @@ from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS
 from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.exceptions import InputFileError
 from dula_deba_ros.inputs.sources import iter_recording, recording_kind, SourceOptions
 from dula_deba_ros.report.frames_csv import FRAME_COLUMNS, frame_columns
 from dula_deba_ros.report.moments import WorstMoments
@@ -175,14 +175,6 @@ class StageClock:
         self._last = now
 
 
-def chunk_task(task: Mapping, task_columns: Mapping, source: str) -> TaskParameters:
-    """Task parameters of a chunk: ``task`` with the chunk's per-frame columns over it."""
-    try:
-        return TaskParameters.from_mapping({**task, **task_columns})
-    except ConfigError as error:
-        raise InputFileError(source, str(error)) from None
-
-
 def build_report(path, out_dir, *, source: SourceOptions = SourceOptions(),
                  options: ReportOptions = ReportOptions(), surrogates: Optional[Mapping] = None,
                  kind: Optional[str] = None) -> ReportResult:
@@ -235,7 +227,7 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
         surrogates = {k: Surrogate.shipped(k) for k in ('dula', 'deba')}
     started = time.perf_counter()
     # One object for the chunks without task columns: the scorers' task-only memo carries over.
-    common_task = chunk_task(options.task, {}, options.task_source)
+    common_task = TaskParameters.from_file(options.task, {}, options.task_source)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     columns = FRAME_COLUMNS + (PART_COLUMNS if options.parts else ())
@@ -250,8 +242,8 @@ def report_chunks(chunks: Iterable, out_dir, *, name: str, kind: str, neutral=()
             if acc.start_time_s is None:
                 acc.start_time_s = float(chunk.time_s[0])
             time_s = chunk.time_s - acc.start_time_s
-            task = (chunk_task(options.task, chunk.task_columns, name) if chunk.task_columns
-                    else common_task)
+            task = (TaskParameters.from_file(options.task, chunk.task_columns, name)
+                    if chunk.task_columns else common_task)
             acc.task_columns.update(chunk.task_columns)
             results = {'rula': rula(chunk.angles_deg, task, options.thresholds),
                        'reba': reba(chunk.angles_deg, task, options.thresholds)}
