@@ -226,7 +226,7 @@ def recover_bag(path) -> Recovery:
             raise InputFileError(str(db3), f'damaged database: {check}')
     files = mcaps or db3s
     connections, counts, start_ns, end_ns = [], {}, None, 0
-    for number, storage_file in enumerate(files):
+    for storage_file in files:
         try:
             with Reader(storage_file) as reader:
                 for connection in reader.connections:
