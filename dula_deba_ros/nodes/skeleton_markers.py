@@ -137,12 +137,12 @@ class SkeletonPublisher:
     Args:
         node: The monitor node.
         values: Its parameter values, validated (``skeleton``, ``skeleton_method``,
-            ``frame_id``, ``markers_max_rate_hz``, ``human_height_m``).
+            ``frame_id``, ``markers_max_rate_hz``).
         methods: The methods the monitor scores.
-        human: Its human model, if it has one; default a HumanModel of ``human_height_m``.
+        human: Its human model.
     """
 
-    def __init__(self, node, values: dict, methods, human=None):
+    def __init__(self, node, values: dict, methods, human):
         """Create the publishers; publish the description once (transient local)."""
         method = values['skeleton_method']
         self._values, self._method = values, method
@@ -150,9 +150,6 @@ class SkeletonPublisher:
         if values['skeleton'] and not self._enabled:
             node.get_logger().warning(f'no skeleton: skeleton_method {method} is not among '
                                       f'the methods scored ({", ".join(methods)})')
-        if human is None:
-            from dula_deba_ros.kinematics.human import HumanModel
-            human = HumanModel(values['human_height_m'])
         self._model = SkeletonModel(human)
         self._publisher = node.create_publisher(MarkerArray, SKELETON_TOPIC, 10)
         self._gate = _RateGate(self._publisher, values['markers_max_rate_hz'])
@@ -181,25 +178,23 @@ class SkeletonPublisher:
 
 
 class GhostPublisher:
-    """The optimizer's suggested posture as a translucent skeleton (transient local).
+    """The optimizer's suggested posture as a translucent skeleton in ``world`` (transient local).
 
     Args:
         node: The optimizer node.
         human: Its human model.
-        frame_id: Frame of the markers.
     """
 
-    def __init__(self, node, human, frame_id: str = 'world'):
+    def __init__(self, node, human):
         """Create the publisher."""
         self._model = SkeletonModel(human)
-        self._frame_id = frame_id
         self._publisher = node.create_publisher(MarkerArray, GHOST_TOPIC, LATCHED_QOS)
 
     def publish(self, angles_rad, stamp) -> None:
         """Publish the ghost of a canonical posture (22,), radians."""
         figure = self._model.figure(angles_rad)
         self._publisher.publish(figure_markers(figure, [GHOST_COLOR] * len(SEGMENTS), stamp,
-                                               self._frame_id, ns='suggested'))
+                                               'world', ns='suggested'))
 
 
 def arm_markers(points_m, ns: str, rgba, stamp, frame_id: str) -> list:
