@@ -15,11 +15,11 @@ from geometry_msgs.msg import Point
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.nodes.gradient_arrows import GROUP_NAMES
+from dula_deba_ros.nodes.skeleton_markers import _marker
 
 HARDWARE_ID = 'human'
 # Arrow colours (RGBA) per surrogate, as in the paper's figures: DULA orange, DEBA violet.
@@ -94,14 +94,11 @@ class MarkerBuilder:
         self._array = MarkerArray()
         self._markers = {}
         for method in methods:
-            r, g, b, a = ARROW_COLORS.get(method, (1.0, 1.0, 1.0, 1.0))
             for index, name in enumerate(GROUP_NAMES):
-                marker = Marker(ns=f'{method}_gradient', id=index, type=Marker.ARROW,
-                                text=name, points=[Point(), Point()])
                 # ARROW with points: x shaft diameter, y head diameter, z head length (m).
-                marker.scale.x, marker.scale.y, marker.scale.z = 0.012, 0.025, 0.03
-                marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
-                marker.pose.orientation.w = 1.0
+                marker = _marker(f'{method}_gradient', index, Marker.ARROW, ARROW_COLORS[method],
+                                 (0.012, 0.025, 0.03), Time(), '', text=name,
+                                 points=[Point(), Point()])
                 marker.lifetime.sec = 1
                 self._markers[method, index] = marker
         self._array.markers = list(self._markers.values())
