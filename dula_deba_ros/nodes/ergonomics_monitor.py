@@ -74,8 +74,7 @@ OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 
 def parameter_specs() -> list:
     """Every parameter of the node, with its default and description."""
-    specs = scoring_parameter_specs()
-    specs += [
+    return scoring_parameter_specs() + [
         ParameterSpec('methods', list(METHODS), f'methods to score, a subset of {METHODS}',
                       read_only=True, list_of_str=True),
         ParameterSpec('side', 'worse', 'side published on the score and gradient topics, one '
@@ -116,7 +115,6 @@ def parameter_specs() -> list:
                       'middleware at start-up; false: as messages, which rclpy converts in '
                       'about 0.2 ms more)', read_only=True),
     ]
-    return specs
 
 
 def check_options(values: dict) -> MonitorConfig:
@@ -143,11 +141,12 @@ class ErgonomicsMonitor(Node):
                 self.get_logger().warning(
                     f'{kind.upper()} was trained with other thresholds '
                     f'({surrogate.thresholds.as_dict()}); its scores follow those')
+        from dula_deba_ros.kinematics.human import HumanModel
+        human = HumanModel(self._values['human_height_m'])
         self._arrow_model = None
         if any(m in config.methods for m in SURROGATES):
-            from dula_deba_ros.kinematics.human import HumanModel
             from dula_deba_ros.nodes.gradient_arrows import ArrowModel
-            self._arrow_model = ArrowModel(HumanModel(self._values['human_height_m']))
+            self._arrow_model = ArrowModel(human)
         # A batch publishes up to MAX_BATCH messages on each topic at once: the writers keep a
         # second of them until delivered (OUTPUT_QOS). No QoS event handlers on the writers:
         # rclpy adds two to each by default (incompatible QoS and type warnings, which the
@@ -163,8 +162,7 @@ class ErgonomicsMonitor(Node):
         self._gradient_pubs = {m: publisher(JointState, f'ergonomics/{m}_gradient')
                                for m in config.methods if m in SURROGATES}
         self._marker_pub = publisher(MarkerArray, 'ergonomics/markers', 10)
-        self._skeleton = SkeletonPublisher(self, self._values, config.methods, getattr(
-            self._arrow_model, 'human', None))
+        self._skeleton = SkeletonPublisher(self, self._values, config.methods, human)
         # The assessment goes out as CDR bytes written directly (a fifth of rclpy's message
         # conversion time), where they read back exactly on this RMW; else as a message.
         self._cdr = DiagnosticSerializer(messages.HARDWARE_ID)
@@ -227,10 +225,9 @@ class ErgonomicsMonitor(Node):
         rng = np.random.default_rng(0)
         for n in (1, 3, 9, 17, MAX_BATCH):
             assessment = self._assessor.assess(rng.normal(0.0, 0.3, (n, NUM_JOINTS)))
+            # The statuses take every surrogate's gradient (its norm is a key-value).
             for index in range(n):
                 self._cdr.serialize(assessment.statuses(index), 0, 0)
-                for method in self._gradient_pubs:
-                    assessment.gradient(method)
         return self._assessor.assess(np.zeros((1, NUM_JOINTS))).statuses(0)
 
     def _apply(self, values: dict, config) -> None:
