@@ -182,6 +182,8 @@ class Assessment:
     angles_rad: np.ndarray
     results: dict
     side: str
+    # Arrays computed once per method: ``(name, method)`` to array.
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __len__(self) -> int:
         """Number of postures."""
@@ -198,11 +200,6 @@ class Assessment:
         if method in SURROGATES:
             return (result.left > result.right).astype(np.intp)
         return np.asarray(result.worse_side, dtype=np.intp)
-
-    @cached_property
-    def _cache(self) -> dict:
-        """Arrays computed once per method: ``(name, method)`` to array."""
-        return {}
 
     def score(self, method: str) -> np.ndarray:
         """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
