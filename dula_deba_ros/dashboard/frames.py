@@ -107,11 +107,9 @@ def suggestion_of(names: Sequence[str], suggested_rad: Sequence[float],
         ``{'stamp_ns', 'joints': [{'joint', 'suggested_deg', 'now_deg', 'change_deg'}]}``;
         without a current posture the joints farthest from 0 are listed.
     """
-    rows = []
-    for name, value in zip(names, suggested_rad):
-        now = None if current is None else current.get(name)
-        change = abs(value - now) if now is not None else abs(value)
-        rows.append((change, name, value, now))
+    current = current or {}
+    rows = [(abs(value - current.get(name, 0.0)), name, value, current.get(name))
+            for name, value in zip(names, suggested_rad)]
     rows.sort(key=lambda row: -row[0])
     return {'stamp_ns': int(stamp_ns), 'joints': [
         {'joint': n, 'suggested_deg': round(math.degrees(v), 1),

@@ -342,9 +342,8 @@ class DashboardServer:
             return web.Response(status=503, text='too many connections\n')
         ws = web.WebSocketResponse(heartbeat=self.config.heartbeat_s, max_msg_size=1024,
                                    timeout=1.0, compress=False)
-        transport = request.transport
         await ws.prepare(request)
-        client = Client(ws=ws, address=address, transport=transport)
+        client = Client(ws=ws, address=address, transport=request.transport)
         self._clients.add(client)
         if self._latest_text is not None:
             client.offer(self._latest_text)
@@ -377,8 +376,8 @@ class DashboardServer:
                     await asyncio.wait_for(ws.close(code=1008, message=b'read-only'), 1.0)
                 except (asyncio.TimeoutError, ConnectionError):
                     pass
-            if transport is not None:
-                transport.abort()
+            if client.transport is not None:
+                client.transport.abort()
         return ws
 
     async def _send(self, client: Client) -> None:

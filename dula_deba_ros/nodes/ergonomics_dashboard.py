@@ -28,7 +28,6 @@ A message that cannot be read is counted and logged (throttled), never fatal. Pu
 sent and dropped, connections refused or closed and why.
 """
 import json
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -91,7 +90,6 @@ class ErgonomicsDashboard(Node):
         self._raw = {}
         self._parsed = {}
         self.bad_messages = 0
-        self._last_error_s = -float('inf')
         topics = _TOPICS + ((f'ergonomics/{values["gradient_method"]}_gradient', JointState,
                              1, 'gradient'),)
         self._types = {field: kind for _, kind, _, field in topics}
@@ -123,17 +121,12 @@ class ErgonomicsDashboard(Node):
             content = getattr(self, f'_content_{field}')(
                 deserialize_message(raw, self._types[field]))
         except Exception as error:  # noqa: B902 - a bad message is counted, never fatal
-            self._bad(field, error)
+            self.bad_messages += 1  # only the server's thread writes it
+            self.get_logger().error(f'{field}: message not shown: {error}',
+                                    throttle_duration_sec=self._values['error_throttle_s'])
             content = None
         self._parsed[field] = (raw, content)
         return content
-
-    def _bad(self, field: str, error: Exception) -> None:
-        self.bad_messages += 1  # only the server's thread writes it
-        now = time.monotonic()
-        if now - self._last_error_s >= self._values['error_throttle_s']:
-            self._last_error_s = now
-            self.get_logger().error(f'{field}: message not shown: {error}')
 
     def _snapshot(self):
         """The newest frame (runs in the server's thread)."""
@@ -141,7 +134,6 @@ class ErgonomicsDashboard(Node):
         if assessment is None and self._parse('teleop') is None:
             return None
         gradient = self._parse('gradient')
-        current = None if gradient is None else gradient['posture']
         suggested = self._parse('suggested')
         return dict(
             assessment or {'stamp_ns': None, 'scores': {}, 'error': None},
@@ -149,7 +141,7 @@ class ErgonomicsDashboard(Node):
             top_joints=None if gradient is None else {
                 'method': self._values['gradient_method'], 'joints': gradient['top']},
             suggested=None if suggested is None else frames.suggestion_of(
-                suggested['names'], suggested['position'], current, suggested['stamp_ns']),
+                current=(gradient or {}).get('posture'), **suggested),
             teleop=self._parse('teleop'))
 
     # -- message contents (each from one message; no scoring) ------------------------------
@@ -182,7 +174,7 @@ class ErgonomicsDashboard(Node):
         if len(msg.position) != len(msg.name):
             raise ConfigError(f'optimal_posture has {len(msg.name)} names and '
                               f'{len(msg.position)} positions')
-        return {'names': list(msg.name), 'position': list(msg.position),
+        return {'names': list(msg.name), 'suggested_rad': list(msg.position),
                 'stamp_ns': stamp_ns(msg.header.stamp)}
 
     def _content_teleop(self, msg: String) -> dict:
