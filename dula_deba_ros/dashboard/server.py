@@ -44,7 +44,6 @@ from dula_deba_ros.exceptions import ConfigError
 _LOG = logging.getLogger(__name__)
 STATIC_DIR = pathlib.Path(__file__).resolve().parent / 'static'
 MAX_RATE_HZ = 30.0
-_LOOPBACK_NAMES = ('localhost', 'localhost.')
 _CSP = ("default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; "
         "connect-src 'self'; img-src data:; base-uri 'none'; form-action 'none'; "
         "frame-ancestors 'none'")
@@ -52,7 +51,7 @@ _CSP = ("default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inlin
 
 def is_loopback(host: str) -> bool:
     """Whether ``host`` (an address or ``localhost``) is on the loopback interface."""
-    if host.lower() in _LOOPBACK_NAMES:
+    if host.lower() in ('localhost', 'localhost.'):
         return True
     try:
         return ipaddress.ip_address(host.strip('[]')).is_loopback
@@ -209,6 +208,7 @@ class DashboardServer:
         Raises:
             ConfigError: The address cannot be bound (in use, not this machine's).
         """
+        self._dirty = asyncio.Event()  # before the loop: notify() may use it from then on
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
                                         name='dashboard-server')
@@ -236,7 +236,7 @@ class DashboardServer:
             return
         self._notified = True
         try:
-            self._loop.call_soon_threadsafe(self._set_dirty)
+            self._loop.call_soon_threadsafe(self._dirty.set)
         except RuntimeError:  # the loop is closed: the server has stopped
             pass
 
@@ -272,7 +272,6 @@ class DashboardServer:
                            reuse_address=True)
         await site.start()
         self.port = site._server.sockets[0].getsockname()[1]
-        self._dirty = asyncio.Event()
         self._broadcaster = asyncio.get_running_loop().create_task(self._broadcast())
 
     async def _stop(self) -> None:
@@ -280,10 +279,6 @@ class DashboardServer:
         for client in list(self._clients):
             client.transport.abort()
         await self._runner.cleanup()
-
-    def _set_dirty(self) -> None:
-        self._notified = False
-        self._dirty.set()
 
     async def _broadcast(self) -> None:
         """Build a frame when notified, at most ``max_rate_hz`` times a second."""
@@ -295,6 +290,7 @@ class DashboardServer:
             if wait_s > 0:
                 await asyncio.sleep(wait_s)
             self._dirty.clear()
+            self._notified = False  # news from now on makes the next frame
             try:
                 frame = self._snapshot()
             except Exception:  # noqa: B902 - a bad message must not stop the dashboard
