@@ -245,12 +245,8 @@ class SurrogateObjective(PostureObjective):
         if self.stage_shaping:
             return np.array([self.value(x) for x in np.asarray(angles_rad, dtype=float)])
         angles_deg = np.rad2deg(clip_to_domain(angles_rad).astype(np.float32))
-        joints = self._encoder.joints(angles_deg, self.side)
-        # Filled in place: ``encoding.encode`` (float64 joints, broadcast task columns) takes
-        # ten times as long for a CEM population.
-        x = np.empty((len(joints), self._encoder.n_features), dtype=np.float32)
-        x[:, :self._n_joints] = joints
-        x[:, self._n_joints:] = self._tasks32
+        # The task's features encoded once (``_tasks32``), not per call as ``encoding.encode``.
+        x = self._encoder.encode(angles_deg, self.side, self._tasks32)
         return self._own.values_and_feature_gradients(x, False)[0].astype(float) + self._activity
 
     def continuation(self) -> tuple[PostureObjective, ...]:

@@ -113,12 +113,11 @@ def encode(kind: str, angles_deg: np.ndarray, task: TaskParameters = TaskParamet
     """
     # The encoder imports this module's feature names, hence the late import.
     from dula_deba_ros.surrogates.side_encoder import side_encoder
-    joints = side_encoder(check_kind(kind)).joints(np.asarray(angles_deg, dtype=float), side)
-    shape = np.broadcast_shapes(joints.shape[:-1], *(np.shape(v) for v in (
+    angles_deg = np.asarray(angles_deg, dtype=float)
+    shape = np.broadcast_shapes(angles_deg.shape[:-1], *(np.shape(v) for v in (
         task.load_kg, task.shock, task.coupling)))
-    joints = np.broadcast_to(joints, shape + joints.shape[-1:])
-    return np.concatenate([joints.astype(np.float32), task_features(kind, task, shape)],
-                          axis=-1)
+    return side_encoder(check_kind(kind)).encode(angles_deg, side,
+                                                 task_features(kind, task, shape))
 
 
 def activity(kind: str, task: TaskParameters) -> np.ndarray:

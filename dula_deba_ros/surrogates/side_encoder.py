@@ -64,6 +64,24 @@ class SideEncoder:
                                              angles_deg[..., _LEFT_KNEE])
         return out
 
+    def encode(self, angles_deg: np.ndarray, side: str, tasks: np.ndarray) -> np.ndarray:
+        """Encoded rows of one side, float32, filled in place.
+
+        Args:
+            angles_deg: Postures, (..., 22), degrees.
+            side: The side to encode; the left side is mirrored onto the right.
+            tasks: Task features, broadcasting to (..., n_task).
+
+        Returns:
+            Inputs, (..., n_features), float32.
+        """
+        joints = self.joints(angles_deg, side)
+        shape = np.broadcast_shapes(joints.shape[:-1], np.shape(tasks)[:-1])
+        x = np.empty(shape + (self.n_features,), dtype=np.float32)
+        x[..., :self.n_joints] = joints
+        x[..., self.n_joints:] = tasks
+        return x
+
     def encode_both(self, angles_deg: np.ndarray, tasks: np.ndarray) -> np.ndarray:
         """Encoded rows of both sides, float32: right rows first, then left.
 
