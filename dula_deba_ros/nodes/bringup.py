@@ -19,6 +19,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from dula_deba_ros.nodes.runner import stamp_ns
@@ -162,7 +163,9 @@ def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None
     """Run the task without and with each feedback and write the report; return its summary."""
     from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
-    rclpy.init(args=args)
+    # Without rclpy's signal handlers, as in run_nodes: Ctrl-C is a KeyboardInterrupt on this
+    # thread, and the context is shut down here, after the nodes, not from a thread of rclpy's.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     dashboard = None
     try:
         with limited_threads(1):
