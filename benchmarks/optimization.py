@@ -156,7 +156,7 @@ def trajectories(human: HumanModel, rate_hz: float) -> dict:
     from dula_deba_ros.simulation.tasks import make_task, TASK_TYPES
     out = {}
     recording = read_mvnx(KICKING)
-    every = max(1, int(round(recording.frame_rate_hz / rate_hz)))
+    every = max(1, int(round(recording.header.frame_rate_hz / rate_hz)))
     out['kicking-003'] = np.clip(np.deg2rad(recording.angles_deg[::every]), human.lower_rad,
                                  human.upper_rad)
     motion = HumanMotion(human)

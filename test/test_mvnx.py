@@ -113,14 +113,15 @@ def test_reads_the_real_recording(kicking):
     assert kicking.angles_deg.shape == (n_normal, 22)
     assert kicking.segment_positions_m.shape == (n_normal, 23, 3)
     assert kicking.segment_quats_wxyz.shape == (n_normal, 23, 4)
-    assert kicking.frame_rate_hz == 240.0 and kicking.version == '3'
-    assert kicking.subject == 'My MVN System'
-    assert kicking.joint_names[0] == 'jL5S1' and kicking.joint_names[6] == 'jRightC7Shoulder'
+    header = kicking.header
+    assert header.frame_rate_hz == 240.0 and header.version == '3'
+    assert header.subject == 'My MVN System'
+    assert header.joint_names[0] == 'jL5S1' and header.joint_names[6] == 'jRightC7Shoulder'
     np.testing.assert_array_equal(kicking.frame_index, np.arange(n_normal))
     assert kicking.time_s[0] == 0.0 and np.all(np.diff(kicking.time_s) > 0)
     # ``time`` is whole milliseconds of a 240 Hz clock.
     np.testing.assert_allclose(kicking.time_s, np.arange(n_normal) / 240.0, atol=1e-3)
-    assert kicking.source.endswith('kicking-003.mvnx')
+    assert header.source.endswith('kicking-003.mvnx') and kicking.start == 0
 
 
 def test_kicking_knee_flexes_and_standing_is_neutral(kicking):
@@ -223,8 +224,9 @@ def test_synthetic_version_4_maps_known_poses(tmp_path):
         frame_xml({'T8': rolled, 'Pelvis': heading}, time='50'),
         frame_xml({'T8': axis_quat([0, 0, 1], 30)}, time='67')])
     rec = read_mvnx(path)
-    assert rec.version == '4' and rec.frame_rate_hz == 60.0 and rec.subject == 'synthetic'
-    assert rec.joint_names == JOINTS_V4
+    header = rec.header
+    assert header.version == '4' and header.frame_rate_hz == 60.0
+    assert header.subject == 'synthetic' and header.joint_names == JOINTS_V4
     np.testing.assert_allclose(rec.time_s, [0.0, 0.017, 0.033, 0.05, 0.067])
     np.testing.assert_allclose(rec.angles_deg[0], 0.0, atol=1e-6)
     expected = {'right_knee_flexion': 45, 'right_elbow_flexion': 80, 'neck_rotation': 20,

@@ -16,7 +16,7 @@ are returned as recorded (:meth:`~dula_deba_ros.ergonomics.joints.RangeOfMotion.
 says where). A frame whose segment poses cannot be used (a zero-norm quaternion, coincident
 origins) raises ``InputFileError`` naming the frame and the segment, after the frames before it.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import logging
 from typing import Iterator, Optional
 
@@ -36,6 +36,8 @@ PARSERS = ('scan', 'xml')
 @dataclass(frozen=True)
 class MvnxChunk:
     """Consecutive data frames of an MVNX file, as yielded by :func:`iter_mvnx_frames`.
+
+    :func:`read_mvnx` returns one of every data frame (``start`` 0).
 
     Attributes:
         header: The file's header.
@@ -57,33 +59,9 @@ class MvnxChunk:
     angles_deg: np.ndarray
 
 
-@dataclass(frozen=True)
-class MvnxRecording:
-    """A whole MVNX recording, as read by :func:`read_mvnx`.
-
-    Attributes:
-        angles_deg: Canonical postures, shape (n_frames, 22), degrees, as recorded (not clipped).
-        time_s: Frame times, shape (n_frames,), seconds from the first data frame.
-        frame_rate_hz: The subject's ``frameRate``.
-        version: The MVNX format version (``'3'``, ``'4'``).
-        subject: The subject's ``label``.
-        joint_names: Xsens joint names, in the file's order.
-        segment_positions_m: Segment origins, shape (n_frames, 23, 3), metres, MVN order.
-        segment_quats_wxyz: Segment orientations, shape (n_frames, 23, 4), MVN order.
-        source: The file read.
-        frame_index: Xsens ``index`` attribute of each frame, shape (n_frames,).
-    """
-
-    angles_deg: np.ndarray
-    time_s: np.ndarray
-    frame_rate_hz: float
-    version: str
-    subject: str
-    joint_names: tuple[str, ...]
-    segment_positions_m: np.ndarray
-    segment_quats_wxyz: np.ndarray
-    source: str
-    frame_index: np.ndarray
+# The per-frame fields of MvnxChunk, which read_mvnx joins.
+_FRAME_FIELDS = ('time_s', 'frame_index', 'segment_positions_m', 'segment_quats_wxyz',
+                 'angles_deg')
 
 
 def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
@@ -110,9 +88,11 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             poses cannot be used; the message names the data frame (0-based) or element.
         ConfigError: An option is invalid.
     """
-    for block in iter_mvnx_blocks(path, chunk_size, trunk_reference=trunk_reference,
-                                  shoulder_reference=shoulder_reference, progress=progress,
-                                  parser=parser):
+    anatomy.AnatomyOptions(trunk_reference=trunk_reference)  # checks it
+    if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
+        raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
+                          f'{mvn_body.SHOULDER_REFERENCES}')
+    for block in iter_mvnx_blocks(path, chunk_size, progress=progress, parser=parser):
         chunk, error = mvnx_chunk(block, trunk_reference=trunk_reference,
                                   shoulder_reference=shoulder_reference)
         if len(chunk.time_s):
@@ -121,20 +101,15 @@ def iter_mvnx_frames(path, chunk_size: int = 1000, *, trunk_reference: str = 've
             raise error
 
 
-def iter_mvnx_blocks(path, chunk_size: int = 1000, *, trunk_reference: str = 'vertical',
-                     shoulder_reference: str = 'trunk', progress: bool = False,
+def iter_mvnx_blocks(path, chunk_size: int = 1000, *, progress: bool = False,
                      parser: str = 'scan') -> Iterator[mvnx_xml.FrameBlock]:
     """The frame blocks of :func:`iter_mvnx_frames` as read, before :func:`mvnx_chunk`.
 
-    Same arguments, blocks of the same frames and errors; the references are checked here
-    and used by :func:`mvnx_chunk` (every block holds every segment's pose).
+    Same arguments but the references (every block holds every segment's pose), blocks of the
+    same frames and errors.
     """
     if parser not in PARSERS:
         raise ConfigError(f'parser {parser!r} is not one of {PARSERS}')
-    anatomy.AnatomyOptions(trunk_reference=trunk_reference)  # checks it
-    if shoulder_reference not in mvn_body.SHOULDER_REFERENCES:
-        raise ConfigError(f'shoulder_reference {shoulder_reference!r} is not one of '
-                          f'{mvn_body.SHOULDER_REFERENCES}')
     if int(chunk_size) < 1:
         raise ConfigError(f'chunk_size must be at least 1, got {chunk_size}')
     read = mvnx_scan.iter_frame_blocks if parser == 'scan' else mvnx_xml.iter_frame_blocks
@@ -171,7 +146,7 @@ def mvnx_chunk(block: mvnx_xml.FrameBlock, *, trunk_reference: str = 'vertical',
 
 
 def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical',
-              shoulder_reference: str = 'trunk', parser: str = 'scan') -> MvnxRecording:
+              shoulder_reference: str = 'trunk', parser: str = 'scan') -> MvnxChunk:
     """Read a whole MVNX recording (version 3 or 4).
 
     Args:
@@ -182,7 +157,7 @@ def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical'
         parser: ``'scan'`` or ``'xml'`` (see :func:`iter_mvnx_frames`).
 
     Returns:
-        The recording; angles outside the ranges of motion are kept as recorded.
+        Every data frame as one chunk; angles outside the ranges of motion are kept as recorded.
 
     Raises:
         InputFileError: The file is missing, truncated, malformed or has no data frames.
@@ -193,16 +168,7 @@ def read_mvnx(path, *, progress: bool = False, trunk_reference: str = 'vertical'
                                    parser=parser))
     if not chunks:
         raise InputFileError(str(path), 'no data frames (type="normal") in <frames>')
-    header = chunks[0].header
     _LOG.debug('%s: %d data frames at %g Hz', path, sum(len(c.time_s) for c in chunks),
-               header.frame_rate_hz)
-
-    def joined(name):
-        return np.concatenate([getattr(c, name) for c in chunks])
-
-    return MvnxRecording(
-        angles_deg=joined('angles_deg'), time_s=joined('time_s'),
-        frame_rate_hz=header.frame_rate_hz, version=header.version, subject=header.subject,
-        joint_names=header.joint_names, segment_positions_m=joined('segment_positions_m'),
-        segment_quats_wxyz=joined('segment_quats_wxyz'), source=str(path),
-        frame_index=joined('frame_index'))
+               chunks[0].header.frame_rate_hz)
+    return replace(chunks[0], **{name: np.concatenate([getattr(c, name) for c in chunks])
+                                 for name in _FRAME_FIELDS})
