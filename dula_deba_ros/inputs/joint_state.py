@@ -112,15 +112,12 @@ def canonical_posture(names: Sequence[str], position: Sequence[float],
     neutral = check_neutral(neutral)
     values = _check_arrays(names, position, velocity, effort)
     which = name_set(names)
-    if which == 'human':
-        unknown = sorted(set(names) - _HUMAN)
-        if unknown:
-            raise JointError(f'unknown joints: {unknown}')
-        canonical = human_to_canonical(dict(zip(names, values)), neutral=neutral, strict=False)
-        return np.array([canonical[name] for name in CANONICAL_JOINTS], dtype=float), which
-    unknown = sorted(set(names) - _CANONICAL)
+    unknown = sorted(set(names) - (_HUMAN if which == 'human' else _CANONICAL))
     if unknown:
         raise JointError(f'unknown joints: {unknown}')
+    if which == 'human':
+        canonical = human_to_canonical(dict(zip(names, values)), neutral=neutral, strict=False)
+        return np.array([canonical[name] for name in CANONICAL_JOINTS], dtype=float), which
     missing = [name for name in CANONICAL_JOINTS if name not in names and name not in neutral]
     if missing:
         raise JointError(f'missing joints (name them in neutral_joints to assume 0): {missing}')

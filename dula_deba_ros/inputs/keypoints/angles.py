@@ -110,12 +110,11 @@ def keypoint_angles_deg(points_m, options: KeypointOptions) -> np.ndarray:
 
 def _angles_deg(points: np.ndarray, options: KeypointOptions, out) -> np.ndarray:
     """The angles of one frame (``out`` None) or of a chunk of frames into ``out``."""
+    xp, body = segment_vectors(points, options._plan, options.up_axis, one_frame=out is None)
     if out is None:
         # Floats raise no warnings (and numpy's errstate costs more than the frame).
-        xp, body = segment_vectors(points, options._plan, options.up_axis, one_frame=True)
         values = angles_rad(xp, body, options.anatomy)
     else:
-        xp, body = segment_vectors(points, options._plan, options.up_axis, one_frame=False)
         with np.errstate(invalid='ignore', divide='ignore'):
             values = angles_rad(xp, body, options.anatomy)
     for index in options._neutral_index:
