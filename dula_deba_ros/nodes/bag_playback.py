@@ -10,10 +10,7 @@ rclpy class of a type name for the node that creates publishers and subscription
 from dataclasses import dataclass
 import importlib
 import math
-import pathlib
 from typing import Iterable, Iterator, Optional
-
-from rosbags.highlevel import AnyReader
 
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.inputs.bags.files import read_messages, TYPESTORE
@@ -42,18 +39,6 @@ def check_rate(rate: float) -> float:
                                       and rate > 0):
         raise ConfigError(f'parameter rate must be a finite number > 0, got {rate!r}')
     return float(rate)
-
-
-def bag_topics(path) -> Optional[dict]:
-    """Return topic to message type of a readable bag, or None if rosbags cannot open it.
-
-    A truncated MCAP file (no footer) is left to :func:`schedule`, which reads what it can.
-    """
-    try:
-        with AnyReader([pathlib.Path(path)], default_typestore=TYPESTORE) as reader:
-            return {c.topic: c.msgtype for c in reader.connections}
-    except Exception:  # rosbags raises several types for a damaged bag
-        return None
 
 
 def schedule(path, topics: Optional[Iterable[str]] = None, rate: float = 1.0

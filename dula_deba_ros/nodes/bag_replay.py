@@ -13,8 +13,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from dula_deba_ros.exceptions import InputFileError
-from dula_deba_ros.inputs.bags.files import read_messages
-from dula_deba_ros.nodes.bag_playback import bag_topics, check_rate, message_class, schedule
+from dula_deba_ros.inputs.bags.files import bag_connections, qualified_topic, read_messages
+from dula_deba_ros.nodes.bag_playback import check_rate, message_class, schedule
 from dula_deba_ros.nodes.runner import declare, ParameterSpec, run_nodes
 
 NODE_NAME = 'bag_replay'
@@ -54,10 +54,9 @@ class BagReplay(Node):
         self._qos = QoSProfile(depth=values['qos_depth'])
         self._lock = threading.Lock()
         self._topic_publishers = {}
-        for topic, msgtype in (bag_topics(values['bag']) or {}).items():
-            if topics is None or topic in {t if t.startswith('/') else '/' + t
-                                           for t in topics}:
-                self._publisher(topic, msgtype)
+        for connection in bag_connections(values['bag']) or ():
+            if topics is None or connection.topic in map(qualified_topic, topics):
+                self._publisher(connection.topic, connection.msgtype)
         self.played = 0
         self.exit_status = 0
         self.finished = False

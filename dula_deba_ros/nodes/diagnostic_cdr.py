@@ -13,7 +13,8 @@ is mostly a join of cached blocks and alignment padding.
 The layout is plain (XCDR1) little-endian CDR after the 4-byte encapsulation header, as
 ``rclpy.serialization.serialize_message`` gives it (the only difference: padding bytes are
 zero here, whatever they are there). :func:`serializer_matches` checks that against the
-running RMW at start-up; where it does not match, the monitor publishes messages instead.
+running RMW at start-up (:func:`reads_back`, the check of the monitor's gradient bytes too);
+where it does not match, the monitor publishes messages instead.
 """
 from dataclasses import dataclass
 import struct
@@ -23,7 +24,7 @@ OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
 _HEADER = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
 _PACK_UINT32 = struct.Struct('<I').pack
-_PACK_STAMP = struct.Struct('<iI').pack
+STAMP = struct.Struct('<iI')  # header stamp: sec, nanosec
 # Strings (and key-value pairs) cached at most. Keys, names, messages and part scores repeat
 # and fill the first entries; continuous scores ('5.123') rarely repeat and are written anew
 # once the cache is full, so that its memory stays bounded (about 0.5 MB).
@@ -120,7 +121,7 @@ class DiagnosticSerializer:
         # A string's length (uint32) is 4-aligned: the padding a string leaves is written only
         # when a string or a uint32 follows; the status level (an octet) follows unaligned.
         frame, pad = string(frame_id)
-        parts = [_HEADER, _PACK_STAMP(sec, nanosec), frame, pad, _PACK_UINT32(len(statuses))]
+        parts = [_HEADER, STAMP.pack(sec, nanosec), frame, pad, _PACK_UINT32(len(statuses))]
         pad = b''
         for status in statuses:
             name, name_pad = string(status.name)
@@ -138,16 +139,22 @@ class DiagnosticSerializer:
         return b''.join(parts)
 
 
-def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence) -> bool:
-    """Whether ``serializer``'s bytes of sample ``statuses`` read back as the same message."""
-    from diagnostic_msgs.msg import DiagnosticArray
+def reads_back(data: bytes, msg) -> bool:
+    """Whether CDR ``data`` reads back as ``msg``, at the length rclpy serializes it to.
+
+    The check of every message the monitor writes directly, at its start-up.
+    """
     from rclpy.serialization import deserialize_message, serialize_message
-    data = serializer.serialize(statuses, 1, 2, 'frame')
     try:
-        msg = deserialize_message(data, DiagnosticArray)
+        return (len(data) == len(serialize_message(msg))
+                and deserialize_message(data, type(msg)) == msg)
     except Exception:  # noqa: B902 - any failure means: do not publish raw
         return False
-    return (len(serialize_message(msg)) == len(data)
-            and [(s.name, s.level[0], s.message, [(kv.key, kv.value) for kv in s.values])
-                 for s in msg.status]
-            == [(s.name, s.level, s.message, list(s.values)) for s in statuses])
+
+
+def serializer_matches(serializer: DiagnosticSerializer, statuses: Sequence) -> bool:
+    """Whether ``serializer``'s bytes of sample ``statuses`` read back as the same message."""
+    from builtin_interfaces.msg import Time
+    msg = diagnostic_array(statuses, Time(sec=1, nanosec=2), serializer.hardware_id)
+    msg.header.frame_id = 'frame'
+    return reads_back(serializer.serialize(statuses, 1, 2, 'frame'), msg)

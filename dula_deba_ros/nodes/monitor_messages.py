@@ -8,16 +8,16 @@ serializes a message at once, so reusing it is safe), and writes it as CDR bytes
 assessment's are :mod:`dula_deba_ros.nodes.diagnostic_cdr`'s.
 """
 import array
-import struct
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
 import numpy as np
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.nodes.diagnostic_cdr import reads_back, STAMP
 from dula_deba_ros.nodes.gradient_arrows import GROUP_NAMES
 from dula_deba_ros.nodes.skeleton_markers import _marker
 
@@ -25,7 +25,6 @@ HARDWARE_ID = 'human'
 # Arrow colours (RGBA) per surrogate, as in the paper's figures: DULA orange, DEBA violet.
 ARROW_COLORS = {'dula': (1.0, 0.5, 0.0, 1.0), 'deba': (0.6, 0.2, 0.9, 1.0)}
 _CANONICAL_NAMES = list(CANONICAL_JOINTS)
-_STAMP = struct.Struct('<iI')
 
 
 class GradientBuilder:
@@ -58,24 +57,20 @@ class GradientBuilder:
         position, effort = np.arange(1.0, n + 1.0) / 7.0, -np.arange(1.0, n + 1.0) / 9.0
         stamp = Time(sec=1234567, nanosec=7654321)
         data = serialize_message(self.build(position, effort, stamp))
-        marks = [data.find(_STAMP.pack(stamp.sec, stamp.nanosec)),
+        marks = [data.find(STAMP.pack(stamp.sec, stamp.nanosec)),
                  data.find(position.astype('<f8').tobytes()),
                  data.find(effort.astype('<f8').tobytes())]
         if min(marks) < 0:
             return False
         self._template, self._marks = bytearray(data), marks
-        check = self._cdr(position[::-1], effort[::-1], Time(sec=5, nanosec=6))
-        got = deserialize_message(check, JointState)
-        return (list(got.name) == _CANONICAL_NAMES and got.header.stamp.sec == 5
-                and got.header.stamp.nanosec == 6 and len(got.velocity) == 0
-                and list(got.position) == position[::-1].tolist()
-                and list(got.effort) == effort[::-1].tolist())
+        sample = position[::-1], effort[::-1], Time(sec=5, nanosec=6)
+        return reads_back(self._cdr(*sample), self.build(*sample))
 
     def _cdr(self, angles_rad, gradient, stamp) -> bytes:
         """The JointState of :meth:`build` as CDR bytes."""
         data = self._template
         at_stamp, at_position, at_effort = self._marks
-        _STAMP.pack_into(data, at_stamp, stamp.sec, stamp.nanosec)
+        STAMP.pack_into(data, at_stamp, stamp.sec, stamp.nanosec)
         size = 8 * len(_CANONICAL_NAMES)
         data[at_position:at_position + size] = np.asarray(angles_rad, dtype='<f8').tobytes()
         data[at_effort:at_effort + size] = np.asarray(gradient, dtype='<f8').tobytes()

@@ -5,28 +5,17 @@ Each distinct joint-name list is checked once, by
 mapped for a whole chunk at once, as a file's joint columns are
 (:meth:`~dula_deba_ros.inputs.joint_columns.JointColumns.to_canonical_deg`).
 """
-import pathlib
-from typing import Iterator, Optional
+from typing import Iterator
 
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.exceptions import InputFileError, JointError
 from dula_deba_ros.inputs import progress_bar
-from dula_deba_ros.inputs.bags.files import joint_state_messages, qualified_topic
+from dula_deba_ros.inputs.bags.files import (
+    bag_connections, joint_state_messages, qualified_topic)
 from dula_deba_ros.inputs.joint_columns import JointColumns
 from dula_deba_ros.inputs.joint_state import canonical_posture
-
-
-def message_count(path, topic: str) -> Optional[int]:
-    """Return the number of messages on ``topic`` from the bag's index, or None if unknown."""
-    try:
-        from rosbags.highlevel import AnyReader
-        with AnyReader([pathlib.Path(path)]) as reader:
-            return sum(c.msgcount for c in reader.connections
-                       if c.topic == qualified_topic(topic))
-    except Exception:  # a damaged bag: read_messages reports it properly
-        return None
 
 
 class _Chunk:
@@ -92,7 +81,9 @@ def iter_bag_chunks(path, options) -> Iterator[tuple]:
             positions are bad (the message is named), or the bag is unreadable.
     """
     topic = qualified_topic(options.topic)
-    total = message_count(path, topic) if options.progress else None
+    connections = bag_connections(path) if options.progress else None  # None: not counted
+    total = None if connections is None else sum(
+        c.msgcount for c in connections if c.topic == topic)
     chunk = _Chunk(str(path), options.neutral)
     start = 0
     with progress_bar(total, 'msg', path, options.progress) as bar:

@@ -157,6 +157,19 @@ def joint_state(stamp_ns: int, names: list, position_rad, frame_id: str = ''):
         name=names, position=position_rad, velocity=np.zeros(0), effort=np.zeros(0))
 
 
+def bag_connections(path) -> Optional[list]:
+    """The connections (topic, msgtype, msgcount) of a bag rosbags opens, else None.
+
+    A damaged bag (no footer, no ``metadata.yaml``) is left to :func:`read_messages`, which
+    reads what it can and says what is wrong.
+    """
+    try:
+        with AnyReader([pathlib.Path(path)], default_typestore=TYPESTORE) as reader:
+            return list(reader.connections)  # closing the reader empties its list
+    except Exception:  # rosbags raises several types for a damaged bag
+        return None
+
+
 def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
     """Iterate over a bag's messages in time order.
 
