@@ -1,12 +1,12 @@
 """``dula-deba demo``: score a built-in sample of work postures, as assess scores a file."""
 import argparse
-import io
+import csv
 import textwrap
 
 from dula_deba_ros.commands.assess import (
     add_output_options, add_surrogate_options, load_thresholds, report)
 from dula_deba_ros.ergonomics.sample import SAMPLE_POSTURES, sample_records
-from dula_deba_ros.inputs.csv.postures import parse_posture_csv
+from dula_deba_ros.inputs.csv.postures import parse_posture_records
 from dula_deba_ros.report.score_table import format_csv, write_text_atomic
 
 DESCRIPTION = textwrap.fill(
@@ -35,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     if args.write_sample:
         write_text_atomic(args.write_sample, text)
         return 0
-    table = parse_posture_csv(io.StringIO(text), 'the built-in sample')
+    table = parse_posture_records(csv.reader(text.splitlines()), 'the built-in sample')
     return report(table, args, {}, load_thresholds(args.thresholds))

@@ -78,8 +78,9 @@ def read_posture_csv(path: str, *, radians: bool = False, neutral: Sequence[str]
     """
     try:
         with open(path, newline='', encoding='utf-8-sig') as stream:
-            return parse_posture_csv(stream, str(path), radians=radians, neutral=neutral,
-                                     range_of_motion=range_of_motion, lenient=lenient)
+            return parse_posture_records(
+                csv.reader(stream), str(path), radians=radians, neutral=neutral,
+                range_of_motion=range_of_motion, lenient=lenient)
     except OSError as error:
         raise InputFileError(str(path), f'cannot read the file: {error.strerror}') from None
     except UnicodeDecodeError as error:
@@ -193,22 +194,14 @@ def _data_rows(records, header: list, source: str, errors: list) -> tuple[list, 
     return rows, dict(zip(header, map(list, zip(*good_records))))
 
 
-def parse_posture_csv(lines: Iterable[str], source: str, *, radians: bool = False,
-                      neutral: Sequence[str] = (),
-                      range_of_motion: Optional[RangeOfMotion] = None,
-                      lenient: bool = False) -> PostureTable:
-    """Parse posture CSV text (see :func:`read_posture_csv`); ``source`` names it in errors."""
-    return parse_posture_records(csv.reader(lines), source, radians=radians, neutral=neutral,
-                                 range_of_motion=range_of_motion, lenient=lenient)
-
-
 def parse_posture_records(records: Iterable[Sequence[str]], source: str, *,
                           radians: bool = False, neutral: Sequence[str] = (),
                           range_of_motion: Optional[RangeOfMotion] = None,
                           lenient: bool = False) -> PostureTable:
-    """Parse posture CSV records (lists of cells, the header first) as :func:`parse_posture_csv`.
+    """Parse posture CSV records (lists of cells, the header first) as :func:`read_posture_csv`.
 
-    Rows are numbered as the records come (the header's row 0, then 1, 2, ...).
+    Rows are numbered as the records come (the header's row 0, then 1, 2, ...); ``source``
+    names them in errors.
     """
     records = iter(records)
     header = _header(records, source)
