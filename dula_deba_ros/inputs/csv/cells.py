@@ -56,20 +56,6 @@ def parse_numbers(cells: Sequence[str]) -> tuple[np.ndarray, list]:
     return values, problems
 
 
-def parse_bool(cell: str) -> bool:
-    """Parse true/false, 1/0 or yes/no, case-insensitively.
-
-    Raises:
-        ValueError: Anything else.
-    """
-    word = cell.strip().lower()
-    if word in TRUE_WORDS:
-        return True
-    if word in FALSE_WORDS:
-        return False
-    raise ValueError(f'must be true/false, 1/0 or yes/no, got {cell!r}')
-
-
 class TaskColumnParser:
     """Parses one task parameter column and validates it as :class:`TaskParameters` does.
 
@@ -89,7 +75,12 @@ class TaskColumnParser:
         if not text:
             raise ValueError('empty cell')
         if self.kind is bool:
-            return parse_bool(text)
+            # true/false, 1/0 or yes/no, case-insensitively.
+            if text.lower() in TRUE_WORDS:
+                return True
+            if text.lower() in FALSE_WORDS:
+                return False
+            raise ValueError(f'must be true/false, 1/0 or yes/no, got {text!r}')
         if self.kind is int:
             try:
                 return int(text)
