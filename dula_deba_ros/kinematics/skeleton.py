@@ -94,17 +94,10 @@ def segment_parts(part_scores: dict, method: str) -> tuple:
     Raises:
         ConfigError: Unknown method.
     """
-    risk, share = [], []
-    for _, part, side, _, _ in SEGMENTS:
-        key = f'{side or SIDES[0]}.{part}'
-        if key not in part_scores:
-            risk.append(-1)
-            share.append(float('nan'))
-            continue
-        value = float(part_share(method, part, float(part_scores[key])))
-        share.append(value)
-        risk.append(int(risk_index(value)))
-    return tuple(risk), tuple(share)
+    keys = [(f'{side or SIDES[0]}.{part}', part) for _, part, side, _, _ in SEGMENTS]
+    share = tuple(float(part_share(method, part, float(part_scores[key])))
+                  if key in part_scores else float('nan') for key, part in keys)
+    return tuple(-1 if np.isnan(value) else int(risk_index(value)) for value in share), share
 
 
 @dataclass(frozen=True)
@@ -130,11 +123,9 @@ class SkeletonModel:
     """
 
     def __init__(self, human: HumanModel):
-        """Look up the frames of every segment."""
+        """Keep the frames of every segment (the model checks them at each call)."""
         self.human = human
         self._frames = sorted({f for seg in SEGMENTS for f in seg[3:]})
-        for name in self._frames:
-            human.frame_id(name)
 
     def figure(self, angles_rad: np.ndarray) -> Figure:
         """Return the stick figure of one canonical posture, shape (22,), radians."""

@@ -60,11 +60,9 @@ class ArrowModel:
     """
 
     def __init__(self, human: HumanModel):
-        """Check the frames; keep each group's canonical joint indices."""
+        """Keep each group's frame (the model checks it at each call) and joint indices."""
         self.human = human
         self._frames = [frame for _, frame, _ in GROUPS]
-        for frame in self._frames:
-            human.frame_id(frame)
         self._columns = [np.array([JOINT_INDEX[j] for j in joints]) for _, _, joints in GROUPS]
 
     def arrows_of(self, angles_rad: np.ndarray, gradients: dict, *, scale_m: float = 0.05,
@@ -82,24 +80,21 @@ class ArrowModel:
         """
         found = self.human.placements_and_jacobians(np.asarray(angles_rad, dtype=float),
                                                     self._frames)
-        # Each point and d(point)/d(the group's canonical angles).
-        points = [(found[frame][0][:3, 3], found[frame][1][:3, columns], columns)
-                  for frame, columns in zip(self._frames, self._columns)]
+        # Each point, and d(point)/d(the group's canonical angles).
+        start_m = np.array([found[frame][0][:3, 3] for frame in self._frames])
+        jacobians = [found[frame][1][:3, columns]
+                     for frame, columns in zip(self._frames, self._columns)]
         out = {}
         for name, gradient in gradients.items():
             gradient = np.asarray(gradient, dtype=float)
-            starts, ends, norms = [], [], []
-            for start, jacobian, columns in points:
+            end_m, norms = start_m.copy(), []
+            for g, (jacobian, columns) in enumerate(zip(jacobians, self._columns)):
                 velocity = -jacobian @ gradient[columns]
                 norm = float(np.linalg.norm(gradient[columns]))
                 speed = float(np.linalg.norm(velocity))
-                end = start
                 if norm >= MIN_NORM and speed > 1e-9:
-                    end = start + velocity / speed * min(max_length_m, scale_m * norm)
-                starts.append(start)
-                ends.append(end)
+                    end_m[g] += velocity / speed * min(max_length_m, scale_m * norm)
                 norms.append(norm)
-            start_m, end_m = np.array(starts), np.array(ends)
             out[name] = Arrows(start_m=start_m, end_m=end_m, norm=np.array(norms),
                                visible=np.linalg.norm(end_m - start_m, axis=1) > 0)
         return out

@@ -48,9 +48,7 @@ class HandChain:
         origin = data.oMi[root]
         self.root_rotation = origin.rotation.copy()
         self.root_translation = origin.translation.copy()
-        self.placements = []
-        # The map is affine: q = q0 + q_map @ angles, read column by column.
-        q_map = (human.q_from_canonical(np.eye(22)) - q0).T
+        self.placements, indices, signs = [], [], []
         for j in chain[1:]:
             motion = np.asarray(data.joints[j].S).reshape(6)
             axis = motion[3:]
@@ -61,19 +59,20 @@ class HandChain:
             if not np.isclose(abs(axis[nearest]), 1.0):
                 raise ConfigError(f'joint {model.names[j]} does not turn about a coordinate '
                                   f'axis: {axis}')
-            index = model.joints[j].idx_q
+            indices.append(model.joints[j].idx_q)
+            signs.append(np.sign(axis[nearest]))
             placement = model.jointPlacements[j]
             self.placements.append(dict(
                 translation=placement.translation.copy(), rotation=placement.rotation.copy(),
                 # The columns a turn about axis k mixes: (i, j) cyclic with k.
-                columns=((nearest + 1) % 3, (nearest + 2) % 3), sign=float(np.sign(axis[nearest])),
-                axis=placement.rotation @ axis, q_offset=float(q0[index]),
+                columns=((nearest + 1) % 3, (nearest + 2) % 3), axis=placement.rotation @ axis,
                 moved=bool(np.any(placement.translation != 0)),
-                turned=not np.array_equal(placement.rotation, np.eye(3)),
-                q_row=q_map[index].copy()))
-        self.q_offsets = np.array([joint['q_offset'] for joint in self.placements])
-        self.q_rows = np.array([joint['q_row'] for joint in self.placements])
-        self.signs = np.array([joint['sign'] for joint in self.placements], dtype=np.float32)
+                turned=not np.array_equal(placement.rotation, np.eye(3))))
+        # The map is affine: q = q0 + q_map @ angles, read column by column.
+        q_map = (human.q_from_canonical(np.eye(22)) - q0).T
+        self.q_offsets = q0[indices]
+        self.q_rows = q_map[indices]
+        self.signs = np.array(signs, dtype=np.float32)
         self.frame_translation = model.frames[frame_id].placement.translation.copy()
         self.frame_rotation = model.frames[frame_id].placement.rotation.copy()
 

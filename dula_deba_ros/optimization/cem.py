@@ -124,37 +124,33 @@ class CemSolver(PosturalSolver):
         self.seed = seed
         self.chain = HandChain(human, HAND_FRAMES[config.side])
 
-    def _hand(self, postures: np.ndarray, constraint: HandConstraint) -> tuple:
-        """Hand errors of a joint-major population: position (N,) m, orientation (N,) rad or None.
+    def _errors(self, postures: np.ndarray, constraint: HandConstraint) -> tuple:
+        """Hand errors of a joint-major population (22, N), against the constraint's target.
 
         Without an orientation tolerance, only the hand positions are computed.
+
+        Returns:
+            ``(error, angle)``: target minus hand, (3, N) m, then where orientation is
+            constrained the rotation vectors back to the target, (3, N) more rows; the
+            rotation angles from the target, (N,) rad, or None.
         """
         if constraint.orientation_tolerance_rad is None:
-            position = self.chain.positions(postures)
-            return np.linalg.norm(position - constraint.target_position_m[:, None], axis=0), None
+            return constraint.target_position_m[:, None] - self.chain.positions(postures), None
         position, rotation, _ = self.chain.forward(postures.T)
-        return (np.linalg.norm(position - constraint.target_position_m, axis=-1),
-                rotation_errors(rotation, constraint.target_rotation)[0])
+        angle, turn = rotation_errors(rotation, constraint.target_rotation)
+        return np.concatenate([constraint.target_position_m - position, turn], axis=-1).T, angle
 
     def _project(self, postures: np.ndarray, constraint: HandConstraint, mean: np.ndarray):
         """Chord-Newton steps of a joint-major population onto the hand target, in place."""
         free = self.free_index
-        state = constraint.state(mean)
-        oriented = constraint.orientation_tolerance_rad is not None
-        jacobian = state.frame_jacobian if oriented else state.frame_jacobian[:3]
-        jacobian = jacobian[:, free]
+        # The rows of the hand Jacobian the errors have: position, then orientation if held.
+        rows = 3 if constraint.orientation_tolerance_rad is None else 6
+        jacobian = constraint.state(mean).frame_jacobian[:rows, free]
         # The damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1, shared by the population.
         pseudo_inverse = dls_step(jacobian, np.eye(jacobian.shape[0]))
         lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]
-        target = constraint.target_position_m[:, None]
         for _ in range(PROJECTION_STEPS):
-            if oriented:
-                position, rotation, _ = self.chain.forward(postures.T)
-                error = np.concatenate(
-                    [constraint.target_position_m - position,
-                     rotation_errors(rotation, constraint.target_rotation)[1]], axis=-1).T
-            else:
-                error = target - self.chain.positions(postures)
+            error = self._errors(postures, constraint)[0]
             postures[free] = np.clip(postures[free] + pseudo_inverse @ error, lower, upper)
 
     def _optimize(self, initial_rad, constraint, clock: Clock, warm):
@@ -182,8 +178,8 @@ class CemSolver(PosturalSolver):
                 center = initial_rad.copy()
                 center[free] = mean
                 self._project(postures, constraint, center)
-                error, angle = self._hand(postures, constraint)
-                miss = np.maximum(error - tolerance, 0.0) / tolerance
+                error, angle = self._errors(postures, constraint)
+                miss = np.maximum(np.linalg.norm(error[:3], axis=0) - tolerance, 0.0) / tolerance
                 if angle is not None:
                     miss += np.maximum(angle - tolerance_rad, 0.0) / tolerance_rad
                 scores, ranks = self.objective.values_and_ranking(postures.T)
