@@ -189,75 +189,76 @@ class Assessment:
         """Number of postures."""
         return len(self.angles_rad)
 
-    def reported_side(self, method: str) -> np.ndarray:
-        """Index into :data:`SIDES` of the side whose score is published, shape (n,).
+    def _sides(self, method: str) -> tuple:
+        """``(reported, worse, right, left)`` of ``method``, per posture, as Python lists.
 
-        With side ``'worse'``: 0 where the right side is worse or equal, 1 where the left is.
+        ``reported`` and ``worse`` index :data:`SIDES` (the published side, and 0 where the
+        right side is worse or equal, 1 where the left is); ``right`` and ``left`` are the two
+        sides' scores. Python lists, made once: a status is usually one posture, where
+        numpy's per-call cost dominates.
         """
-        result = self.results[method]
-        if self.side != 'worse':
-            return np.full(len(self), SIDES.index(self.side), dtype=np.intp)
-        if method in SURROGATES:
-            return (result.left > result.right).astype(np.intp)
-        return np.asarray(result.worse_side, dtype=np.intp)
-
-    def score(self, method: str) -> np.ndarray:
-        """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
-        if ('score', method) not in self._cache:
+        if ('sides', method) not in self._cache:
             result = self.results[method]
-            left, right = ((result.left, result.right) if method in SURROGATES
-                           else (result.left.score, result.right.score))
-            self._cache['score', method] = np.where(
-                self.reported_side(method) == 1, left, right).astype(float)
-        return self._cache['score', method]
-
-    def gradient(self, method: str) -> np.ndarray:
-        """Gradient of a surrogate's reported side, shape (n, 22), score per radian."""
-        if ('gradient', method) not in self._cache:
-            self._cache['gradient', method] = self._gradient(method)
-        return self._cache['gradient', method]
-
-    def _gradient(self, method: str) -> np.ndarray:
-        result = self.results[method]
-        if result.gradient_left is None or result.gradient_right is None:
-            # Only the reported side's gradient was computed (one-posture scoring).
-            return result.gradient_right if result.gradient_left is None else result.gradient_left
-        side = self.reported_side(method)
-        return np.where(side[:, None] == 1, result.gradient_left, result.gradient_right)
-
-    @cached_property
-    def _rows(self) -> dict:
-        """Method name to the per-posture fields of its status, as Python lists, made once.
-
-        Each is ``(side, worse, score, band, extra)``: indices into :data:`SIDES`, the
-        reported score, its band, and per posture the part scores (RULA/REBA, ints in
-        :data:`_PART_KEYS` order) or ``(right, left, rounded, gradient norm)`` (DULA/DEBA).
-        The same values as :meth:`reported_side` and :meth:`score`, computed in Python: a
-        status is usually one posture, where numpy's per-call cost dominates.
-        """
-        rows = {}
-        fixed = None if self.side == 'worse' else SIDES.index(self.side)
-        for m, result in self.results.items():
-            surrogate = m in SURROGATES
-            if surrogate:
+            if method in SURROGATES:
                 right = np.asarray(result.right, dtype=float).tolist()
                 left = np.asarray(result.left, dtype=float).tolist()
             else:
                 right, left = result.right.score.tolist(), result.left.score.tolist()
             worse = [int(b > a) for a, b in zip(right, left)]
-            sides = worse if fixed is None else [fixed] * len(worse)
-            scores = [float(b if s else a) for s, a, b in zip(sides, right, left)]
+            reported = worse if self.side == 'worse' else [SIDES.index(self.side)] * len(worse)
+            self._cache['sides', method] = reported, worse, right, left
+        return self._cache['sides', method]
+
+    def reported_side(self, method: str) -> np.ndarray:
+        """Index into :data:`SIDES` of the side whose score is published, shape (n,).
+
+        With side ``'worse'``: 0 where the right side is worse or equal, 1 where the left is.
+        """
+        return np.asarray(self._sides(method)[0], dtype=np.intp)
+
+    def score(self, method: str) -> np.ndarray:
+        """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
+        if ('score', method) not in self._cache:
+            self._cache['score', method] = np.asarray(self._rows[method][0], dtype=float)
+        return self._cache['score', method]
+
+    def gradient(self, method: str) -> np.ndarray:
+        """Gradient of a surrogate's reported side, shape (n, 22), score per radian."""
+        if ('gradient', method) not in self._cache:
+            result = self.results[method]
+            if result.gradient_left is None or result.gradient_right is None:
+                # Only the reported side's gradient was computed (one-posture scoring).
+                gradient = (result.gradient_right if result.gradient_left is None
+                            else result.gradient_left)
+            else:
+                gradient = np.where(self.reported_side(method)[:, None] == 1,
+                                    result.gradient_left, result.gradient_right)
+            self._cache['gradient', method] = gradient
+        return self._cache['gradient', method]
+
+    @cached_property
+    def _rows(self) -> dict:
+        """Method name to the per-posture fields of its status, as Python lists, made once.
+
+        Each is ``(score, band, extra)``: the reported score, its band, and per posture the
+        part scores (RULA/REBA, ints in :data:`_PART_KEYS` order) or ``(right, left, rounded,
+        gradient norm)`` (DULA/DEBA).
+        """
+        rows = {}
+        for m, result in self.results.items():
+            reported, _, right, left = self._sides(m)
+            scores = [float(b if s else a) for s, a, b in zip(reported, right, left)]
             # round() of a float rounds half to even, as np.rint.
             rounded = np.array([min(max(round(x), 1), _TOP[m]) for x in scores])
             band = (rula_action_level(rounded) if m in ('rula', 'dula')
                     else reba_risk_level(rounded)).tolist()
-            if surrogate:
+            if m in SURROGATES:
                 norms = np.linalg.norm(self.gradient(m), axis=-1).tolist()
                 extra = list(zip(right, left, rounded.tolist(), norms))
             else:
                 extra = np.stack([getattr(of_side, part) for of_side in (result.right, result.left)
                                   for part in _PARTS[m]], axis=-1).tolist()
-            rows[m] = (sides, worse, scores, band, extra)
+            rows[m] = (scores, band, extra)
         return rows
 
     def statuses(self, index: int) -> list:
@@ -265,8 +266,9 @@ class Assessment:
         return [self._status(method, index) for method in self.results]
 
     def _status(self, method: str, i: int) -> StatusContent:
-        sides, worses, scores, bands, extras = self._rows[method]
-        side, worse, score, band = SIDES[sides[i]], SIDES[worses[i]], scores[i], bands[i]
+        reported, worse, _, _ = self._sides(method)
+        scores, bands, extras = self._rows[method]
+        side, worse, score, band = SIDES[reported[i]], SIDES[worse[i]], scores[i], bands[i]
         exact = method in ('rula', 'reba')
         if method in ('rula', 'dula'):
             level, text, band_key = _RULA_LEVEL[band], RULA_ACTION_LEVELS[band], 'action_level'
