@@ -8,8 +8,9 @@ Joint positions are radians, as on every ROS interface; times are seconds in the
 nanoseconds in the bag (the header stamp and the bag timestamp are the same instant).
 
 A bag whose recorder died has no MCAP footer (and often no ``metadata.yaml``); rosbags will not
-open it. :func:`read_messages` then scans the ``.mcap`` file record by record and yields every
-message of the complete chunks. A file that ends after a whole record is an unclosed bag (its
+open it. :func:`read_messages` then reads a copy of the ``.mcap`` file cut after its last whole
+record and closed (as ``dula-deba recover`` closes the file itself), so it yields every message
+of the complete chunks. A file that ends after a whole record is an unclosed bag (its
 recorder was killed between two flushes, :mod:`dula_deba_ros.inputs.bags.recording`): a
 warning, and ``dula-deba recover`` closes it in place. A file that ends inside a record is
 truncated: :class:`InputFileError` says how many messages were read. An sqlite3 bag without
@@ -18,13 +19,13 @@ truncated: :class:`InputFileError` says how many messages were read. An sqlite3 
 import logging
 import pathlib
 import struct
+import tempfile
 from typing import Iterable, Iterator, Optional
 
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.rosbag2.storage_mcap import decompress
-from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from rosbags.typesys import get_typestore, Stores
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 
@@ -201,8 +202,8 @@ def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tupl
             return
         if not mcaps:
             raise InputFileError(str(path), f'unreadable bag (0 messages read): {err}') from err
-        _LOG.warning('%s: rosbags cannot open it (%s); scanning %s', path, err, mcaps)
-        yield from _scan_mcaps(path, mcaps, wanted, err)
+        _LOG.warning('%s: rosbags cannot open it (%s); reading %s', path, err, mcaps)
+        yield from _read_unclosed(path, mcaps, wanted, err)
         return
     try:
         yield from _read_open(path, reader, wanted)
@@ -211,7 +212,7 @@ def read_messages(path, topics: Optional[Iterable[str]] = None) -> Iterator[tupl
 
 
 def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]:
-    """Yield the messages of an open reader; wrap a failure in InputFileError with the count."""
+    """Yield the messages of an open reader, return their count; a failure: InputFileError."""
     present = {c.topic for c in reader.connections}
     if wanted is not None and not wanted <= present:
         raise InputFileError(str(path), f'no topic {sorted(wanted - present)}; the bag has '
@@ -228,7 +229,7 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
             else:
                 msg = reader.deserialize(raw, connection.msgtype)
         except StopIteration:
-            return
+            return count
         except Exception as err:  # any failure of the storage or decoder
             raise InputFileError(str(path), f'unreadable after {count} messages: '
                                  f'{err}') from err
@@ -417,23 +418,16 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
     return np.array(times), names, np.stack(rows)
 
 
-class _Cursor:
-    """Little-endian reader over one MCAP record's bytes."""
+# The closing records of an MCAP file without summary: DataEnd (crc 0), then the Footer
+# (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
+MCAP_CLOSING = (b'\x0f' + (4).to_bytes(8, 'little') + bytes(4)
+                + b'\x02' + (20).to_bytes(8, 'little') + bytes(20) + _MCAP_MAGIC)
 
-    def __init__(self, data: bytes):
-        self.data, self.pos = data, 0
 
-    def take(self, size: int) -> bytes:
-        if self.pos + size > len(self.data):
-            raise struct.error('record ends early')
-        self.pos += size
-        return self.data[self.pos - size:self.pos]
-
-    def int(self, size: int) -> int:
-        return int.from_bytes(self.take(size), 'little')
-
-    def string(self) -> str:
-        return self.take(self.int(4)).decode()
+def has_footer(data: bytes) -> bool:
+    """Whether an MCAP file's bytes end in a footer record and the magic."""
+    return (len(data) >= 37 + len(_MCAP_MAGIC) and data[-37:-28] == MCAP_CLOSING[-37:-28]
+            and data.endswith(_MCAP_MAGIC))
 
 
 def whole_records_end(data: bytes) -> int:
@@ -459,53 +453,40 @@ def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
         pos += 9 + length
 
 
-def _scan_mcaps(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
-    """Yield the messages of footer-less or damaged MCAP files; raise unless they are whole."""
-    typestore = get_typestore(Stores.ROS2_JAZZY)  # the bags' own schemas are added to it
-    schemas, channels, count = {}, {}, 0
-    for mcap in mcaps:
-        data = mcap.read_bytes()
-        if not data.startswith(_MCAP_MAGIC):
-            raise InputFileError(str(path), f'{mcap.name} is not an MCAP file '
-                                 f'({count} messages read): {cause}') from cause
-        complete = False
-        pending = list(_records(data[len(_MCAP_MAGIC):]))
-        while pending:
-            opcode, content = pending.pop(0)
-            cursor, message = _Cursor(content), None
-            try:
-                if opcode == 0x03:  # schema: id, name, encoding, definition
-                    sid, name, encoding = cursor.int(2), cursor.string(), cursor.string()
-                    schemas[sid] = name
-                    if name not in typestore.types and encoding == 'ros2msg':
-                        typestore.register(get_types_from_msg(cursor.string(), name))
-                elif opcode == 0x04:  # channel: id, schema id, topic
-                    cid, sid = cursor.int(2), cursor.int(2)
-                    channels[cid] = (cursor.string(), schemas.get(sid, ''))
-                elif opcode == 0x06:  # chunk: times, size, crc, compression, records
-                    _, _, size, crc = cursor.int(8), cursor.int(8), cursor.int(8), cursor.int(4)
-                    compression = cursor.string()
-                    records = decompress(cursor.take(cursor.int(8)), compression, size, crc)
-                    pending[:0] = list(_records(records))
-                elif opcode == 0x05:  # message: channel, sequence, log time, publish time, data
-                    cid, _, timestamp_ns = cursor.int(2), cursor.int(4), cursor.int(8)
-                    topic, msgtype = channels[cid]
-                    if wanted is None or topic in wanted:
-                        message = topic, timestamp_ns, msgtype, typestore.deserialize_cdr(
-                            content[cursor.pos + 8:], msgtype)
-                elif opcode == 0x02:  # footer: the file is whole
-                    complete = True
-            except Exception as err:  # a damaged record: stop at the last good message
-                raise InputFileError(str(path), f'damaged bag: {count} messages read '
-                                     f'before a bad record in {mcap.name}: {err}') from err
-            if message is not None:
-                yield message
-                count += 1
-        if not complete:
-            if whole_records_end(data) != len(data):
-                raise InputFileError(str(path), f'truncated bag: {count} messages read '
-                                     f'from the complete MCAP chunks of {mcap.name}') from cause
-            _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read '
-                         'its %d messages; `dula-deba recover %s` closes it', path, mcap.name,
-                         count, path)
-    _LOG.warning('%s: read %d messages by scanning', path, count)
+def _read_unclosed(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
+    """Yield the messages of MCAP files rosbags cannot open; raise unless they are whole.
+
+    A file without footer (its recorder was stopped) is read from a copy closed as
+    ``dula-deba recover`` closes it: its whole records, then the closing records.
+    """
+    unclosed, cut = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for mcap in mcaps:
+            data = mcap.read_bytes()
+            if not data.startswith(_MCAP_MAGIC):
+                raise InputFileError(str(path), f'{mcap.name} is not an MCAP file '
+                                     f'(0 messages read): {cause}') from cause
+            if has_footer(data):
+                files.append(mcap)
+                continue
+            end = whole_records_end(data)
+            (unclosed if end == len(data) else cut).append(mcap.name)
+            files.append(pathlib.Path(tmp, mcap.name))
+            files[-1].write_bytes(data[:end] + MCAP_CLOSING)
+        try:
+            reader = AnyReader(files, default_typestore=TYPESTORE)
+            reader.open()
+        except Exception as err:  # rosbags raises several types for a damaged file
+            raise InputFileError(str(path), f'damaged bag (0 messages read): {err}') from err
+        try:
+            count = yield from _read_open(path, reader, wanted)
+        finally:
+            reader.close()
+    if cut:
+        raise InputFileError(str(path), f'truncated bag: {count} messages read from the '
+                             f'complete MCAP chunks of {", ".join(cut)}') from cause
+    if unclosed:
+        _LOG.warning('%s: %s was not closed (no footer; its recorder was stopped): read its '
+                     '%d messages; `dula-deba recover %s` closes it', path, ', '.join(unclosed),
+                     count, path)

@@ -30,12 +30,8 @@ from ruamel.yaml import YAML
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs.bags.files import (
-    _MCAP_MAGIC, connect, new_writer, qualified_topic, whole_records_end)
-
-# The closing records of an MCAP file without summary: DataEnd (crc 0), then the Footer
-# (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
-_DATA_END = b'\x0f' + (4).to_bytes(8, 'little') + bytes(4)
-_FOOTER = b'\x02' + (20).to_bytes(8, 'little') + bytes(20) + _MCAP_MAGIC
+    _MCAP_MAGIC, connect, has_footer, MCAP_CLOSING, new_writer, qualified_topic,
+    whole_records_end)
 
 
 def _metadata(files: list, storage_id: str, connections: list, counts: dict,
@@ -169,11 +165,6 @@ class Recovery:
     messages: int
 
 
-def _has_footer(data: bytes) -> bool:
-    return len(data) >= 37 + len(_MCAP_MAGIC) and data[-37:-28] == _FOOTER[:9] \
-        and data.endswith(_MCAP_MAGIC)
-
-
 def recover_bag(path) -> Recovery:
     """Make a bag whose recorder was killed whole again, in place.
 
@@ -203,13 +194,13 @@ def recover_bag(path) -> Recovery:
         data = mcap.read_bytes()
         if not data.startswith(_MCAP_MAGIC):
             raise InputFileError(str(mcap), 'not an MCAP file (no magic at its start)')
-        if _has_footer(data):
+        if has_footer(data):
             continue
         end = whole_records_end(data)
         with mcap.open('r+b') as handle:
             handle.truncate(end)
             handle.seek(end)
-            handle.write(_DATA_END + _FOOTER)
+            handle.write(MCAP_CLOSING)
         closed.append(mcap.name)
         dropped += len(data) - end
     for db3 in db3s:
