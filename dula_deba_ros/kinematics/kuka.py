@@ -26,6 +26,10 @@ _LOG = logging.getLogger(__name__)
 URDF_NAME = 'kuka_lwr4.urdf'
 TOOL_FRAME = 'lwr_tool'
 JOINT_NAMES = tuple(f'lwr_joint_{i}' for i in range(1, 8))
+# IK: floor of the Levenberg-Marquardt damping, which is this plus half the squared error norm
+# (squared singular-value units); the largest joint step per iteration, rad.
+IK_DAMPING = 1e-6
+IK_MAX_STEP_RAD = 0.5
 
 
 def default_urdf_path() -> pathlib.Path:
@@ -136,20 +140,20 @@ class KukaModel:
                                  for i in range(1, self.model.njoints)]
         return np.array(local + [tool.translation]) @ self.base[:3, :3].T + self.base[:3, 3]
 
-    def jacobian(self, q: np.ndarray,
-                 reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED) -> np.ndarray:
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Return the tool Jacobian, shape (6, 7): linear (m/rad) then angular rows.
 
-        ``LOCAL_WORLD_ALIGNED`` and ``WORLD`` are expressed in the base frame's axes.
+        At the tool's origin, in the base frame's axes (``LOCAL_WORLD_ALIGNED``).
         """
         return pin.computeFrameJacobian(self.model, self.data, self._q(q), self._tool,
-                                        reference)
+                                        pin.LOCAL_WORLD_ALIGNED)
 
     def inverse_kinematics(self, target: np.ndarray, q0: Optional[np.ndarray] = None, *,
-                           tol: float = 1e-6, max_iter: int = 500, damping: float = 1e-6,
-                           max_step_rad: float = 0.5, restarts: int = 0,
-                           seed: int = 0) -> IkResult:
+                           tol: float = 1e-6, max_iter: int = 500, restarts: int = 0
+                           ) -> IkResult:
         """Find joint angles that put the tool at ``target``, by damped least squares.
+
+        Damping :data:`IK_DAMPING`, steps of at most :data:`IK_MAX_STEP_RAD`.
 
         Args:
             target: World <- tool target transform, shape (4, 4), m.
@@ -157,12 +161,8 @@ class KukaModel:
                 A2, A4 and A6 to keep clear of the straight-up singularity).
             tol: Stop when the error twist norm is below ``tol``.
             max_iter: Iteration limit.
-            damping: Floor of the Levenberg-Marquardt damping, which is this plus half the
-                squared error norm (squared singular-value units).
-            max_step_rad: Largest joint step per iteration, radians.
-            restarts: Further tries from random joint angles (uniform within the limits, from
-                ``seed``) while a try fails; iterations add up over the tries.
-            seed: Seed of the restarts' generator.
+            restarts: Further tries from random joint angles (uniform within the limits, seed
+                0) while a try fails; iterations add up over the tries.
 
         Returns:
             :class:`IkResult` of the best try; ``success`` False when every try reached the
@@ -171,15 +171,15 @@ class KukaModel:
         target = np.asarray(target, dtype=float)
         if target.shape != (4, 4):
             raise ConfigError(f'target must be a 4x4 transform, got shape {target.shape}')
-        if not (tol > 0 and max_iter >= 1 and restarts >= 0 and max_step_rad > 0):
-            raise ConfigError(f'need tol > 0, max_iter >= 1, restarts >= 0, max_step_rad > 0; '
-                              f'got {tol}, {max_iter}, {restarts}, {max_step_rad}')
+        if not (tol > 0 and max_iter >= 1 and restarts >= 0):
+            raise ConfigError(f'need tol > 0, max_iter >= 1, restarts >= 0; '
+                              f'got {tol}, {max_iter}, {restarts}')
         goal = self._base.actInv(pin.SE3(target))
         q = self._q(np.array([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0]) if q0 is None else q0)
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(0)
         best, total = None, 0
         for _ in range(restarts + 1):
-            result = self._solve(goal, q, tol, max_iter, damping, max_step_rad)
+            result = self._solve(goal, q, tol, max_iter)
             total += result.iterations
             if best is None or result.error < best.error:
                 best = result
@@ -190,8 +190,7 @@ class KukaModel:
             _LOG.debug('IK failed after %d iterations: error %.3g', total, best.error)
         return dataclasses.replace(best, iterations=total)
 
-    def _solve(self, goal: pin.SE3, q: np.ndarray, tol: float, max_iter: int, damping: float,
-               max_step_rad: float) -> IkResult:
+    def _solve(self, goal: pin.SE3, q: np.ndarray, tol: float, max_iter: int) -> IkResult:
         """Run one damped least-squares descent from ``q`` to the base <- tool ``goal``."""
         q = np.clip(q, self.lower_rad, self.upper_rad)
         eye = np.eye(6)
@@ -208,9 +207,9 @@ class KukaModel:
                 self.model, self.data, self._tool, pin.LOCAL)
             # Damping that shrinks with the error (Sugihara 2011, IEEE T-RO 27(5)): robust
             # far from the target and near singularities, fast convergence close to it.
-            lam = 0.5 * float(error @ error) + damping
+            lam = 0.5 * float(error @ error) + IK_DAMPING
             step = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, error)
-            scale = max(1.0, np.abs(step).max() / max_step_rad)
+            scale = max(1.0, np.abs(step).max() / IK_MAX_STEP_RAD)
             q = np.clip(q + step / scale, self.lower_rad, self.upper_rad)
         norm = float(np.linalg.norm(error))
         return IkResult(q=q, success=norm < tol, error=norm, iterations=iteration,

@@ -127,7 +127,7 @@ class PosturalSolver:
         if warm_start_rad is not None:
             warm = np.asarray(warm_start_rad, dtype=float)
             if warm.shape == (NUM_JOINTS,) and np.isfinite(warm).all():
-                initial = np.clip(warm, self.lower_rad, self.upper_rad)
+                initial = warm
         initial = np.clip(initial, self.lower_rad, self.upper_rad)
         state = constraint.state(initial)
         iterations = 0

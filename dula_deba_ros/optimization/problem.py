@@ -135,7 +135,6 @@ class HandConstraint:
                  target_rotation: Optional[np.ndarray] = None):
         """Store the target; the last evaluated posture is cached."""
         self.human = human
-        self.config = config
         self.frame = HAND_FRAMES[config.side]
         self.target_position_m = np.array(target_position_m, dtype=float).reshape(3)
         self.tolerance_m = config.tolerance_m

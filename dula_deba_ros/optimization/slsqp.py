@@ -130,16 +130,15 @@ class SlsqpSolver(PosturalSolver):
         if not objective.differentiable:
             raise ConfigError(f'SLSQP needs a gradient, and {objective.name} has none; use '
                               'a surrogate (dula, deba, soft) or the CEM solver')
-        if max_iterations < 1 or final_iterations < 1 or not ftol > 0:
-            raise ConfigError(f'max_iterations and final_iterations must be >= 1 and ftol > 0, '
-                              f'got {max_iterations}, {final_iterations}, {ftol}')
+        if min(max_iterations, final_iterations, warm_stages, warm_iterations) < 1 or \
+                not ftol > 0:
+            raise ConfigError(f'max_iterations, final_iterations, warm_stages and warm_iterations '
+                              f'must be >= 1 and ftol > 0, got {max_iterations}, '
+                              f'{final_iterations}, {warm_stages}, {warm_iterations}, {ftol}')
         self.max_iterations = int(max_iterations)
         self.final_iterations = int(final_iterations)
         self.ftol = float(ftol)
         self.stages = objective.continuation()
-        if warm_stages < 1 or warm_iterations < 1:
-            raise ConfigError(f'warm_stages and warm_iterations must be >= 1, got '
-                              f'{warm_stages}, {warm_iterations}')
         self.warm_stages = int(warm_stages)
         self.warm_iterations = int(warm_iterations)
         # Reused by every solve: the bounds of the free joints.
