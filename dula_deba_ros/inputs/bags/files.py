@@ -432,25 +432,13 @@ def has_footer(data: bytes) -> bool:
 
 def whole_records_end(data: bytes) -> int:
     """Offset just after the last whole top-level record of an MCAP file's bytes."""
-    end = len(_MCAP_MAGIC)
-    for _, content in _records(data[end:]):
-        end += 9 + len(content)
+    end = len(_MCAP_MAGIC)  # then records: opcode (1 byte), length (8), content
+    while end + 9 <= len(data):
+        length = int.from_bytes(data[end + 1:end + 9], 'little')
+        if end + 9 + length > len(data):
+            break
+        end += 9 + length
     return end
-
-
-def _records(data: bytes) -> Iterator[tuple[int, bytes]]:
-    """Split bytes into MCAP records (opcode, content); stop at an incomplete one.
-
-    Args:
-        data: The records' bytes (a file's after its magic, or a chunk's records).
-    """
-    pos = 0
-    while pos + 9 <= len(data):
-        length = int.from_bytes(data[pos + 1:pos + 9], 'little')
-        if pos + 9 + length > len(data):
-            return
-        yield data[pos], data[pos + 9:pos + 9 + length]
-        pos += 9 + length
 
 
 def _read_unclosed(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
