@@ -70,19 +70,12 @@ def deviation_figure(series: Mapping, deviation: Mapping) -> Figure:
     """
     figure = Figure(figsize=(10, 3.8), layout='constrained')
     left, right = figure.subplots(1, 2, width_ratios=(3, 1))
-    for name, color in (('dula', 'tab:blue'), ('deba', 'tab:red')):
-        share = deviation[name]['exact_share']
-        _band(left, series, f'{name}_deviation', color=color, lw=1.0, drawstyle='steps-mid',
-              label=f'{name.upper()} - {"RULA" if name == "dula" else "REBA"} '
-                    f'({100 * share:.1f} % equal)')
-    left.axhline(0, color='grey', lw=0.8)
-    left.set_xlabel('time (s)')
-    left.set_ylabel('rounded surrogate - exact')
-    left.legend(fontsize=8)
-    left.grid(alpha=0.3)
     width = 0.4
     for offset, (name, color) in zip((-width / 2, width / 2),
                                      (('dula', 'tab:blue'), ('deba', 'tab:red'))):
+        _band(left, series, f'{name}_deviation', color=color, lw=1.0, drawstyle='steps-mid',
+              label=f'{name.upper()} - {"RULA" if name == "dula" else "REBA"} '
+                    f'({100 * deviation[name]["exact_share"]:.1f} % equal)')
         counts = {int(k): v for k, v in deviation[name]['counts'].items()}
         total = max(sum(counts.values()), 1)
         values = sorted(counts)
@@ -91,6 +84,11 @@ def deviation_figure(series: Mapping, deviation: Mapping) -> Figure:
         for value, share in zip(values, shares):
             right.text(value + offset, share, str(counts[value]), ha='center', va='bottom',
                        fontsize=6)
+    left.axhline(0, color='grey', lw=0.8)
+    left.set_xlabel('time (s)')
+    left.set_ylabel('rounded surrogate - exact')
+    left.legend(fontsize=8)
+    left.grid(alpha=0.3)
     right.set_xlabel('deviation')
     right.xaxis.get_major_locator().set_params(integer=True)
     left.yaxis.get_major_locator().set_params(integer=True)

@@ -13,7 +13,7 @@ both sides follows (``rula_right_upper_arm``, ..., as ``dula-deba assess`` names
 """
 import numpy as np
 
-from dula_deba_ros.report.score_table import PART_COLUMNS
+from dula_deba_ros.report.score_table import part_columns
 
 FRAME_COLUMNS = (
     'frame', 'time_s', 'rula', 'rula_right', 'rula_left', 'rula_action_level', 'reba',
@@ -51,8 +51,5 @@ def frame_columns(start: int, time_s: np.ndarray, rula_result, reba_result, dula
             columns[column] = np.round(np.asarray(values, dtype=float), SURROGATE_DECIMALS)
         columns[f'{name}_rounded'] = result.rounded
     if parts:
-        for column in PART_COLUMNS:
-            method, side, part = column.split('_', 2)
-            result = rula_result if method == 'rula' else reba_result
-            columns[column] = getattr(result.side(side), part)
+        columns.update(part_columns(rula_result, reba_result))
     return columns

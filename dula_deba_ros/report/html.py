@@ -61,10 +61,6 @@ def render_figures(acc, summary: Mapping, surrogates: Mapping, task: TaskParamet
         'levels': figures.levels_figure(methods),
         'joints': figures.ranking_figure(summary['joints_to_change']),
     }
-    try:
-        from dula_deba_ros.report.stick_figure import gradient_figure
-    except ImportError:  # pinocchio missing: the report goes without the stick figure
-        gradient_figure = None
     # The surrogates' gradients at the worst moment of each method.
     panels = []
     for method, color in (('rula', 'tab:blue'), ('reba', 'tab:red')):
@@ -79,7 +75,8 @@ def render_figures(acc, summary: Mapping, surrogates: Mapping, task: TaskParamet
                        'color': color,
                        'title': f"{NAMES[kind]} at t = {moment['time_s']:.2f} s "
                                 f"({NAMES[method]} {moment['score']})"})
-    if gradient_figure is not None and panels:
+    if panels:
+        from dula_deba_ros.report.stick_figure import gradient_figure
         drawn['gradient_arrows'] = gradient_figure(panels)
     return {name: figures.png_bytes(figure) for name, figure in drawn.items()}
 

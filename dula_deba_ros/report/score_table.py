@@ -18,12 +18,9 @@ from dula_deba_ros.ergonomics.joints import SIDES
 from dula_deba_ros.ergonomics.reba import REBA_PARTS, RebaResult
 from dula_deba_ros.ergonomics.rula import RULA_PARTS, RulaResult
 
-SUMMARY_COLUMNS = ('rula', 'rula_right', 'rula_left', 'rula_action_level', 'rula_action',
-                   'reba', 'reba_right', 'reba_left', 'reba_risk_level', 'reba_risk')
 PART_COLUMNS = tuple(
     [f'rula_{side}_{part}' for side in SIDES for part in RULA_PARTS]
     + [f'reba_{side}_{part}' for side in SIDES for part in REBA_PARTS])
-SCORE_COLUMNS = SUMMARY_COLUMNS + PART_COLUMNS
 # The columns of the aligned text table (the rest are in CSV and JSON only).
 TEXT_COLUMNS = ('rula', 'rula_right', 'rula_left', 'rula_action', 'reba', 'reba_right',
                 'reba_left', 'reba_risk')
@@ -38,7 +35,7 @@ def _level_names(names: Mapping[int, str], levels: np.ndarray) -> np.ndarray:
 
 
 def score_columns(rula_result: RulaResult, reba_result: RebaResult) -> dict:
-    """Return the score columns, in :data:`SCORE_COLUMNS` order.
+    """Return the score columns: the worse side, both sides, level; then :data:`PART_COLUMNS`.
 
     Args:
         rula_result: RULA of N postures (arrays of shape (N,)).
@@ -61,13 +58,15 @@ def score_columns(rula_result: RulaResult, reba_result: RebaResult) -> dict:
         'reba_risk_level': reba_level,
         'reba_risk': _level_names(REBA_RISK_LEVELS, reba_level),
     }
-    for name, result, parts in (('rula', rula_result, RULA_PARTS),
-                                ('reba', reba_result, REBA_PARTS)):
-        for side in SIDES:
-            scores = result.side(side)
-            for part in parts:
-                columns[f'{name}_{side}_{part}'] = getattr(scores, part)
+    columns.update(part_columns(rula_result, reba_result))
     return columns
+
+
+def part_columns(rula_result: RulaResult, reba_result: RebaResult) -> dict:
+    """Return every part score of both sides, :data:`PART_COLUMNS` name to array (N,)."""
+    results = {'rula': rula_result, 'reba': reba_result}
+    return {column: getattr(results[method].side(side), part) for column in PART_COLUMNS
+            for method, side, part in [column.split('_', 2)]}
 
 
 def output_table(columns: Mapping[str, np.ndarray], *, rows: Sequence[int],
