@@ -16,12 +16,11 @@ the leader in hand, and on release the anchors are taken again, so the follower 
 World frame: the human model's (x forward, y left, z up, floor at z = 0). The leader stands in
 front of the operator, facing them; the follower stands ``follower_offset_m`` away.
 """
-from dataclasses import dataclass, field
-from typing import Optional
+from dataclasses import dataclass
 
 import numpy as np
 
-from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, NUM_JOINTS, posture_from_mapping
+from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, posture_from_mapping
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.simulation.human_motion import MotionConfig
 from dula_deba_ros.simulation.tasks import TASK_TYPES
@@ -66,7 +65,6 @@ class CellConfig:
         reconfigured_rad: The reconfiguration ends this close to the accepted posture.
         max_clutch_s: ... or after this long.
         human_height_m: Operator's body height, m.
-        start_rad: Initial posture, (22,), radians; None for :func:`default_start_rad`.
         motion: Parameters of the motion model.
         follower_offset_m: Follower base position in the world frame, m.
     """
@@ -79,10 +77,8 @@ class CellConfig:
     reconfigured_rad: float = 0.05
     max_clutch_s: float = 3.0
     human_height_m: float = 1.75
-    start_rad: Optional[tuple] = None
     motion: MotionConfig = MotionConfig()
     follower_offset_m: tuple = (2.5, 0.0, 0.5)
-    task_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         """Check the values."""
@@ -95,9 +91,6 @@ class CellConfig:
         for name in ('clutch_threshold_rad', 'reconfigured_rad', 'max_clutch_s'):
             if not getattr(self, name) > 0:
                 raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
-        if self.start_rad is not None and np.shape(self.start_rad) != (NUM_JOINTS,):
-            raise ConfigError(f'start_rad must have {NUM_JOINTS} angles, '
-                              f'got {np.shape(self.start_rad)}')
 
 
 @dataclass(frozen=True)

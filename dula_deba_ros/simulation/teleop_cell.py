@@ -28,11 +28,7 @@ class TeleopCell:
         self.config = config
         self.human = human or HumanModel(config.human_height_m)
         self.motion = HumanMotion(self.human, config.motion)
-        start = default_start_rad() if config.start_rad is None else np.array(
-            config.start_rad, dtype=float)
-        if not np.isfinite(start).all():
-            raise ConfigError('start posture must be finite')
-        self._start = np.clip(start, self.human.lower_rad, self.human.upper_rad)
+        self._start = np.clip(default_start_rad(), self.human.lower_rad, self.human.upper_rad)
         hand = self.motion.hand(self._start)
         # The leader faces the operator, placed so that its home configuration holds the hand.
         probe = KukaModel.load(base=yaw_transform(np.pi, (0.0, 0.0, 0.0)))
@@ -58,8 +54,7 @@ class TeleopCell:
         self._follower_q = FOLLOWER_HOME_RAD.copy()
         self._update_leader()
         self._follower_tool = self.follower.forward_kinematics(self._follower_q)
-        self.task = make_task(self.config.task, self._follower_tool[:3, 3],
-                              **self.config.task_options)
+        self.task = make_task(self.config.task, self._follower_tool[:3, 3])
         self._follower_target = self._follower_tool[:3, 3].copy()
         self._anchor()
         return self.state
