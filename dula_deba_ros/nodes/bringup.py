@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from dula_deba_ros.nodes.runner import stamp_ns
+from dula_deba_ros.nodes.runner import run_nodes, stamp_ns
 
 
 def overrides(values: dict) -> list:
@@ -47,11 +47,8 @@ class DemoObserver(Node):
                                  lambda msg: self.solves.append(json.loads(msg.data)), 1000)
 
     def _on_assessment(self, msg: DiagnosticArray) -> None:
-        values = {}
-        for status in msg.status:
-            keys = {kv.key: kv.value for kv in status.values}
-            if 'score' in keys:
-                values[status.name.split(': ')[-1]] = float(keys['score'])
+        values = {status.name.split(': ')[-1]: float(kv.value)
+                  for status in msg.status for kv in status.values if kv.key == 'score'}
         if 'rula' in values and 'dula' in values:
             self.scores[stamp_ns(msg.header.stamp)] = values
 
@@ -148,19 +145,10 @@ def _demo_run(options: DemoOptions, feedback: Optional[str], dashboard=None):
             node.destroy_node()
 
 
-def _dashboard():
-    """The dashboard of the demo (it prints its address), or None if it cannot serve."""
-    from dula_deba_ros.exceptions import ConfigError
-    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
-    try:
-        return ErgonomicsDashboard()
-    except ConfigError as error:
-        rclpy.logging.get_logger('dula_deba_ros').warning(f'no dashboard: {error}')
-        return None
-
-
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
     """Run the task without and with each feedback and write the report; return its summary."""
+    from dula_deba_ros.exceptions import ConfigError
+    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
     from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     # Without rclpy's signal handlers, as in run_nodes: Ctrl-C is a KeyboardInterrupt on this
@@ -169,7 +157,10 @@ def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None
     dashboard = None
     try:
         with limited_threads(1):
-            dashboard = _dashboard()
+            try:  # the demo's dashboard (it prints its address), if it can serve
+                dashboard = ErgonomicsDashboard()
+            except ConfigError as error:
+                rclpy.logging.get_logger('dula_deba_ros').warning(f'no dashboard: {error}')
             runs = {'without_feedback': _demo_run(options, None, dashboard)}
             for mode in options.feedback_modes:
                 name = 'with_feedback' if mode == 'service' else f'{mode}_feedback'
@@ -202,12 +193,10 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
     """
     from dula_deba_ros.nodes.bag_record import BagRecord
     from dula_deba_ros.nodes.bag_replay import BagReplay
+    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
     from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
     from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
-    from dula_deba_ros.nodes.runner import run_nodes
     from dula_deba_ros.nodes.teleop_sim import TeleopSim
-
-    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
     optimizer, cell = {}, {'task': task, 'feedback_period_s': feedback_period_s, 'loop': True}
     if feedback_mode is not None:
         optimizer['mode'] = cell['feedback_mode'] = feedback_mode

@@ -29,7 +29,7 @@ sent and dropped, connections refused or closed and why.
 """
 import json
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -39,6 +39,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dula_deba_ros.dashboard import frames
 from dula_deba_ros.dashboard.server import DashboardServer, make_config, MAX_RATE_HZ
 from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.nodes.diagnostic_cdr import diagnostic_array, OK, StatusContent
 from dula_deba_ros.nodes.runner import (
     declare, LATCHED_QOS, ParameterSpec, run_nodes, stamp_ns)
 
@@ -191,14 +192,12 @@ class ErgonomicsDashboard(Node):
         stats = self.server.stats()
         stats['bad_messages'] = self.bad_messages
         closed = stats['closed_garbage'] + stats['closed_slow']
-        status = DiagnosticStatus(
-            name='ergonomics: dashboard', hardware_id='dashboard', level=DiagnosticStatus.OK,
-            message=f'{stats["clients"]} clients on {self.server.url.split("?")[0]}; '
-                    f'{closed} closed, {stats["refused"]} refused',
-            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(stats.items())])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._status_pub.publish(msg)
+        status = StatusContent(
+            'ergonomics: dashboard', OK, f'{stats["clients"]} clients on '
+            f'{self.server.url.split("?")[0]}; {closed} closed, {stats["refused"]} refused',
+            tuple((k, str(v)) for k, v in sorted(stats.items())))
+        self._status_pub.publish(diagnostic_array(
+            [status], self.get_clock().now().to_msg(), 'dashboard'))
 
     def close(self) -> None:
         """Stop the web server (close every connection, join its thread)."""

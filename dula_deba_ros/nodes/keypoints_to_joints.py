@@ -36,7 +36,6 @@ OUTPUT_TOPIC = 'human/joint_states'
 DIAGNOSTICS_TOPIC = 'diagnostics'
 # The kinds of bad message, each counted on the diagnostics status.
 PROBLEMS = ('count', 'nan', 'coincident', 'degenerate', 'undetermined', 'out_of_range')
-_NAMES = list(CANONICAL_JOINTS)
 
 
 def parameter_specs() -> list:
@@ -99,7 +98,7 @@ class KeypointsToJoints(Node):
                 'neutral_joints names them')
         self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, 100)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self._msg = JointState(name=_NAMES)
+        self._msg = JointState(name=list(CANONICAL_JOINTS))
         self._sub = self.create_subscription(PoseArray, INPUT_TOPIC, self._on_keypoints,
                                              sensor_data_qos(self._values['qos_depth']))
         self.published = 0

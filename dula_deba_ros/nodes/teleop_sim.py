@@ -193,18 +193,15 @@ class TeleopSim(Node):
     def _ask_for_feedback(self, time_s: float) -> None:
         self._check_timeout()
         period = self._values['feedback_period_s']
+        if time_s < self._next_feedback_s or self.cell.phase != 'task':
+            return
         if self._continuous:
-            if (time_s >= self._next_feedback_s and self.cell.phase == 'task'
-                    and self._apply_newest()):
+            if self._apply_newest():
                 self._next_feedback_s = time_s + period
-            return
-        if not period or time_s < self._next_feedback_s or self.cell.phase != 'task':
-            return
-        if self._calls:
-            return
-        self._next_feedback_s = time_s + period
-        self._retries_left = self._values['service_retries']
-        self._call()
+        elif period and not self._calls:
+            self._next_feedback_s = time_s + period
+            self._retries_left = self._values['service_retries']
+            self._call()
 
     def _call(self) -> None:
         """Send one optimize_posture request (if the service is there)."""
@@ -286,16 +283,12 @@ class TeleopSim(Node):
 
     def _publish(self, state) -> None:
         stamp = self.get_clock().now().to_msg()
-        human = JointState()
-        human.header.stamp = stamp
+        human = dict(zip(CANONICAL_JOINTS, state.human_rad.tolist()))
         if self._values['joint_names'] == 'human':
-            model = canonical_to_human(dict(zip(CANONICAL_JOINTS, state.human_rad)))
-            human.name, human.position = list(model), [float(v) for v in model.values()]
-        else:
-            human.name, human.position = list(CANONICAL_JOINTS), state.human_rad.tolist()
-        self._joints['human'].publish(human)
-        for name, q in (('leader', state.leader_q), ('follower', state.follower_q)):
-            msg = JointState(name=list(KUKA_JOINTS), position=q.tolist())
+            human = canonical_to_human(human)
+        for name, joints in (('human', human), ('leader', dict(zip(KUKA_JOINTS, state.leader_q))),
+                             ('follower', dict(zip(KUKA_JOINTS, state.follower_q)))):
+            msg = JointState(name=list(joints), position=[float(v) for v in joints.values()])
             msg.header.stamp = stamp
             self._joints[name].publish(msg)
         frame = self._values['frame_id']

@@ -175,10 +175,9 @@ class XsensStream(Node):
         angles_rad = np.radians(mvn_body.canonical_from_segments(positions, quats))
         for row, (sample, when) in enumerate(zip(samples, times)):
             try:
-                stamp = None
-                if self._values['stamp'] == 'receipt':
-                    stamp_ns = now_ns - int((now_s - when) * 1e9)
-                    stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+                stamp_ns = (sample.time_code_ms * 1_000_000 if self._values['stamp'] == 'stream'
+                            else now_ns - int((now_s - when) * 1e9))
+                stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
                 self._publish(sample, angles_rad[row], stamp, positions, quats, row)
             except DulaDebaError as error:
                 self._problem(str(error))
@@ -204,9 +203,6 @@ class XsensStream(Node):
             self.bad_samples += 1
             raise JointError(f'sample {sample.sample_counter}: {error}; not published') from None
         msg = self._msg
-        if stamp is None:
-            millis = sample.time_code_ms
-            stamp = Time(sec=millis // 1000, nanosec=(millis % 1000) * 1_000_000)
         msg.header.stamp = stamp
         msg.position = array.array('d', angles_rad)
         self._publisher.publish(msg)
