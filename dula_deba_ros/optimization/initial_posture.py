@@ -144,16 +144,14 @@ class InitialPostureOptimizer(CemSolver):
                   else np.asarray(start_position_m, float))
         radius = self.workspace_radius_m if start_position_m is None else 0.0
         before, before_errors = self.rollout(start[None], velocities, dt_s)
-        best, best_trajectory, best_errors, iterations, evaluations, status, message = \
+        best_trajectory, best_errors, iterations, evaluations, status, message = \
             self._search(start, velocities, dt_s, anchor, radius, clock)
-        if best is None:
-            return self._result(start, before[0], None, before_errors[0], clock,
-                                STATUS_INFEASIBLE,
-                                'no start posture found whose rollout tracks the path within '
-                                f'{self.config.tolerance_m * 1e3:g} mm' + (
-                                    '' if start_position_m is None else
-                                    ' from the given start position'), iterations,
-                                evaluations)
+        if best_trajectory is None:
+            # Nothing found: the start as it is, with its own rollout's tracking error.
+            best_errors, status = before_errors[0], STATUS_INFEASIBLE
+            message = ('no start posture found whose rollout tracks the path within '
+                       f'{self.config.tolerance_m * 1e3:g} mm' + (
+                           '' if start_position_m is None else ' from the given start position'))
         return self._result(start, before[0], best_trajectory, best_errors, clock, status,
                             message, iterations, evaluations)
 
@@ -174,19 +172,18 @@ class InitialPostureOptimizer(CemSolver):
         velocities = np.asarray(velocities_mps, dtype=float)
         index = int(round(pause_time_s / dt_s)) if dt_s > 0 and np.isfinite(pause_time_s) else -1
         if not 0 <= index < len(velocities):
-            clock = Clock(None)
-            return self._result(np.zeros(22), None, None, None, clock, STATUS_INVALID,
+            return self._result(np.zeros(22), None, None, None, Clock(None), STATUS_INVALID,
                                 f'pause time {pause_time_s} s is not within the task '
                                 f'(0 .. {len(velocities) * dt_s:g} s)', 0, 0)
         return self.solve(posture_at_pause_rad, velocities[index:], dt_s)
 
     def _search(self, start, velocities, dt_s, anchor, radius, clock):
-        """The CEM over start postures; returns the best feasible one and its rollout."""
+        """The CEM over start postures; returns the best feasible one's rollout (or None)."""
         rng = np.random.default_rng(self.seed)
         free = self.free_index
         lower, upper = self.lower_rad[free], self.upper_rad[free]
         mean, std = start[free].copy(), self.initial_std_rad.copy()
-        best = best_trajectory = best_errors = None
+        best_trajectory = best_errors = None
         best_key = (np.inf, np.inf)
         iterations = evaluations = 0
         status, message = STATUS_OPTIMAL, ''
@@ -197,9 +194,12 @@ class InitialPostureOptimizer(CemSolver):
                 starts = np.repeat(start[None], self.samples, axis=0)
                 starts[:, free] = np.clip(
                     mean + std * rng.standard_normal((self.samples, len(free))), lower, upper)
-                starts[0] = start if best is None else best
+                starts[0] = start if best_trajectory is None else best_trajectory[0]
                 if radius == 0.0:
-                    self._project_starts(starts, anchor)
+                    # A fixed path start: chord-Newton steps of the hands onto it.
+                    for _ in range(PROJECTION_STEPS):
+                        position, _, jacobian = self.chain.forward(starts, jacobian=True)
+                        self._dls_step(starts, jacobian, anchor - position)
                 hands = self.chain.forward(starts)[0]
                 # A fixed path start must be met within the tolerance, a free one within the
                 # workspace.
@@ -215,7 +215,6 @@ class InitialPostureOptimizer(CemSolver):
                     first = feasible[np.lexsort((change[feasible], values[feasible]))[0]]
                     if (values[first], change[first]) < best_key:
                         best_key = (values[first], change[first])
-                        best = starts[first].copy()
                         best_trajectory, best_errors = trajectories[first], errors[first]
                 order = np.lexsort((rng.random(len(miss)), np.where(miss > 0, 0.0, ranks), miss))
                 elites = starts[order[:self.elites]][:, free]
@@ -226,13 +225,7 @@ class InitialPostureOptimizer(CemSolver):
             status = STATUS_DEADLINE
             message = (f'deadline of {self.config.deadline_s * 1e3:g} ms reached after '
                        f'{iterations - 1} iterations; returning the best start posture so far')
-        return best, best_trajectory, best_errors, iterations, evaluations, status, message
-
-    def _project_starts(self, starts: np.ndarray, anchor: np.ndarray):
-        """Move the start postures' hands onto ``anchor`` (chord-Newton, in place)."""
-        for _ in range(PROJECTION_STEPS):
-            position, _, jacobian = self.chain.forward(starts, jacobian=True)
-            self._dls_step(starts, jacobian, anchor - position)
+        return best_trajectory, best_errors, iterations, evaluations, status, message
 
     def _dls_step(self, postures: np.ndarray, jacobian: np.ndarray, error: np.ndarray):
         """One damped least-squares step of each posture (P, 22) toward its hand error (P, 3).
