@@ -176,17 +176,22 @@ class PosturalSolver:
         if status != STATUS_INVALID:
             score_before, score_after = self.value(start), self.value(posture)
             exact_before, exact_after = self._exact.values(np.stack([start, posture]))
-        result = OptimizationResult(
-            posture_rad=posture, start_rad=start, objective=self.objective.name,
-            solver=self.solver_name, side=self.config.side,
-            exact_kind=self.objective.exact_kind, score_before=score_before,
-            score_after=score_after, exact_before=float(exact_before),
-            exact_after=float(exact_after),
+        return self._finish(
+            clock, status, message, iterations, evaluations, posture_rad=posture,
+            start_rad=start, score_before=score_before, score_after=score_after,
+            exact_before=float(exact_before), exact_after=float(exact_after),
             hand_error_m=float('nan') if state is None else state.position_error_m,
             orientation_error_rad=None if state is None else state.orientation_error_rad,
-            iterations=int(iterations), evaluations=int(evaluations),
-            wall_time_s=clock.elapsed_s(), success=status == STATUS_OPTIMAL, status=status,
-            message=message, hand_position_m=None if state is None else state.position_m)
+            hand_position_m=None if state is None else state.position_m)
+
+    def _finish(self, clock: Clock, status: str, message: str, iterations: int,
+                evaluations: int, **fields) -> OptimizationResult:
+        """The result of a solve: its ``fields``, and what every solver reports alike."""
+        result = OptimizationResult(
+            objective=self.objective.name, solver=self.solver_name, side=self.config.side,
+            exact_kind=self.objective.exact_kind, iterations=int(iterations),
+            evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),
+            success=status == STATUS_OPTIMAL, status=status, message=message, **fields)
         if not result.success:
             _LOG.info('%s on %s: %s: %s', self.solver_name, self.objective.name, status,
                       message)

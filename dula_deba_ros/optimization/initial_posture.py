@@ -246,17 +246,13 @@ class InitialPostureOptimizer(CemSolver):
         scored_before = before is not None
         posture = start if after is None else after[0]
         hand = self.chain.forward(posture[None])[0][0]
-        return OptimizationResult(
-            posture_rad=posture, start_rad=start, objective=self.objective.name,
-            solver=self.solver_name, side=self.config.side,
-            exact_kind=self.objective.exact_kind,
+        return self._finish(
+            clock, status, message, iterations, evaluations, posture_rad=posture,
+            start_rad=start,
             score_before=float(self._summed(before[None])[0][0]) if scored_before else nan,
             score_after=(float(self._summed(after[None])[0][0]) if after is not None
                          else nan),
             exact_before=float(self._exact.values(before).sum()) if scored_before else nan,
             exact_after=float(self._exact.values(after).sum()) if after is not None else nan,
             hand_error_m=float(errors.max()) if errors is not None else nan,
-            orientation_error_rad=None, iterations=int(iterations),
-            evaluations=int(evaluations), wall_time_s=clock.elapsed_s(),
-            success=status == STATUS_OPTIMAL, status=status, message=message,
-            hand_position_m=hand, trajectory_rad=after)
+            orientation_error_rad=None, hand_position_m=hand, trajectory_rad=after)
