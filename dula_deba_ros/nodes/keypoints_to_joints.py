@@ -77,12 +77,6 @@ def options_of(values: dict) -> KeypointOptions:
     return options
 
 
-def points_of(msg: PoseArray) -> np.ndarray:
-    """The pose positions of ``msg``, shape (K, 3), metres."""
-    return np.array([(p.position.x, p.position.y, p.position.z) for p in msg.poses],
-                    dtype=float).reshape(-1, 3)
-
-
 class KeypointsToJoints(Node):
     """The node; see the module docstring. Keyword arguments go to ``Node``."""
 
@@ -99,8 +93,8 @@ class KeypointsToJoints(Node):
         self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, 100)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._msg = JointState(name=list(CANONICAL_JOINTS))
-        self._sub = self.create_subscription(PoseArray, INPUT_TOPIC, self._on_keypoints,
-                                             sensor_data_qos(self._values['qos_depth']))
+        self.create_subscription(PoseArray, INPUT_TOPIC, self._on_keypoints,
+                                 sensor_data_qos(self._values['qos_depth']))
         self.published = 0
         self.problems = dict.fromkeys(PROBLEMS, 0)
         self.last_problem = ''
@@ -120,7 +114,9 @@ class KeypointsToJoints(Node):
         """Convert ``msg`` and publish its joint state, or count and log why not."""
         start = time.perf_counter()
         try:
-            angles_deg = keypoint_angles_deg(points_of(msg)[None], self._options)[0]
+            points_m = np.array([(p.position.x, p.position.y, p.position.z) for p in msg.poses],
+                                dtype=float).reshape(-1, 3)  # (K, 3); orientations ignored
+            angles_deg = keypoint_angles_deg(points_m[None], self._options)[0]
         except KeypointError as error:
             self._reject(error.kind, error.reason)
             return

@@ -96,9 +96,8 @@ class XsensStream(Node):
         self.decoder = StreamDecoder(values['character_id'])
         self._publisher = self.create_publisher(JointState, OUTPUT_TOPIC, sensor_data_qos(100))
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self._msg = JointState()
+        self._msg = JointState(name=list(CANONICAL_JOINTS))
         self._msg.header.frame_id = values['frame_id']
-        self._msg.name = list(CANONICAL_JOINTS)
         self.published = 0
         self.out_of_range = 0
         self.bad_samples = 0

@@ -120,10 +120,9 @@ def scores_figure(runs: dict) -> Figure:
         if run.completion_s is not None:
             for ax in axes:
                 ax.axvline(run.completion_s, color=colors.get(name), linestyle=':')
-    axes[0].set_ylabel('RULA')
-    axes[0].set_ylim(0.5, 7.5)
-    axes[1].set_ylabel('DULA')
-    axes[1].set_ylim(0.5, 7.5)
+    for ax, label in zip(axes, ('RULA', 'DULA')):
+        ax.set_ylabel(label)
+        ax.set_ylim(0.5, 7.5)
     axes[1].set_xlabel('simulated time (s); dotted: task done')
     axes[0].legend(loc='upper right')
     task = next(iter(runs.values())).task if runs else ''

@@ -168,10 +168,10 @@ class Welding(Task):
         return reference
 
 
-def make_task(kind: str, start_m: np.ndarray, **options) -> Task:
+def make_task(kind: str, start_m: np.ndarray) -> Task:
     """Build a task of type ``kind`` (one of :data:`TASK_TYPES`) starting at ``start_m``."""
     classes = {'pick_and_place': PickAndPlace, 'valve_turning': ValveTurning,
                'welding': Welding}
     if kind not in classes:
         raise ConfigError(f'task must be one of {TASK_TYPES}, got {kind!r}')
-    return classes[kind](start_m=np.asarray(start_m, dtype=float), **options)
+    return classes[kind](start_m=np.asarray(start_m, dtype=float))
