@@ -38,18 +38,18 @@ class ReachResult:
 
 
 def dls_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
-    """One damped least-squares step (damping :data:`DEFAULT_DAMPING`).
+    """One damped least-squares step (damping :data:`DEFAULT_DAMPING`), or a batch of them.
 
     Args:
-        jacobian: d(task)/d(free joints), shape (m, k).
-        error: Task error (target - current), shape (m,).
+        jacobian: d(task)/d(free joints), shape (m, k), or (P, m, k) for P postures.
+        error: Task error (target - current), shape (m,) or (m, r); (P, m, 1) for a batch.
 
     Returns:
-        Joint step, shape (k,), radians.
+        Joint step, shape (k,), (k, r) or (P, k, 1), radians.
     """
-    m = jacobian.shape[0]
-    return jacobian.T @ np.linalg.solve(
-        jacobian @ jacobian.T + DEFAULT_DAMPING ** 2 * np.eye(m), error)
+    transposed = np.swapaxes(jacobian, -1, -2)
+    return transposed @ np.linalg.solve(
+        jacobian @ transposed + DEFAULT_DAMPING ** 2 * np.eye(jacobian.shape[-2]), error)
 
 
 def reach(constraint: HandConstraint, start_rad: np.ndarray, free_index: np.ndarray,

@@ -21,7 +21,7 @@ from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.optimization.base import Clock, DeadlineReached
 from dula_deba_ros.optimization.cem import CemSolver, MIN_STD_RAD, PROJECTION_STEPS
-from dula_deba_ros.optimization.ik import DEFAULT_DAMPING
+from dula_deba_ros.optimization.ik import dls_step
 from dula_deba_ros.optimization.objective import PostureObjective
 from dula_deba_ros.optimization.problem import INNER_TOLERANCE, ProblemConfig
 from dula_deba_ros.optimization.result import (
@@ -234,11 +234,9 @@ class InitialPostureOptimizer(CemSolver):
         hands' (P, 3, 22) of :meth:`HandChain.forward`.
         """
         free = self.free_index
-        j = jacobian[:, :, free]                                            # (P, 3, k)
-        step = np.linalg.solve(j @ j.transpose(0, 2, 1) + DEFAULT_DAMPING ** 2 * np.eye(3),
-                               error[:, :, None])
-        postures[:, free] = np.clip(postures[:, free] + (j.transpose(0, 2, 1) @ step)[..., 0],
-                                    self.lower_rad[free], self.upper_rad[free])
+        step = dls_step(jacobian[:, :, free], error[:, :, None])[..., 0]    # (P, k)
+        postures[:, free] = np.clip(postures[:, free] + step, self.lower_rad[free],
+                                    self.upper_rad[free])
 
     def _result(self, start, before, after, errors, clock, status, message, iterations,
                 evaluations) -> OptimizationResult:
