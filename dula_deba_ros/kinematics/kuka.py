@@ -51,7 +51,6 @@ class IkResult:
         error: Norm of the SE(3) error twist ``log6(tool^-1 * target)`` (m and rad mixed).
         iterations: Iterations run.
         position_error_m: Tool-to-target distance, m.
-        orientation_error_rad: Angle of the remaining rotation, rad.
     """
 
     q: np.ndarray
@@ -59,7 +58,6 @@ class IkResult:
     error: float
     iterations: int
     position_error_m: float
-    orientation_error_rad: float
 
 
 class KukaModel:
@@ -213,5 +211,4 @@ class KukaModel:
             q = np.clip(q + step / scale, self.lower_rad, self.upper_rad)
         norm = float(np.linalg.norm(error))
         return IkResult(q=q, success=norm < tol, error=norm, iterations=iteration,
-                        position_error_m=float(np.linalg.norm(residual.translation)),
-                        orientation_error_rad=float(np.linalg.norm(pin.log3(residual.rotation))))
+                        position_error_m=float(np.linalg.norm(residual.translation)))

@@ -57,12 +57,11 @@ class ContinuousSolver:
     def __init__(self, solver: SlsqpSolver, rate_hz: float = DEFAULT_RATE_HZ,
                  deadline_s: float = DEFAULT_DEADLINE_S):
         """Check the rate and the deadline."""
-        if rate_hz is not None and not (isinstance(rate_hz, (int, float))
-                                        and math.isfinite(rate_hz) and rate_hz > 0):
-            raise ConfigError(f'rate_hz must be a finite number > 0, got {rate_hz!r}')
-        if not (isinstance(deadline_s, (int, float)) and math.isfinite(deadline_s)
-                and deadline_s > 0):
-            raise ConfigError(f'deadline_s must be a finite number > 0, got {deadline_s!r}')
+        # One check of both (the rate may be None: no limit).
+        for name, value in (('rate_hz', rate_hz), ('deadline_s', deadline_s)):
+            if (value is not None or name == 'deadline_s') and not (
+                    isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
         if not isinstance(solver, SlsqpSolver):
             raise ConfigError(f'continuous optimization needs the SLSQP solver, got '
                               f'{type(solver).__name__}')
