@@ -171,30 +171,6 @@ class PostureBatch:
                         else np.broadcast_to(value, self.shape).reshape(self.size)
                         for name, value in values.items()}
 
-    def chunks(self):
-        """Yield ``(index, inputs, values)`` for each chunk of at most ``CHUNK_POSTURES``.
-
-        ``index`` is the chunk's slice of the flattened batch, ``inputs`` maps each side to
-        its :class:`ErgonomicInputs` over the chunk (1-D; the side-independent fields are
-        the same arrays), and ``values`` maps each value's name to its chunk (or scalar).
-        An empty batch has one empty chunk.
-        """
-        t = self.thresholds
-        for start in range(0, max(self.size, 1), CHUNK_POSTURES):
-            index = slice(start, min(start + CHUNK_POSTURES, self.size))
-            columns = np.ascontiguousarray(self._flat[index].T)
-            # One sum checks the whole chunk (inf - inf, or an overflow, are not finite
-            # either); the exact check only runs where it fails.
-            with np.errstate(over='ignore', invalid='ignore'):
-                total = columns.sum()
-            if not math.isfinite(total):
-                self._check_finite(columns)
-            axial = _axial_fields(columns, t)
-            inputs = {side: ErgonomicInputs._unchecked({**axial, **_arm_fields(columns, side, t)})
-                      for side in SIDES}
-            yield index, inputs, {name: value if value.ndim == 0 else value[index]
-                                  for name, value in self._values.items()}
-
     def _check_finite(self, columns):
         """Raise the error of :class:`ErgonomicInputs` if an angle input is not finite.
 
@@ -210,7 +186,7 @@ class PostureBatch:
             raise
 
     def score(self, shared_scores, side_scores) -> dict:
-        """Score every chunk; return each side's parts over the batch shape.
+        """Score each chunk of ``CHUNK_POSTURES``; return each side's parts over the batch shape.
 
         Args:
             shared_scores: ``f(inputs, values, thresholds) -> {part: array}``, the
@@ -227,13 +203,26 @@ class PostureBatch:
             small = self._score_small(shared_scores, side_scores)
             if small is not None:
                 return small
+        t = self.thresholds
         shared, sided = {}, {side: {} for side in SIDES}
-        for index, inputs, values in self.chunks():
-            parts = shared_scores(inputs['right'], values, self.thresholds)
+        for start in range(0, max(self.size, 1), CHUNK_POSTURES):  # An empty batch: one chunk.
+            index = slice(start, min(start + CHUNK_POSTURES, self.size))
+            columns = np.ascontiguousarray(self._flat[index].T)
+            # One sum checks the whole chunk (inf - inf, or an overflow, are not finite
+            # either); the exact check only runs where it fails.
+            with np.errstate(over='ignore', invalid='ignore'):
+                total = columns.sum()
+            if not math.isfinite(total):
+                self._check_finite(columns)
+            values = {name: value if value.ndim == 0 else value[index]
+                      for name, value in self._values.items()}
+            axial = _axial_fields(columns, t)
+            inputs = {side: ErgonomicInputs._unchecked({**axial, **_arm_fields(columns, side, t)})
+                      for side in SIDES}
+            parts = shared_scores(inputs['right'], values, t)
             self._store(shared, index, parts)
             for side in SIDES:
-                self._store(sided[side], index,
-                            side_scores(inputs[side], values, self.thresholds, parts))
+                self._store(sided[side], index, side_scores(inputs[side], values, t, parts))
         shared = self._finish(shared)
         return {side: {**shared, **self._finish(sided[side])} for side in SIDES}
 

@@ -151,8 +151,7 @@ def as_postures(angles) -> np.ndarray:
 
 
 def check_range_of_motion(angles_rad: np.ndarray,
-                          margin_deg: float = DEFAULT_ROM_MARGIN_DEG,
-                          rom: 'RangeOfMotion' = None) -> np.ndarray:
+                          margin_deg: float = DEFAULT_ROM_MARGIN_DEG) -> np.ndarray:
     """Check that live postures lie within their ranges of motion, give or take a margin.
 
     The one check of every live input (the monitor, the optimizer, the Xsens and keypoint
@@ -164,7 +163,6 @@ def check_range_of_motion(angles_rad: np.ndarray,
         angles_rad: Postures, shape (..., 22), radians, canonical order.
         margin_deg: Allowance beyond each range, deg (:data:`DEFAULT_ROM_MARGIN_DEG`);
             ``inf`` accepts any finite angle.
-        rom: Ranges of motion; the spec's defaults when None.
 
     Returns:
         ``angles_rad`` as a float array, unchanged.
@@ -182,11 +180,7 @@ def check_range_of_motion(angles_rad: np.ndarray,
         raise ConfigError(f'rom_margin_deg must be a number, got {margin_deg!r}') from None
     if not margin_rad >= 0:
         raise ConfigError(f'rom_margin_deg must be >= 0 deg, got {margin_deg}')
-    if rom is None:
-        lower, upper = _LOWER_RAD, _UPPER_RAD
-    else:
-        lower, upper = np.deg2rad(rom.lower_deg), np.deg2rad(rom.upper_deg)
-    inside = (angles >= lower - margin_rad) & (angles <= upper + margin_rad)
+    inside = (angles >= _LOWER_RAD - margin_rad) & (angles <= _UPPER_RAD + margin_rad)
     if inside.all():
         return angles
     bad = np.argwhere(~inside)
@@ -195,7 +189,7 @@ def check_range_of_motion(angles_rad: np.ndarray,
         index, joint = tuple(where[:-1]), int(where[-1])
         name = CANONICAL_JOINTS[joint]
         value = float(angles[tuple(where)])
-        low, high = np.rad2deg(lower[joint]), np.rad2deg(upper[joint])
+        low, high = DEFAULT_RANGE_OF_MOTION_DEG[name]
         at = f' (posture {index[0] if len(index) == 1 else index})' if index else ''
         shown.append(f'{name}={value:.6g} rad ({np.rad2deg(value):.6g} deg){at} outside '
                      f'{low:g}..{high:g} deg by more than {margin_deg:g} deg')

@@ -84,16 +84,12 @@ class RebaResult(BothSides):
     task: TaskParameters
 
 
-def reba_load_score(load_kg, shock):
-    """REBA load/force score (step 5): < 5 kg -> 0, 5..10 kg -> 1, > 10 kg -> 2; +1 shock."""
-    load_kg = np.asarray(load_kg)
-    return as_int8(load_kg >= 5) + as_int8(load_kg > 10) + as_int8(shock)
-
-
 def _task_scores(values) -> dict:
     """The scores of the task alone: load (step 5), coupling (step 11) and activity."""
+    load_kg = values['load_kg']
     return dict(
-        load=reba_load_score(values['load_kg'], values['shock']),
+        # Step 5: < 5 kg -> 0, 5..10 kg -> 1, > 10 kg -> 2; shock +1.
+        load=as_int8(load_kg >= 5) + as_int8(load_kg > 10) + as_int8(values['shock']),
         coupling=as_int8(values['coupling']),
         activity=(as_int8(values['activity_static']) + as_int8(values['activity_repeated'])
                   + as_int8(values['activity_rapid'])),

@@ -158,11 +158,6 @@ class TaskParameters:
         except ConfigError as error:
             raise InputFileError(source, str(error)) from None
 
-    def group_b(self, name: str):
-        """Return the RULA group-B value of ``name`` (muscle_use, load_kg, load_mode, shock)."""
-        value = getattr(self, f'{name}_b')
-        return getattr(self, name) if value is None else value
-
     @cached_property
     def array_fields(self) -> tuple:
         """Names of the parameters given per posture (arrays); () where all are scalars."""
@@ -177,14 +172,13 @@ class TaskParameters:
         ``load_mode_code``, ``load_mode_code_b`` and ``legs_code`` (int8) and
         ``paper_force_rule`` (bool).
         """
-        values = {f.name: getattr(self, f.name) for f in fields(self)
-                  if f.name not in _CHOICES and f.name not in _GROUP_B}
-        values.update({name: self.group_b(group_a) for name, group_a in _GROUP_B.items()
-                       if name != 'load_mode_b'})
-        values.update(load_mode_code=_codes(self.load_mode, LOAD_MODES),
-                      load_mode_code_b=_codes(self.group_b('load_mode'), LOAD_MODES),
-                      legs_code=_codes(self.legs, REBA_LEGS),
-                      paper_force_rule=np.asarray(self.force_rule == 'paper'))
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update({name: values[group_a] for name, group_a in _GROUP_B.items()
+                       if values[name] is None})
+        values.update(load_mode_code=_codes(values.pop('load_mode'), LOAD_MODES),
+                      load_mode_code_b=_codes(values.pop('load_mode_b'), LOAD_MODES),
+                      legs_code=_codes(values.pop('legs'), REBA_LEGS),
+                      paper_force_rule=np.asarray(values.pop('force_rule') == 'paper'))
         for name in ('load_mode_code', 'load_mode_code_b', 'legs_code', 'paper_force_rule'):
             values[name].flags.writeable = False
         return values
