@@ -22,7 +22,12 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
+from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
+from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
+from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
 from dula_deba_ros.nodes.runner import run_nodes, stamp_ns
+from dula_deba_ros.nodes.teleop_sim import TeleopSim
 
 
 def overrides(values: dict) -> list:
@@ -111,9 +116,6 @@ def _spin(executor, done, timeout_s: float) -> bool:
 
 def _demo_run(options: DemoOptions, feedback: Optional[str], dashboard=None):
     """One run of the cell with ``feedback`` (None, ``service``, ``continuous``); its record."""
-    from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
-    from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
-    from dula_deba_ros.nodes.teleop_sim import TeleopSim
     executor = SingleThreadedExecutor()
     nodes = [DemoObserver(), ErgonomicsMonitor(parameter_overrides=overrides(
         {'methods': ['rula', 'dula'], 'markers': False}))]
@@ -147,8 +149,6 @@ def _demo_run(options: DemoOptions, feedback: Optional[str], dashboard=None):
 
 def run_demo(options: DemoOptions, out_dir, args: Optional[Sequence[str]] = None) -> dict:
     """Run the task without and with each feedback and write the report; return its summary."""
-    from dula_deba_ros.exceptions import ConfigError
-    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
     from dula_deba_ros.threads import limited_threads
     from dula_deba_ros.simulation.demo_report import write_report
     # Without rclpy's signal handlers, as in run_nodes: Ctrl-C is a KeyboardInterrupt on this
@@ -193,10 +193,6 @@ def run_bringup(*, replay: Optional[str] = None, record: Optional[str] = None,
     """
     from dula_deba_ros.nodes.bag_record import BagRecord
     from dula_deba_ros.nodes.bag_replay import BagReplay
-    from dula_deba_ros.nodes.ergonomics_dashboard import ErgonomicsDashboard
-    from dula_deba_ros.nodes.ergonomics_monitor import ErgonomicsMonitor
-    from dula_deba_ros.nodes.posture_optimizer import PostureOptimizer
-    from dula_deba_ros.nodes.teleop_sim import TeleopSim
     optimizer, cell = {}, {'task': task, 'feedback_period_s': feedback_period_s, 'loop': True}
     if feedback_mode is not None:
         optimizer['mode'] = cell['feedback_mode'] = feedback_mode
