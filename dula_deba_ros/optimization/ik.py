@@ -71,16 +71,13 @@ def reach(constraint: HandConstraint, start_rad: np.ndarray, free_index: np.ndar
         The posture reached; ``feasible`` says whether it meets the tolerances.
     """
     angles = np.clip(np.array(start_rad, dtype=float), lower_rad, upper_rad)
-    tolerance_m = constraint.tolerance_m * REACH_GOAL
-    tolerance_rad = constraint.orientation_tolerance_rad
     iterations = 0
     for iterations in range(max_iterations + 1):
         state = constraint.state(angles)
-        done = state.position_error_m <= tolerance_m and (
-            tolerance_rad is None or state.orientation_error_rad <= tolerance_rad * REACH_GOAL)
-        if done or iterations == max_iterations:
+        if constraint.feasible(state, REACH_GOAL) or iterations == max_iterations:
             break
-        rows = state.frame_jacobian[:3] if tolerance_rad is None else state.frame_jacobian
+        rows = (state.frame_jacobian[:3] if constraint.orientation_tolerance_rad is None
+                else state.frame_jacobian)
         step = dls_step(rows[:, free_index], constraint.error_vector(state))
         norm = np.linalg.norm(step)
         if norm > MAX_STEP_RAD:

@@ -179,12 +179,12 @@ class HandConstraint:
         self._cache_key, self._cache = key, state
         return state
 
-    def feasible(self, state: HandState) -> bool:
-        """Whether ``state`` meets the full tolerances."""
-        if state.position_error_m > self.tolerance_m:
+    def feasible(self, state: HandState, share: float = 1.0) -> bool:
+        """Whether ``state`` meets ``share`` of the tolerances (default: the full ones)."""
+        if state.position_error_m > self.tolerance_m * share:
             return False
         return (self.orientation_tolerance_rad is None
-                or state.orientation_error_rad <= self.orientation_tolerance_rad)
+                or state.orientation_error_rad <= self.orientation_tolerance_rad * share)
 
     def error_vector(self, state: HandState) -> np.ndarray:
         """Target minus current: position (3,) m, then orientation (3,) rad if constrained."""
