@@ -143,9 +143,7 @@ class CemSolver(PosturalSolver):
     def _project(self, postures: np.ndarray, constraint: HandConstraint, mean: np.ndarray):
         """Chord-Newton steps of a joint-major population onto the hand target, in place."""
         free = self.free_index
-        # The rows of the hand Jacobian the errors have: position, then orientation if held.
-        rows = 3 if constraint.orientation_tolerance_rad is None else 6
-        jacobian = constraint.state(mean).frame_jacobian[:rows, free]
+        jacobian = constraint.state(mean).frame_jacobian[:constraint.error_rows, free]
         # The damped pseudo-inverse J^T (J J^T + lambda^2 I)^-1, shared by the population.
         pseudo_inverse = dls_step(jacobian, np.eye(jacobian.shape[0]))
         lower, upper = self.lower_rad[free, None], self.upper_rad[free, None]

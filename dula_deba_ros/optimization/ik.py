@@ -76,9 +76,8 @@ def reach(constraint: HandConstraint, start_rad: np.ndarray, free_index: np.ndar
         state = constraint.state(angles)
         if constraint.feasible(state, REACH_GOAL) or iterations == max_iterations:
             break
-        rows = (state.frame_jacobian[:3] if constraint.orientation_tolerance_rad is None
-                else state.frame_jacobian)
-        step = dls_step(rows[:, free_index], constraint.error_vector(state))
+        step = dls_step(state.frame_jacobian[:constraint.error_rows, free_index],
+                        constraint.error_vector(state))
         norm = np.linalg.norm(step)
         if norm > MAX_STEP_RAD:
             step *= MAX_STEP_RAD / norm

@@ -143,6 +143,8 @@ class HandConstraint:
             raise ConfigError('an orientation tolerance needs a target orientation')
         self.target_rotation = None if target_rotation is None else np.array(
             target_rotation, dtype=float).reshape(3, 3)
+        # The rows of :meth:`error_vector` (and of the frame Jacobian that moves them).
+        self.error_rows = 3 if self.orientation_tolerance_rad is None else 6
         self._position_scale = 1.0 / (self.tolerance_m * INNER_TOLERANCE) ** 2
         self._cache_key = None
         self._cache = None
