@@ -85,13 +85,6 @@ class ProblemConfig:
         """Canonical indices of the free joints, shape (k,), in canonical order."""
         return np.array(sorted(JOINT_INDEX[name] for name in self.free_joints))
 
-    @property
-    def orientation_tolerance_rad(self) -> Optional[float]:
-        """``orientation_tolerance_deg`` in radians, or None."""
-        if self.orientation_tolerance_deg is None:
-            return None
-        return float(np.deg2rad(self.orientation_tolerance_deg))
-
 
 class HandState(NamedTuple):
     """The hand at one posture, against its target (a named tuple: solvers make many).
@@ -138,7 +131,8 @@ class HandConstraint:
         self.frame = HAND_FRAMES[config.side]
         self.target_position_m = np.array(target_position_m, dtype=float).reshape(3)
         self.tolerance_m = config.tolerance_m
-        self.orientation_tolerance_rad = config.orientation_tolerance_rad
+        degrees = config.orientation_tolerance_deg
+        self.orientation_tolerance_rad = None if degrees is None else float(np.deg2rad(degrees))
         if self.orientation_tolerance_rad is not None and target_rotation is None:
             raise ConfigError('an orientation tolerance needs a target orientation')
         self.target_rotation = None if target_rotation is None else np.array(
