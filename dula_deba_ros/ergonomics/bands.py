@@ -76,23 +76,18 @@ def table_lookup(table, *scores):
         every score is a Python int.
     """
     if all(type(score) is int for score in scores):
-        return table.item(_flat_index(table.shape, scores))
+        flat = 0  # The flat index, range-checked (a negative one would wrap around).
+        for size, score in zip(table.shape, scores):
+            if not 1 <= score <= size:
+                raise IndexError(f'score {score} outside the table axis 1..{size}')
+            flat = flat * size + score - 1
+        return table.item(flat)
     index = np.asarray(scores[0], dtype=np.int16)
     offset = 1  # The same Horner sum of the scores (1, 1, ...), which must land on 0.
     for size, score in zip(table.shape[1:], scores[1:]):
         index = index * size + score
         offset = offset * size + 1
     return table.reshape(-1).take(index - offset)
-
-
-def _flat_index(shape, scores) -> int:
-    """Flat index of 1-based ``scores`` in a C-ordered table of ``shape``, range-checked."""
-    index = 0
-    for size, score in zip(shape, scores):
-        if not 1 <= score <= size:
-            raise IndexError(f'score {score} outside the table axis 1..{size}')
-        index = index * size + score - 1
-    return index
 
 
 def rula_action_level(score):

@@ -113,9 +113,9 @@ class RangeOfMotion:
                                  f'({lower}, {upper})')
 
     @classmethod
-    def default(cls, **overrides: tuple[float, float]) -> 'RangeOfMotion':
-        """Return the spec's default ranges, with ``overrides`` (joint name to limits_deg)."""
-        return cls({**DEFAULT_RANGE_OF_MOTION_DEG, **overrides})
+    def default(cls) -> 'RangeOfMotion':
+        """Return the spec's default ranges (:data:`DEFAULT_RANGE_OF_MOTION_DEG`)."""
+        return cls(dict(DEFAULT_RANGE_OF_MOTION_DEG))
 
     @property
     def lower_deg(self) -> np.ndarray:

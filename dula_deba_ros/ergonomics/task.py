@@ -1,5 +1,5 @@
 """Task parameters (spec section 5): what joint angles cannot show, scalars or per posture."""
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from functools import cached_property, partial
 from typing import Mapping, Optional
 
@@ -29,11 +29,10 @@ def _as_bool(name, value):
 
 def _as_load(name, value):
     try:
-        array = np.asarray(value, dtype=float)
+        array = None if np.asarray(value).dtype == bool else np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise TaskParameterError(f'task parameter {name} must be a number of kg, '
-                                 f'got {value!r}') from None
-    if np.asarray(value).dtype == bool:
+        array = None
+    if array is None:
         raise TaskParameterError(f'task parameter {name} must be a number of kg, got {value!r}')
     if not np.isfinite(array).all() or (array < 0).any():
         raise TaskParameterError(f'task parameter {name} must be finite and >= 0 kg, '
@@ -127,8 +126,7 @@ class TaskParameters:
             if value is not None or f.name not in _GROUP_B:
                 check = _CHECKS.get(_GROUP_B.get(f.name, f.name), _as_bool)
                 object.__setattr__(self, f.name, check(f.name, value))
-        shapes = {f.name: np.shape(getattr(self, f.name)) for f in fields(self)
-                  if getattr(self, f.name) is not None}
+        shapes = {f.name: np.shape(getattr(self, f.name)) for f in fields(self)}  # None: ()
         try:
             np.broadcast_shapes(*shapes.values())
         except ValueError:
@@ -206,13 +204,9 @@ class TaskParameters:
         Returns:
             New, validated task parameters; these ones where none is per posture.
         """
-        values, indexed = {}, False
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if value is not None and np.ndim(value) and np.shape(value)[0] == n:
-                value, indexed = np.asarray(value)[index], True
-            values[f.name] = value
-        return TaskParameters(**values) if indexed else self
+        rows = {name: getattr(self, name)[index] for name in self.array_fields
+                if np.shape(getattr(self, name))[0] == n}
+        return replace(self, **rows) if rows else self
 
     def as_dict(self) -> dict:
         """Return the parameters as plain Python values (lists for arrays), for reports."""
