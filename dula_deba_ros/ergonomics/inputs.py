@@ -295,15 +295,13 @@ class Rules:
     """One method's worksheet as the functions that score it (``rula.RULES``, ``reba.RULES``).
 
     Attributes:
-        method: ``'rula'`` or ``'reba'``: the key of the task-only scores in ``task.memo``.
         side_class: The frozen scores of one side, a :class:`SideScores`.
         task_scores: ``f(task.encoded) -> {part: array}``, the scores of the task alone,
-            computed once per task.
+            computed once per task (the function is their key in ``task.memo``).
         posture_task: Names of the encoded task values the chunk scorers read.
         shared_scores, side_scores: As in :meth:`PostureBatch.score`.
     """
 
-    method: str
     side_class: type
     task_scores: object
     posture_task: tuple
@@ -340,11 +338,11 @@ def score_postures(angles_deg, task, thresholds: Thresholds, rules: Rules) -> tu
         shape (the task-only parts broadcast to it), the worse side's score and which side
         that is (0 right, also on ties; 1 left), int8.
     """
-    fixed = task.memo((rules.method, 'task_scores'), lambda: rules.task_scores(task.encoded))
+    fixed = task.memo(rules.task_scores, lambda: rules.task_scores(task.encoded))
     batch = PostureBatch(angles_deg, {**fixed, **{name: task.encoded[name]
                                                   for name in rules.posture_task}}, thresholds)
     sides = batch.score(rules.shared_scores, rules.side_scores)
-    broadcast = task.memo((rules.method, 'task_scores', batch.shape), lambda: {
+    broadcast = task.memo((rules.task_scores, batch.shape), lambda: {
         name: np.broadcast_to(value, batch.shape) for name, value in fixed.items()})
     right, left = (rules.side_class(**{**broadcast, **sides[side]}) for side in SIDES)
     return (right, left, np.maximum(right.score, left.score),

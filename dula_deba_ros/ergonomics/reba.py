@@ -136,7 +136,7 @@ def _arm_and_wrist(inputs, values, t, group_a) -> dict:
                 score_b=score_b, table_c=table_c, score=table_c + values['activity'])
 
 
-RULES = Rules('reba', RebaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
+RULES = Rules(RebaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
               _arm_and_wrist)
 
 

@@ -158,7 +158,7 @@ def _arm_and_wrist(inputs, values, t, group_b) -> dict:
                 wrist_twist=wrist_twist, table_a=table_a, score_c=score_c, score=score)
 
 
-RULES = Rules('rula', RulaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
+RULES = Rules(RulaSideScores, _task_scores, _POSTURE_TASK, _neck_trunk_legs,
               _arm_and_wrist)
 
 
