@@ -29,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
         module = importlib.import_module(f'dula_deba_ros.commands.{name}')
-        summary, _, body = module.__doc__.partition('\n\n')
+        # Help from the module's docstring; ``python -OO`` strips it, and the command still runs.
+        summary, _, body = (module.__doc__ or f'{name}: {name}.').partition('\n\n')
         command = subparsers.add_parser(
             name, help=summary.split(': ', 1)[1].rstrip('.'),
             description=getattr(module, 'DESCRIPTION', body),

@@ -460,13 +460,17 @@ def test_version_help_and_interrupt(capsys, monkeypatch, good_file):
     assert run(capsys, 'assess', good_file)[0] == 130
 
 
-def test_command_runs_as_a_process(tmp_path, good_file, ros_env):
-    """The module runs as a process with the documented exit status and error line."""
+@pytest.mark.parametrize('flags', [[], ['-OO']], ids=['plain', 'without-docstrings'])
+def test_command_runs_as_a_process(tmp_path, good_file, ros_env, flags):
+    """The module runs as a process with the documented exit status and error line.
+
+    Also under ``python -OO``, which strips the docstrings the commands' help is taken from.
+    """
     _set_cell(good_file, 2, 'neck_flexion', 'oops')
     output = tmp_path / 'o.csv'
-    done = subprocess.run([sys.executable, '-m', 'dula_deba_ros.cli', 'assess', good_file,
-                           '-o', str(output)], capture_output=True, text=True, env=ros_env,
-                          timeout=60)
+    done = subprocess.run([sys.executable, *flags, '-m', 'dula_deba_ros.cli', 'assess',
+                           good_file, '-o', str(output)], capture_output=True, text=True,
+                          env=ros_env, timeout=60)
     assert done.returncode == 2
     assert done.stderr.strip() == (f'dula-deba: error: {good_file}, row 2, column '
                                    "'neck_flexion': not a number: 'oops'")
