@@ -52,11 +52,6 @@ INPUT_TOPIC = 'human/joint_states'
 MAX_BATCH = 256
 # How often the monitor looks up which of its topics have subscribers, s.
 LISTENER_REFRESH_S = 0.2
-# A backlog's results go out at this many times the rate at which it came in (so publishing
-# takes at most half the time the batch took to come in, the other half is left for scoring),
-# no faster than output_max_rate_hz, no slower than one posture per MAX_OUTPUT_INTERVAL_S.
-OUTPUT_CATCH_UP = 2.0
-MAX_OUTPUT_INTERVAL_S = 0.01
 # Scores, assessments and gradients: reliable, volatile, keep-last 1000 (1 s at 1 kHz). A
 # reliable writer resends lost samples from its own history, so that history must outlast
 # the longest gap a reader can fall behind (a burst of MAX_BATCH, a descheduled reader, a
@@ -102,9 +97,6 @@ def parameter_specs() -> list:
         ParameterSpec('error_throttle_s', 1.0, 'at most one error log per this many seconds',
                       at_least=0),
         *skeleton_parameter_specs(),
-        ParameterSpec('output_max_rate_hz', 2000.0, 'the results of a backlog go out evenly at '
-                      f'{OUTPUT_CATCH_UP} times the input rate, but at most this many '
-                      'postures per second; 0: all at once', read_only=True, at_least=0),
         ParameterSpec('rom_margin_deg', DEFAULT_ROM_MARGIN_DEG, 'an angle beyond its range of '
                       'motion (spec section 1) by more than this is a bad message, deg; '
                       '.inf: no check', at_least=0),
@@ -202,11 +194,6 @@ class ErgonomicsMonitor(Node):
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_input_lost))
         self._last_markers_s = -np.inf
         self._last_error_s, self._errors_skipped = -np.inf, 0
-        rate = self._values['output_max_rate_hz']
-        self._min_interval_s = 1.0 / rate if rate > 0 else 0.0
-        self._output_interval_s = self._min_interval_s
-        self._next_output_s = 0.0
-        self._last_batch_s = -np.inf
         self.scored = 0
         self.rejected = 0
         self.batches = 0
@@ -281,16 +268,6 @@ class ErgonomicsMonitor(Node):
         start = time.perf_counter()
         batch = list(self._backlog)
         self._backlog.clear()
-        # The batch came in since the previous one started: its results go out over 1 /
-        # OUTPUT_CATCH_UP of that time (_pace). A full batch means more are waiting (the
-        # monitor is behind): as fast as output_max_rate_hz allows.
-        if len(batch) >= MAX_BATCH:
-            self._output_interval_s = self._min_interval_s
-        elif self._min_interval_s:
-            self._output_interval_s = min(max(
-                (start - self._last_batch_s) / (OUTPUT_CATCH_UP * len(batch)),
-                self._min_interval_s), MAX_OUTPUT_INTERVAL_S)
-        self._last_batch_s = start
         good, postures = [], []
         neutral = self._values['neutral_joints']
         margin_deg = self._values['rom_margin_deg']
@@ -310,33 +287,10 @@ class ErgonomicsMonitor(Node):
         self.batches += 1
         elapsed_s = time.perf_counter() - start
         for index, each in enumerate(good):
-            self._pace()
             self._publish(assessment, index, each.header.stamp, elapsed_s, len(batch))
         self.scored += len(good)
         self._publish_markers(assessment, good[-1].header.stamp)
         self._skeleton.publish(assessment, good[-1].header.stamp)
-
-    def _pace(self) -> None:
-        """Wait until the next posture's results may go out.
-
-        A reader's keep-last history overwrites what its application has not taken yet, so a
-        batch published at once (up to MAX_BATCH postures within a millisecond) is lost to a
-        depth-10 reader that takes one at a time. A batch goes out evenly at OUTPUT_CATCH_UP
-        times the rate it came in at instead (its size over the time since the previous batch
-        started; at 1 kHz one posture per 0.5 ms; never faster than ``output_max_rate_hz``):
-        a reader keeps up with the output if it keeps up with twice the input rate over one
-        batch, and a stall of d ms drains in about 2 d ms. Pacing at 1.25 times the input
-        rate left scoring a fifth of each cycle, too little on a loaded machine (the backlog
-        grew to MAX_BATCH and the 100 Hz latency to 0.5 s). A message after a pause goes out
-        at once, so the latency of a stream without backlog is unchanged.
-        """
-        if not self._output_interval_s:
-            return
-        now = time.perf_counter()
-        if now < self._next_output_s:
-            time.sleep(self._next_output_s - now)
-            now = self._next_output_s
-        self._next_output_s = now + self._output_interval_s
 
     def _reject(self, msg: JointState, problem: str) -> None:
         """Publish ERROR statuses (no scores) for a bad message and log it, throttled."""
@@ -346,7 +300,6 @@ class ErgonomicsMonitor(Node):
             status_name('input'), ERROR, f'bad joint state: {problem}',
             (('rejected', str(self.rejected)), ('scored', str(self.scored))))]
         if self._assessment_pub in self._listened:
-            self._pace()
             self._publish_statuses(statuses, msg.header.stamp)
         self._log_error(f'{INPUT_TOPIC}: {problem}; not scored')
 
