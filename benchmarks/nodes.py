@@ -386,9 +386,12 @@ def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
 
 
 def service(driver: Driver, calls: int) -> dict:
-    """Round trip of optimize_posture."""
+    """Round trip of optimize_posture, once the optimizer takes the driver's joint states."""
     end = time.monotonic() + 120.0
-    while not driver.client.service_is_ready():
+    # The service and the optimizer's subscription (beside the monitor's) are discovered
+    # apart: a call before the latter matched is answered "no posture received yet".
+    while (not driver.client.service_is_ready()
+           or driver.publisher.get_subscription_count() < 2):
         if time.monotonic() > end:
             raise RuntimeError('optimize_posture did not appear')
         driver.spin_for(0.1)
