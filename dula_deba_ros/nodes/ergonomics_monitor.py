@@ -50,8 +50,9 @@ NODE_NAME = 'ergonomics_monitor'
 INPUT_TOPIC = 'human/joint_states'
 # At most this many queued messages are scored in one batch.
 MAX_BATCH = 256
-# How often the monitor looks up which of its topics have subscribers, s.
-LISTENER_REFRESH_S = 0.2
+# How often the monitor looks up which of its topics have subscribers, s: a new subscriber
+# (say, a restarted node) gets its first message at most this long after it matched.
+LISTENER_REFRESH_S = 0.05
 # Scores, assessments and gradients: reliable, volatile, keep-last 1000 (1 s at 1 kHz). A
 # reliable writer resends lost samples from its own history, so that history must outlast
 # the longest gap a reader can fall behind (a burst of MAX_BATCH, a descheduled reader, a
@@ -101,7 +102,7 @@ def parameter_specs() -> list:
                       'motion (spec section 1) by more than this is a bad message, deg; '
                       '.inf: no check', at_least=0),
         ParameterSpec('lazy_publishing', True, 'skip topics that have no subscriber (looked '
-                      'up five times a second)'),
+                      'up twenty times a second)'),
         ParameterSpec('assessment_as_cdr', True, 'publish the assessment, the scores and the '
                       'gradients as CDR bytes written directly (each checked against the '
                       'middleware at start-up; false: as messages, which rclpy converts in '
@@ -172,7 +173,7 @@ class ErgonomicsMonitor(Node):
         self._score_cdr = as_cdr and _FLOAT64_CDR.pack(_CDR_LE, -1.25) == serialize_message(
             Float64(data=-1.25))
         # Topics nobody subscribes to are not published (publishing costs about 0.1 ms a
-        # message); who listens is looked up a few times a second, not for every message.
+        # message); who listens is looked up every LISTENER_REFRESH_S, not for every message.
         self._listened = set()
         self._all_publishers = ([self._assessment_pub, self._marker_pub]
                                 + list(self._score_pubs.values())
