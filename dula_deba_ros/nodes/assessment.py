@@ -190,12 +190,12 @@ class Assessment:
         return len(self.angles_rad)
 
     def _sides(self, method: str) -> tuple:
-        """``(reported, worse, right, left)`` of ``method``, per posture, as Python lists.
+        """``(reported, worse, right, left, score)`` of ``method``, per posture, Python lists.
 
         ``reported`` and ``worse`` index :data:`SIDES` (the published side, and 0 where the
         right side is worse or equal, 1 where the left is); ``right`` and ``left`` are the two
-        sides' scores. Python lists, made once: a status is usually one posture, where
-        numpy's per-call cost dominates.
+        sides' scores, ``score`` the reported side's. Python lists, made once: a status is
+        usually one posture, where numpy's per-call cost dominates.
         """
         if ('sides', method) not in self._cache:
             result = self.results[method]
@@ -206,7 +206,8 @@ class Assessment:
                 right, left = result.right.score.tolist(), result.left.score.tolist()
             worse = [int(b > a) for a, b in zip(right, left)]
             reported = worse if self.side == 'worse' else [SIDES.index(self.side)] * len(worse)
-            self._cache['sides', method] = reported, worse, right, left
+            scores = [float(b if s else a) for s, a, b in zip(reported, right, left)]
+            self._cache['sides', method] = reported, worse, right, left, scores
         return self._cache['sides', method]
 
     def reported_side(self, method: str) -> np.ndarray:
@@ -219,7 +220,7 @@ class Assessment:
     def score(self, method: str) -> np.ndarray:
         """Score of the reported side, shape (n,): integer for RULA/REBA, continuous else."""
         if ('score', method) not in self._cache:
-            self._cache['score', method] = np.asarray(self._rows[method][0], dtype=float)
+            self._cache['score', method] = np.asarray(self._sides(method)[4], dtype=float)
         return self._cache['score', method]
 
     def gradient(self, method: str) -> np.ndarray:
@@ -240,14 +241,13 @@ class Assessment:
     def _rows(self) -> dict:
         """Method name to the per-posture fields of its status, as Python lists, made once.
 
-        Each is ``(score, band, extra)``: the reported score, its band, and per posture the
-        part scores (RULA/REBA, ints in :data:`_PART_KEYS` order) or ``(right, left, rounded,
-        gradient norm)`` (DULA/DEBA).
+        Each is ``(band, extra)``: the reported score's band, and per posture the part scores
+        (RULA/REBA, ints in :data:`_PART_KEYS` order) or ``(right, left, rounded, gradient
+        norm)`` (DULA/DEBA).
         """
         rows = {}
         for m, result in self.results.items():
-            reported, _, right, left = self._sides(m)
-            scores = [float(b if s else a) for s, a, b in zip(reported, right, left)]
+            _, _, right, left, scores = self._sides(m)
             # round() of a float rounds half to even, as np.rint.
             rounded = np.array([min(max(round(x), 1), _TOP[m]) for x in scores])
             band = (rula_action_level(rounded) if m in ('rula', 'dula')
@@ -258,7 +258,7 @@ class Assessment:
             else:
                 extra = np.stack([getattr(of_side, part) for of_side in (result.right, result.left)
                                   for part in _PARTS[m]], axis=-1).tolist()
-            rows[m] = (scores, band, extra)
+            rows[m] = (band, extra)
         return rows
 
     def statuses(self, index: int) -> list:
@@ -266,8 +266,8 @@ class Assessment:
         return [self._status(method, index) for method in self.results]
 
     def _status(self, method: str, i: int) -> StatusContent:
-        reported, worse, _, _ = self._sides(method)
-        scores, bands, extras = self._rows[method]
+        reported, worse, _, _, scores = self._sides(method)
+        bands, extras = self._rows[method]
         side, worse, score, band = SIDES[reported[i]], SIDES[worse[i]], scores[i], bands[i]
         exact = method in ('rula', 'reba')
         if method in ('rula', 'dula'):
