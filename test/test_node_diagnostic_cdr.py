@@ -13,8 +13,8 @@ from std_msgs.msg import Float64
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
 from dula_deba_ros.nodes.assessment import (
     Assessor, error_statuses, MonitorConfig, StatusContent)
-from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
-from dula_deba_ros.nodes.ergonomics_monitor import _CDR_LE, _FLOAT64_CDR
+from dula_deba_ros.nodes.diagnostic_cdr import CDR_LE, DiagnosticSerializer, serializer_matches
+from dula_deba_ros.nodes.ergonomics_monitor import _FLOAT64_CDR
 from dula_deba_ros.nodes.monitor_messages import GradientBuilder, HARDWARE_ID
 
 
@@ -98,6 +98,6 @@ def test_gradient_and_score_bytes_read_back_as_their_messages():
         assert list(got.position) == angles.tolist() and list(got.effort) == gradient.tolist()
         assert len(got.velocity) == 0
     for value in (0.0, -1.25, 7.0, 1e-300, float('inf')):
-        data = _FLOAT64_CDR.pack(_CDR_LE, value)
+        data = _FLOAT64_CDR.pack(CDR_LE, value)
         assert deserialize_message(data, Float64).data == value
         assert data == serialize_message(Float64(data=value))

@@ -22,7 +22,7 @@ from typing import Sequence
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
-_HEADER = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
+CDR_LE = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
 _PACK_UINT32 = struct.Struct('<I').pack
 STAMP = struct.Struct('<iI')  # header stamp: sec, nanosec
 # Strings (and key-value pairs) cached at most. Keys, names, messages and part scores repeat
@@ -121,7 +121,7 @@ class DiagnosticSerializer:
         # A string's length (uint32) is 4-aligned: the padding a string leaves is written only
         # when a string or a uint32 follows; the status level (an octet) follows unaligned.
         frame, pad = string(frame_id)
-        parts = [_HEADER, STAMP.pack(sec, nanosec), frame, pad, _PACK_UINT32(len(statuses))]
+        parts = [CDR_LE, STAMP.pack(sec, nanosec), frame, pad, _PACK_UINT32(len(statuses))]
         pad = b''
         for status in statuses:
             name, name_pad = string(status.name)

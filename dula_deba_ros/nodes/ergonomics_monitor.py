@@ -40,7 +40,7 @@ from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, error_statuses, METHODS, MonitorConfig, SIDE_CHOICES,
     status_name, SURROGATES)
 from dula_deba_ros.nodes.diagnostic_cdr import (
-    diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
+    CDR_LE, diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
 from dula_deba_ros.nodes.runner import (
     accept_changes, declare, ParameterSpec, run_nodes, scoring_parameter_specs,
     sensor_data_qos, validate)
@@ -62,7 +62,6 @@ OUTPUT_DEPTH = 1000
 # rclpy's conversion of the message took 8-14 us of each 40-50 us publish. Checked against the
 # middleware at start-up, as the assessment's bytes are.
 _FLOAT64_CDR = struct.Struct('<4sd')
-_CDR_LE = b'\x00\x01\x00\x00'
 OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE,
                         history=HistoryPolicy.KEEP_LAST, depth=OUTPUT_DEPTH)
@@ -170,7 +169,7 @@ class ErgonomicsMonitor(Node):
         self._gradients = {m: messages.GradientBuilder(as_cdr) for m in self._gradient_pubs}
         self._markers = messages.MarkerBuilder(list(self._gradient_pubs))
         self._score_msg = Float64()
-        self._score_cdr = as_cdr and _FLOAT64_CDR.pack(_CDR_LE, -1.25) == serialize_message(
+        self._score_cdr = as_cdr and _FLOAT64_CDR.pack(CDR_LE, -1.25) == serialize_message(
             Float64(data=-1.25))
         # Topics nobody subscribes to are not published (publishing costs about 0.1 ms a
         # message); who listens is looked up every LISTENER_REFRESH_S, not for every message.
@@ -333,7 +332,7 @@ class ErgonomicsMonitor(Node):
             if publisher in listened:
                 score = float(assessment.score(method)[index])
                 if self._score_cdr:
-                    publisher.publish(_FLOAT64_CDR.pack(_CDR_LE, score))
+                    publisher.publish(_FLOAT64_CDR.pack(CDR_LE, score))
                 else:
                     self._score_msg.data = score
                     publisher.publish(self._score_msg)
