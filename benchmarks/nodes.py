@@ -725,7 +725,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--latency-s', type=float, default=10.0)
     parser.add_argument('--kilohertz-s', type=float, default=30.0)
-    parser.add_argument('--service-calls', type=int, default=30)
+    parser.add_argument('--service-calls', type=int, default=30,
+                        help='optimize_posture calls, at least 2 (the first is reported apart)')
     parser.add_argument('--naive-s', type=float, default=60.0,
                         help='seconds of the 1 kHz run with the naive peer (0: skip)')
     parser.add_argument('--naive-gradients', action='store_true',
@@ -742,6 +743,8 @@ def main() -> int:
                         help='only the soak: 1 kHz for SECONDS, every output listened to')
     parser.add_argument('--soak-listener', metavar='FILE', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.service_calls < 2:
+        parser.error('--service-calls must be at least 2 (the first call is reported apart)')
     if args.soak_listener:
         return soak_listener(args.soak_listener)
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
