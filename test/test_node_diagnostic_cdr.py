@@ -11,9 +11,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
+from dula_deba_ros.inputs.bags import CDR_LE
 from dula_deba_ros.nodes.assessment import (
     Assessor, error_statuses, MonitorConfig, StatusContent)
-from dula_deba_ros.nodes.diagnostic_cdr import CDR_LE, DiagnosticSerializer, serializer_matches
+from dula_deba_ros.nodes.diagnostic_cdr import DiagnosticSerializer, serializer_matches
 from dula_deba_ros.nodes.ergonomics_monitor import _FLOAT64_CDR
 from dula_deba_ros.nodes.monitor_messages import GradientBuilder, HARDWARE_ID
 

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 import struct
 from typing import Sequence
 
+from dula_deba_ros.inputs.bags import CDR_LE
+
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
-CDR_LE = b'\x00\x01\x00\x00'  # CDR_LE encapsulation, no options.
 _PACK_UINT32 = struct.Struct('<I').pack
 STAMP = struct.Struct('<iI')  # header stamp: sec, nanosec
 # Strings (and key-value pairs) cached at most. Keys, names, messages and part scores repeat

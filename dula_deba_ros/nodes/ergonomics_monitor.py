@@ -34,13 +34,14 @@ from visualization_msgs.msg import MarkerArray
 from dula_deba_ros.ergonomics.joints import (
     check_range_of_motion, DEFAULT_ROM_MARGIN_DEG, NUM_JOINTS)
 from dula_deba_ros.exceptions import JointError
+from dula_deba_ros.inputs.bags import CDR_LE
 from dula_deba_ros.inputs.joint_state import canonical_posture, check_neutral
 from dula_deba_ros.nodes import monitor_messages as messages
 from dula_deba_ros.nodes.assessment import (
     Assessor, config_from_parameters, error_statuses, METHODS, MonitorConfig, SIDE_CHOICES,
     status_name, SURROGATES)
 from dula_deba_ros.nodes.diagnostic_cdr import (
-    CDR_LE, diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
+    diagnostic_array, DiagnosticSerializer, ERROR, OK, serializer_matches, StatusContent)
 from dula_deba_ros.nodes.runner import (
     accept_changes, declare, ParameterSpec, run_nodes, scoring_parameter_specs,
     sensor_data_qos, validate)

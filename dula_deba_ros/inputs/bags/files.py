@@ -28,6 +28,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.inputs.bags import CDR_LE
 
 _LOG = logging.getLogger(__name__)
 
@@ -237,7 +238,6 @@ def _read_open(path: pathlib.Path, reader: AnyReader, wanted) -> Iterator[tuple]
         count += 1
 
 
-_CDR_LE = b'\x00\x01\x00\x00'  # encapsulation header: CDR, little endian
 _ARRAYS = ('position', 'velocity', 'effort')
 
 
@@ -260,7 +260,7 @@ class _Layout:
     @classmethod
     def of(cls, raw: bytes, msg) -> Optional['_Layout']:
         """The layout of ``raw`` if parsing it gives exactly ``msg`` (rosbags' decoding)."""
-        if raw[:4] != _CDR_LE:
+        if raw[:4] != CDR_LE:
             return None
         for pad_empty in (True, False):
             try:
