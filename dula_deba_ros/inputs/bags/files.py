@@ -18,6 +18,7 @@ truncated: :class:`InputFileError` says how many messages were read. An sqlite3 
 """
 import logging
 import pathlib
+import shutil
 import struct
 import tempfile
 from typing import Iterable, Iterator, Optional
@@ -422,46 +423,71 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
 # (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
 MCAP_CLOSING = (b'\x0f' + (4).to_bytes(8, 'little') + bytes(4)
                 + b'\x02' + (20).to_bytes(8, 'little') + bytes(20) + _MCAP_MAGIC)
+_FOOTER_BYTES = 1 + 8 + 20 + len(_MCAP_MAGIC)  # the footer record and the magic
 
 
-def has_footer(data: bytes) -> bool:
-    """Whether an MCAP file's bytes end in a footer record and the magic."""
-    return (len(data) >= 37 + len(_MCAP_MAGIC) and data[-37:-28] == MCAP_CLOSING[-37:-28]
-            and data.endswith(_MCAP_MAGIC))
+def unclosed_end(mcap: pathlib.Path) -> Optional[int]:
+    """Where the last whole record of an MCAP file without footer ends; None if it is closed.
 
+    Only the records' headers are read (opcode, length; each record's content is skipped), so
+    a recording of any size costs no memory.
 
-def whole_records_end(data: bytes) -> int:
-    """Offset just after the last whole top-level record of an MCAP file's bytes."""
-    end = len(_MCAP_MAGIC)  # then records: opcode (1 byte), length (8), content
-    while end + 9 <= len(data):
-        length = int.from_bytes(data[end + 1:end + 9], 'little')
-        if end + 9 + length > len(data):
-            break
-        end += 9 + length
+    Args:
+        mcap: The ``.mcap`` file.
+
+    Raises:
+        InputFileError: The file does not start with the MCAP magic.
+    """
+    size = mcap.stat().st_size
+    with mcap.open('rb') as handle:
+        if handle.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
+            raise InputFileError(str(mcap), 'not an MCAP file (no magic at its start)')
+        if size >= len(_MCAP_MAGIC) + _FOOTER_BYTES:
+            handle.seek(size - _FOOTER_BYTES)
+            tail = handle.read(_FOOTER_BYTES)
+            if tail[:9] == MCAP_CLOSING[-_FOOTER_BYTES:][:9] and tail.endswith(_MCAP_MAGIC):
+                return None
+        end = len(_MCAP_MAGIC)  # then records: opcode (1 byte), length (8), content
+        while end + 9 <= size:
+            handle.seek(end + 1)
+            record_end = end + 9 + int.from_bytes(handle.read(8), 'little')
+            if record_end > size:
+                break
+            end = record_end
     return end
+
+
+def close_mcap(mcap: pathlib.Path, end: int) -> None:
+    """Cut an MCAP file after ``end`` (:func:`unclosed_end`) and close it (data end, footer)."""
+    with mcap.open('r+b') as handle:
+        handle.truncate(end)
+        handle.seek(end)
+        handle.write(MCAP_CLOSING)
 
 
 def _read_unclosed(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
     """Yield the messages of MCAP files rosbags cannot open; raise unless they are whole.
 
-    A file without footer (its recorder was stopped) is read from a copy closed as
-    ``dula-deba recover`` closes it: its whole records, then the closing records.
+    A file without footer (its recorder was stopped) is read from a copy (on disk, in the
+    temporary directory) closed as ``dula-deba recover`` closes it: its whole records, then
+    the closing records.
     """
     unclosed, cut = [], []
     with tempfile.TemporaryDirectory() as tmp:
         files = []
         for mcap in mcaps:
-            data = mcap.read_bytes()
-            if not data.startswith(_MCAP_MAGIC):
+            try:
+                end = unclosed_end(mcap)
+            except InputFileError as err:
                 raise InputFileError(str(path), f'{mcap.name} is not an MCAP file '
-                                     f'(0 messages read): {cause}') from cause
-            if has_footer(data):
+                                     f'(0 messages read): {cause}') from err
+            if end is None:
                 files.append(mcap)
                 continue
-            end = whole_records_end(data)
-            (unclosed if end == len(data) else cut).append(mcap.name)
+            (unclosed if end == mcap.stat().st_size else cut).append(mcap.name)
             files.append(pathlib.Path(tmp, mcap.name))
-            files[-1].write_bytes(data[:end] + MCAP_CLOSING)
+            shutil.copyfile(mcap, files[-1])
+            close_mcap(files[-1], end)
         try:
             reader = AnyReader(files, default_typestore=TYPESTORE)
             reader.open()

@@ -30,8 +30,7 @@ from ruamel.yaml import YAML
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
 from dula_deba_ros.inputs.bags.files import (
-    _MCAP_MAGIC, connect, has_footer, MCAP_CLOSING, new_writer, qualified_topic,
-    whole_records_end)
+    close_mcap, connect, new_writer, qualified_topic, unclosed_end)
 
 
 def _metadata(files: list, storage_id: str, connections: list, counts: dict,
@@ -191,18 +190,12 @@ def recover_bag(path) -> Recovery:
         raise InputFileError(str(bag), 'no .mcap or .db3 file in the bag')
     closed, dropped = [], 0
     for mcap in mcaps:
-        data = mcap.read_bytes()
-        if not data.startswith(_MCAP_MAGIC):
-            raise InputFileError(str(mcap), 'not an MCAP file (no magic at its start)')
-        if has_footer(data):
+        end = unclosed_end(mcap)
+        if end is None:
             continue
-        end = whole_records_end(data)
-        with mcap.open('r+b') as handle:
-            handle.truncate(end)
-            handle.seek(end)
-            handle.write(MCAP_CLOSING)
+        dropped += mcap.stat().st_size - end
+        close_mcap(mcap, end)
         closed.append(mcap.name)
-        dropped += len(data) - end
     for db3 in db3s:
         # Opening it (not read-only) rolls back a transaction the kill interrupted (a hot
         # journal); rosbags reads the file as immutable and would not.
