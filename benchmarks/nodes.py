@@ -33,7 +33,9 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
   callback per message, ``rclpy.spin``) listens to every score and the assessment
   (``--naive-gradients``: the two gradient topics too): messages the driver sent against what
   that peer received on each topic (goal: all of them), the monitor's own count of what it
-  scored, and the machine's load during the run.
+  scored, and the machine's load during the run. ``--naive-own-core``: the peer alone on one
+  CPU, the monitor and the driver on the other (does the peer lose what it has no core for,
+  or what arrives faster than it takes it?).
 
 The 1 kHz runs (naive peer, soak) report where each message went (``stages``): sent by the
 driver; taken by the monitor (its own counts, from its input status) and so lost at its input,
@@ -100,6 +102,12 @@ def start(module: str, log_dir: pathlib.Path, *parameters: str) -> subprocess.Po
         command += ['-p', parameter]
     log = open(log_dir / f'{module}.log', 'w')
     return subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def pin(pid: int, cpus: set) -> None:
+    """Run every thread of process ``pid`` on ``cpus`` only."""
+    for thread in os.listdir(f'/proc/{pid}/task'):
+        os.sched_setaffinity(int(thread), cpus)
 
 
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
@@ -668,8 +676,12 @@ def bad_messages(driver: 'Driver', seconds: float) -> dict:
 
 
 def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processes: dict,
-               gradients: bool = False) -> dict:
-    """1 kHz with the naive peer listening: sent against received, per topic."""
+               gradients: bool = False, own_core: bool = False) -> dict:
+    """1 kHz with the naive peer listening: sent against received, per topic.
+
+    ``own_core``: the peer (every thread) on the last CPU, the monitor and the driver on the
+    others, so that the peer never waits for a core.
+    """
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
     # What the monitor scored (and so published on every topic the peer listens to) is the
@@ -681,6 +693,11 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processe
     peer = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()),
                              '--naive-peer'] + (['--naive-gradients'] if gradients else []),
                             env=env, stdout=out, stderr=open(log_dir / 'naive_peer.log', 'w'))
+    if own_core:
+        last = max(os.sched_getaffinity(0))
+        pin(peer.pid, {last})
+        for pid in processes.values():
+            pin(pid, os.sched_getaffinity(0) - {last})
     end = time.monotonic() + 60.0
     while not all(driver.node.count_subscribers(t) >= 1 for t, _ in topics):
         if time.monotonic() > end:
@@ -715,6 +732,7 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processe
             'lost': {topic: max(0, sent - n) for topic, n in received.items()},
             'stages': counts, 'cpu_percent_of_one_core': cpu_percent,
             'peer_qos': 'reliable, keep-last 10, plain rclpy.spin',
+            'peer_on_its_own_core': own_core,
             'load_average_1min': load}
 
 
@@ -731,6 +749,9 @@ def main() -> int:
                         help='seconds of the 1 kHz run with the naive peer (0: skip)')
     parser.add_argument('--naive-gradients', action='store_true',
                         help='the naive peer also listens to the two gradient topics')
+    parser.add_argument('--naive-own-core', action='store_true',
+                        help='the naive peer alone on the last CPU, the monitor and the driver '
+                        'on the others')
     parser.add_argument('--bad-s', type=float, default=10.0,
                         help='seconds of the 100 Hz run with bad messages (0: skip)')
     parser.add_argument('--assessment-only', action='store_true',
@@ -782,7 +803,7 @@ def main() -> int:
             result['bad_messages_100hz'] = bad_messages(driver, args.bad_s)
         if args.naive_s > 0:
             result['naive_peer_1khz'] = naive_peer(driver, args.naive_s, log_dir, processes,
-                                                   args.naive_gradients)
+                                                   args.naive_gradients, args.naive_own_core)
         if len(nodes) == 1:
             start_optimizer()
         result['service'] = service(driver, args.service_calls)
