@@ -77,7 +77,7 @@ import rclpy  # noqa: E402
 from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import deserialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -269,6 +269,10 @@ class Driver:
         postures = np.clip(default_start_rad() + noise, np.deg2rad(rom.lower_deg),
                            np.deg2rad(rom.upper_deg))
         self.postures = [p.tolist() for p in postures]
+        # Each posture's message serialized once; publish() writes the stamp into a copy: the
+        # driver (a sensor's stand-in) takes less of the CPU the monitor and its readers need.
+        self.serialized = [serialize_message(JointState(name=list(CANONICAL_JOINTS),
+                                                        position=p)) for p in self.postures]
         self.sent = 0
         self.batches, self.processing_ms = [], []
         # The peer's own garbage collections are not the monitor's latency (the nodes do the
@@ -305,11 +309,11 @@ class Driver:
 
     def publish(self):
         """Publish the next posture stamped with the wall-clock time now."""
-        msg = JointState(name=list(CANONICAL_JOINTS),
-                         position=self.postures[self.sent % len(self.postures)])
+        data = bytearray(self.serialized[self.sent % len(self.serialized)])
         now_ns = time.time_ns()
-        msg.header.stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
-        self.publisher.publish(msg)
+        # The header stamp (sec, nanosec) follows the 4-byte encapsulation header.
+        STAMP.pack_into(data, 4, now_ns // 1_000_000_000, now_ns % 1_000_000_000)
+        self.publisher.publish(bytes(data))
         self.sent += 1
 
     def drive(self, rate_hz: float, seconds: float):
