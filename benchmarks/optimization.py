@@ -12,8 +12,9 @@ Trajectories (``--trajectories``): SLSQP on DULA along the recorded Xsens trajec
 kicking-003 (frames at ``--trajectory-hz``, clipped into the ranges of motion) and along the
 three simulated teleoperation tasks (the human-like motion model following each task's
 target), each solve warm-started from the previous solution with the hand held where it is in
-that frame; the same postures solved cold for comparison. Per solve: wall and CPU time
-(median, p99), exact RULA before and after, hand error.
+that frame (the first solve of each, with nothing to start from, is cold and is listed apart);
+the same postures solved cold for comparison. Per solve: wall and CPU time (median, p99),
+exact RULA before and after, hand error.
 
 Usage: ``python benchmarks/optimization.py [--postures 100] [--methods slsqp-dula,...]
 [--figure docs/fig11_optimization.png] [--trajectories]``; ``--replot OUT.json --figure
@@ -137,16 +138,28 @@ def _figures(records: list) -> dict:
 
 
 def _solve_along(solver, postures: np.ndarray, warm: bool) -> dict:
-    """Solve each posture (hand held where it is), warm-started from the last or cold."""
-    records, previous = [], None
+    """Solve each posture (hand held where it is), warm-started from the last or cold.
+
+    Warm: the figures are of the warm-started solves. A solve with no solution to start from
+    (the trajectory's first, or one after a failed solve) is solved cold: its wall time is
+    listed apart (``cold_starts_wall_s``), as the cold figures count it.
+    """
+    records, cold_starts, previous = [], [], None
     for posture in postures:
         cpu = time.process_time()
         result = solver.solve(posture, warm_start_rad=previous if warm else None)
-        records.append({'wall_s': result.wall_time_s, 'cpu_s': time.process_time() - cpu,
-                        'before': result.exact_before, 'after': result.exact_after,
-                        'hand_error_m': result.hand_error_m, 'success': result.success})
+        record = {'wall_s': result.wall_time_s, 'cpu_s': time.process_time() - cpu,
+                  'before': result.exact_before, 'after': result.exact_after,
+                  'hand_error_m': result.hand_error_m, 'success': result.success}
+        if warm and previous is None:
+            cold_starts.append(result.wall_time_s)
+        else:
+            records.append(record)
         previous = np.array(result.posture_rad) if result.success else None
-    return _figures(records)
+    figures = _figures(records)
+    if warm:
+        figures['cold_starts_wall_s'] = cold_starts
+    return figures
 
 
 def trajectories(human: HumanModel, rate_hz: float) -> dict:
