@@ -35,8 +35,13 @@ def test_report_files_are_written(tmp_path):
     assert json.loads((tmp_path / 'demo' / 'summary.json').read_text()) == summary
     assert (tmp_path / 'demo' / 'scores.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     report = (tmp_path / 'demo' / 'report.md').read_text()
-    assert 'task completion time (s) | 1.0 | 1.5' in report
-    assert 'rula risk reduction' in report
+    assert 'task completion time (s) | 1.0 | 1.5 |' in report
+    # Time-weighted over the two 0.5 s intervals: (5 + 5) / 2 and (5 + 3) / 2.
+    assert '| mean RULA | 5.0 | 4.0 |' in report
+    assert '| median solve time (ms) | - | - |' in report  # no solve times in the answers
+    assert '| RULA risk reduction | 20.0 % |' in report
+    assert '| completion time ratio | 1.5 |' in report
+    assert 'None' not in report
 
 
 def test_each_feedback_run_is_compared_with_the_run_without():

@@ -131,6 +131,13 @@ def scores_figure(runs: dict) -> Figure:
     return figure
 
 
+def _cell(value, percent: bool) -> str:
+    """A table cell: '-' for a missing value, a share as a percentage."""
+    if value is None:
+        return '-'
+    return f'{value * 100:.1f} %' if percent else str(value)
+
+
 def write_report(runs: dict, folder) -> dict:
     """Write ``summary.json``, ``scores.png`` and ``report.md`` into ``folder``.
 
@@ -142,18 +149,32 @@ def write_report(runs: dict, folder) -> dict:
     summary = summarize(runs)
     (folder / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     scores_figure(runs).savefig(folder / 'scores.png')
+    names = list(runs)
     lines = ['# Simulated teleoperation: posture feedback', '',
              f'Task: {next(iter(runs.values())).task}', '', '![scores](scores.png)', '',
-             '| | ' + ' | '.join(LABELS.get(n, n) for n in runs) + ' |',
-             '|---|' + '---|' * len(runs)]
-    for key, label in (('completion_s', 'task completion time (s)'),
-                       ('mean_rula', 'mean RULA'), ('mean_dula', 'mean DULA'),
-                       ('share_rula_action_3_or_more', 'share of time at RULA >= 5'),
-                       ('clutches', 'clutches'), ('suggestions', 'suggestions'),
-                       ('optimizations', 'solves'),
-                       ('median_solve_ms', 'median solve time (ms)')):
-        lines.append(f'| {label} | ' + ' | '.join(str(summary[n].get(key)) for n in runs) + ' |')
-    for key, value in summary.get('comparison', {}).items():
-        lines.append(f'\n{key.replace("_", " ")}: {value}')
+             '| | ' + ' | '.join(LABELS.get(n, n) for n in names) + ' |',
+             '|---|' + '---|' * len(names)]
+    for key, label, percent in (
+            ('completion_s', 'task completion time (s)', False),
+            ('mean_rula', 'mean RULA', False), ('mean_dula', 'mean DULA', False),
+            ('share_rula_action_3_or_more', 'time at RULA >= 5 (action level 3 or 4)', True),
+            ('clutches', 'clutches', False), ('suggestions', 'suggestions', False),
+            ('optimizations', 'solves', False),
+            ('median_solve_ms', 'median solve time (ms)', False)):
+        lines.append(f'| {label} | ' + ' | '.join(
+            _cell(summary[n].get(key), percent) for n in names) + ' |')
+    comparison = summary.get('comparison', {})
+    compared = [name for name, prefix in PREFIXES.items()
+                if f'{prefix}rula_risk_reduction' in comparison]
+    if compared:
+        lines += ['', 'Against the run without posture feedback (risk reduction: 1 - mean with '
+                  '/ mean without):', '',
+                  '| | ' + ' | '.join(LABELS[n] for n in compared) + ' |',
+                  '|---|' + '---|' * len(compared)]
+        for key, label, percent in (('rula_risk_reduction', 'RULA risk reduction', True),
+                                    ('dula_risk_reduction', 'DULA risk reduction', True),
+                                    ('completion_time_ratio', 'completion time ratio', False)):
+            lines.append(f'| {label} | ' + ' | '.join(
+                _cell(comparison.get(PREFIXES[n] + key), percent) for n in compared) + ' |')
     (folder / 'report.md').write_text('\n'.join(lines) + '\n')
     return summary
