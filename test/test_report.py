@@ -126,6 +126,8 @@ def test_html_is_self_contained(kicking_report):
     for title in ('Scores over time', 'Deviation of the rounded surrogates',
                   'Time in each action / risk level', 'Worst moments', 'Joints to change first'):
         assert f'>{title}<' in page
+    # The page says which thresholds scored it (they are configurable): the defaults here.
+    assert '>thresholds (deg)<' in page and 'trunk_upright=5, wrist_neutral=5' in page
     figures = sorted(p.name for p in (kicking_report / 'figures').iterdir())
     assert figures == [f'kicking-003_{n}.png' for n in sorted(
         ('scores', 'deviation', 'levels', 'joints', 'gradient_arrows'))]

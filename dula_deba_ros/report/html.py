@@ -38,10 +38,11 @@ def _e(value) -> str:
 
 
 def _table(header, rows, left: int = 1) -> str:
+    """A table; ``header`` None: none (a list of name and value rows)."""
     def cells(tag, values):
         return ''.join(f'<{tag}{" class=l" if i < left else ""}>{_e(v)}</{tag}>'
                        for i, v in enumerate(values))
-    return ('<table><tr>' + cells('th', header) + '</tr>'
+    return ('<table>' + ('' if header is None else '<tr>' + cells('th', header) + '</tr>')
             + ''.join('<tr>' + cells('td', row) + '</tr>' for row in rows) + '</table>')
 
 
@@ -130,11 +131,13 @@ def render_html(summary: Mapping, pngs: Mapping) -> str:
     """Return the report page."""
     title = summary['title'] or f"Ergonomic report: {pathlib.Path(summary['source']).name}"
     task = {k: v for k, v in summary['task'].items() if v is not None}
-    info = _table(('', ''), [
+    info = _table(None, [
         ('recording', summary['source']), ('kind', summary['kind']),
         ('frames', summary['frames']), ('duration (s)', f"{summary['duration_s']:.3f}"),
         ('frame period (s)', f"{summary['frame_period_s']:.5f}"),
         ('task parameters', ', '.join(f'{k}={v}' for k, v in task.items())),
+        ('thresholds (deg)', ', '.join(f'{k.removesuffix("_deg")}={v:g}'
+                                       for k, v in summary['thresholds'].items())),
         ('per-frame task columns', ', '.join(summary['task_columns']) or 'none'),
         ('neutral joints (scored at 0)', ', '.join(summary['neutral']) or 'none'),
         ('generated', datetime.datetime.now().isoformat(timespec='seconds'))], left=2)
