@@ -28,6 +28,8 @@ NODE_MODULES = (
 
 # Shipped weights, URDFs and their metadata, installed under share/dula_deba_ros/models.
 MODEL_PATTERNS = ('*.pt', '*.urdf', '*.json')
+# Parameter files, the lossy-link Fast DDS profile and the RViz view, under share/.../config.
+CONFIG_PATTERNS = ('*.yaml', '*.xml', '*.rviz')
 
 
 def _tree_data_files(source_dir, patterns):
@@ -66,7 +68,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         (SHARE_DIR, ['package.xml']),
         *_tree_data_files('models', MODEL_PATTERNS),
-        *_tree_data_files('config', ('*.yaml', '*.xml')),
+        *_tree_data_files('config', CONFIG_PATTERNS),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -131,7 +131,8 @@ def test_models_and_config_are_installed_to_share(install):
     assert (share / 'models').is_dir()
     assert (share / 'config').is_dir()
     assert _installed_files(share / 'models') == _source_files('models', MODEL_PATTERNS)
-    assert _installed_files(share / 'config') == _source_files('config', ('*.yaml', '*.xml'))
+    assert _installed_files(share / 'config') == _source_files(
+        'config', ('*.yaml', '*.xml', '*.rviz'))
 
 
 def test_executables_are_in_lib_package_for_ros2_run(install):
