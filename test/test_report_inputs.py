@@ -91,6 +91,11 @@ def test_csv_bad_header_and_empty_files(tmp_path, capsys):
     err = error_of(write_csv(tmp_path / 'h.csv', [], header=header), capsys)
     assert "column 'elbow': unknown joint" in err
     assert "column 'trunk_flexion': missing column" in err
+    # The header of another kind of file: one error lists every missing joint.
+    err = error_of(write_csv(tmp_path / 'o.csv', [], header=('a', 'b')), capsys)
+    assert 'row 0: missing columns trunk_flexion, trunk_lateral_bend, ' in err
+    assert '(22 of the 22 joints' in err and err.count('missing column') == 1
+    assert "column 'a': unknown joint" in err
     (tmp_path / 'e.csv').write_text('')
     assert 'empty file' in error_of(tmp_path / 'e.csv', capsys)
     assert 'no postures' in error_of(write_csv(tmp_path / 'n.csv', []), capsys)

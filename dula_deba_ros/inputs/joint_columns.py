@@ -18,6 +18,10 @@ from dula_deba_ros.kinematics.joint_names import (
 
 __all__ = ('check_neutral', 'JointColumns')
 
+# Up to this many missing joint columns are an error each (naming the column); more are one
+# error listing them (a header of another kind of file, or of another name set).
+MISSING_LISTED_APART = 3
+
 
 @dataclass(frozen=True)
 class JointColumns:
@@ -70,12 +74,16 @@ class JointColumns:
         is_human = bool(human)
         columns = tuple(human if is_human else canonical)
         expected = HUMAN_MODEL_JOINTS if is_human else CANONICAL_JOINTS
-        for name in expected:
-            joint = _CANONICAL_OF_HUMAN[name] if is_human else name
-            if name not in columns and joint not in neutral:
-                errors.append(InputFileError(
-                    source, 'missing column (or name the joint neutral to assume 0)', row=0,
-                    column=name))
+        missing = [name for name in expected if name not in columns
+                   and (_CANONICAL_OF_HUMAN[name] if is_human else name) not in neutral]
+        if len(missing) > MISSING_LISTED_APART:
+            # A header of another kind of file: one error that lists them, not one per joint.
+            errors.append(InputFileError(
+                source, f'missing columns {", ".join(missing)} ({len(missing)} of the '
+                f'{len(expected)} joints; or name them neutral to assume 0)', row=0))
+        else:
+            errors += [InputFileError(source, 'missing column (or name the joint neutral to '
+                                      'assume 0)', row=0, column=name) for name in missing]
         return cls(columns, is_human, neutral), errors
 
     def to_canonical_deg(self, values: Mapping[str, np.ndarray], count: int, *,
