@@ -421,9 +421,8 @@ def read_joint_states(path, topic: str = 'human/joint_states') -> tuple:
 
 # The closing records of an MCAP file without summary: DataEnd (crc 0), then the Footer
 # (summary start 0, summary offset start 0, crc 0) and the magic (MCAP spec, "Footer").
-MCAP_CLOSING = (b'\x0f' + (4).to_bytes(8, 'little') + bytes(4)
-                + b'\x02' + (20).to_bytes(8, 'little') + bytes(20) + _MCAP_MAGIC)
-_FOOTER_BYTES = 1 + 8 + 20 + len(_MCAP_MAGIC)  # the footer record and the magic
+_DATA_END = b'\x0f' + (4).to_bytes(8, 'little') + bytes(4)
+_FOOTER = b'\x02' + (20).to_bytes(8, 'little') + bytes(20) + _MCAP_MAGIC
 
 
 def unclosed_end(mcap: pathlib.Path) -> Optional[int]:
@@ -442,10 +441,10 @@ def unclosed_end(mcap: pathlib.Path) -> Optional[int]:
     with mcap.open('rb') as handle:
         if handle.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
             raise InputFileError(str(mcap), 'not an MCAP file (no magic at its start)')
-        if size >= len(_MCAP_MAGIC) + _FOOTER_BYTES:
-            handle.seek(size - _FOOTER_BYTES)
-            tail = handle.read(_FOOTER_BYTES)
-            if tail[:9] == MCAP_CLOSING[-_FOOTER_BYTES:][:9] and tail.endswith(_MCAP_MAGIC):
+        if size >= len(_MCAP_MAGIC) + len(_FOOTER):
+            handle.seek(size - len(_FOOTER))
+            tail = handle.read(len(_FOOTER))  # the footer's opcode and length, then the magic
+            if tail[:9] == _FOOTER[:9] and tail.endswith(_MCAP_MAGIC):
                 return None
         end = len(_MCAP_MAGIC)  # then records: opcode (1 byte), length (8), content
         while end + 9 <= size:
@@ -462,7 +461,7 @@ def close_mcap(mcap: pathlib.Path, end: int) -> None:
     with mcap.open('r+b') as handle:
         handle.truncate(end)
         handle.seek(end)
-        handle.write(MCAP_CLOSING)
+        handle.write(_DATA_END + _FOOTER)
 
 
 def _read_unclosed(path: pathlib.Path, mcaps, wanted, cause) -> Iterator[tuple]:
