@@ -58,7 +58,6 @@ import os
 import pathlib
 import platform
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
@@ -84,9 +83,9 @@ from std_srvs.srv import Trigger  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, RangeOfMotion  # noqa: E402
+from dula_deba_ros.inputs.bags import STAMP  # noqa: E402
 from dula_deba_ros.simulation.cell import default_start_rad  # noqa: E402
 
-STAMP = struct.Struct('<iI')
 OTHER_TOPICS = ([(f'ergonomics/{m}', Float64) for m in ('rula', 'reba', 'dula', 'deba')]
                 + [(f'ergonomics/{m}_gradient', JointState) for m in ('dula', 'deba')]
                 + [('ergonomics/markers', MarkerArray)])

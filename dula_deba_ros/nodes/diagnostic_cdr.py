@@ -20,12 +20,11 @@ from dataclasses import dataclass
 import struct
 from typing import Sequence
 
-from dula_deba_ros.inputs.bags import CDR_LE
+from dula_deba_ros.inputs.bags import CDR_LE, STAMP
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
 _PACK_UINT32 = struct.Struct('<I').pack
-STAMP = struct.Struct('<iI')  # header stamp: sec, nanosec
 # Strings (and key-value pairs) cached at most. Keys, names, messages and part scores repeat
 # and fill the first entries; continuous scores ('5.123') rarely repeat and are written anew
 # once the cache is full, so that its memory stays bounded (about 0.5 MB).

@@ -17,7 +17,8 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS
-from dula_deba_ros.nodes.diagnostic_cdr import reads_back, STAMP
+from dula_deba_ros.inputs.bags import STAMP
+from dula_deba_ros.nodes.diagnostic_cdr import reads_back
 from dula_deba_ros.nodes.gradient_arrows import GROUP_NAMES
 from dula_deba_ros.nodes.skeleton_markers import _marker
 

@@ -29,7 +29,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 from dula_deba_ros.exceptions import ConfigError, InputFileError
-from dula_deba_ros.inputs.bags import CDR_LE
+from dula_deba_ros.inputs.bags import CDR_LE, STAMP
 
 _LOG = logging.getLogger(__name__)
 
@@ -307,7 +307,7 @@ class _Layout:
         return cls(raw, frame_id, names, arrays, at) if at <= len(raw) else None
 
     def _decodes_as(self, raw: bytes, msg) -> bool:
-        stamp = struct.unpack_from('<iI', raw, 4)
+        stamp = STAMP.unpack_from(raw, 4)
         if (stamp != (msg.header.stamp.sec, msg.header.stamp.nanosec)
                 or self.frame_id != msg.header.frame_id or self.names != list(msg.name)):
             return False
@@ -323,7 +323,7 @@ class _Layout:
     def decode(self, raw: bytes):
         """The message, as rosbags decodes it (arrays as read-only views of ``raw``)."""
         joint_state, header, time = self.types
-        sec, nanosec = struct.unpack_from('<iI', raw, 4)
+        sec, nanosec = STAMP.unpack_from(raw, 4)
         arrays = [np.frombuffer(raw, dtype=np.float64, count=count, offset=at)
                   for at, count in self.arrays]
         return joint_state(header=header(stamp=time(sec=sec, nanosec=nanosec),
