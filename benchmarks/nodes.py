@@ -683,7 +683,7 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processe
     """1 kHz with the naive peer listening: sent against received, per topic.
 
     ``own_core``: the peer (every thread) on the last CPU, the monitor and the driver on the
-    others, so that the peer never waits for a core.
+    others during the run, so that the peer never waits for a core.
     """
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get('PYTHONPATH')) if p)
@@ -696,11 +696,12 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processe
     peer = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()),
                              '--naive-peer'] + (['--naive-gradients'] if gradients else []),
                             env=env, stdout=out, stderr=open(log_dir / 'naive_peer.log', 'w'))
+    every_cpu = os.sched_getaffinity(0)
     if own_core:
-        last = max(os.sched_getaffinity(0))
+        last = max(every_cpu)
         pin(peer.pid, {last})
         for pid in processes.values():
-            pin(pid, os.sched_getaffinity(0) - {last})
+            pin(pid, every_cpu - {last})
     end = time.monotonic() + 60.0
     while not all(driver.node.count_subscribers(t) >= 1 for t, _ in topics):
         if time.monotonic() > end:
@@ -718,6 +719,9 @@ def naive_peer(driver: 'Driver', seconds: float, log_dir: pathlib.Path, processe
     peer.send_signal(2)
     peer.wait(timeout=30)
     out.close()
+    if own_core:  # the runs after this one on every CPU again
+        for pid in processes.values():
+            pin(pid, every_cpu)
     after, probes = monitor_counts(driver)
     after['scored'] -= probes
     answer = json.loads((log_dir / 'naive_peer.json').read_text())
