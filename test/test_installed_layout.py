@@ -21,6 +21,7 @@ import pytest
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = 'dula_deba_ros'
 MODEL_PATTERNS = ('*.pt', '*.urdf', '*.json')
+CONFIG_PATTERNS = ('*.yaml', '*.xml', '*.rviz')
 
 
 def _source_files(folder, patterns):
@@ -131,8 +132,7 @@ def test_models_and_config_are_installed_to_share(install):
     assert (share / 'models').is_dir()
     assert (share / 'config').is_dir()
     assert _installed_files(share / 'models') == _source_files('models', MODEL_PATTERNS)
-    assert _installed_files(share / 'config') == _source_files(
-        'config', ('*.yaml', '*.xml', '*.rviz'))
+    assert _installed_files(share / 'config') == _source_files('config', CONFIG_PATTERNS)
 
 
 def test_executables_are_in_lib_package_for_ros2_run(install):
