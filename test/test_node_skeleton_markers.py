@@ -103,9 +103,21 @@ def test_cell_markers_and_optimizer_ghost(tmp_path):
         assert 'lwr_joint_7' in urdfs[0].data
         client = peer.node.create_client(Trigger, 'optimize_posture')
         peer.spin_until(client.service_is_ready, START_TIMEOUT_S, 'optimize_posture', optimizer)
-        future = client.call_async(Trigger.Request())
-        peer.spin_until(future.done, START_TIMEOUT_S, 'the optimizer answer', optimizer)
-        assert future.result().success, future.result().message
+        answers = []
+
+        def answered_with_a_posture():
+            # The service can be up before the optimizer has matched the cell's
+            # human/joint_states: that answer says so, and the call is made again.
+            future = client.call_async(Trigger.Request())
+            peer.spin_until(future.done, START_TIMEOUT_S, 'the optimizer answer', optimizer)
+            answers.append(future.result())
+            if 'no posture received' not in answers[-1].message:
+                return True
+            peer.spin_for(0.2)
+            return False
+        peer.spin_until(answered_with_a_posture, START_TIMEOUT_S, 'a posture at the optimizer',
+                        optimizer)
+        assert answers[-1].success, answers[-1].message
         peer.spin_until(lambda: ghosts, 10.0, 'the suggested skeleton', optimizer)
         lines = ghosts[-1].markers[0]
         assert lines.ns == 'suggested' and lines.type == Marker.LINE_LIST
