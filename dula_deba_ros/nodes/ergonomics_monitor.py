@@ -128,6 +128,21 @@ class ErgonomicsMonitor(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._values = declare(self, parameter_specs())
         config = config_from_parameters(self._values)
+        # The subscription first: the middleware matches it with the joint states' writers
+        # while the models load (a second or more), so a restarted monitor scores the
+        # messages as soon as it spins; what arrives before then waits in its queue. Then
+        # the messages taken but not scored yet, and the guard condition that scores them.
+        self._backlog = deque()
+        self._drain_pending, self._fresh = False, False
+        self._drain = self.create_guard_condition(self._on_backlog)
+        # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
+        qos = sensor_data_qos(self._values['qos_depth'])
+        # Joint states the middleware reports lost before this node could take them (a gap
+        # in the writer's sequence numbers: best effort, or gone from the writer's history).
+        self.input_lost = 0
+        self._sub = self.create_subscription(
+            JointState, INPUT_TOPIC, self._on_joint_state, qos,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_input_lost))
         self._assessor = Assessor(config)
         for kind, surrogate in self._assessor.surrogates.items():
             if surrogate.thresholds != config.thresholds:
@@ -181,18 +196,6 @@ class ErgonomicsMonitor(Node):
         self._published = ''
         self._refresh_listeners()
         self.create_timer(LISTENER_REFRESH_S, self._refresh_listeners)
-        # Messages taken but not scored yet, and the guard condition that scores them.
-        self._backlog = deque()
-        self._drain_pending, self._fresh = False, False
-        self._drain = self.create_guard_condition(self._on_backlog)
-        # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
-        qos = sensor_data_qos(self._values['qos_depth'])
-        # Joint states the middleware reports lost before this node could take them (a gap
-        # in the writer's sequence numbers: best effort, or gone from the writer's history).
-        self.input_lost = 0
-        self._sub = self.create_subscription(
-            JointState, INPUT_TOPIC, self._on_joint_state, qos,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_input_lost))
         self._last_markers_s = -np.inf
         self._last_error_s, self._errors_skipped = -np.inf, 0
         self.scored = 0
