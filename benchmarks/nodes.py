@@ -12,6 +12,13 @@ assessment alone); at 1 kHz it listens to the assessment only. Measured:
 * ``latency_100hz``: publish of a ``human/joint_states`` message (header stamp = send time) to
   arrival of its ``ergonomics/assessment`` (same stamp; taken on the raw bytes, before the peer
   decodes them) at 100 Hz: median, p99, max, ms.
+* ``transport_floor_100hz`` (``--floor-s``, 10 by default; 0 skips it): the same 100 Hz run
+  through a relay process (:func:`run_relay`: the monitor's input and output QoS, publishing
+  each message's bytes as it takes them) instead of the monitor: what two rclpy hops on this
+  machine take with nothing computed in between, the share of ``latency_100hz`` that is not
+  the monitor's. The two alternate in pieces of ``SEGMENT_S``, so both see the same minutes;
+  each reports the share of CPU time the hypervisor gave to other guests meanwhile
+  (``cpu_steal_percent``, /proc/stat), where the tail comes from.
 * ``drops_1khz``: messages published at 1 kHz for ``--kilohertz-s`` seconds (30 by default)
   against the assessments that came back (counted as serialized bytes, so the peer does not
   become the bottleneck), and the monitor's batch sizes.
@@ -52,6 +59,7 @@ Usage: ``python benchmarks/nodes.py [--latency-s 10] [--kilohertz-s 30] [--naive
 [--assessment-only]``.
 """
 import argparse
+import contextlib
 import gc
 import json
 import os
@@ -73,7 +81,8 @@ from builtin_interfaces.msg import Time  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
+from rclpy.event_handler import (  # noqa: E402
+    PublisherEventCallbacks, SubscriptionEventCallbacks)
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
@@ -101,6 +110,20 @@ def start(module: str, log_dir: pathlib.Path, *parameters: str) -> subprocess.Po
         command += ['-p', parameter]
     log = open(log_dir / f'{module}.log', 'w')
     return subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def cpu_times() -> list:
+    """The machine's CPU time by state so far (Linux /proc/stat: user ... steal), ticks."""
+    return [int(v) for v in pathlib.Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:9]]
+
+
+def steal_percent(before: list, after: list) -> float:
+    """Share of the CPUs' time the hypervisor gave to other guests between two readings, %.
+
+    The tail latencies need the vCPU when a message comes: time stolen shows there first.
+    """
+    spent = [b - a for a, b in zip(before, after)]
+    return round(100.0 * spent[7] / max(sum(spent), 1), 1)
 
 
 def pin(pid: int, cpus: set) -> None:
@@ -338,25 +361,145 @@ class Driver:
             self.spin_for(0.1)
 
 
-def latency(driver: Driver, seconds: float) -> dict:
-    """Latency publish -> assessment at 100 Hz."""
+# The 100 Hz runs through the monitor and through the relay alternate in pieces this long, so
+# that both see the same minutes of the machine.
+SEGMENT_S = 5.0
+
+
+def latency(driver: Driver, seconds: float, relay: 'Relay' = None, floor_s: float = 0.0
+            ) -> tuple:
+    """Latency publish -> assessment at 100 Hz; with ``relay``, its floor in between.
+
+    Returns:
+        ``(latency_100hz, transport_floor_100hz or None)``.
+    """
     driver.latencies_ms.clear()
     driver.processing_ms = []
     counted = dict(driver.other_counts)
-    sent = driver.drive(100.0, seconds)
-    driver.spin_for(1.0)
+    pieces = max(1, round(seconds / SEGMENT_S))
+    sent, steal = 0, []
+    for _ in range(pieces):
+        cpu = cpu_times()
+        sent += driver.drive(100.0, seconds / pieces)
+        steal.append(steal_percent(cpu, cpu_times()))
+        driver.spin_for(0.5)
+        if relay is not None:
+            relay.run(floor_s / pieces)
     others = {topic: n - counted[topic] for topic, n in driver.other_counts.items()}
     values = np.array(list(driver.latencies_ms.values()))
     # The monitor's own time from taking a message to publishing it (no transport, no
     # waiting for the CPU before the callback): what the node costs.
     processing = np.array(driver.processing_ms)
-    return {'rate_hz': 100, 'sent': sent, 'received': int(len(values)),
-            'median_ms': round(float(np.median(values)), 3),
-            'p99_ms': round(float(np.percentile(values, 99)), 3),
-            'max_ms': round(float(values.max()), 3),
-            'monitor_processing_median_ms': round(float(np.median(processing)), 3),
-            'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3),
-            'other_topics_received': others if driver.others else 'not subscribed'}
+    result = {'rate_hz': 100, 'sent': sent, 'received': int(len(values)),
+              'median_ms': round(float(np.median(values)), 3),
+              'p99_ms': round(float(np.percentile(values, 99)), 3),
+              'max_ms': round(float(values.max()), 3),
+              'monitor_processing_median_ms': round(float(np.median(processing)), 3),
+              'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3),
+              'other_topics_received': others if driver.others else 'not subscribed',
+              'cpu_steal_percent': round(float(np.mean(steal)), 1)}
+    return result, None if relay is None else relay.result()
+
+
+RELAY_IN, RELAY_OUT = 'benchmark/relay_in', 'benchmark/relay_out'
+
+
+def run_relay() -> int:
+    """``--relay``: publish every joint state taken on RELAY_IN, as it is, on RELAY_OUT.
+
+    The monitor's transport with nothing in between: its input's QoS (best effort, keep-last
+    1000) and its outputs' (reliable, keep-last 1000), raw bytes, one SingleThreadedExecutor.
+    """
+    rclpy.init()
+    node = rclpy.create_node('benchmark_relay')
+    events = PublisherEventCallbacks(use_default_callbacks=False)
+    publisher = node.create_publisher(JointState, RELAY_OUT, QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE), event_callbacks=events)
+    node.create_subscription(JointState, RELAY_IN, publisher.publish, QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True,
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+class Relay:
+    """The 100 Hz run through :func:`run_relay` instead of the monitor: the transport's share.
+
+    The driver's messages, stamps and loop; publish to arrival of the relayed bytes. What the
+    monitor's latency is above this, the monitor costs. The relay process runs from here to
+    :meth:`close`; :meth:`run` drives it.
+    """
+
+    def __init__(self, driver: Driver, log_dir: pathlib.Path):
+        """Start the relay process and wait until it answers."""
+        self.driver = driver
+        self.process = subprocess.Popen(
+            [sys.executable, str(pathlib.Path(__file__).resolve()), '--relay'],
+            env=dict(os.environ), stdout=open(log_dir / 'relay.log', 'w'),
+            stderr=subprocess.STDOUT)
+        self.arrivals, self.sent, self.steal = {}, 0, []
+        self.publisher = driver.node.create_publisher(JointState, RELAY_IN, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.subscription = driver.node.create_subscription(
+            JointState, RELAY_OUT, self._back, QoSProfile(depth=1000), raw=True)
+        end = time.monotonic() + 120.0
+        with self._driving():
+            while not self.arrivals:
+                if time.monotonic() > end or self.process.poll() is not None:
+                    raise RuntimeError('the relay did not answer')
+                driver.publish()
+                driver.spin_for(0.1)
+            driver.drive(100.0, 1.0)  # warm-up
+            driver.spin_for(0.5)
+        self.arrivals.clear()
+
+    def _back(self, data: bytes):
+        now_ns = time.time_ns()
+        sec, nanosec = STAMP.unpack_from(data, 4)
+        sent_ns = sec * 1_000_000_000 + nanosec
+        self.arrivals[sent_ns] = (now_ns - sent_ns) * 1e-6
+
+    @contextlib.contextmanager
+    def _driving(self):
+        """The driver's messages go to the relay (not the monitor) inside the block."""
+        monitor_input, self.driver.publisher = self.driver.publisher, self.publisher
+        try:
+            yield
+        finally:
+            self.driver.publisher = monitor_input
+
+    def run(self, seconds: float):
+        """Drive the relay at 100 Hz for ``seconds``."""
+        with self._driving():
+            cpu = cpu_times()
+            self.sent += self.driver.drive(100.0, seconds)
+            self.steal.append(steal_percent(cpu, cpu_times()))
+            self.driver.spin_for(0.5)
+
+    def result(self) -> dict:
+        """Latency of what came back so far: median, p99, max, ms."""
+        values = np.array(list(self.arrivals.values()))
+        return {'rate_hz': 100, 'sent': self.sent, 'received': int(len(values)),
+                'median_ms': round(float(np.median(values)), 3),
+                'p99_ms': round(float(np.percentile(values, 99)), 3),
+                'max_ms': round(float(values.max()), 3),
+                'cpu_steal_percent': round(float(np.mean(self.steal)), 1)}
+
+    def close(self):
+        """Stop the relay process."""
+        self.driver.node.destroy_publisher(self.publisher)
+        self.driver.node.destroy_subscription(self.subscription)
+        self.process.send_signal(signal.SIGINT)
+        self.process.wait(timeout=30)
 
 
 def kilohertz(driver: Driver, seconds: float, monitor_pid: int) -> tuple:
@@ -770,13 +913,18 @@ def main() -> int:
     parser.add_argument('--soak', type=float, metavar='SECONDS',
                         help='only the soak: 1 kHz for SECONDS, every output listened to')
     parser.add_argument('--soak-listener', metavar='FILE', help=argparse.SUPPRESS)
+    parser.add_argument('--relay', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--floor-s', type=float, default=10.0,
+                        help='seconds of the 100 Hz run through a relay (0 skips it)')
     args = parser.parse_args()
     if args.service_calls < 2:
         parser.error('--service-calls must be at least 2 (the first call is reported apart)')
     if args.soak_listener:
         return soak_listener(args.soak_listener)
+    if args.relay:
+        return run_relay()
     log_dir = pathlib.Path(tempfile.mkdtemp(prefix='dula_deba_bench_'))
-    load_before = os.getloadavg()[0]
+    load_before, cpu_before = os.getloadavg()[0], cpu_times()
     monitor = start('ergonomics_monitor', log_dir)
     # The optimizer takes every joint state to keep the newest, about a third of a core at
     # 1 kHz on this machine (measured: 31 %): by default it runs for the service run only
@@ -800,7 +948,15 @@ def main() -> int:
                                   'load_average_1min_before': round(load_before, 2)}}
             print(json.dumps(result, indent=2))
             return 0
-        result = {'latency_100hz': latency(driver, args.latency_s)}
+        relay = Relay(driver, log_dir) if args.floor_s > 0 else None
+        try:
+            result = dict(zip(('latency_100hz', 'transport_floor_100hz'),
+                              latency(driver, args.latency_s, relay, args.floor_s)))
+        finally:
+            if relay is not None:
+                relay.close()
+        if relay is None:
+            del result['transport_floor_100hz']
         result['drops_1khz'], result['memory_1khz'] = kilohertz(driver, args.kilohertz_s,
                                                                 monitor.pid)
         batches = np.array(driver.batches or [1])
@@ -844,7 +1000,8 @@ def main() -> int:
     result['machine'] = {'python': platform.python_version(), 'cpus': os.cpu_count(),
                          'platform': platform.platform(),
                          'load_average_1min': [round(load_before, 2),
-                                               round(os.getloadavg()[0], 2)]}
+                                               round(os.getloadavg()[0], 2)],
+                         'cpu_steal_percent': steal_percent(cpu_before, cpu_times())}
     print(json.dumps(result, indent=2))
     return 0
 
