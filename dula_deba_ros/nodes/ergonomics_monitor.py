@@ -14,7 +14,8 @@ and rejected, and what the middleware reported lost before the node's queue (``l
 Messages that queue up while one is scored are taken together and scored as one batch (the
 scoring core is vectorized), so the node keeps up with rates above its single-message speed:
 the subscription's callback only queues a message, and a guard condition scores the queue once
-the subscription has nothing more to give (public rclpy only; see :meth:`_on_backlog`).
+the subscription has nothing more to give (public rclpy only; see :meth:`_on_backlog`). A
+message that finds the node idle is scored at once.
 """
 from collections import deque
 import struct
@@ -51,6 +52,10 @@ NODE_NAME = 'ergonomics_monitor'
 INPUT_TOPIC = 'human/joint_states'
 # At most this many queued messages are scored in one batch.
 MAX_BATCH = 256
+# A message that comes this long after the last batch was done is scored without the guard
+# condition's extra wait (0.35 ms of the 2.6 ms from taking a message to publishing its
+# assessment at 100 Hz here): a message arriving later than the node's own work is alone.
+IDLE_S = 0.002
 # How often the monitor looks up which of its topics have subscribers, s: a new subscriber
 # (say, a restarted node) gets its first message at most this long after it matched.
 LISTENER_REFRESH_S = 0.05
@@ -134,6 +139,7 @@ class ErgonomicsMonitor(Node):
         # the messages taken but not scored yet, and the guard condition that scores them.
         self._backlog = deque()
         self._drain_pending, self._fresh = False, False
+        self._idle_since_s = -np.inf
         self._drain = self.create_guard_condition(self._on_backlog)
         # rclpy's qos_profile_sensor_data (best effort, volatile) with a deeper queue.
         qos = sensor_data_qos(self._values['qos_depth'])
@@ -240,9 +246,16 @@ class ErgonomicsMonitor(Node):
         self.input_lost = status.total_count
 
     def _on_joint_state(self, msg: JointState) -> None:
-        """Queue ``msg``; the guard condition scores the queue (:meth:`_on_backlog`)."""
+        """Queue ``msg``; the guard condition scores the queue (:meth:`_on_backlog`).
+
+        A message that finds the node idle for IDLE_S (nothing queued, the last batch done
+        that long ago) is scored at once: messages slower than the node's scoring come one at
+        a time, and the guard's wait would only delay them.
+        """
         self._backlog.append(msg)
-        if len(self._backlog) >= MAX_BATCH:
+        if len(self._backlog) >= MAX_BATCH or (
+                not self._drain_pending and len(self._backlog) == 1
+                and time.perf_counter() - self._idle_since_s > IDLE_S):
             self._score_backlog()
         elif not self._drain_pending:
             self._drain_pending, self._fresh = True, False
@@ -257,7 +270,8 @@ class ErgonomicsMonitor(Node):
         a node's subscription callbacks before its guard conditions. A message taken since
         the guard was triggered (``_fresh``) means more may be waiting: the guard is triggered
         again, so the next wait takes the next message first. A wait that brings none scores
-        the queue: a backlog is one batch, a lone message costs one wait more.
+        the queue: a backlog is one batch (a lone message after an idle spell does not come
+        here, :meth:`_on_joint_state`).
         """
         if self._fresh and self._backlog:
             self._fresh = False
@@ -269,6 +283,12 @@ class ErgonomicsMonitor(Node):
 
     def _score_backlog(self) -> None:
         """Score every queued message in one batch; publish every result."""
+        try:
+            self._score_queued()
+        finally:
+            self._idle_since_s = time.perf_counter()
+
+    def _score_queued(self) -> None:
         start = time.perf_counter()
         batch = list(self._backlog)
         self._backlog.clear()
