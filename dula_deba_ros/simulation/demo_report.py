@@ -131,11 +131,36 @@ def scores_figure(runs: dict) -> Figure:
     return figure
 
 
+# The report's rows: (summary key, label, shown as a percentage).
+RUN_ROWS = (
+    ('completion_s', 'task completion time (s)', False),
+    ('mean_rula', 'mean RULA', False), ('mean_dula', 'mean DULA', False),
+    ('share_rula_action_3_or_more', 'time at RULA >= 5 (action level 3 or 4)', True),
+    ('clutches', 'clutches', False), ('suggestions', 'suggestions', False),
+    ('optimizations', 'solves', False), ('median_solve_ms', 'median solve time (ms)', False))
+COMPARISON_ROWS = (
+    ('rula_risk_reduction', 'RULA risk reduction', True),
+    ('dula_risk_reduction', 'DULA risk reduction', True),
+    ('completion_time_ratio', 'completion time ratio', False))
+
+
 def _cell(value, percent: bool) -> str:
     """A table cell: '-' for a missing value, a share as a percentage."""
     if value is None:
         return '-'
     return f'{value * 100:.1f} %' if percent else str(value)
+
+
+def _table(columns: list, rows: tuple, values) -> list:
+    """Markdown lines of a table: a column per run, a row per ``rows`` entry.
+
+    ``values(key)`` gives the row's value in each column (None where there is none).
+    """
+    lines = ['| | ' + ' | '.join(columns) + ' |', '|---|' + '---|' * len(columns)]
+    for key, label, percent in rows:
+        lines.append(f'| {label} | ' + ' | '.join(_cell(v, percent) for v in values(key))
+                     + ' |')
+    return lines
 
 
 def write_report(runs: dict, folder) -> dict:
@@ -151,30 +176,16 @@ def write_report(runs: dict, folder) -> dict:
     scores_figure(runs).savefig(folder / 'scores.png')
     names = list(runs)
     lines = ['# Simulated teleoperation: posture feedback', '',
-             f'Task: {next(iter(runs.values())).task}', '', '![scores](scores.png)', '',
-             '| | ' + ' | '.join(LABELS.get(n, n) for n in names) + ' |',
-             '|---|' + '---|' * len(names)]
-    for key, label, percent in (
-            ('completion_s', 'task completion time (s)', False),
-            ('mean_rula', 'mean RULA', False), ('mean_dula', 'mean DULA', False),
-            ('share_rula_action_3_or_more', 'time at RULA >= 5 (action level 3 or 4)', True),
-            ('clutches', 'clutches', False), ('suggestions', 'suggestions', False),
-            ('optimizations', 'solves', False),
-            ('median_solve_ms', 'median solve time (ms)', False)):
-        lines.append(f'| {label} | ' + ' | '.join(
-            _cell(summary[n].get(key), percent) for n in names) + ' |')
+             f'Task: {next(iter(runs.values())).task}', '', '![scores](scores.png)', '']
+    lines += _table([LABELS.get(n, n) for n in names], RUN_ROWS,
+                    lambda key: [summary[n].get(key) for n in names])
     comparison = summary.get('comparison', {})
     compared = [name for name, prefix in PREFIXES.items()
                 if f'{prefix}rula_risk_reduction' in comparison]
     if compared:
         lines += ['', 'Against the run without posture feedback (risk reduction: 1 - mean with '
-                  '/ mean without):', '',
-                  '| | ' + ' | '.join(LABELS[n] for n in compared) + ' |',
-                  '|---|' + '---|' * len(compared)]
-        for key, label, percent in (('rula_risk_reduction', 'RULA risk reduction', True),
-                                    ('dula_risk_reduction', 'DULA risk reduction', True),
-                                    ('completion_time_ratio', 'completion time ratio', False)):
-            lines.append(f'| {label} | ' + ' | '.join(
-                _cell(comparison.get(PREFIXES[n] + key), percent) for n in compared) + ' |')
+                  '/ mean without):', '']
+        lines += _table([LABELS[n] for n in compared], COMPARISON_ROWS,
+                        lambda key: [comparison.get(PREFIXES[n] + key) for n in compared])
     (folder / 'report.md').write_text('\n'.join(lines) + '\n')
     return summary
