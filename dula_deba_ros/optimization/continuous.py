@@ -39,6 +39,12 @@ class ContinuousResult:
     warm: bool
 
 
+def _check_positive(name: str, value) -> None:
+    """Raise ConfigError unless ``value`` is a finite number > 0."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
+
+
 class ContinuousSolver:
     """Re-solve from the newest posture, warm-started, rate-limited, within a deadline.
 
@@ -57,11 +63,9 @@ class ContinuousSolver:
     def __init__(self, solver: SlsqpSolver, rate_hz: float = DEFAULT_RATE_HZ,
                  deadline_s: float = DEFAULT_DEADLINE_S):
         """Check the rate and the deadline."""
-        # One check of both (the rate may be None: no limit).
-        for name, value in (('rate_hz', rate_hz), ('deadline_s', deadline_s)):
-            if (value is not None or name == 'deadline_s') and not (
-                    isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
+        if rate_hz is not None:
+            _check_positive('rate_hz', rate_hz)
+        _check_positive('deadline_s', deadline_s)
         if not isinstance(solver, SlsqpSolver):
             raise ConfigError(f'continuous optimization needs the SLSQP solver, got '
                               f'{type(solver).__name__}')
