@@ -61,13 +61,21 @@ def test_the_cell_completes_with_feedback_on_a_clean_and_a_lossy_link(hosts):
         assert not result['crashed_before_stop'], where
         assert all(status == 0 for status in result['exit_status'].values()), where
         feedback = result['optimizations']
-        assert feedback['answered'] >= 1 and feedback['postures_accepted'] >= 1, where
-        assert feedback['asked'] >= feedback['answered'], where
+        # Feedback reached the operator: a posture the optimizer published was accepted.
+        assert feedback['postures_accepted'] >= 1, where
+        assert feedback['asked'] >= max(feedback['answered'], 1), where
         # The far side's bag holds every message bag_record's subscriptions took.
         assert result['bag']['holds_every_received'], where
         assert result['bag']['written'] == sum(result['bag']['received'].values()), where
         for topic, counts in result['scores'].items():
             assert 0 < counts['received'] <= counts['sent'], where
+    # On a clean link the service answers. Over 20 % loss a reply can still be lost (say the
+    # first call, made before the server's reply writer has matched the client's reader
+    # across the lossy link) and the retry outlast a short task: the posture then comes by
+    # the optimal_posture topic, as it did in a CI-loaded run here (2 asked, 1 timed out, the
+    # retry pending at the task's end, 1 posture accepted). benchmarks/hosts.py counts the
+    # answers of each link (docs/hosts.md).
+    assert clean['optimizations']['answered'] >= 1, clean
     # On a clean link nothing is lost.
     assert all(c['received'] == c['sent'] for c in clean['scores'].values()), clean
     assert clean['postures']['received'] == clean['postures']['sent'], clean
