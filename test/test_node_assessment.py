@@ -103,8 +103,10 @@ def test_joint_state_parsing_canonical_human_and_bad_messages():
             (list(CANONICAL_JOINTS) + ['neck_flexion'], [0.0] * 23, 'repeated'),
             (['middle_lumbar_Z', 'neck_flexion'], [0.0, 0.0], 'mix'),
             (['wing_flap'], [0.0], 'unknown joints')):
-        with pytest.raises(JointError, match=problem):
-            canonical_posture(names, values)
+        # Twice: the names' checks are cached per layout, a failed one is checked again.
+        for _ in range(2):
+            with pytest.raises(JointError, match=problem):
+                canonical_posture(names, values)
 
 
 RULA_LEVEL = {1: OK, 2: WARN, 3: WARN, 4: ERROR}

@@ -9,6 +9,7 @@ message, arrays of unequal length, repeated, unknown or missing joints, mixed na
 value that is not finite. Nothing is ever filled in silently; only the joints named neutral may
 be absent, and they are 0.
 """
+import functools
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -108,19 +109,37 @@ def canonical_posture(names: Sequence[str], position: Sequence[float],
         JointError: The message is empty, its arrays differ in length, a name repeats, a
             position is NaN or infinite, the names are unknown or mixed, or a joint is missing.
     """
-    names = [str(name) for name in names]
+    names = tuple(str(name) for name in names)
     neutral = check_neutral(neutral)
     values = _check_arrays(names, position, velocity, effort)
+    which, index = _layout(names, neutral)
+    if which == 'human':
+        canonical = human_to_canonical(dict(zip(names, values)), neutral=neutral, strict=False)
+        return np.array([canonical[name] for name in CANONICAL_JOINTS], dtype=float), which
+    angles_rad = np.zeros(NUM_JOINTS)
+    angles_rad[index] = values
+    return angles_rad, which
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(names: tuple, neutral: tuple) -> tuple:
+    """``(name set, canonical index of each name or None)`` of a message's names, checked.
+
+    A stream's messages name the same joints in the same order: the name checks are made once
+    per layout (a raised error is not cached: a bad layout is checked, and named, every time).
+
+    Raises:
+        JointError: The names are unknown or mixed, or a canonical joint is missing.
+    """
     which = name_set(names)
     unknown = sorted(set(names) - (_HUMAN if which == 'human' else _CANONICAL))
     if unknown:
         raise JointError(f'unknown joints: {unknown}')
     if which == 'human':
-        canonical = human_to_canonical(dict(zip(names, values)), neutral=neutral, strict=False)
-        return np.array([canonical[name] for name in CANONICAL_JOINTS], dtype=float), which
+        return which, None
     missing = [name for name in CANONICAL_JOINTS if name not in names and name not in neutral]
     if missing:
         raise JointError(f'missing joints (name them in neutral_joints to assume 0): {missing}')
-    angles_rad = np.zeros(NUM_JOINTS)
-    angles_rad[[JOINT_INDEX[name] for name in names]] = values
-    return angles_rad, which
+    index = np.array([JOINT_INDEX[name] for name in names], dtype=np.intp)
+    index.flags.writeable = False
+    return which, index
