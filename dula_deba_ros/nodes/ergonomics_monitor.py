@@ -53,8 +53,8 @@ INPUT_TOPIC = 'human/joint_states'
 # At most this many queued messages are scored in one batch.
 MAX_BATCH = 256
 # A message that comes this long after the last batch was done is scored without the guard
-# condition's extra wait (0.35 ms of the 2.6 ms from taking a message to publishing its
-# assessment at 100 Hz here): a message arriving later than the node's own work is alone.
+# condition's extra executor wait: a message that arrives after the node's own work is done
+# is alone (docs/reliability.md, "Intake on public rclpy").
 IDLE_S = 0.002
 # How often the monitor looks up which of its topics have subscribers, s: a new subscriber
 # (say, a restarted node) gets its first message at most this long after it matched.
