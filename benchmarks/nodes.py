@@ -112,6 +112,20 @@ def start(module: str, log_dir: pathlib.Path, *parameters: str) -> subprocess.Po
     return subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
 
 
+def stamp_ns(data: bytes) -> int:
+    """The header stamp of a serialized message, ns (after the 4-byte encapsulation header)."""
+    sec, nanosec = STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def summary_ms(values) -> dict:
+    """Median, p99 and max of latencies, ms."""
+    values = np.asarray(values)
+    return {'median_ms': round(float(np.median(values)), 3),
+            'p99_ms': round(float(np.percentile(values, 99)), 3),
+            'max_ms': round(float(values.max()), 3)}
+
+
 def cpu_times() -> list:
     """The machine's CPU time by state so far (Linux /proc/stat: user ... steal), ticks."""
     return [int(v) for v in pathlib.Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:9]]
@@ -309,9 +323,7 @@ class Driver:
 
     def _on_assessment(self, data: bytes):
         now_ns = time.time_ns()
-        # CDR: 4-byte encapsulation header, then header.stamp (int32 sec, uint32 nanosec).
-        sec, nanosec = STAMP.unpack_from(data, 4)
-        sent_ns = sec * 1_000_000_000 + nanosec
+        sent_ns = stamp_ns(data)
         self.latencies_ms[sent_ns] = (now_ns - sent_ns) * 1e-6
         self.note_batch(deserialize_message(data, DiagnosticArray))
 
@@ -351,12 +363,13 @@ class Driver:
             self.executor.spin_once(timeout_sec=max(wait_s, 0.0))
         return self.sent - first
 
-    def connect(self, timeout_s: float = 120.0):
-        """Publish probes until assessments come back (both ways matched)."""
+    def connect(self, answered=None, what: str = 'the monitor', timeout_s: float = 120.0):
+        """Publish probes until ``answered()`` (default: assessments came back)."""
+        answered = answered or (lambda: self.latencies_ms)
         end = time.monotonic() + timeout_s
-        while not self.latencies_ms:
+        while not answered():
             if time.monotonic() > end:
-                raise RuntimeError('the monitor did not answer')
+                raise RuntimeError(f'{what} did not answer')
             self.publish()
             self.spin_for(0.1)
 
@@ -366,13 +379,9 @@ class Driver:
 SEGMENT_S = 5.0
 
 
-def latency(driver: Driver, seconds: float, relay: 'Relay' = None, floor_s: float = 0.0
-            ) -> tuple:
-    """Latency publish -> assessment at 100 Hz; with ``relay``, its floor in between.
-
-    Returns:
-        ``(latency_100hz, transport_floor_100hz or None)``.
-    """
+def latency(driver: Driver, seconds: float, relay: 'Relay' = None,
+            floor_s: float = 0.0) -> dict:
+    """Latency publish -> assessment at 100 Hz; with ``relay``, ``floor_s`` through it between."""
     driver.latencies_ms.clear()
     driver.processing_ms = []
     counted = dict(driver.other_counts)
@@ -390,15 +399,11 @@ def latency(driver: Driver, seconds: float, relay: 'Relay' = None, floor_s: floa
     # The monitor's own time from taking a message to publishing it (no transport, no
     # waiting for the CPU before the callback): what the node costs.
     processing = np.array(driver.processing_ms)
-    result = {'rate_hz': 100, 'sent': sent, 'received': int(len(values)),
-              'median_ms': round(float(np.median(values)), 3),
-              'p99_ms': round(float(np.percentile(values, 99)), 3),
-              'max_ms': round(float(values.max()), 3),
-              'monitor_processing_median_ms': round(float(np.median(processing)), 3),
-              'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3),
-              'other_topics_received': others if driver.others else 'not subscribed',
-              'cpu_steal_percent': round(float(np.mean(steal)), 1)}
-    return result, None if relay is None else relay.result()
+    return {'rate_hz': 100, 'sent': sent, 'received': int(len(values)), **summary_ms(values),
+            'monitor_processing_median_ms': round(float(np.median(processing)), 3),
+            'monitor_processing_p99_ms': round(float(np.percentile(processing, 99)), 3),
+            'other_topics_received': others if driver.others else 'not subscribed',
+            'cpu_steal_percent': round(float(np.mean(steal)), 1)}
 
 
 RELAY_IN, RELAY_OUT = 'benchmark/relay_in', 'benchmark/relay_out'
@@ -451,21 +456,20 @@ class Relay:
             depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         self.subscription = driver.node.create_subscription(
             JointState, RELAY_OUT, self._back, QoSProfile(depth=1000), raw=True)
-        end = time.monotonic() + 120.0
+
+        def answered():
+            if self.process.poll() is not None:
+                raise RuntimeError('the relay exited (relay.log)')
+            return self.arrivals
         with self._driving():
-            while not self.arrivals:
-                if time.monotonic() > end or self.process.poll() is not None:
-                    raise RuntimeError('the relay did not answer')
-                driver.publish()
-                driver.spin_for(0.1)
+            driver.connect(answered, 'the relay')
             driver.drive(100.0, 1.0)  # warm-up
             driver.spin_for(0.5)
         self.arrivals.clear()
 
     def _back(self, data: bytes):
         now_ns = time.time_ns()
-        sec, nanosec = STAMP.unpack_from(data, 4)
-        sent_ns = sec * 1_000_000_000 + nanosec
+        sent_ns = stamp_ns(data)
         self.arrivals[sent_ns] = (now_ns - sent_ns) * 1e-6
 
     @contextlib.contextmanager
@@ -487,11 +491,8 @@ class Relay:
 
     def result(self) -> dict:
         """Latency of what came back so far: median, p99, max, ms."""
-        values = np.array(list(self.arrivals.values()))
-        return {'rate_hz': 100, 'sent': self.sent, 'received': int(len(values)),
-                'median_ms': round(float(np.median(values)), 3),
-                'p99_ms': round(float(np.percentile(values, 99)), 3),
-                'max_ms': round(float(values.max()), 3),
+        return {'rate_hz': 100, 'sent': self.sent, 'received': len(self.arrivals),
+                **summary_ms(list(self.arrivals.values())),
                 'cpu_steal_percent': round(float(np.mean(self.steal)), 1)}
 
     def close(self):
@@ -630,9 +631,7 @@ def soak(driver: Driver, seconds: float, processes: dict, log_dir: pathlib.Path)
     monitor_pid = processes['monitor']
 
     def on_assessment(data):
-        now_ns = time.time_ns()
-        sec, nanosec = STAMP.unpack_from(data, 4)
-        arrivals.append(now_ns - (sec * 1_000_000_000 + nanosec))
+        arrivals.append(time.time_ns() - stamp_ns(data))
         tally.last = data
 
     driver.node.destroy_subscription(driver.decoding)
@@ -950,13 +949,12 @@ def main() -> int:
             return 0
         relay = Relay(driver, log_dir) if args.floor_s > 0 else None
         try:
-            result = dict(zip(('latency_100hz', 'transport_floor_100hz'),
-                              latency(driver, args.latency_s, relay, args.floor_s)))
+            result = {'latency_100hz': latency(driver, args.latency_s, relay, args.floor_s)}
+            if relay is not None:
+                result['transport_floor_100hz'] = relay.result()
         finally:
             if relay is not None:
                 relay.close()
-        if relay is None:
-            del result['transport_floor_100hz']
         result['drops_1khz'], result['memory_1khz'] = kilohertz(driver, args.kilohertz_s,
                                                                 monitor.pid)
         batches = np.array(driver.batches or [1])
