@@ -12,8 +12,8 @@ import sys
 from typing import Sequence
 
 PROG = 'dula-deba'
-COMMANDS = ('assess', 'demo', 'dataset', 'train', 'convert', 'report', 'optimize', 'bringup',
-            'recover', 'stream', 'dashboard')
+COMMANDS = ('assess', 'demo', 'dataset', 'train', 'prune', 'convert', 'report', 'optimize',
+            'bringup', 'recover', 'stream', 'dashboard')
 
 
 def print_errors(label: str, errors: Sequence, total: int):
