@@ -315,7 +315,7 @@ def score_side(rules: Rules, inputs: ErgonomicInputs, task, thresholds: Threshol
     Returns:
         A ``rules.side_class``, int8 arrays over the broadcast batch shape.
     """
-    fixed = rules.task_scores(task.encoded)
+    fixed = task.memo(rules.task_scores, lambda: rules.task_scores(task.encoded))
     values = {**task.encoded, **fixed}
     shared = rules.shared_scores(inputs, values, thresholds)
     parts = {**fixed, **shared, **rules.side_scores(inputs, values, thresholds, shared)}

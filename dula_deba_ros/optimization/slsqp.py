@@ -32,14 +32,14 @@ from dula_deba_ros.optimization.objective import PostureObjective
 from dula_deba_ros.optimization.problem import HandConstraint, ProblemConfig
 from dula_deba_ros.optimization.result import STATUS_DEADLINE, STATUS_OPTIMAL
 
-DEFAULT_MAX_ITERATIONS = 15
+DEFAULT_MAX_ITERATIONS = 10
 DEFAULT_FTOL = 1e-2
 # The last stage is the objective itself; for a sharp surrogate (flat between band edges) a
 # few iterations polish what the softer stages found.
-DEFAULT_FINAL_ITERATIONS = 5
+DEFAULT_FINAL_ITERATIONS = 2
 # A warm-started solve: the softer stage just before the surrogate itself (6 deg).
 DEFAULT_WARM_STAGES = 1
-DEFAULT_WARM_ITERATIONS = 5
+DEFAULT_WARM_ITERATIONS = 3
 # Least-squares steps that bring a stage's last iterate back onto the hand constraint.
 REPAIR_ITERATIONS = 10
 
