@@ -3,8 +3,9 @@
 Accuracy: rounded and clipped outputs against the exact labels (DULA: RULA grand score, DEBA:
 REBA Score C) on a held-out label-balanced test set (the paper's) and a uniform-ROM test set,
 with the lowest diagonal of the row-normalized confusion matrix. Speed: postures per second for
-value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 and 100,000, on one
-thread (the BLAS and OpenMP thread counts are set to 1 before numpy is imported, and torch uses
+value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 (rounds of
+``ONE_POSTURE_CALLS`` calls) and 100,000 (the best and the median of ``--repeat`` rounds; a
+quarter as many, at least 3, at 100,000), on one thread (the BLAS and OpenMP thread counts are set to 1 before numpy is imported, and torch uses
 one thread), with the process CPU time beside the wall time and the load average (the machine
 is shared). Extra checkpoints (e.g. the paper's plain network trained with ``dula-deba train
 --paper``) are added with ``--checkpoint NAME=PATH``; ``--speed-only`` skips the accuracy.
@@ -31,12 +32,17 @@ from dula_deba_ros.surrogates.model import Surrogate  # noqa: E402
 from dula_deba_ros.surrogates.sampling import uniform_postures  # noqa: E402
 
 SOFT_TEMPERATURES_DEG = (0.002, 0.01, 0.1, 1.0)
+# Calls per timed round of one posture.
+ONE_POSTURE_CALLS = 200
 
 
-def speed(surrogate: Surrogate, batch: int, repeat: int, seed: int = 0) -> dict:
+def speed(surrogate: Surrogate, batch: int, repeat: int, calls: int = 1, seed: int = 0
+          ) -> dict:
     """Postures per second (and ms per call) for value and gradient of both sides.
 
-    The best and the median of ``repeat`` calls, wall clock and process CPU time.
+    ``repeat`` rounds of ``calls`` calls each (a single posture takes a fraction of a
+    millisecond: one call is too short to time on a shared machine); the best and the median
+    round, per call, wall clock and process CPU time.
     """
     angles = np.deg2rad(uniform_postures(np.random.default_rng(seed), batch))
     if batch == 1:
@@ -47,11 +53,13 @@ def speed(surrogate: Surrogate, batch: int, repeat: int, seed: int = 0) -> dict:
     for _ in range(repeat):
         cpu = time.process_time()
         start = time.perf_counter()
-        surrogate.evaluate(angles)
-        walls.append(time.perf_counter() - start)
-        cpus.append(time.process_time() - cpu)
+        for _ in range(calls):
+            surrogate.evaluate(angles)
+        walls.append((time.perf_counter() - start) / calls)
+        cpus.append((time.process_time() - cpu) / calls)
     best = min(walls)
-    return {'batch': batch, 'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
+    return {'batch': batch, 'calls_per_round': calls, 'rounds': repeat,
+            'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
             'median_ms_per_call': float(np.median(walls)) * 1e3,
             'cpu_postures_per_s': batch / float(np.median(cpus)),
             'median_cpu_ms_per_call': float(np.median(cpus)) * 1e3,
@@ -99,8 +107,8 @@ def main() -> None:
             entry['epochs'] = payload['metrics'].get('epochs')
             entry['config'] = {k: v for k, v in payload['config'].items() if k != 'edges'}
         if not args.no_speed and (path is not None or name.endswith('@1.0deg')):
-            entry['speed'] = [speed(surrogate, 1, args.repeat),
-                              speed(surrogate, 100_000, max(2, args.repeat // 10))]
+            entry['speed'] = [speed(surrogate, 1, args.repeat, calls=ONE_POSTURE_CALLS),
+                              speed(surrogate, 100_000, max(3, args.repeat // 4))]
         out['models'][name] = entry
     print(json.dumps(out, indent=1))
 
