@@ -1,4 +1,6 @@
 """The package's exceptions: one module, each error carrying the context that locates it."""
+import math
+import numbers
 from typing import Optional
 
 
@@ -43,6 +45,18 @@ class InputFileError(DulaDebaError):
         self.reason = reason
         where = _where(str(path), row=row, column=None if column is None else repr(column))
         super().__init__(f'{where}: {reason}')
+
+
+def check_positive(name: str, value) -> float:
+    """Return ``value`` as a float if it is a finite number > 0, else raise ConfigError.
+
+    The one check of every positive setting (rates, deadlines, tolerances, spreads); the error
+    names the setting and the value it got. Booleans are not numbers here.
+    """
+    if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value)
+                                       and value > 0):
+        raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
+    return float(value)
 
 
 class CheckpointError(DulaDebaError):

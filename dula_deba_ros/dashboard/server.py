@@ -39,7 +39,7 @@ from urllib.parse import urlsplit
 
 from aiohttp import web, WSMsgType
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 
 _LOG = logging.getLogger(__name__)
 STATIC_DIR = pathlib.Path(__file__).resolve().parent / 'static'
@@ -101,8 +101,7 @@ class DashboardConfig:
             if not getattr(self, name) >= 1:
                 raise ConfigError(f'parameter {name} must be >= 1, got {getattr(self, name)}')
         for name in ('heartbeat_s', 'send_timeout_s'):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f'parameter {name} must be > 0, got {getattr(self, name)}')
+            check_positive(f'parameter {name}', getattr(self, name))
 
 
 def make_config(**values) -> DashboardConfig:

@@ -24,7 +24,7 @@ from dula_deba_ros.ergonomics.reba import reba, REBA_PARTS
 from dula_deba_ros.ergonomics.rula import rula, RULA_PARTS
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import CheckpointError, ConfigError
+from dula_deba_ros.exceptions import check_positive, CheckpointError, ConfigError
 from dula_deba_ros.nodes.diagnostic_cdr import ERROR, OK, StatusContent, WARN
 from dula_deba_ros.surrogates.encoding import VALUE_RANGE
 
@@ -76,8 +76,8 @@ class MonitorConfig:
         if self.side not in SIDE_CHOICES:
             raise ConfigError(f'side must be one of {SIDE_CHOICES}, got {self.side!r}')
         temperature = self.gradient_temperature_deg
-        if temperature is not None and not temperature > 0:
-            raise ConfigError(f'gradient_temperature_deg must be > 0, got {temperature}')
+        if temperature is not None:
+            check_positive('gradient_temperature_deg', temperature)
 
 
 def status_name(method: str) -> str:

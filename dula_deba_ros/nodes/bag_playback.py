@@ -9,10 +9,9 @@ rclpy class of a type name for the node that creates publishers and subscription
 """
 from dataclasses import dataclass
 import importlib
-import math
 from typing import Iterable, Iterator, Optional
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.inputs.bags.files import read_messages, TYPESTORE
 
 
@@ -35,10 +34,7 @@ class Scheduled:
 
 def check_rate(rate: float) -> float:
     """Return ``rate`` if it is a finite multiple > 0 of the recorded rate."""
-    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and math.isfinite(rate)
-                                      and rate > 0):
-        raise ConfigError(f'parameter rate must be a finite number > 0, got {rate!r}')
-    return float(rate)
+    return check_positive('parameter rate', rate)
 
 
 def schedule(path, topics: Optional[Iterable[str]] = None, rate: float = 1.0

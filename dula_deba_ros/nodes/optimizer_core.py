@@ -11,7 +11,7 @@ import json
 import math
 from typing import Optional
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.nodes.assessment import check_model_kind, task_and_thresholds
 
 # ``service``: solve on optimize_posture only; ``continuous``: also re-solve the newest posture.
@@ -77,9 +77,7 @@ def build_continuous(values: dict, human):
         ConfigError: A value is invalid, the solver is not SLSQP, or ``deadline_s`` is 0.
     """
     from dula_deba_ros.optimization.continuous import ContinuousSolver
-    rate_hz = values['rate_hz']
-    if not (math.isfinite(rate_hz) and rate_hz > 0):
-        raise ConfigError(f'parameter rate_hz must be a finite number > 0, got {rate_hz}')
+    check_positive('parameter rate_hz', values['rate_hz'])
     if values['solver'] != 'slsqp':
         raise ConfigError(f'mode continuous needs solver slsqp (warm-started), got '
                           f'{values["solver"]!r}')

@@ -18,7 +18,7 @@ from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.optimization.base import Clock, DeadlineReached, PosturalSolver
 from dula_deba_ros.optimization.batch_kinematics import HandChain
@@ -114,8 +114,7 @@ class CemSolver(PosturalSolver):
         if samples < 2 or not 0 < elite_fraction <= 1 or iterations < 1:
             raise ConfigError(f'need samples >= 2, 0 < elite_fraction <= 1, iterations >= 1; '
                               f'got {samples}, {elite_fraction}, {iterations}')
-        if not initial_std_deg > 0:
-            raise ConfigError(f'initial_std_deg must be > 0, got {initial_std_deg}')
+        check_positive('initial_std_deg', initial_std_deg)
         self.samples = int(samples)
         self.elites = max(2, int(round(elite_fraction * samples)))
         self.iterations = int(iterations)

@@ -10,12 +10,11 @@ failed one; the solution before stays the warm start. No ROS: the ``posture_opti
 calls it from its posture callback and publishes what it returns with the input's stamp.
 """
 from dataclasses import dataclass, replace
-import math
 from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.optimization.result import (
     OptimizationResult, STATUS_DEADLINE, STATUS_INFEASIBLE)
 from dula_deba_ros.optimization.slsqp import SlsqpSolver
@@ -39,12 +38,6 @@ class ContinuousResult:
     warm: bool
 
 
-def _check_positive(name: str, value) -> None:
-    """Raise ConfigError unless ``value`` is a finite number > 0."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
-
-
 class ContinuousSolver:
     """Re-solve from the newest posture, warm-started, rate-limited, within a deadline.
 
@@ -64,8 +57,8 @@ class ContinuousSolver:
                  deadline_s: float = DEFAULT_DEADLINE_S):
         """Check the rate and the deadline."""
         if rate_hz is not None:
-            _check_positive('rate_hz', rate_hz)
-        _check_positive('deadline_s', deadline_s)
+            check_positive('rate_hz', rate_hz)
+        check_positive('deadline_s', deadline_s)
         if not isinstance(solver, SlsqpSolver):
             raise ConfigError(f'continuous optimization needs the SLSQP solver, got '
                               f'{type(solver).__name__}')

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from dula_deba_ros.ergonomics.joints import (
     AXIAL_JOINTS, CANONICAL_JOINTS, JOINT_INDEX, SIDE_JOINTS)
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.kinematics.human import HumanModel, LEFT_HAND_FRAME, RIGHT_HAND_FRAME
 from dula_deba_ros.surrogates.encoding import check_side
 
@@ -61,15 +61,14 @@ class ProblemConfig:
     def __post_init__(self):
         """Validate every field."""
         check_side(self.side)
-        if not (np.isfinite(self.tolerance_m) and self.tolerance_m > 0):
-            raise ConfigError(f'tolerance_m must be > 0, got {self.tolerance_m}')
+        check_positive('tolerance_m', self.tolerance_m)
         if self.orientation_tolerance_deg is not None and not (
                 np.isfinite(self.orientation_tolerance_deg)
                 and 0 < self.orientation_tolerance_deg <= 180):
             raise ConfigError('orientation_tolerance_deg must be in (0, 180] or None, '
                               f'got {self.orientation_tolerance_deg}')
-        if self.deadline_s is not None and not self.deadline_s > 0:
-            raise ConfigError(f'deadline_s must be > 0 or None, got {self.deadline_s}')
+        if self.deadline_s is not None:
+            check_positive('deadline_s', self.deadline_s)
         free = default_free_joints(self.side) if self.free_joints is None else tuple(
             self.free_joints)
         unknown = [name for name in free if name not in JOINT_INDEX]

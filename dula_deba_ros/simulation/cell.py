@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dula_deba_ros.ergonomics.joints import CANONICAL_JOINTS, posture_from_mapping
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.simulation.human_motion import MotionConfig
 from dula_deba_ros.simulation.tasks import TASK_TYPES
 
@@ -84,13 +84,11 @@ class CellConfig:
         """Check the values."""
         if self.task not in TASK_TYPES:
             raise ConfigError(f'task must be one of {TASK_TYPES}, got {self.task!r}')
-        if not self.motion_scale > 0:
-            raise ConfigError(f'motion_scale must be > 0, got {self.motion_scale}')
+        check_positive('motion_scale', self.motion_scale)
         if not 0.0 <= self.acceptance <= 1.0:
             raise ConfigError(f'acceptance must be in [0, 1], got {self.acceptance}')
         for name in ('clutch_threshold_rad', 'reconfigured_rad', 'max_clutch_s'):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
+            check_positive(name, getattr(self, name))
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.kinematics.human import HumanModel, LEFT_HAND_FRAME, RIGHT_HAND_FRAME
 
 
@@ -45,8 +45,7 @@ class MotionConfig:
         if self.side not in ('right', 'left'):
             raise ConfigError(f'side must be right or left, got {self.side!r}')
         for name in ('hand_speed_mps', 'posture_gain_per_s', 'damping'):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
+            check_positive(name, getattr(self, name))
 
 
 def accepted_goal(angles_rad: np.ndarray, optimal_rad: np.ndarray, acceptance: float

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 
 TASK_TYPES = ('pick_and_place', 'valve_turning', 'welding')
 
@@ -40,8 +40,7 @@ class Task:
         self.start_m = np.asarray(self.start_m, dtype=float)
         if self.start_m.shape != (3,) or not np.isfinite(self.start_m).all():
             raise ConfigError(f'task start must be a finite position (3,), got {self.start_m}')
-        if not self.tolerance_m > 0:
-            raise ConfigError(f'task tolerance_m must be > 0, got {self.tolerance_m}')
+        check_positive('task tolerance_m', self.tolerance_m)
         self.progress = 0.0
         self.error_m = 0.0
 

@@ -3,7 +3,7 @@ from typing import Optional
 
 import numpy as np
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.kinematics.human import HumanModel
 from dula_deba_ros.kinematics.kuka import KukaModel
 from dula_deba_ros.simulation.cell import (
@@ -105,8 +105,7 @@ class TeleopCell:
 
     def step(self, dt_s: float) -> CellState:
         """Advance the cell by ``dt_s`` seconds and return its state."""
-        if not dt_s > 0:
-            raise ConfigError(f'dt_s must be > 0, got {dt_s}')
+        check_positive('dt_s', dt_s)
         self.time_s += dt_s
         if self.phase == 'done':
             return self.state

@@ -28,7 +28,7 @@ import torch
 from dula_deba_ros.ergonomics.joints import NUM_JOINTS, SIDES
 from dula_deba_ros.ergonomics.task import TaskParameters
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.resources import share_file
 from dula_deba_ros.surrogates.checkpoint import load_checkpoint
 from dula_deba_ros.surrogates.encoding import (
@@ -115,9 +115,8 @@ class Surrogate:
                  gradient_temperature_deg: Optional[float] = 2.0):
         """Wrap ``module``; a torch module is put in eval mode."""
         self.kind = check_kind(kind)
-        if gradient_temperature_deg is not None and not gradient_temperature_deg > 0:
-            raise ConfigError('gradient_temperature_deg must be > 0 or None, '
-                              f'got {gradient_temperature_deg}')
+        if gradient_temperature_deg is not None:
+            check_positive('gradient_temperature_deg', gradient_temperature_deg)
         self.gradient_temperature_deg = gradient_temperature_deg
         self.relaxation = module if isinstance(module, SmoothGradient) else None
         if self.relaxation is None:

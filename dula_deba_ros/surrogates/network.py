@@ -5,7 +5,7 @@ from typing import Optional
 import torch
 from torch import nn
 
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive, ConfigError
 from dula_deba_ros.surrogates.encoding import check_kind, FEATURES
 
 ACTIVATIONS = {'relu': nn.ReLU, 'silu': nn.SiLU, 'gelu': nn.GELU, 'softplus': nn.Softplus,
@@ -49,8 +49,7 @@ class SurrogateConfig:
         if self.activation not in ACTIVATIONS:
             raise ConfigError(f'unknown activation {self.activation!r}; '
                               f'expected one of {sorted(ACTIVATIONS)}')
-        if not self.band_temperature > 0:
-            raise ConfigError(f'band_temperature must be > 0, got {self.band_temperature}')
+        check_positive('band_temperature', self.band_temperature)
         object.__setattr__(self, 'edges', tuple(tuple(float(v) for v in e)
                                                 for e in self.edges))
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from dula_deba_ros.ergonomics import tables
 from dula_deba_ros.ergonomics.thresholds import Thresholds
-from dula_deba_ros.exceptions import ConfigError
+from dula_deba_ros.exceptions import check_positive
 from dula_deba_ros.surrogates.encoding import check_kind, FEATURES, JOINT_FEATURES
 
 # Shift of each soft step into the band its edge does not hold: three temperatures (so an
@@ -89,8 +89,7 @@ def step_coefficients(kind: str, temperature_deg: float,
     Raises:
         ConfigError: A temperature that is not > 0, or an unknown kind.
     """
-    if not temperature_deg > 0:
-        raise ConfigError(f'temperature_deg must be > 0, got {temperature_deg}')
+    check_positive('temperature_deg', temperature_deg)
     index = {name: i for i, name in enumerate(FEATURES[check_kind(kind)])}
     out = {}
     for name, feature, sign, edge, unit, held in _step_table(kind, thresholds):

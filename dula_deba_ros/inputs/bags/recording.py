@@ -28,7 +28,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import McapWriter
 from ruamel.yaml import YAML
 
-from dula_deba_ros.exceptions import ConfigError, InputFileError
+from dula_deba_ros.exceptions import check_positive, InputFileError
 from dula_deba_ros.inputs.bags.files import (
     close_mcap, connect, new_writer, qualified_topic, unclosed_end)
 
@@ -84,8 +84,7 @@ class BagWriter:
 
     def __init__(self, path, *, storage: str = 'mcap', flush_period_s: float = 0.5):
         """Create the bag directory and its storage file."""
-        if not flush_period_s > 0:
-            raise ConfigError(f'flush_period_s must be > 0, got {flush_period_s}')
+        check_positive('flush_period_s', flush_period_s)
         self.path, self.flush_period_s = pathlib.Path(path), flush_period_s
         self._writer = new_writer(self.path, storage)
         self._writer.open()
