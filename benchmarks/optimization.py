@@ -16,9 +16,13 @@ that frame (the first solve of each, with nothing to start from, is cold and is 
 the same postures solved cold for comparison. Per solve: wall and CPU time (median, p99),
 exact RULA before and after, hand error.
 
+SLSQP's iteration budgets (``--slsqp-iterations SOFTER,FINAL,WARM``): each softer stage's, the
+surrogate's own stage's and a warm solve's, to weigh time against quality (default: the
+solver's defaults).
+
 Usage: ``python benchmarks/optimization.py [--postures 100] [--methods slsqp-dula,...]
-[--figure docs/fig11_optimization.png] [--trajectories]``; ``--replot OUT.json --figure
-FILE.png`` redraws the figure from an earlier run's JSON.
+[--figure docs/fig11_optimization.png] [--trajectories] [--slsqp-iterations 15,5,5]``;
+``--replot OUT.json --figure FILE.png`` redraws the figure from an earlier run's JSON.
 """
 import argparse
 import json
@@ -62,15 +66,15 @@ def start_postures(count: int, seed: int) -> np.ndarray:
                                                           (count, 22)))
 
 
-def build(method: str, human: HumanModel, samples: int):
-    """Return the solver of ``method``."""
+def build(method: str, human: HumanModel, samples: int, budget: dict = None):
+    """Return the solver of ``method``; ``budget``: SLSQP iteration settings (see main)."""
     solver, model = method.split('-')
     if model in ('rula', 'reba'):
         objective = ExactObjective(model)
     else:
         objective = SurrogateObjective(Surrogate.shipped(model))
     if solver == 'slsqp':
-        return SlsqpSolver(objective, human)
+        return SlsqpSolver(objective, human, **(budget or {}))
     return CemSolver(objective, human, samples=samples, seed=0)
 
 
@@ -81,9 +85,10 @@ def reference_s() -> float:
     return time.perf_counter() - start
 
 
-def run_method(method: str, postures: np.ndarray, human: HumanModel, samples: int) -> dict:
+def run_method(method: str, postures: np.ndarray, human: HumanModel, samples: int,
+               budget: dict = None) -> dict:
     """Solve every posture with ``method``; return its figures and per-solve records."""
-    solver = build(method, human, samples)
+    solver = build(method, human, samples, budget)
     solver.solve(postures[0])  # warm-up: caches, first-call costs
     records = []
     load_before = os.getloadavg()[0]
@@ -189,9 +194,9 @@ def trajectories(human: HumanModel, rate_hz: float) -> dict:
     return out
 
 
-def run_trajectories(human: HumanModel, rate_hz: float) -> dict:
+def run_trajectories(human: HumanModel, rate_hz: float, budget: dict = None) -> dict:
     """Warm-started and cold SLSQP-DULA along every trajectory."""
-    solver = build('slsqp-dula', human, 0)
+    solver = build('slsqp-dula', human, 0, budget)
     out = {}
     for name, postures in trajectories(human, rate_hz).items():
         solver.solve(postures[0])  # warm-up
@@ -290,6 +295,9 @@ def main(argv=None) -> int:
                         help='also run warm-started SLSQP-DULA along the trajectories')
     parser.add_argument('--trajectory-hz', type=float, default=30.0,
                         help='solves per second of trajectory (default: 30)')
+    parser.add_argument('--slsqp-iterations', metavar='SOFTER,FINAL,WARM',
+                        help="SLSQP iterations of each softer stage, of the surrogate's own "
+                             "stage and of a warm solve (default: the solver's)")
     parser.add_argument('--replot', metavar='FILE.json',
                         help="draw --figure from this script's earlier JSON output and exit")
     args = parser.parse_args(argv)
@@ -304,15 +312,23 @@ def main(argv=None) -> int:
     unknown = sorted(set(methods) - set(METHODS))
     if unknown or args.postures < 1 or not (methods or args.trajectories):
         parser.error(f'unknown methods {unknown} or --postures < 1')
+    budget = {}
+    if args.slsqp_iterations:
+        try:
+            budget = dict(zip(('max_iterations', 'final_iterations', 'warm_iterations'),
+                              (int(n) for n in args.slsqp_iterations.split(',')), strict=True))
+        except ValueError:
+            parser.error(f'--slsqp-iterations needs three integers, got '
+                         f'{args.slsqp_iterations!r}')
     torch.set_num_threads(1)
     human = HumanModel.from_height(args.height_m)
     postures = start_postures(args.postures, args.seed)
     references = [reference_s()]
     results = {}
     for method in methods:
-        results[method] = run_method(method, postures, human, args.samples)
+        results[method] = run_method(method, postures, human, args.samples, budget)
         references.append(reference_s())
-    along = run_trajectories(human, args.trajectory_hz) if args.trajectories else None
+    along = run_trajectories(human, args.trajectory_hz, budget) if args.trajectories else None
     if args.figure and results:
         plot(results, args.figure, float(np.mean([r['load_average_1min'][0]
                                                   for r in results.values()])))
@@ -323,6 +339,7 @@ def main(argv=None) -> int:
                     'right arm (13)',
         'timing': 'wall clock per solve (OptimizationResult.wall_time_s, after one warm-up '
                   'solve), and process CPU time; one thread',
+        'slsqp_iterations': budget or 'defaults',
         'methods': results,
         'goals': goals(results) if results else {},
         'trajectories': along,
