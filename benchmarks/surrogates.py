@@ -5,9 +5,10 @@ REBA Score C) on a held-out label-balanced test set (the paper's) and a uniform-
 with the lowest diagonal of the row-normalized confusion matrix. Speed: postures per second for
 value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 (rounds of
 ``ONE_POSTURE_CALLS`` calls) and 100,000 (the best and the median of ``--repeat`` rounds; a
-quarter as many, at least 3, at 100,000), on one thread (the BLAS and OpenMP thread counts
-are set to 1 before numpy is imported, and torch uses one thread), with the process CPU time
-beside the wall time and the load average (the machine is shared). Extra checkpoints (e.g.
+quarter as many, at least 3, at 100,000; every round times each model in turn), on one
+thread (the BLAS and OpenMP thread counts are set to 1 before numpy is imported, and torch uses
+one thread), with the process CPU time beside the wall time and the load average (the machine
+is shared). Extra checkpoints (e.g.
 the paper's plain network trained with ``dula-deba train --paper``) are added with
 ``--checkpoint NAME=PATH``; ``--speed-only`` skips the accuracy.
 
@@ -37,34 +38,52 @@ SOFT_TEMPERATURES_DEG = (0.002, 0.01, 0.1, 1.0)
 ONE_POSTURE_CALLS = 200
 
 
-def speed(surrogate: Surrogate, batch: int, repeat: int, calls: int = 1, seed: int = 0
-          ) -> dict:
+def speed(surrogates: dict, batch: int, rounds: int, calls: int = 1, seed: int = 0) -> dict:
     """Postures per second (and ms per call) for value and gradient of both sides.
 
-    ``repeat`` rounds of ``calls`` calls each (a single posture takes a fraction of a
-    millisecond: one call is too short to time on a shared machine); the best and the median
-    round, per call, wall clock and process CPU time.
+    ``rounds`` rounds, each timing ``calls`` calls of every surrogate in turn (a single posture
+    takes a fraction of a millisecond: one call is too short to time on a shared machine; and
+    the machine's speed changes within seconds, so models compared are timed in the same
+    seconds); per surrogate the best and the median round, per call, wall clock and process
+    CPU time.
+
+    Args:
+        surrogates: Name to :class:`Surrogate`.
+        batch: Postures per call.
+        rounds: Timed rounds.
+        calls: Calls per round.
+        seed: Seed of the postures.
+
+    Returns:
+        Name to figures.
     """
     angles = np.deg2rad(uniform_postures(np.random.default_rng(seed), batch))
     if batch == 1:
         angles = angles[0]
-    surrogate.evaluate(angles)
-    walls, cpus = [], []
+    walls = {name: [] for name in surrogates}
+    cpus = {name: [] for name in surrogates}
+    for surrogate in surrogates.values():
+        surrogate.evaluate(angles)
     load = os.getloadavg()[0]
-    for _ in range(repeat):
-        cpu = time.process_time()
-        start = time.perf_counter()
-        for _ in range(calls):
-            surrogate.evaluate(angles)
-        walls.append((time.perf_counter() - start) / calls)
-        cpus.append((time.process_time() - cpu) / calls)
-    best = min(walls)
-    return {'batch': batch, 'calls_per_round': calls, 'rounds': repeat,
-            'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
-            'median_ms_per_call': float(np.median(walls)) * 1e3,
-            'cpu_postures_per_s': batch / float(np.median(cpus)),
-            'median_cpu_ms_per_call': float(np.median(cpus)) * 1e3,
-            'load_average_1min': [load, os.getloadavg()[0]]}
+    for _ in range(rounds):
+        for name, surrogate in surrogates.items():
+            cpu = time.process_time()
+            start = time.perf_counter()
+            for _ in range(calls):
+                surrogate.evaluate(angles)
+            walls[name].append((time.perf_counter() - start) / calls)
+            cpus[name].append((time.process_time() - cpu) / calls)
+    load = [load, os.getloadavg()[0]]
+    out = {}
+    for name in surrogates:
+        best = min(walls[name])
+        out[name] = {'batch': batch, 'calls_per_round': calls, 'rounds': rounds,
+                     'postures_per_s': batch / best, 'ms_per_call': best * 1e3,
+                     'median_ms_per_call': float(np.median(walls[name])) * 1e3,
+                     'cpu_postures_per_s': batch / float(np.median(cpus[name])),
+                     'median_cpu_ms_per_call': float(np.median(cpus[name])) * 1e3,
+                     'load_average_1min': load}
+    return out
 
 
 def main() -> None:
@@ -107,10 +126,14 @@ def main() -> None:
             entry['train_wall_s'] = payload['metrics'].get('train_wall_s')
             entry['epochs'] = payload['metrics'].get('epochs')
             entry['config'] = {k: v for k, v in payload['config'].items() if k != 'edges'}
-        if not args.no_speed and (path is not None or name.endswith('@1.0deg')):
-            entry['speed'] = [speed(surrogate, 1, args.repeat, calls=ONE_POSTURE_CALLS),
-                              speed(surrogate, 100_000, max(3, args.repeat // 4))]
         out['models'][name] = entry
+    if not args.no_speed:
+        timed = {name: surrogate for name, (_, surrogate, path) in models.items()
+                 if path is not None or name.endswith('@1.0deg')}
+        one = speed(timed, 1, args.repeat, calls=ONE_POSTURE_CALLS)
+        many = speed(timed, 100_000, max(3, args.repeat // 4))
+        for name in timed:
+            out['models'][name]['speed'] = [one[name], many[name]]
     print(json.dumps(out, indent=1))
 
 
