@@ -139,6 +139,7 @@ def _figures(records: list) -> dict:
         'exact_before_mean': float(before.mean()), 'exact_after_mean': float(after.mean()),
         'worse_count': int(np.sum(after > before)),
         'hand_error_max_m': float(max(r['hand_error_m'] for r in records)),
+        'evaluations_median': float(np.median([r['evaluations'] for r in records])),
     }
 
 
@@ -155,7 +156,8 @@ def _solve_along(solver, postures: np.ndarray, warm: bool) -> dict:
         result = solver.solve(posture, warm_start_rad=previous if warm else None)
         record = {'wall_s': result.wall_time_s, 'cpu_s': time.process_time() - cpu,
                   'before': result.exact_before, 'after': result.exact_after,
-                  'hand_error_m': result.hand_error_m, 'success': result.success}
+                  'hand_error_m': result.hand_error_m, 'success': result.success,
+                  'evaluations': result.evaluations}
         if warm and previous is None:
             cold_starts.append(result.wall_time_s)
         else:
