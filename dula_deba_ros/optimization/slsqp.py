@@ -36,7 +36,7 @@ DEFAULT_MAX_ITERATIONS = 10
 DEFAULT_FTOL = 1e-2
 # The last stage is the objective itself; for a sharp surrogate (flat between band edges) a
 # few iterations polish what the softer stages found.
-DEFAULT_FINAL_ITERATIONS = 2
+DEFAULT_FINAL_ITERATIONS = 5
 # A warm-started solve: the softer stage just before the surrogate itself (6 deg).
 DEFAULT_WARM_STAGES = 1
 DEFAULT_WARM_ITERATIONS = 3
