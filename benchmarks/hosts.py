@@ -341,7 +341,9 @@ def run_cell(loss_percent: int, *, tag: str, task: str = 'pick_and_place',
                 'written': int(received.group(2)) if received else None,
                 'holds_every_received': bag_received is not None
                 and {t: n for t, n in bag_received.items() if n} == in_bag},
-        'crashed_before_stop': crashed, 'exit_status': statuses})
+        'crashed_before_stop': crashed, 'exit_status': statuses,
+        # The end of the log of every process that did not exit 0, to tell why.
+        'failed_logs': {name: logs[name][-2000:] for name, code in statuses.items() if code}})
     shutil.rmtree(folder, ignore_errors=True)
     return result
 
