@@ -8,6 +8,8 @@ input domain: uniform in the ranges of motion, the label-balanced training distr
 uniform over the surrogates' input box (every joint within +-``INPUT_LIMIT_DEG``), each with
 random task parameters. A unit that any of these inputs activates is kept.
 """
+from dataclasses import replace
+
 import numpy as np
 import torch
 from torch import nn
@@ -16,7 +18,7 @@ from dula_deba_ros.ergonomics.joints import NUM_JOINTS
 from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import encode, INPUT_LIMIT_DEG
-from dula_deba_ros.surrogates.network import SurrogateConfig, SurrogateNet
+from dula_deba_ros.surrogates.network import SurrogateNet
 from dula_deba_ros.surrogates.sampling import balanced_sample, random_tasks, uniform_sample
 
 DEFAULT_SAMPLES = 400_000
@@ -64,7 +66,7 @@ def prune_dead_units(model: SurrogateNet, inputs: np.ndarray) -> tuple:
                           f'{model.config.activation}')
     keep = [np.flatnonzero(a) for a in active_units(model, np.asarray(inputs, np.float32))]
     keep = [k if len(k) else np.array([0]) for k in keep]
-    config = SurrogateConfig(**{**model.config.__dict__, 'hidden': tuple(len(k) for k in keep)})
+    config = replace(model.config, hidden=tuple(len(k) for k in keep))
     pruned = SurrogateNet(config, model.offset, model.scale)
     state = model.state_dict()
     linear = [i for i, layer in enumerate(model.mlp) if isinstance(layer, nn.Linear)]
