@@ -6,7 +6,9 @@ output 0 for every posture and task, and the next layer reads nothing from them.
 function with fewer multiplications. Which units are dead is found on a sample of the whole
 input domain: uniform in the ranges of motion, the label-balanced training distribution, and
 uniform over the surrogates' input box (every joint within +-``INPUT_LIMIT_DEG``), each with
-random task parameters. A unit that any of these inputs activates is kept.
+random task parameters. A unit that any of these inputs activates is kept. It is the sample's
+verdict, not a proof (interval bounds over the box are too loose after the first layer): the
+``prune`` command scores the pruned model on the test sets again.
 """
 from dataclasses import replace
 
