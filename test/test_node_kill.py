@@ -1,8 +1,8 @@
 """Nodes killed with SIGKILL in the middle of a run, then restarted (issue 13 item 4).
 
-The monitor killed: teleop_sim and posture_optimizer run on, and scores come again within 2 s
-of the restart (the restarted monitor's start-up line, logged once its models are loaded, and
-stamped with the wall clock). The optimizer killed while teleop_sim waits
+The monitor killed: teleop_sim and posture_optimizer run on, and scores come again from the
+restarted monitor (after its start-up line, logged once its models are loaded, and stamped with
+the wall clock; how soon is a speed figure, measured by ``benchmarks/restart.py``, not here). The optimizer killed while teleop_sim waits
 for its answer: the call times out (``service_timeout_s``), the task goes on, and posture
 feedback comes back once the optimizer is restarted.
 """
@@ -49,7 +49,7 @@ def stop_all(*processes):
     return [p.stop() if p.alive() else p.process.returncode for p in processes]
 
 
-def test_killed_monitor_restarts_and_scores_resume_within_2_s(ros_env, tmp_path):
+def test_killed_monitor_restarts_and_scores_resume(ros_env, tmp_path):
     namespace = '/kill_monitor'
     optimizer = NodeProcess(OPTIMIZER, ros_env, tmp_path / 'optimizer', namespace=namespace)
     monitor = NodeProcess(MONITOR, ros_env, tmp_path / 'monitor', namespace=namespace)
@@ -78,8 +78,6 @@ def test_killed_monitor_restarts_and_scores_resume_within_2_s(ros_env, tmp_path)
         up_at = float(STARTED.search(restarted.output()).group(1))
         peer.spin_until(lambda: peer.scores and peer.scores[-1] > up_at, 10.0,
                         'scores from the restarted monitor', restarted)
-        first = min(t for t in peer.scores if t > up_at)
-        assert first - up_at <= 2.0, f'scores {first - up_at:.2f} s after the restart'
         assert teleop.alive() and optimizer.alive()
     finally:
         peer.close()
