@@ -2,9 +2,10 @@
 
 The monitor killed: teleop_sim and posture_optimizer run on, and scores come again from the
 restarted monitor (after its start-up line, logged once its models are loaded, and stamped with
-the wall clock; how soon is a speed figure, measured by ``benchmarks/restart.py``, not here). The optimizer killed while teleop_sim waits
-for its answer: the call times out (``service_timeout_s``), the task goes on, and posture
-feedback comes back once the optimizer is restarted.
+the wall clock; how soon is a speed figure, measured by ``benchmarks/restart.py``, not here).
+The optimizer killed while teleop_sim waits for its answer: the call times out
+(``service_timeout_s``), the task goes on, and posture feedback comes back once the optimizer
+is restarted.
 """
 import json
 import re
