@@ -21,7 +21,7 @@ from dula_deba_ros.ergonomics.thresholds import Thresholds
 from dula_deba_ros.exceptions import ConfigError
 from dula_deba_ros.surrogates.encoding import encode, INPUT_LIMIT_DEG
 from dula_deba_ros.surrogates.network import SurrogateNet
-from dula_deba_ros.surrogates.sampling import balanced_sample, random_tasks, uniform_sample
+from dula_deba_ros.surrogates.sampling import balanced_sample, random_tasks, uniform_postures
 
 DEFAULT_SAMPLES = 400_000
 
@@ -30,9 +30,10 @@ def domain_inputs(kind: str, rng: np.random.Generator, n: int = DEFAULT_SAMPLES,
                   thresholds: Thresholds = Thresholds()) -> np.ndarray:
     """Encoded inputs over the whole domain: ``n`` each of uniform-ROM, balanced and box rows."""
     box = rng.uniform(-INPUT_LIMIT_DEG, INPUT_LIMIT_DEG, (n, NUM_JOINTS))
-    return np.concatenate([uniform_sample(kind, rng, n, thresholds).inputs,
-                           balanced_sample(kind, rng, n, thresholds).inputs,
-                           encode(kind, box, random_tasks(rng, n))])
+    # Only the balanced rows need their labels (to balance them); the others are encoded.
+    uniform = encode(kind, uniform_postures(rng, n), random_tasks(rng, n))
+    balanced = balanced_sample(kind, rng, n, thresholds).inputs
+    return np.concatenate([uniform, balanced, encode(kind, box, random_tasks(rng, n))])
 
 
 def active_units(model: SurrogateNet, inputs: np.ndarray, block: int = 65_536) -> list:
