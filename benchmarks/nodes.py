@@ -379,6 +379,19 @@ class Driver:
 SEGMENT_S = 5.0
 
 
+def drive_piece(driver: Driver, seconds: float) -> tuple:
+    """Drive at 100 Hz for ``seconds``, then wait for the last answers.
+
+    Returns:
+        ``(messages sent, share of the CPU time stolen while driving, %)``.
+    """
+    cpu = cpu_times()
+    sent = driver.drive(100.0, seconds)
+    stolen = steal_percent(cpu, cpu_times())
+    driver.spin_for(0.5)
+    return sent, stolen
+
+
 def latency(driver: Driver, seconds: float, relay: 'Relay' = None,
             floor_s: float = 0.0) -> dict:
     """Latency publish -> assessment at 100 Hz; with ``relay``, ``floor_s`` through it between."""
@@ -388,10 +401,9 @@ def latency(driver: Driver, seconds: float, relay: 'Relay' = None,
     pieces = max(1, round(seconds / SEGMENT_S))
     sent, steal = 0, []
     for _ in range(pieces):
-        cpu = cpu_times()
-        sent += driver.drive(100.0, seconds / pieces)
-        steal.append(steal_percent(cpu, cpu_times()))
-        driver.spin_for(0.5)
+        piece_sent, stolen = drive_piece(driver, seconds / pieces)
+        sent += piece_sent
+        steal.append(stolen)
         if relay is not None:
             relay.run(floor_s / pieces)
     others = {topic: n - counted[topic] for topic, n in driver.other_counts.items()}
@@ -484,10 +496,9 @@ class Relay:
     def run(self, seconds: float):
         """Drive the relay at 100 Hz for ``seconds``."""
         with self._driving():
-            cpu = cpu_times()
-            self.sent += self.driver.drive(100.0, seconds)
-            self.steal.append(steal_percent(cpu, cpu_times()))
-            self.driver.spin_for(0.5)
+            sent, stolen = drive_piece(self.driver, seconds)
+        self.sent += sent
+        self.steal.append(stolen)
 
     def result(self) -> dict:
         """Latency of what came back so far: median, p99, max, ms."""
