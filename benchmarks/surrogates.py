@@ -8,9 +8,8 @@ value plus gradient (both sides) through ``Surrogate.evaluate`` at batch 1 (roun
 quarter as many, at least 3, at 100,000; every round times each model in turn), on one
 thread (the BLAS and OpenMP thread counts are set to 1 before numpy is imported, and torch uses
 one thread), with the process CPU time beside the wall time and the load average (the machine
-is shared). Extra checkpoints (e.g.
-the paper's plain network trained with ``dula-deba train --paper``) are added with
-``--checkpoint NAME=PATH``; ``--speed-only`` skips the accuracy.
+is shared). Extra checkpoints (e.g. the paper's plain network trained with ``dula-deba train
+--paper``) are added with ``--checkpoint NAME=PATH``; ``--speed-only`` skips the accuracy.
 
 Usage: ``python benchmarks/surrogates.py [--test-size 200000] [--checkpoint paper-dula=out.pt]
 [--speed-only]``

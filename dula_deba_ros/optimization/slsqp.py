@@ -33,7 +33,7 @@ from dula_deba_ros.optimization.problem import HandConstraint, ProblemConfig
 from dula_deba_ros.optimization.result import STATUS_DEADLINE, STATUS_OPTIMAL
 
 # Iteration budgets: what each costs in time and in improvement is in docs/optimization.md
-# ("Iteration budgets"); every stage of a cold solve runs to its budget.
+# ("Iteration budgets"); most cold solves use every iteration of every stage.
 DEFAULT_MAX_ITERATIONS = 10
 DEFAULT_FTOL = 1e-2
 # The last stage is the objective itself; for a sharp surrogate (flat between band edges) a
